@@ -1,0 +1,449 @@
+"""The paper's object-interaction task: find, approach and pick up a target object in an AI2-THOR kitchen.
+
+One gymnasium environment drives both backends through the same `Controller`/`Event` API subset:
+  - "thor":     ai2thor.controller.Controller (the Unity simulator; the paper's setting, needs a GPU/Vulkan or X),
+  - "minithor": envs.minithor.Controller (the in-process stand-in built from real FloorPlan1-4 data),
+  - "auto":     "thor" when AI2-THOR can start here, else "minithor", announced in one line.
+
+The scripts compute the reward inline from the step info (`alpha * delta_d + beta * success - gamma_c * collision`),
+so the env returns 0.0 as its reward and puts every term in `info`. See README.md for the task definition.
+"""
+
+from __future__ import annotations
+
+import collections
+import ctypes.util
+import glob
+import math
+import os
+import re
+import sys
+
+import gymnasium as gym
+import numpy as np
+
+SCENES = ("FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4")
+BACKENDS = ("auto", "thor", "minithor")
+ACTIONS = ("MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "PickupObject", "DropHandObject")
+DEFAULT_TARGETS = (
+    "Mug", "Apple", "Knife", "Bread", "Book", "Fork", "CellPhone", "Pot", "Cup", "Egg", "Tomato", "Potato",
+    "Spatula", "Spoon", "ButterKnife", "Kettle", "Plate", "Bowl", "Pan",
+)  # fmt: skip
+# iTHOR's pickupable object types (ai2thor documentation, "Object types"): what a target may be.
+PICKUPABLE_TYPES = frozenset(DEFAULT_TARGETS) | {
+    "AlarmClock", "AluminumFoil", "BaseballBat", "BasketBall", "Boots", "Bottle", "Candle", "Cloth", "CD",
+    "CreditCard", "DishSponge", "Dumbbell", "Glassbottle", "HandTowel", "KeyChain", "Ladle", "Laptop", "Lettuce",
+    "Newspaper", "Pen", "Pencil", "PepperShaker", "Pillow", "Plunger", "RemoteControl", "SaltShaker", "ScrubBrush",
+    "SoapBar", "SoapBottle", "SprayBottle", "Statue", "TableTopDecor", "TeddyBear", "TennisRacket", "TissueBox",
+    "ToiletPaper", "Towel", "Vase", "Watch", "WateringCan", "WineBottle",
+}  # fmt: skip
+# The paper's THOR settings (shared by both backends so that the task is the same).
+THOR_SETTINGS = dict(gridSize=0.25, rotateStepDegrees=90, visibilityDistance=1.5, fieldOfView=90)
+HORIZONS = (-30, 0, 30, 60)  # LookUp/LookDown move 30 degrees within [-30, 60]
+START_HORIZON = 0
+ITHOR_KITCHEN = re.compile(r"^FloorPlan([1-9]|[12][0-9]|30)(_physics)?$")  # iTHOR kitchens are FloorPlan1..30
+
+
+class BackendUnavailable(RuntimeError):
+    """`--backend thor` was asked for but AI2-THOR cannot start on this machine."""
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Backends
+# ---------------------------------------------------------------------------------------------------------------
+def thor_unavailable_reason() -> str | None:
+    """Why AI2-THOR cannot start here, or None when it can. Checked before launching Unity, because ai2thor 5.0.0
+    either raises at once (no build) or hangs forever opening its FIFO when the renderer cannot start."""
+    try:
+        import ai2thor.build
+        import ai2thor.controller  # noqa: F401
+    except Exception as e:  # ImportError, or Xlib missing, ...
+        return f"the ai2thor package does not import ({e}); pip install ai2thor"
+    platform = thor_platform_name()
+    if platform is None:
+        return (
+            "no renderer: neither Vulkan (libvulkan1 + a GPU driver ICD, for ai2thor.platform.CloudRendering) "
+            "nor an X display (DISPLAY) is available"
+        )
+    build_dir = os.path.expanduser(f"~/.ai2thor/releases/thor-{platform}-{ai2thor.build.COMMIT_ID}")
+    if not os.path.isdir(build_dir):
+        return (
+            f"the AI2-THOR Unity build is not downloaded ({build_dir} is missing); download it once online with "
+            "`python -m envs.thor --download-thor`"
+        )
+    return None
+
+
+def thor_platform_name() -> str | None:
+    """'CloudRendering' when Vulkan with a GPU driver is present, 'Linux64' when an X display is, else None."""
+    has_icd = any(glob.glob(p) for p in ("/usr/share/vulkan/icd.d/*.json", "/etc/vulkan/icd.d/*.json"))
+    if ctypes.util.find_library("vulkan") is not None and has_icd:
+        return "CloudRendering"
+    if sys.platform == "darwin":
+        return "OSXIntel64"
+    if os.environ.get("DISPLAY"):
+        return "Linux64"
+    return None
+
+
+def resolve_backend(backend: str) -> str:
+    """Map 'auto' | 'thor' | 'minithor' to the backend that will run; 'thor' fails loudly, never falls back."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid backends: {', '.join(BACKENDS)}")
+    if backend == "minithor":
+        return "minithor"
+    reason = thor_unavailable_reason()
+    if backend == "thor":
+        if reason is not None:
+            raise BackendUnavailable(f"--backend thor: AI2-THOR cannot start here: {reason}. Use --backend minithor.")
+        return "thor"
+    if reason is None:
+        print("backend auto -> thor (AI2-THOR can start here)", file=sys.stderr)
+        return "thor"
+    print(f"backend auto -> minithor (AI2-THOR cannot start here: {reason})", file=sys.stderr)
+    return "minithor"
+
+
+def check_scene(scene: str, backend: str) -> None:
+    """FloorPlan1-4 and 'all' everywhere; any iTHOR kitchen (FloorPlan1..30) on the thor backend."""
+    if scene == "all" or scene in SCENES or (backend == "thor" and ITHOR_KITCHEN.match(scene)):
+        return
+    extra = "" if backend == "minithor" else " (or any iTHOR kitchen FloorPlan1..FloorPlan30 on --backend thor)"
+    raise ValueError(f"unknown scene {scene!r}; valid scenes: {', '.join(SCENES)}, all{extra}")
+
+
+def check_targets(targets) -> None:
+    unknown = [t for t in targets if t not in PICKUPABLE_TYPES]
+    if unknown or not targets:
+        raise ValueError(
+            f"unknown target type(s) {unknown or targets!r}; valid target types: {', '.join(sorted(PICKUPABLE_TYPES))}"
+        )
+
+
+def start_controller(backend: str, scene: str, width: int, height: int, ground_truth: bool, timeout_s: float):
+    """Start the simulator with the paper's settings. Both backends take the same arguments."""
+    settings = dict(
+        scene=scene, width=width, height=height, renderInstanceSegmentation=ground_truth, renderDepthImage=False,
+        **THOR_SETTINGS,
+    )  # fmt: skip
+    if backend == "minithor":
+        from envs import minithor
+
+        return minithor.Controller(**settings)
+    import ai2thor.controller
+    import ai2thor.platform
+    import ai2thor.wsgi_server
+
+    # The platform must be a class: ai2thor 5.0.0 crashes on the string form. The Wsgi server honours
+    # server_start_timeout and server_timeout; the FIFO server can hang forever when Unity dies.
+    platform = getattr(ai2thor.platform, thor_platform_name() or "CloudRendering")
+    return ai2thor.controller.Controller(
+        platform=platform,
+        server_class=ai2thor.wsgi_server.WsgiServer,
+        server_timeout=timeout_s,
+        server_start_timeout=max(timeout_s, 300.0),
+        snapToGrid=True,
+        **settings,
+    )
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Geometry on the reachable grid
+# ---------------------------------------------------------------------------------------------------------------
+def grid_cell(position: dict, grid_size: float) -> tuple[int, int]:
+    return round(position["x"] / grid_size), round(position["z"] / grid_size)
+
+
+def geodesic_distances(cells: set, goals: set) -> dict:
+    """Breadth-first distance (in grid steps) from every reachable cell to the nearest goal cell, 4-connected."""
+    dist = {g: 0 for g in goals if g in cells}
+    queue = collections.deque(dist)
+    while queue:
+        x, z = queue.popleft()
+        for n in ((x + 1, z), (x - 1, z), (x, z + 1), (x, z - 1)):
+            if n in cells and n not in dist:
+                dist[n] = dist[(x, z)] + 1
+                queue.append(n)
+    return dist
+
+
+def navigation_efficiency(success: bool, optimal_path_length: float, path_length: float) -> float:
+    """optimal / actual path length x 100, capped at 100; defined on successful episodes only (nan otherwise)."""
+    if not success:
+        return math.nan
+    if path_length <= 0.0:
+        return 100.0
+    return min(100.0, 100.0 * optimal_path_length / path_length)
+
+
+def ground_truth(event, objects_by_id: dict) -> dict:
+    """Instance masks, xyxy boxes (pixel edges) and types of every scene object with at least one pixel in view."""
+    types, boxes, masks = [], [], []
+    for object_id, mask in (event.instance_masks or {}).items():
+        if object_id not in objects_by_id or not mask.any():
+            continue  # structure (walls, floor) is not an object
+        ys, xs = np.nonzero(mask)
+        types.append(objects_by_id[object_id]["objectType"])
+        boxes.append((xs.min(), ys.min(), xs.max() + 1, ys.max() + 1))
+        masks.append(mask)
+    h, w = event.frame.shape[:2]
+    return dict(
+        types=types,
+        boxes=np.asarray(boxes, dtype=np.float32).reshape(-1, 4),
+        masks=np.asarray(masks, dtype=bool).reshape(-1, h, w),
+    )
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The environment
+# ---------------------------------------------------------------------------------------------------------------
+class ThorPickupEnv(gym.Env):
+    """Find, approach and pick up the episode's target object type. Discrete(7) actions, see ACTIONS.
+
+    obs = {"rgb": (H, W, 3) uint8, "target": index into `targets`}. The step reward is 0.0: the scripts compute
+    `alpha * delta_d + beta * success - gamma_c * collision` from info. Terminated on success, truncated at
+    `max_episode_steps` (or when the simulator had to be restarted).
+    """
+
+    metadata = {"render_modes": ["rgb_array"]}
+
+    def __init__(
+        self,
+        scene: str = "FloorPlan1",
+        backend: str = "minithor",
+        width: int = 128,
+        height: int = 128,
+        max_episode_steps: int = 200,
+        targets=DEFAULT_TARGETS,
+        ground_truth: bool = False,
+        timeout_s: float = 60.0,
+        max_restarts: int = 10,
+    ):
+        if backend not in ("thor", "minithor"):
+            raise ValueError(f"backend must be resolved first (thor or minithor), got {backend!r}; see resolve_backend")
+        check_scene(scene, backend)
+        check_targets(tuple(targets))
+        if width < 16 or height < 16:
+            raise ValueError(f"frame size {width}x{height} is too small; use at least 16x16 (e.g. 128x128)")
+        if max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
+        self.scene, self.backend, self.width, self.height = scene, backend, width, height
+        self.max_episode_steps, self.targets, self.with_gt = max_episode_steps, tuple(targets), ground_truth
+        self.timeout_s, self.max_restarts, self.restarts = timeout_s, max_restarts, 0
+        self.grid_size = THOR_SETTINGS["gridSize"]
+        self.observation_space = gym.spaces.Dict(
+            rgb=gym.spaces.Box(0, 255, (height, width, 3), np.uint8), target=gym.spaces.Discrete(len(self.targets))
+        )
+        self.action_space = gym.spaces.Discrete(len(ACTIONS))
+        self.render_mode = "rgb_array"
+        self.controller = None
+        self.event = None
+
+    # -- simulator calls, all through one place so that a crash or a time-out can be survived ---------------------
+    def _start(self, scene: str):
+        self.controller = start_controller(
+            self.backend, scene, self.width, self.height, self.with_gt, self.timeout_s
+        )
+        self.loaded_scene = scene
+
+    def _restart(self, error: Exception):
+        self.restarts += 1
+        print(f"ThorPickupEnv: simulator failed ({type(error).__name__}: {error}); restart {self.restarts}",
+              file=sys.stderr)  # fmt: skip
+        if self.restarts > self.max_restarts:
+            raise RuntimeError(f"the simulator failed {self.restarts} times; giving up") from error
+        try:
+            self.controller.stop()
+        except Exception:
+            pass  # it is already dead
+        self.controller = None
+
+    def _step(self, **action):
+        self.event = self.controller.step(**action)
+        return self.event
+
+    # -- episodes -------------------------------------------------------------------------------------------------
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        while True:
+            try:
+                return self._new_episode()
+            except (ValueError, BackendUnavailable):
+                raise
+            except Exception as e:  # Unity died or timed out: start a new one and a fresh episode
+                self._restart(e)
+
+    def _new_episode(self):
+        rng = self.np_random
+        scene = SCENES[rng.integers(len(SCENES))] if self.scene == "all" else self.scene
+        if self.controller is None:
+            self._start(scene)
+        else:  # a reset clears what the last episode moved or held
+            self.event = self.controller.reset(scene=scene)
+            self.loaded_scene = scene
+        # THOR's InitialRandomSpawn re-places objects (and changes their objectIds): read ids only after it.
+        self._step(action="InitialRandomSpawn", randomSeed=int(rng.integers(2**31 - 1)), forceVisible=True,
+                   numPlacementAttempts=5, placeStationary=True)  # fmt: skip
+        reachable = self._step(action="GetReachablePositions").metadata["actionReturn"]
+        self.cells = {grid_cell(p, self.grid_size) for p in reachable}
+        agent_y = reachable[0]["y"]
+
+        # The target: a type present in the scene out of `targets`, with at least one pose it can be picked from.
+        by_type = collections.defaultdict(list)
+        for o in self.event.metadata["objects"]:
+            if o["pickupable"] and o["objectType"] in self.targets:
+                by_type[o["objectType"]].append(o)
+        candidates = sorted(by_type)
+        rng.shuffle(candidates)
+        for target_type in candidates:
+            goals = set()
+            for o in by_type[target_type]:
+                poses = self._step(action="GetInteractablePoses", objectId=o["objectId"], horizons=list(HORIZONS),
+                                   standings=[True]).metadata["actionReturn"] or []  # fmt: skip
+                goals |= {grid_cell(p, self.grid_size) for p in poses}
+            self.dist = geodesic_distances(self.cells, goals)
+            if self.dist:
+                break
+        else:
+            raise ValueError(
+                f"{scene}: none of the target types {self.targets} is present and reachable; present pickupable "
+                f"types: {sorted({o['objectType'] for o in self.event.metadata['objects'] if o['pickupable']})}"
+            )
+        self.target_type = target_type
+
+        # A random reachable start pose from which the target can be reached.
+        start_cells = sorted(self.dist)
+        x, z = start_cells[rng.integers(len(start_cells))]
+        self._step(action="TeleportFull", x=x * self.grid_size, y=agent_y, z=z * self.grid_size,
+                   rotation=dict(x=0, y=90 * int(rng.integers(4)), z=0), horizon=START_HORIZON, standing=True)  # fmt: skip
+        if not self.event.metadata["lastActionSuccess"]:
+            raise RuntimeError(f"TeleportFull to a reachable cell failed: {self.event.metadata['errorMessage']}")
+        self.scene_name = scene
+        self.steps = 0
+        self.d = self._distance()
+        self.optimal_path_length = self.d
+        self.path_length = 0.0
+        self.attempts = 0
+        self.collisions = 0
+        self.success = False
+        return self._obs(), self._info()
+
+    def _distance(self) -> float:
+        """Geodesic distance (metres) from the agent to the nearest pose from which the target can be picked."""
+        cell = grid_cell(self.event.metadata["agent"]["position"], self.grid_size)
+        return self.dist.get(cell, max(self.dist.values()) + 1) * self.grid_size
+
+    def step(self, action):
+        name = ACTIONS[int(action)]
+        try:
+            collision = not self._act(name)
+        except Exception as e:  # Unity died or timed out: end this episode; the next reset starts a fresh one
+            self._restart(e)
+            self.steps += 1
+            info = self._info(delta_d=0.0, collision=False)
+            info["episode"] = self._episode_stats()
+            return self._last_obs, 0.0, False, True, info
+        self.steps += 1
+        self.collisions += collision
+        self.attempts += name == "PickupObject"
+        held = self.event.metadata["inventoryObjects"]
+        self.success = any(o["objectType"] == self.target_type for o in held)
+        d = self._distance()
+        delta_d, self.d = self.d - d, d
+        terminated = self.success
+        truncated = not terminated and self.steps >= self.max_episode_steps
+        info = self._info(delta_d=delta_d, collision=collision)
+        if terminated or truncated:
+            info["episode"] = self._episode_stats()
+        return self._obs(), 0.0, terminated, truncated, info
+
+    def _act(self, name: str) -> bool:
+        """Run one action; return whether it succeeded (a failure counts as a collision)."""
+        meta = self.event.metadata
+        if name == "PickupObject":
+            if meta["inventoryObjects"]:
+                return False  # the hand is full: drop first
+            visible = [o for o in meta["objects"] if o["visible"] and o["pickupable"] and not o["isPickedUp"]]
+            if not visible:
+                return False
+            nearest = min(visible, key=lambda o: o["distance"])
+            return self._step(action="PickupObject", objectId=nearest["objectId"]).metadata["lastActionSuccess"]
+        if name in ("LookUp", "LookDown"):
+            horizon = meta["agent"]["cameraHorizon"] + (-30 if name == "LookUp" else 30)
+            if not HORIZONS[0] - 1e-3 <= horizon <= HORIZONS[-1] + 1e-3:
+                return False  # past the horizon limit; THOR builds differ in whether they clamp or fail
+            return self._step(action=name, degrees=30).metadata["lastActionSuccess"]
+        before = meta["agent"]["position"]
+        ok = self._step(action=name).metadata["lastActionSuccess"]
+        if ok and name == "MoveAhead":
+            after = self.event.metadata["agent"]["position"]
+            self.path_length += math.hypot(after["x"] - before["x"], after["z"] - before["z"])
+        return ok
+
+    def _obs(self):
+        self._last_obs = {"rgb": self.event.frame.copy(), "target": self.targets.index(self.target_type)}
+        return self._last_obs
+
+    def _info(self, delta_d: float = 0.0, collision: bool = False) -> dict:
+        info = dict(
+            delta_d=float(delta_d), success=bool(self.success), collision=bool(collision),
+            target_type=self.target_type, scene=self.scene_name, backend=self.backend,
+        )  # fmt: skip
+        if self.with_gt:
+            objects = {o["objectId"]: o for o in self.event.metadata["objects"]}
+            info["gt"] = ground_truth(self.event, objects)
+        return info
+
+    def _episode_stats(self) -> dict:
+        return dict(
+            success=bool(self.success),
+            length=self.steps,
+            path_length=self.path_length,
+            optimal_path_length=self.optimal_path_length,
+            navigation_efficiency=navigation_efficiency(self.success, self.optimal_path_length, self.path_length),
+            interaction_attempts=self.attempts,
+            collisions=self.collisions,
+            target_type=self.target_type,
+            scene=self.scene_name,
+            backend=self.backend,
+            restarts=self.restarts,
+        )
+
+    def render(self):
+        return None if self.event is None else self.event.frame
+
+    def close(self):
+        if self.controller is not None:
+            try:
+                self.controller.stop()
+            finally:
+                self.controller = None
+
+
+def make_env(scene: str, backend: str, seed: int, idx: int, **env_kwargs):
+    """Thunk for gymnasium.vector.SyncVectorEnv, as in CleanRL (`backend` must be resolved already)."""
+
+    def thunk():
+        env = ThorPickupEnv(scene=scene, backend=backend, **env_kwargs)
+        env.action_space.seed(seed + idx)
+        return env
+
+    return thunk
+
+
+def download_thor() -> None:
+    """Download the Unity build once (online), for the renderer this machine has."""
+    import ai2thor.controller
+    import ai2thor.platform
+
+    platform = getattr(ai2thor.platform, thor_platform_name() or "CloudRendering")
+    ai2thor.controller.Controller(platform=platform, download_only=True)
+    print(f"AI2-THOR build for {platform.__name__} is in ~/.ai2thor/releases")
+
+
+if __name__ == "__main__":
+    if "--download-thor" in sys.argv:
+        download_thor()
+    else:
+        reason = thor_unavailable_reason()
+        print("AI2-THOR can start here" if reason is None else f"AI2-THOR cannot start here: {reason}")

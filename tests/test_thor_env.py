@@ -1,0 +1,260 @@
+"""The task logic of envs/thor.py on a hand-built corridor, its MiniThor integration, and the thor backend's wiring."""
+
+import math
+import types
+
+import numpy as np
+import pytest
+
+from envs import thor
+from envs.thor import ACTIONS, ThorPickupEnv
+
+A = {name: i for i, name in enumerate(ACTIONS)}
+
+
+class CorridorController:
+    """A scripted stand-in: cells x = 0..4 at z = 0 (0.25 m grid), the agent always starts at cell 0 facing +x.
+    A Mug is visible from cells 1-2 facing +x, an Apple from cells 3-4; the Apple can be picked from cell 3 only."""
+
+    def __init__(self, crash_at_step=None, **settings):
+        self.settings, self.crash_at_step, self.calls = settings, crash_at_step, 0
+        self.x, self.rot, self.horizon, self.held = 0, 90, 0, []
+        self.objects = {
+            "Mug|+00.50|+00.90|+00.00": dict(objectType="Mug", cells=(1, 2)),
+            "Apple|+01.00|+00.90|+00.00": dict(objectType="Apple", cells=(3, 4)),
+        }
+        self.last_event = self._event(True)
+
+    def _event(self, ok, ret=None):
+        objects = [
+            dict(objectId=oid, objectType=o["objectType"], pickupable=True, isPickedUp=oid in self.held,
+                 visible=oid not in self.held and self.rot == 90 and self.x in o["cells"],
+                 distance=abs(float(oid.split("|")[1]) - 0.25 * self.x))
+            for oid, o in self.objects.items()
+        ]  # fmt: skip
+        meta = dict(
+            lastActionSuccess=ok, errorMessage="" if ok else "failed", actionReturn=ret, objects=objects,
+            agent=dict(position=dict(x=0.25 * self.x, y=0.9, z=0.0), rotation=dict(x=0, y=self.rot, z=0),
+                       cameraHorizon=self.horizon),
+            inventoryObjects=[dict(objectId=h, objectType=self.objects[h]["objectType"]) for h in self.held],
+        )  # fmt: skip
+        frame = np.full((16, 16, 3), self.x * 50, np.uint8)
+        masks = {o["objectId"]: np.eye(16, dtype=bool) for o in objects if o["visible"]}
+        return types.SimpleNamespace(metadata=meta, frame=frame, instance_masks=masks)
+
+    def step(self, action=None, **kw):
+        self.calls += 1
+        if self.crash_at_step is not None and self.calls == self.crash_at_step:
+            raise TimeoutError("Unity stopped answering")
+        ok, ret = True, None
+        if action == "GetReachablePositions":
+            ret = [dict(x=0.25 * i, y=0.9, z=0.0) for i in range(5)]
+        elif action == "GetInteractablePoses":
+            ret = [dict(x=0.75, y=0.9, z=0.0, rotation=90, horizon=0, standing=True)] if "Apple" in kw["objectId"] else []
+        elif action == "TeleportFull":
+            self.x, self.rot, self.horizon = 0, 90, kw["horizon"]
+        elif action == "MoveAhead":
+            nx = self.x + {90: 1, 270: -1}.get(self.rot, 0)
+            ok = self.rot in (90, 270) and 0 <= nx <= 4
+            self.x = nx if ok else self.x
+        elif action in ("RotateLeft", "RotateRight"):
+            self.rot = (self.rot + (-90 if action == "RotateLeft" else 90)) % 360
+        elif action in ("LookUp", "LookDown"):
+            self.horizon += -30 if action == "LookUp" else 30
+        elif action == "PickupObject":
+            ok = not self.held
+            self.held += [kw["objectId"]] if ok else []
+        elif action == "DropHandObject":
+            ok, self.held = bool(self.held), []
+        self.last_event = self._event(ok, ret)
+        return self.last_event
+
+    def reset(self, scene=None):
+        self.held = []
+        return self.last_event
+
+    def stop(self):
+        pass
+
+
+@pytest.fixture
+def corridor(monkeypatch):
+    started = []
+
+    def fake_start(backend, scene, width, height, ground_truth, timeout_s):
+        crash = fake_start.crashes.pop(0) if fake_start.crashes else None
+        started.append(CorridorController(crash_at_step=crash))
+        return started[-1]
+
+    fake_start.crashes = []  # the call at which each next controller dies (None: never)
+    monkeypatch.setattr(thor, "start_controller", fake_start)
+    return fake_start, started
+
+
+def run(env, actions):
+    return [env.step(A[a]) for a in actions]
+
+
+def test_hand_checked_episode(corridor):
+    env = ThorPickupEnv(backend="minithor", targets=("Apple", "Mug"), width=16, height=16)
+    obs, info = env.reset(seed=0)
+    # Only the Apple has a pose it can be picked from, so it is the target whatever the seed.
+    assert info["target_type"] == "Apple" and obs["target"] == 0 and env.d == 0.75
+    steps = run(env, ["RotateLeft", "MoveAhead", "RotateRight", "MoveAhead", "PickupObject", "PickupObject",
+                      "DropHandObject", "MoveAhead", "MoveAhead", "LookUp", "LookUp", "MoveAhead", "PickupObject"])  # fmt: skip
+    delta_d = [s[4]["delta_d"] for s in steps]
+    collision = [s[4]["collision"] for s in steps]
+    assert delta_d == [0, 0, 0, 0.25, 0, 0, 0, 0.25, 0.25, 0, 0, -0.25, 0]
+    # blocked move, pickup with a full hand, LookUp past -30
+    assert collision == [False, True, False, False, False, True, False, False, False, False, True, False, False]
+    assert [s[4]["success"] for s in steps] == [False] * 12 + [True]
+    assert steps[4][4]["success"] is False  # the Mug was picked: wrong object, allowed
+    assert all(not s[2] and not s[3] for s in steps[:-1]) and steps[-1][2] and not steps[-1][3]
+    ep = steps[-1][4]["episode"]
+    assert ep["success"] and ep["length"] == 13 and ep["interaction_attempts"] == 3 and ep["collisions"] == 3
+    assert ep["path_length"] == 1.0 and ep["optimal_path_length"] == 0.75
+    assert ep["navigation_efficiency"] == 75.0  # 0.75 / 1.0 * 100
+    assert ep["target_type"] == "Apple" and ep["backend"] == "minithor" and ep["restarts"] == 0
+
+
+def test_truncation_is_not_termination(corridor):
+    env = ThorPickupEnv(backend="minithor", targets=("Apple",), width=16, height=16, max_episode_steps=3)
+    env.reset(seed=1)
+    steps = run(env, ["RotateLeft"] * 3)
+    assert [(s[2], s[3]) for s in steps] == [(False, False), (False, False), (False, True)]
+    ep = steps[-1][4]["episode"]
+    assert not ep["success"] and math.isnan(ep["navigation_efficiency"]) and ep["length"] == 3
+
+
+def test_navigation_efficiency_cases():
+    assert thor.navigation_efficiency(True, 1.0, 2.0) == 50.0
+    assert thor.navigation_efficiency(True, 1.0, 0.5) == 100.0  # capped
+    assert thor.navigation_efficiency(True, 0.0, 0.0) == 100.0  # started where it can pick
+    assert math.isnan(thor.navigation_efficiency(False, 1.0, 1.0))
+
+
+def test_geodesic_distances_go_around_walls():
+    cells = {(0, 0), (1, 0), (2, 0), (2, 1), (2, 2), (1, 2), (0, 2)}  # a U: (0,0) to (0,2) is 6 steps round
+    assert thor.geodesic_distances(cells, {(0, 2)})[(0, 0)] == 6
+    assert thor.geodesic_distances(cells, {(5, 5)}) == {}
+
+
+def test_simulator_crash_is_survived(corridor):
+    fake_start, started = corridor
+    fake_start.crashes = [None, 3, None]  # the 2nd controller dies during reset (its 3rd call)
+    env = ThorPickupEnv(backend="minithor", targets=("Apple",), width=16, height=16)
+    env.reset(seed=0)
+    started[0].crash_at_step = started[0].calls + 2
+    run(env, ["RotateLeft"])
+    obs, r, terminated, truncated, info = env.step(A["MoveAhead"])  # Unity dies here
+    assert truncated and not terminated and info["episode"]["restarts"] == 1 and obs["rgb"].shape == (16, 16, 3)
+    obs, info = env.reset()  # the next controller dies in reset too; the env starts a third one
+    assert len(started) == 3 and env.restarts == 2 and info["target_type"] == "Apple"
+    assert env.step(A["MoveAhead"])[4]["delta_d"] == 0.25
+
+
+def test_ground_truth_in_info(corridor):
+    env = ThorPickupEnv(backend="minithor", targets=("Apple",), width=16, height=16, ground_truth=True)
+    env.reset(seed=0)
+    info = env.step(A["MoveAhead"])[4]
+    gt = info["gt"]
+    assert gt["types"] == ["Mug"] and gt["masks"].shape == (1, 16, 16)
+    assert gt["boxes"].tolist() == [[0, 0, 16, 16]]
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(scene="FloorPlan9"), "valid scenes: FloorPlan1, FloorPlan2, FloorPlan3, FloorPlan4, all"),
+        (dict(targets=("Unicorn",)), "valid target types: .*Apple"),
+        (dict(backend="unity"), "resolve_backend"),
+    ],
+)
+def test_bad_input_names_the_valid_values(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ThorPickupEnv(**{"backend": "minithor", **kwargs})
+
+
+def test_resolve_backend_here(capsys):
+    reason = thor.thor_unavailable_reason()
+    assert reason is not None  # these machines have no Unity build and no renderer
+    assert thor.resolve_backend("auto") == "minithor"
+    assert "backend auto -> minithor (AI2-THOR cannot start here:" in capsys.readouterr().err
+    with pytest.raises(thor.BackendUnavailable, match="Use --backend minithor"):
+        thor.resolve_backend("thor")
+    with pytest.raises(ValueError, match="valid backends: auto, thor, minithor"):
+        thor.resolve_backend("gpu")
+
+
+def test_auto_picks_thor_when_it_can_start(monkeypatch, capsys):
+    monkeypatch.setattr(thor, "thor_unavailable_reason", lambda: None)
+    assert thor.resolve_backend("auto") == "thor" and "auto -> thor" in capsys.readouterr().err
+
+
+def test_thor_backend_wiring(monkeypatch):
+    import ai2thor.controller
+    import ai2thor.platform
+    import ai2thor.wsgi_server
+
+    received = {}
+
+    class Recorder:
+        def __init__(self, **kwargs):
+            received.update(kwargs)
+
+    monkeypatch.setattr(ai2thor.controller, "Controller", Recorder)
+    monkeypatch.setattr(thor, "thor_platform_name", lambda: "CloudRendering")
+    thor.start_controller("thor", "FloorPlan2", 128, 96, ground_truth=True, timeout_s=30.0)
+    assert received["platform"] is ai2thor.platform.CloudRendering  # a class: the string form crashes in 5.0.0
+    assert received["server_class"] is ai2thor.wsgi_server.WsgiServer and received["server_timeout"] == 30.0
+    expected = dict(scene="FloorPlan2", width=128, height=96, gridSize=0.25, rotateStepDegrees=90,
+                    visibilityDistance=1.5, fieldOfView=90, renderInstanceSegmentation=True)  # fmt: skip
+    assert {k: received[k] for k in expected} == expected
+    ThorPickupEnv(scene="FloorPlan27", backend="thor")  # any iTHOR kitchen is valid on thor
+
+
+# -- MiniThor integration: the same env code on the stand-in ----------------------------------------------------
+def rollout(env, seed, n):
+    obs, info = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    frames, infos = [obs["rgb"]], [info]
+    for _ in range(n):
+        obs, _, terminated, truncated, info = env.step(int(rng.integers(len(ACTIONS))))
+        frames.append(obs["rgb"])
+        infos.append({k: v for k, v in info.items() if k != "gt"})
+        if terminated or truncated:
+            obs, info = env.reset()
+    return frames, infos
+
+
+@pytest.mark.parametrize("scene", ["FloorPlan1", "all"])
+def test_minithor_same_seed_same_episodes(scene):
+    a = ThorPickupEnv(scene=scene, backend="minithor", max_episode_steps=20)
+    b = ThorPickupEnv(scene=scene, backend="minithor", max_episode_steps=20)
+    fa, ia = rollout(a, 7, 60)
+    fb, ib = rollout(b, 7, 60)
+    assert all((x == y).all() for x, y in zip(fa, fb)) and ia == ib
+    fc, ic = rollout(ThorPickupEnv(scene=scene, backend="minithor", max_episode_steps=20), 8, 60)
+    assert not all((x == y).all() for x, y in zip(fa, fc))
+
+
+def test_minithor_episode_contract():
+    env = ThorPickupEnv(scene="FloorPlan2", backend="minithor", ground_truth=True, max_episode_steps=50)
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs)
+    assert info["target_type"] in thor.DEFAULT_TARGETS and info["scene"] == "FloorPlan2"
+    assert env.d > 0 or env.d == 0  # a finite geodesic distance
+    gt = info["gt"]
+    assert gt["masks"].shape[1:] == (128, 128) and len(gt["types"]) == len(gt["boxes"]) == len(gt["masks"])
+    for box, mask in zip(gt["boxes"], gt["masks"]):
+        ys, xs = np.nonzero(mask)
+        assert box.tolist() == [xs.min(), ys.min(), xs.max() + 1, ys.max() + 1]
+    ends = 0
+    for t in range(50):
+        *_, terminated, truncated, info = env.step(env.action_space.sample())
+        if terminated or truncated:
+            ends += 1
+            assert set(info["episode"]) >= {"success", "length", "path_length", "optimal_path_length",
+                                            "navigation_efficiency", "interaction_attempts", "collisions"}  # fmt: skip
+            break
+    assert ends == 1

@@ -1,0 +1,273 @@
+"""Collect every runs/*/eval.json (and its TensorBoard curves) into results/data/, then write results/README.md.
+
+    python -m results.aggregate            # collect from runs/, then write tables and plots
+    python -m results.aggregate --no-collect   # rebuild README.md and plots from the committed results/data/ only
+
+Tables: the paper's Table I (metric x agent, mean +- std over seeds, each seed first averaged over its scenes), a
+per-scene table, the perception ablations, and a cost table; learning curves (success rate and return vs steps,
+mean +- std over seeds) as PNGs. The paper's numbers stand beside ours, labelled as AI2-THOR results from the paper.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import glob
+import json
+import math
+import os
+import shutil
+
+import numpy as np
+
+METRICS = (  # eval.json key, row label
+    ("success_rate", "Success rate (%)"),
+    ("avg_cumulative_reward", "Cumulative reward"),
+    ("navigation_efficiency", "Navigation efficiency (%)"),
+    ("interaction_efficiency", "Interaction attempts"),
+)
+# The paper's Table I (AI2-THOR FloorPlan1-4, 5 runs, 1M steps): mean, std.
+PAPER = {
+    "ppo_perception": dict(success_rate=(73.5, 2.1), avg_cumulative_reward=(136.4, 5.6),
+                           navigation_efficiency=(82.1, 1.9), interaction_efficiency=(1.2, 0.1)),
+    "ppo_baseline": dict(success_rate=(48.2, 4.5), avg_cumulative_reward=(81.1, 9.3),
+                         navigation_efficiency=(61.7, 3.1), interaction_efficiency=(2.1, 0.3)),
+}  # fmt: skip
+CURVE_TAGS = ("charts/success_rate", "charts/episodic_return")
+COST_TAGS = ("charts/SPS", "perf/perception_ms", "perf/env_step_ms", "perf/peak_memory_mb")
+
+
+def mean_std(values) -> tuple[float, float, int]:
+    """Mean and sample standard deviation of the finite values (std is nan with fewer than two)."""
+    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
+    if len(v) == 0:
+        return math.nan, math.nan, 0
+    return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else math.nan, len(v)
+
+
+def fmt(mean: float, std: float, digits: int = 1) -> str:
+    if math.isnan(mean):
+        return "–"
+    return f"{mean:.{digits}f}" if math.isnan(std) else f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Collecting from runs/
+# ---------------------------------------------------------------------------------------------------------------
+def read_scalars(run_dir: str, tags) -> dict:
+    """{tag: (steps, values, wall_times)} from a run's TensorBoard event files."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(run_dir, size_guidance={"scalars": 0})
+    acc.Reload()
+    have = set(acc.Tags().get("scalars", []))
+    out = {}
+    for tag in tags:
+        if tag in have:
+            events = acc.Scalars(tag)
+            out[tag] = ([e.step for e in events], [e.value for e in events], [e.wall_time for e in events])
+    return out
+
+
+def collect(runs_dir: str, data_dir: str) -> int:
+    """Copy each finished run's eval.json, its curves and its cost figures into data_dir/<run_name>/."""
+    n = 0
+    for eval_path in sorted(glob.glob(os.path.join(runs_dir, "*", "eval.json"))):
+        run_dir = os.path.dirname(eval_path)
+        out = os.path.join(data_dir, os.path.basename(run_dir))
+        os.makedirs(out, exist_ok=True)
+        shutil.copy(eval_path, os.path.join(out, "eval.json"))
+        scalars = read_scalars(run_dir, CURVE_TAGS + COST_TAGS)
+        with open(os.path.join(out, "curves.csv"), "w") as f:
+            f.write("tag,step,value\n")
+            for tag in CURVE_TAGS:
+                for step, value in zip(*scalars.get(tag, ([], []))[:2]):
+                    f.write(f"{tag},{step},{value:.6g}\n")
+        cost = {tag: float(np.mean(scalars[tag][1][len(scalars[tag][1]) // 2 :])) for tag in COST_TAGS if tag in scalars}
+        walls = [w for tag in scalars for w in scalars[tag][2]]
+        cost["wall_clock_s"] = float(max(walls) - min(walls)) if walls else math.nan
+        with open(os.path.join(out, "cost.json"), "w") as f:
+            json.dump(cost, f, indent=1)
+        n += 1
+    return n
+
+
+def load(data_dir: str) -> list[dict]:
+    runs = []
+    for path in sorted(glob.glob(os.path.join(data_dir, "*", "eval.json"))):
+        with open(path) as f:
+            run = json.load(f)
+        cost_path = os.path.join(os.path.dirname(path), "cost.json")
+        run["cost"] = json.load(open(cost_path)) if os.path.exists(cost_path) else {}
+        run["curves_path"] = os.path.join(os.path.dirname(path), "curves.csv")
+        runs.append(run)
+    return runs
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Tables
+# ---------------------------------------------------------------------------------------------------------------
+def per_seed(runs: list[dict], key: str) -> list[float]:
+    """One value per seed: the mean over that seed's scenes (how 'over 5 runs in FloorPlan1-4' reads)."""
+    by_seed = collections.defaultdict(list)
+    for r in runs:
+        by_seed[r["seed"]].append(r[key])
+    return [mean_std(v)[0] for _, v in sorted(by_seed.items())]
+
+
+def table_one(groups: dict) -> str:
+    agents = [a for a in ("ppo_perception", "ppo_baseline") if a in groups]
+    head = ["Metric"] + [f"{a} (ours)" for a in agents] + [f"{a} (paper, AI2-THOR)" for a in PAPER]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for key, label in METRICS:
+        ours = [fmt(*mean_std(per_seed(groups[a], key))[:2]) for a in agents]
+        paper = [fmt(*PAPER[a][key]) for a in PAPER]
+        lines.append("| " + " | ".join([label] + ours + paper) + " |")
+    seeds = {a: len({r["seed"] for r in groups[a]}) for a in agents}
+    scenes = {a: sorted({r["scene"] for r in groups[a]}) for a in agents}
+    lines.append("")
+    lines.append("Ours: " + "; ".join(f"{a}: {seeds[a]} seeds × {', '.join(scenes[a])}" for a in agents) + ".")
+    return "\n".join(lines)
+
+
+def per_scene_table(groups: dict) -> str:
+    agents = sorted(groups)
+    scenes = sorted({r["scene"] for a in agents for r in groups[a]})
+    lines = ["| Scene | " + " | ".join(agents) + " |", "|" + "---|" * (len(agents) + 1)]
+    for scene in scenes:
+        cells = []
+        for a in agents:
+            m, s, n = mean_std(r["success_rate"] for r in groups[a] if r["scene"] == scene)
+            cells.append(f"{fmt(m, s)} (n={n})" if n else "–")
+        lines.append(f"| {scene} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def ablation_table(groups: dict) -> str:
+    names = sorted(a for a in groups if a.startswith("ppo_perception"))
+    head = ["Variant"] + [label for _, label in METRICS] + ["runs"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for a in names:
+        cells = [fmt(*mean_std(per_seed(groups[a], key))[:2]) for key, _ in METRICS]
+        lines.append(f"| {a} | " + " | ".join(cells) + f" | {len(groups[a])} |")
+    return "\n".join(lines)
+
+
+def cost_table(groups: dict) -> str:
+    head = ["Agent", "SPS", "perception ms/frame", "env step ms", "peak memory (MB)", "wall-clock per run (min)",
+            "steps per run"]  # fmt: skip
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for a in sorted(groups):
+        def col(tag, digits=0):
+            return fmt(*mean_std(r["cost"].get(tag, math.nan) for r in groups[a])[:2], digits=digits)
+
+        wall = mean_std(r["cost"].get("wall_clock_s", math.nan) / 60 for r in groups[a])
+        steps = mean_std(r["global_step"] for r in groups[a])
+        lines.append(f"| {a} | {col('charts/SPS')} | {col('perf/perception_ms', 2)} | {col('perf/env_step_ms', 2)} | "
+                     f"{col('perf/peak_memory_mb')} | {fmt(*wall[:2])} | {steps[0]:.0f} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Curves
+# ---------------------------------------------------------------------------------------------------------------
+def read_curve(path: str, tag: str):
+    steps, values = [], []
+    if os.path.exists(path):
+        for line in open(path).read().splitlines()[1:]:
+            t, step, value = line.rsplit(",", 2)
+            if t == tag:
+                steps.append(int(step))
+                values.append(float(value))
+    return np.asarray(steps), np.asarray(values)
+
+
+def plot_curves(groups: dict, out_dir: str) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    for tag in CURVE_TAGS:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for a in sorted(groups):
+            curves = [read_curve(r["curves_path"], tag) for r in groups[a]]
+            curves = [(s, v) for s, v in curves if len(s) > 1]
+            if not curves:
+                continue
+            grid = np.linspace(0, min(s[-1] for s, _ in curves), 50)
+            ys = np.stack([np.interp(grid, s, v) for s, v in curves])
+            mean, std = ys.mean(0), ys.std(0, ddof=1) if len(ys) > 1 else np.zeros(len(grid))
+            ax.plot(grid, mean, label=f"{a} (n={len(ys)})")
+            ax.fill_between(grid, mean - std, mean + std, alpha=0.2)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(tag.split("/")[1])
+        ax.set_title(f"{tag} on MiniThor (mean ± std over runs)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = os.path.join(out_dir, tag.split("/")[1] + ".png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def write_readme(runs: list[dict], out_dir: str) -> str:
+    groups = collections.defaultdict(list)
+    for r in runs:
+        groups[r["exp_name"]].append(r)
+    main_groups = {a: groups[a] for a in ("ppo_perception", "ppo_baseline") if a in groups}
+    backends = sorted({r["backend"] for r in runs})
+    plots = plot_curves(main_groups or groups, out_dir) if runs else []
+    text = [
+        "# Results",
+        "",
+        "Made by `python -m results.aggregate` from the runs in `results/data/` (each run's eval.json, its curves "
+        "and its cost figures, copied from `runs/`). The commands that produced the runs are in "
+        "`results/sweep_commands.log`.",
+        "",
+        f"Backend of our runs: {', '.join(backends) or 'none yet'}. The paper's numbers are AI2-THOR results from "
+        "the paper (1M steps, 5 runs, FloorPlan1-4), not reproduced here; ours use the budgets in the cost table, "
+        "which are far smaller.",
+        "",
+        "## Table I",
+        "",
+        table_one(groups) if main_groups else "No runs of ppo_baseline or ppo_perception yet.",
+        "",
+        "## Success rate per scene (mean ± std over seeds)",
+        "",
+        per_scene_table(groups) if runs else "No runs yet.",
+        "",
+        "## Perception ablations",
+        "",
+        ablation_table(groups) if any(a.startswith("ppo_perception") for a in groups) else "No perception runs yet.",
+        "",
+        "## Cost (this machine, CPU)",
+        "",
+        cost_table(groups) if runs else "No runs yet.",
+        "",
+        "## Learning curves",
+        "",
+    ]
+    text += [f"![{os.path.basename(p)}]({os.path.basename(p)})" for p in plots]
+    path = os.path.join(out_dir, "README.md")
+    with open(path, "w") as f:
+        f.write("\n".join(text) + "\n")
+    return path
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--runs", default="runs", help="where the training scripts wrote their runs")
+    p.add_argument("--out", default="results", help="where data/, README.md and the plots go")
+    p.add_argument("--no-collect", action="store_true", help="only rebuild from <out>/data")
+    args = p.parse_args(argv)
+    data_dir = os.path.join(args.out, "data")
+    if not args.no_collect:
+        print(f"collected {collect(args.runs, data_dir)} runs from {args.runs}/")
+    print(f"wrote {write_readme(load(data_dir), args.out)}")
+
+
+if __name__ == "__main__":
+    main()

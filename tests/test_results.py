@@ -1,0 +1,71 @@
+"""results/sweep.py commands and results/aggregate.py tables, on hand-made runs."""
+
+import json
+import math
+import os
+
+from torch.utils.tensorboard import SummaryWriter
+
+from results import aggregate, sweep
+
+
+def test_sweep_commands_share_seeds_and_name_ablations():
+    cmds = sweep.sweep_commands(["ppo_baseline", "ppo_perception"], ["FloorPlan1"], [1, 2], ["--masks box"],
+                                extra="--total-timesteps 1000", python="python")  # fmt: skip
+    assert cmds == [
+        "python ppo_baseline.py --seed 1 --scene FloorPlan1 --total-timesteps 1000",
+        "python ppo_baseline.py --seed 2 --scene FloorPlan1 --total-timesteps 1000",
+        "python ppo_perception.py --seed 1 --scene FloorPlan1 --total-timesteps 1000",
+        "python ppo_perception.py --seed 2 --scene FloorPlan1 --total-timesteps 1000",
+        "python ppo_perception.py --seed 1 --scene FloorPlan1 --masks box --exp-name ppo_perception__masks_box "
+        "--total-timesteps 1000",
+        "python ppo_perception.py --seed 2 --scene FloorPlan1 --masks box --exp-name ppo_perception__masks_box "
+        "--total-timesteps 1000",
+    ]
+
+
+def test_sweep_runs_and_logs(tmp_path):
+    log = tmp_path / "log.txt"
+    assert sweep.run_all(["true", "false"], workers=2, log_path=str(log)) == 1
+    text = log.read_text()
+    assert "START true" in text and "END rc=1" in text and "END rc=0" in text
+
+
+def test_mean_std_and_format():
+    m, s, n = aggregate.mean_std([1.0, 2.0, 3.0, math.nan])
+    assert (m, s, n) == (2.0, 1.0, 3)
+    assert aggregate.fmt(2.0, 1.0) == "2.0 ± 1.0" and aggregate.fmt(2.0, math.nan) == "2.0"
+
+
+def make_run(runs, name, exp_name, scene, seed, success, sps):
+    d = runs / name
+    w = SummaryWriter(str(d))
+    for step in (0, 100, 200):
+        w.add_scalar("charts/success_rate", success * step / 200, step)
+        w.add_scalar("charts/episodic_return", step / 10, step)
+        w.add_scalar("charts/SPS", sps, step)
+    w.close()
+    ev = dict(success_rate=success, avg_cumulative_reward=10.0, navigation_efficiency=50.0,
+              interaction_efficiency=1.5, episodes=10, global_step=200, scene=scene, backend="minithor",
+              seed=seed, exp_name=exp_name)  # fmt: skip
+    (d / "eval.json").write_text(json.dumps(ev))
+
+
+def test_aggregate_tables(tmp_path):
+    runs = tmp_path / "runs"
+    # baseline: seed 1 scenes average (20+40)/2 = 30, seed 2 -> 50: mean 40, sample std 14.142...
+    make_run(runs, "a", "ppo_baseline", "FloorPlan1", 1, 20.0, 100)
+    make_run(runs, "b", "ppo_baseline", "FloorPlan2", 1, 40.0, 100)
+    make_run(runs, "c", "ppo_baseline", "FloorPlan1", 2, 50.0, 300)
+    make_run(runs, "d", "ppo_perception", "FloorPlan1", 1, 60.0, 50)
+    out = tmp_path / "results"
+    aggregate.main(["--runs", str(runs), "--out", str(out)])
+    readme = (out / "README.md").read_text()
+    assert "| Success rate (%) | 60.0 | 40.0 ± 14.1 | 73.5 ± 2.1 | 48.2 ± 4.5 |" in readme
+    assert "| FloorPlan1 | 35.0 ± 21.2 (n=2) | 60.0 (n=1) |" in readme
+    assert "| ppo_baseline | 167 ± 115 |" in readme  # SPS: mean of the second half of each run's values
+    assert os.path.exists(out / "success_rate.png") and os.path.exists(out / "data" / "a" / "curves.csv")
+    # rebuilt from the committed data alone
+    os.remove(out / "README.md")
+    aggregate.main(["--out", str(out), "--no-collect"])
+    assert (out / "README.md").read_text() == readme

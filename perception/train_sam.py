@@ -1,0 +1,128 @@
+# Trains the project's small SAM (segment_anything modules, 128x128 input) on ground-truth masks with box prompts.
+# The committed weights, their mask IoU and the exact command: README.md, section "Perception".
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+import torch.nn.functional as F
+import tyro
+
+from perception.dataset import load_masks
+from perception.yolo_sam import box_masks, boxes_from_masks, build_sam_mini, sam_decode, sam_embed
+
+
+@dataclass
+class Args:
+    data: str = "datasets/minithor"
+    """dataset root written by python -m perception.dataset"""
+    out: str = "perception/weights/sam_mini_minithor.pt"
+    """checkpoint (config + fp16 weights)"""
+    seed: int = 0
+    """torch/numpy seed"""
+    minutes: float = 8.0
+    """wall-clock training budget"""
+    max_steps: int = 20000
+    """upper bound on optimizer steps"""
+    frames_per_batch: int = 16
+    """frames per step"""
+    boxes_per_frame: int = 6
+    """at most this many objects (box prompts) per frame and step"""
+    learning_rate: float = 1e-3
+    """AdamW learning rate (cosine-decayed over the time budget)"""
+    box_jitter: float = 0.1
+    """box corners move by up to this share of the box size (detector boxes are not exact)"""
+    threads: int = 2
+    """torch threads"""
+
+
+def load_split(root, split):
+    frames, masks = [], []
+    for img in sorted((Path(root) / "images" / split).glob("*.png")):
+        frames.append(cv2.imread(str(img))[..., ::-1].copy())
+        masks.append(load_masks(Path(root) / "masks" / split / f"{img.stem}.npz")[0])
+    return np.stack(frames), masks
+
+
+def dice_loss(logits, target):
+    p = logits.sigmoid().flatten(1)
+    t = target.flatten(1)
+    return (1 - (2 * (p * t).sum(1) + 1) / (p.sum(1) + t.sum(1) + 1)).mean()
+
+
+@torch.no_grad()
+def evaluate(sam, frames, masks, batch=32):
+    """Mean IoU of SAM masks (prompted with the ground-truth boxes) and of the filled boxes, over all objects."""
+    ious, box_ious = [], []
+    for s in range(0, len(frames), batch):
+        idx = [i for i in range(s, min(s + batch, len(frames))) if len(masks[i])]
+        if not idx:
+            continue
+        emb, input_size = sam_embed(sam, [frames[i] for i in idx])
+        gt = np.concatenate([masks[i] for i in idx])
+        boxes = boxes_from_masks(gt)
+        fob = torch.cat([torch.full((len(masks[i]),), j) for j, i in enumerate(idx)])
+        logits, _, _ = sam_decode(sam, emb, fob, torch.as_tensor(boxes), input_size, frames.shape[1:3])
+        pred = (logits[:, 0] > 0).numpy()
+        for p, g, bm in zip(pred, gt, box_masks(boxes, *frames.shape[1:3])):
+            ious.append((p & g).sum() / max((p | g).sum(), 1))
+            box_ious.append((bm & g).sum() / max((bm | g).sum(), 1))
+    return float(np.mean(ious)), float(np.mean(box_ious)), len(ious)
+
+
+if __name__ == "__main__":
+    args = tyro.cli(Args)
+    torch.manual_seed(args.seed)
+    torch.set_num_threads(args.threads)
+    rng = np.random.default_rng(args.seed)
+    frames, masks = load_split(args.data, "train")
+    val_frames, val_masks = load_split(args.data, "val")
+    with_objects = [i for i in range(len(frames)) if len(masks[i])]
+    print(f"train {len(frames)} frames ({len(with_objects)} with objects, {sum(map(len, masks))} masks), "
+          f"val {len(val_frames)} frames")
+    sam = build_sam_mini(None).train()
+    H, W = frames.shape[1:3]
+    optimizer = torch.optim.AdamW(sam.parameters(), lr=args.learning_rate, weight_decay=1e-4)
+    start, step = time.time(), 0
+    budget = args.minutes * 60
+    while step < args.max_steps and time.time() - start < budget:
+        frac = (time.time() - start) / budget
+        for g in optimizer.param_groups:
+            g["lr"] = args.learning_rate * (0.02 + 0.98 * 0.5 * (1 + np.cos(np.pi * min(frac, 1.0))))
+        idx = rng.choice(with_objects, args.frames_per_batch, replace=False)
+        gt, fob = [], []
+        for j, i in enumerate(idx):
+            pick = rng.permutation(len(masks[i]))[: args.boxes_per_frame]
+            gt.append(masks[i][pick])
+            fob += [j] * len(pick)
+        gt = np.concatenate(gt)
+        boxes = boxes_from_masks(gt)
+        size = np.tile(boxes[:, 2:] - boxes[:, :2], 2)  # w, h, w, h
+        boxes = boxes + rng.uniform(-args.box_jitter, args.box_jitter, boxes.shape) * np.maximum(size, 2)
+        boxes = np.clip(boxes, 0, [W, H, W, H]).astype(np.float32)
+        emb, input_size = sam_embed(sam, list(frames[idx]))
+        logits, iou_pred, _ = sam_decode(sam, emb, torch.as_tensor(fob), torch.as_tensor(boxes), input_size, (H, W))
+        target = torch.as_tensor(gt, dtype=torch.float32)
+        logits = logits[:, 0]
+        with torch.no_grad():
+            p = logits > 0
+            iou = (p & (target > 0)).flatten(1).sum(1) / ((p | (target > 0)).flatten(1).sum(1)).clamp(min=1)
+        loss = (F.binary_cross_entropy_with_logits(logits, target) + dice_loss(logits, target)
+                + F.mse_loss(iou_pred[:, 0], iou.float()))
+        optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(sam.parameters(), 1.0)
+        optimizer.step()
+        step += 1
+        if step % 100 == 0:
+            print(f"step {step} {time.time() - start:.0f}s loss {loss.item():.3f} batch IoU {iou.mean().item():.3f}")
+    sam.eval()
+    miou, box_miou, n = evaluate(sam, val_frames, val_masks)
+    print(f"val mask IoU (SAM, gt box prompts) = {miou:.3f}; filled-box IoU = {box_miou:.3f}; {n} objects; "
+          f"{step} steps")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    torch.save(dict(config=sam.config, model={k: v.half() for k, v in sam.state_dict().items()},
+                    val_mask_iou=miou, val_box_iou=box_miou, steps=step), args.out)
+    print(f"{args.out}: {Path(args.out).stat().st_size / 2**20:.1f} MiB")

@@ -1,0 +1,69 @@
+# Trains the project's YOLOv5u nano (yolov5nu.yaml, from scratch, offline) on a dataset from perception.dataset.
+# The committed weights, their mAP50 and the exact command: README.md, section "Perception".
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import tyro
+
+
+@dataclass
+class Args:
+    data: str = "datasets/minithor/data.yaml"
+    """data.yaml written by python -m perception.dataset"""
+    model: str = "yolov5nu.yaml"
+    """ultralytics model: a .yaml trains from scratch, a .pt fine-tunes (e.g. yolov5su.pt on AI2-THOR frames)"""
+    epochs: int = 30
+    """training epochs"""
+    imgsz: int = 128
+    """train/val image size (the env's frame size)"""
+    batch: int = 32
+    """batch size"""
+    workers: int = 2
+    """dataloader workers"""
+    device: str = "cpu"
+    """cpu or a CUDA index such as 0"""
+    seed: int = 0
+    """ultralytics seed"""
+    project: str = "runs/perception"
+    """ultralytics output root (not committed)"""
+    name: str = "yolov5nu_minithor"
+    """ultralytics run name"""
+    out: str = "perception/weights/yolov5nu_minithor.pt"
+    """where the best checkpoint is copied"""
+
+
+def offline_ultralytics(config_dir="runs/perception/ultralytics_config"):
+    """Ultralytics without network: no settings sync, no downloads, and a local font for its plots (it downloads
+    Arial.ttf otherwise). Must run before ultralytics is imported."""
+    config_dir = Path(config_dir).resolve()
+    (config_dir / "Ultralytics").mkdir(parents=True, exist_ok=True)
+    font = config_dir / "Ultralytics" / "Arial.ttf"
+    if not font.exists():
+        import matplotlib
+        shutil.copy(Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf", font)
+    os.environ.setdefault("YOLO_CONFIG_DIR", str(config_dir))
+    os.environ["YOLO_OFFLINE"] = "1"
+    from ultralytics.utils import SETTINGS
+    SETTINGS.update(dict(sync=False, tensorboard=False, wandb=False, clearml=False, comet=False, dvc=False,
+                         mlflow=False, raytune=False))
+
+
+if __name__ == "__main__":
+    args = tyro.cli(Args)
+    offline_ultralytics()
+    from ultralytics import YOLO
+
+    model = YOLO(args.model)
+    model.train(data=args.data, epochs=args.epochs, imgsz=args.imgsz, batch=args.batch, workers=args.workers,
+                device=args.device, seed=args.seed, project=str(Path(args.project).resolve()), name=args.name,
+                exist_ok=True, pretrained=args.model.endswith(".pt"), amp=False, plots=False, verbose=False)
+    best = Path(model.trainer.best)
+    metrics = YOLO(str(best)).val(data=args.data, imgsz=args.imgsz, batch=args.batch, device=args.device,
+                                  workers=args.workers, plots=False, project=str(Path(args.project).resolve()),
+                                  name=args.name + "_val", exist_ok=True, verbose=False)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy(best, args.out)
+    print(f"{args.out}: {Path(args.out).stat().st_size / 2**20:.1f} MiB, val mAP50={metrics.box.map50:.3f} "
+          f"mAP50-95={metrics.box.map:.3f}")

@@ -1,0 +1,575 @@
+# Perception for the pickup agent: ultralytics YOLO boxes -> segment-anything masks -> a small tensor for the CNN.
+# Results (benchmark, detector mAP50, mask IoU) are in README.md, section "Perception".
+"""Batched YOLO + SAM perception.
+
+Pipeline, for B frames at once (one per vector env):
+  1. detection: one ultralytics YOLO call for all B frames (or the simulator's ground truth, ``detections="gt"``);
+  2. segmentation: one SAM image-encoder call for the frames that have boxes, then one prompt-encoder + mask-decoder
+     call for all boxes of all frames (boxes flattened, each box paired with its frame's image embedding);
+     ``masks="box"`` fills the boxes instead, ``masks="gt"`` takes the simulator's instance masks;
+  3. encoding: a fixed-size float32 tensor (B, C=3, H, W) at the frame's resolution.
+
+Encoding layout (``Perception.num_channels == 3``), values in [0, 1]:
+  ch0  TARGET   1 where a detection of the episode's target type covers the pixel, else 0;
+  ch1  OBJECTS  1 where any detection (any of the known types) covers the pixel, else 0;
+  ch2  CONF     max detector confidence over the target-type detections covering the pixel (1 for ground truth).
+A detection "is of the target type" when its detector class maps to that THOR type: the project's MiniThor detector
+predicts THOR types directly; the official COCO detector (yolov5su.pt) goes through THOR_TO_COCO, so "cup" counts for
+both Mug and Cup, and types COCO lacks (Bread, Egg, Pan, ...) are never detected by it.
+
+Weights: by default the MiniThor detector and small SAM the project trains and commits under perception/weights/
+(see perception/README_SECTION.md for the commands). Official weights: ``yolo_weights="yolov5su.pt"`` (ultralytics
+downloads it when online) and ``sam_type="vit_b"|"vit_l"|"vit_h"`` with ``sam_checkpoint`` a local file or the
+official file name (downloaded to a cache and checked against its SHA-256 when online).
+
+`python -m perception.yolo_sam --benchmark` times batched vs per-image perception at 8 environments.
+"""
+
+import argparse
+import hashlib
+import os
+import time
+import urllib.request
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from segment_anything import SamPredictor, sam_model_registry
+from segment_anything.modeling import ImageEncoderViT, MaskDecoder, PromptEncoder, Sam, TwoWayTransformer
+from segment_anything.utils.transforms import ResizeLongestSide
+
+# the project's object types (envs.thor.DEFAULT_TARGETS); the MiniThor detector's class list, in this order
+CLASSES = ("Mug", "Apple", "Knife", "Bread", "Book", "Fork", "CellPhone", "Pot", "Cup", "Egg", "Tomato", "Potato",
+           "Spatula", "Spoon", "ButterKnife", "Kettle", "Plate", "Bowl", "Pan")
+NUM_CHANNELS = 3
+
+# THOR objectType -> COCO class name of the official detector (only the types COCO has)
+THOR_TO_COCO = {
+    "Apple": "apple", "Mug": "cup", "Cup": "cup", "Knife": "knife", "ButterKnife": "knife", "Fork": "fork",
+    "Spoon": "spoon", "Bowl": "bowl", "Bottle": "bottle", "WineBottle": "bottle", "CellPhone": "cell phone",
+    "Book": "book", "Vase": "vase", "HousePlant": "potted plant", "Microwave": "microwave", "Toaster": "toaster",
+    "Sink": "sink", "Fridge": "refrigerator",
+}
+THOR_WITHOUT_COCO = ("Bread", "Tomato", "Potato", "Lettuce", "Egg", "Pan", "Pot")
+
+WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
+DEFAULT_YOLO_WEIGHTS = str(WEIGHTS_DIR / "yolov5nu_minithor.pt")
+DEFAULT_SAM_CHECKPOINT = str(WEIGHTS_DIR / "sam_mini_minithor.pt")
+DEFAULT_SAM_TYPE = "mini"
+OFFICIAL_YOLO_URL = "https://github.com/ultralytics/assets/releases/download/v8.4.0/{name}"
+
+# Official SAM checkpoints. Meta names each file with the first 6 hex digits of its MD5; Meta's README gives no
+# SHA-256, so the SHA-256 and sizes below are the values reported identically by several independent projects
+# (e.g. micro-sam's _CHECKSUMS); both the SHA-256 and the MD5 prefix are checked.
+SAM_CHECKPOINTS = {
+    "vit_b": ("https://dl.fbaipublicfiles.com/segment_anything/sam_vit_b_01ec64.pth",
+              "ec2df62732614e57411cdcf32a23ffdf28910380d03139ee0f4fcbe91eb8c912", 375042383),
+    "vit_l": ("https://dl.fbaipublicfiles.com/segment_anything/sam_vit_l_0b3195.pth",
+              "3adcc4315b642a4d2101128f611684e8734c41232a17c648ed1693702a49a622", 1249524607),
+    "vit_h": ("https://dl.fbaipublicfiles.com/segment_anything/sam_vit_h_4b8939.pth",
+              "a7bf3b02f3ebf1267aba913ff637d9a2d5c33d3173bb679e46d9f338c26f262e", 2564550879),
+}
+SAM_CACHE = Path(os.environ.get("SAM_CACHE", Path.home() / ".cache" / "segment_anything"))
+
+# the project's small SAM, same modules as the official ones, shrunk to 128x128 frames (no upscaling)
+MINI_SAM_CONFIG = dict(img_size=128, patch_size=8, encoder_embed_dim=128, encoder_depth=4, encoder_num_heads=4,
+                       prompt_embed_dim=128, decoder_mlp_dim=512, decoder_num_heads=4)
+
+
+def is_online(timeout=2.0):
+    if os.environ.get("YOLO_OFFLINE", "").lower() in ("1", "true"):
+        return False
+    try:
+        urllib.request.urlopen("https://github.com", timeout=timeout)
+        return True
+    except Exception:
+        return False
+
+
+# ---------------------------------------------------------------------------------------------------------- YOLO
+def load_yolo(weights=DEFAULT_YOLO_WEIGHTS):
+    """An ultralytics YOLO from a local .pt (or a model .yaml, untrained); an official name such as "yolov5su.pt"
+    is downloaded by ultralytics when online. Offline and missing -> FileNotFoundError naming the file."""
+    weights = str(weights)
+    if not (Path(weights).exists() or weights.endswith((".yaml", ".yml"))):
+        from ultralytics.utils import SETTINGS
+        from ultralytics.utils.downloads import GITHUB_ASSETS_NAMES
+        name = Path(weights).name
+        if (Path(SETTINGS["weights_dir"]) / name).exists():
+            weights = str(Path(SETTINGS["weights_dir"]) / name)
+        elif not (name in GITHUB_ASSETS_NAMES and Path(weights).name == weights and is_online()):
+            hint = (f"download {OFFICIAL_YOLO_URL.format(name=name)} and pass its path"
+                    if name in GITHUB_ASSETS_NAMES else "pass the path of an existing ultralytics .pt file")
+            raise FileNotFoundError(
+                f"YOLO weights '{weights}' not found and cannot be downloaded here (offline or not an official "
+                f"ultralytics asset): {hint} (--yolo-weights), or use the project's MiniThor weights "
+                f"{DEFAULT_YOLO_WEIGHTS}.")
+    from ultralytics import YOLO
+    return YOLO(weights)
+
+
+def class_target_matrix(names, targets):
+    """(max class id + 1, len(targets)) bool: which episode target types a detector class counts for."""
+    m = np.zeros((max(names) + 1, len(targets)), dtype=bool)
+    for c, name in names.items():
+        for t, ttype in enumerate(targets):
+            m[c, t] = name == ttype or THOR_TO_COCO.get(ttype) == name
+    return m
+
+
+# ----------------------------------------------------------------------------------------------------------- SAM
+def build_sam_mini(checkpoint=None, **overrides):
+    """The project's small SAM (segment_anything's own modules, shrunk); a checkpoint carries its config."""
+    state = None
+    cfg = dict(MINI_SAM_CONFIG)
+    if checkpoint is not None:
+        ckpt = torch.load(checkpoint, map_location="cpu", weights_only=True)
+        cfg.update(ckpt["config"])
+        state = ckpt["model"]
+    cfg.update(overrides)
+    s, p, d = cfg["img_size"], cfg["patch_size"], cfg["prompt_embed_dim"]
+    sam = Sam(
+        image_encoder=ImageEncoderViT(
+            img_size=s, patch_size=p, embed_dim=cfg["encoder_embed_dim"], depth=cfg["encoder_depth"],
+            num_heads=cfg["encoder_num_heads"], mlp_ratio=4, norm_layer=partial(torch.nn.LayerNorm, eps=1e-6),
+            qkv_bias=True, use_rel_pos=True, window_size=0, out_chans=d),
+        prompt_encoder=PromptEncoder(embed_dim=d, image_embedding_size=(s // p, s // p), input_image_size=(s, s),
+                                     mask_in_chans=16),
+        mask_decoder=MaskDecoder(
+            num_multimask_outputs=3,
+            transformer=TwoWayTransformer(depth=2, embedding_dim=d, mlp_dim=cfg["decoder_mlp_dim"],
+                                          num_heads=cfg["decoder_num_heads"]),
+            transformer_dim=d, iou_head_depth=3, iou_head_hidden_dim=d),
+        pixel_mean=[123.675, 116.28, 103.53], pixel_std=[58.395, 57.12, 57.375])
+    sam.config = cfg
+    if state is not None:
+        sam.load_state_dict(state)
+    return sam.eval()
+
+
+def download_sam_checkpoint(sam_type, cache_dir=SAM_CACHE):
+    """Path of the official checkpoint in the cache, downloading it (SHA-256 checked) when missing and online."""
+    url, sha256, size = SAM_CHECKPOINTS[sam_type]
+    path = Path(cache_dir) / Path(url).name
+    if path.exists():
+        return str(path)
+    if not is_online():
+        raise FileNotFoundError(
+            f"SAM checkpoint {path.name} ({sam_type}, {size / 2**20:.0f} MiB) not found and offline: download {url} "
+            f"(sha256 {sha256}) to {path} or pass --sam-checkpoint /path/to/{path.name}.")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".partial")
+    print(f"downloading {url} -> {path}")
+    urllib.request.urlretrieve(url, tmp)
+    h, m = hashlib.sha256(), hashlib.md5()
+    with open(tmp, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+            m.update(chunk)
+    md5_prefix = path.stem.split("_")[-1]
+    if h.hexdigest() != sha256 or not m.hexdigest().startswith(md5_prefix):
+        tmp.unlink()
+        raise RuntimeError(f"{url}: checksum mismatch (sha256 {h.hexdigest()}, expected {sha256}); file removed")
+    tmp.rename(path)
+    return str(path)
+
+
+def _resize_sam_state(state, img_size, patch_size=16):
+    """Interpolate an official checkpoint's absolute and (global-attention) relative position embeddings for an
+    image encoder built at another input size."""
+    state = dict(state)
+    g = img_size // patch_size
+    pos = state["image_encoder.pos_embed"]  # (1, 64, 64, C)
+    if pos.shape[1] != g:
+        state["image_encoder.pos_embed"] = F.interpolate(pos.permute(0, 3, 1, 2), (g, g), mode="bicubic",
+                                                         align_corners=False).permute(0, 2, 3, 1)
+        for k, v in state.items():
+            if ".rel_pos_" in k and v.shape[0] == 2 * pos.shape[1] - 1:  # global blocks; windowed ones keep 2*14-1
+                state[k] = F.interpolate(v.T[None], 2 * g - 1, mode="linear", align_corners=False)[0].T
+    return state
+
+
+def build_sam(sam_type=DEFAULT_SAM_TYPE, checkpoint=DEFAULT_SAM_CHECKPOINT, img_size=None):
+    """segment_anything's `sam_model_registry[sam_type](checkpoint)` for vit_b/vit_l/vit_h, or the project's "mini".
+    checkpoint None = random init (speed tests); an official file name that is not a local path is fetched with
+    `download_sam_checkpoint`. img_size (official types) builds the encoder at another input size."""
+    if sam_type == "mini":
+        if checkpoint is not None and not Path(checkpoint).exists():
+            raise FileNotFoundError(f"SAM checkpoint '{checkpoint}' not found; the project's MiniThor SAM is "
+                                    f"{DEFAULT_SAM_CHECKPOINT} (train it with python -m perception.train_sam).")
+        return build_sam_mini(checkpoint)
+    if sam_type not in SAM_CHECKPOINTS:
+        raise ValueError(f"unknown sam_type '{sam_type}'; valid: mini, {', '.join(SAM_CHECKPOINTS)}")
+    if checkpoint is not None and not Path(checkpoint).exists():
+        if Path(checkpoint).name != Path(SAM_CHECKPOINTS[sam_type][0]).name:
+            raise FileNotFoundError(f"SAM checkpoint '{checkpoint}' not found; the official {sam_type} weights are "
+                                    f"{SAM_CHECKPOINTS[sam_type][0]}.")
+        checkpoint = download_sam_checkpoint(sam_type)
+    if img_size is None or img_size == 1024:
+        return sam_model_registry[sam_type](checkpoint).eval()
+    sam = sam_model_registry[sam_type](None)
+    enc = sam.image_encoder
+    blocks = enc.blocks
+    new = {"vit_b": (768, 12, 12, [2, 5, 8, 11]), "vit_l": (1024, 24, 16, [5, 11, 17, 23]),
+           "vit_h": (1280, 32, 16, [7, 15, 23, 31])}[sam_type]
+    sam.image_encoder = ImageEncoderViT(
+        depth=new[1], embed_dim=new[0], img_size=img_size, mlp_ratio=4,
+        norm_layer=partial(torch.nn.LayerNorm, eps=1e-6), num_heads=new[2], patch_size=16, qkv_bias=True,
+        use_rel_pos=True, global_attn_indexes=new[3], window_size=14, out_chans=256)
+    del enc, blocks
+    g = img_size // 16
+    sam.prompt_encoder.image_embedding_size = (g, g)
+    sam.prompt_encoder.input_image_size = (img_size, img_size)
+    sam.prompt_encoder.mask_input_size = (4 * g, 4 * g)
+    if checkpoint is not None:
+        sam.load_state_dict(_resize_sam_state(torch.load(checkpoint, map_location="cpu", weights_only=True),
+                                              img_size))
+    return sam.eval()
+
+
+def _decode(mask_decoder, image_embeddings, image_pe, sparse, dense, multimask_output):
+    """MaskDecoder.forward for a batch of prompts that each bring their own image embedding (the official code
+    repeats one image's embedding per prompt, so it cannot mix frames)."""
+    md = mask_decoder
+    output_tokens = torch.cat([md.iou_token.weight, md.mask_tokens.weight], dim=0)
+    output_tokens = output_tokens.unsqueeze(0).expand(sparse.size(0), -1, -1)
+    tokens = torch.cat((output_tokens, sparse.to(output_tokens.dtype)), dim=1)
+    src = image_embeddings + dense
+    pos_src = image_pe.expand(src.shape[0], -1, -1, -1)
+    b, c, h, w = src.shape
+    hs, src = md.transformer(src, pos_src, tokens)
+    iou_token_out = hs[:, 0, :]
+    mask_tokens_out = hs[:, 1: (1 + md.num_mask_tokens), :]
+    src = src.transpose(1, 2).reshape(b, c, h, w)
+    upscaled = md.output_upscaling(src)
+    hyper_in = torch.stack([md.output_hypernetworks_mlps[i](mask_tokens_out[:, i, :])
+                            for i in range(md.num_mask_tokens)], dim=1)
+    b, c, h, w = upscaled.shape
+    masks = (hyper_in @ upscaled.view(b, c, h * w)).view(b, -1, h, w)
+    iou_pred = md.iou_prediction_head(iou_token_out)
+    sl = slice(1, None) if multimask_output else slice(0, 1)
+    return masks[:, sl], iou_pred[:, sl]
+
+
+def sam_embed(sam, frames, transform=None):
+    """One image-encoder call for a list/array of equally sized uint8 RGB frames -> (F, C, h, w), input size."""
+    transform = transform or ResizeLongestSide(sam.image_encoder.img_size)
+    if frames[0].shape[0] == frames[0].shape[1] == sam.image_encoder.img_size:
+        imgs = np.ascontiguousarray(np.stack(frames))  # what apply_image returns at the same size
+    else:
+        imgs = np.stack([transform.apply_image(f) for f in frames])  # the predictor's exact (PIL) resize
+    x = torch.as_tensor(imgs, device=sam.device).permute(0, 3, 1, 2).contiguous()
+    input_size = tuple(x.shape[-2:])
+    return sam.image_encoder(sam.preprocess(x)), input_size
+
+
+def sam_decode(sam, embeddings, frame_of_box, boxes, input_size, original_size, multimask_output=False):
+    """One prompt-encoder + mask-decoder call for all boxes (xyxy pixels of the original frames, (N, 4) tensor);
+    frame_of_box (N,) indexes `embeddings`. Returns mask logits at the original size (N, M, H, W), iou (N, M),
+    low-res logits (N, M, h, w)."""
+    transform = ResizeLongestSide(sam.image_encoder.img_size)
+    boxes = transform.apply_boxes_torch(boxes.to(sam.device, torch.float32), original_size)
+    sparse, dense = sam.prompt_encoder(points=None, boxes=boxes, masks=None)
+    low_res, iou = _decode(sam.mask_decoder, embeddings[frame_of_box], sam.prompt_encoder.get_dense_pe(),
+                           sparse, dense, multimask_output)
+    logits = sam.postprocess_masks(low_res.float(), input_size, original_size)
+    return logits, iou, low_res
+
+
+@torch.no_grad()
+def sam_predict_batched(sam, frames, boxes, multimask_output=False):
+    """Masks for every box of every frame with one encoder and one decoder call.
+    frames: (B, H, W, 3) uint8 RGB; boxes: list of B arrays (Ni, 4) xyxy pixels.
+    Returns a list of B tuples (mask logits (Ni, M, H, W), iou (Ni, M), low-res logits), as SamPredictor.predict_torch
+    (return_logits=True) gives per image; threshold the logits at sam.mask_threshold (0) for masks."""
+    B, H, W = len(frames), frames[0].shape[0], frames[0].shape[1]
+    m = 3 if multimask_output else 1
+    out = [None] * B
+    with_boxes = [b for b in range(B) if len(boxes[b])]
+    if with_boxes:
+        emb, input_size = sam_embed(sam, [frames[b] for b in with_boxes])
+        frame_of_box = torch.cat([torch.full((len(boxes[b]),), j, dtype=torch.long)
+                                  for j, b in enumerate(with_boxes)]).to(sam.device)
+        flat = torch.as_tensor(np.concatenate([np.asarray(boxes[b], np.float32) for b in with_boxes]))
+        logits, iou, low_res = sam_decode(sam, emb, frame_of_box, flat, input_size, (H, W), multimask_output)
+        splits = [len(boxes[b]) for b in with_boxes]
+        for b, lg, io, lr in zip(with_boxes, logits.split(splits), iou.split(splits), low_res.split(splits)):
+            out[b] = (lg, io, lr)
+    g = sam.prompt_encoder.image_embedding_size
+    for b in range(B):
+        if out[b] is None:
+            out[b] = (torch.zeros(0, m, H, W), torch.zeros(0, m), torch.zeros(0, m, 4 * g[0], 4 * g[1]))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- helpers, encoding
+def boxes_from_masks(masks):
+    """(N, H, W) bool -> (N, 4) float32 xyxy with exclusive right/bottom edges (pixel-edge coordinates)."""
+    out = np.zeros((len(masks), 4), np.float32)
+    for i, m in enumerate(masks):
+        ys, xs = np.nonzero(m)
+        if len(xs):
+            out[i] = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
+    return out
+
+
+def box_masks(boxes, H, W):
+    """Filled boxes as masks: a pixel is in a box when its centre is."""
+    boxes = np.asarray(boxes, np.float32).reshape(-1, 4)
+    xc, yc = np.arange(W) + 0.5, np.arange(H) + 0.5
+    inx = (xc[None] >= boxes[:, 0:1]) & (xc[None] <= boxes[:, 2:3])
+    iny = (yc[None] >= boxes[:, 1:2]) & (yc[None] <= boxes[:, 3:4])
+    return iny[:, :, None] & inx[:, None, :]
+
+
+def box_iou(a, b):
+    a, b = np.asarray(a, np.float32).reshape(-1, 4), np.asarray(b, np.float32).reshape(-1, 4)
+    lt = np.maximum(a[:, None, :2], b[None, :, :2])
+    rb = np.minimum(a[:, None, 2:], b[None, :, 2:])
+    inter = np.prod(np.clip(rb - lt, 0, None), axis=2)
+    area = lambda x: np.prod(np.clip(x[:, 2:] - x[:, :2], 0, None), axis=1)
+    return inter / np.maximum(area(a)[:, None] + area(b)[None] - inter, 1e-9)
+
+
+def encode_detections(dets, target_idx, H, W):
+    """The (B, 3, H, W) float32 encoding (layout in the module docstring) from per-frame detections
+    dict(masks (N, H, W) bool, scores (N,), match (N, T) bool)."""
+    enc = np.zeros((len(dets), NUM_CHANNELS, H, W), np.float32)
+    for b, d in enumerate(dets):
+        if len(d["scores"]) == 0:
+            continue
+        masks = d["masks"]
+        is_t = d["match"][:, target_idx[b]]
+        enc[b, 1] = masks.any(0)
+        if is_t.any():
+            enc[b, 0] = masks[is_t].any(0)
+            enc[b, 2] = (masks[is_t] * d["scores"][is_t, None, None]).max(0)
+    return torch.from_numpy(enc)
+
+
+PALETTE = np.array([(230, 25, 75), (60, 180, 75), (255, 225, 25), (0, 130, 200), (245, 130, 48), (145, 30, 180),
+                    (70, 240, 240), (240, 50, 230), (210, 245, 60), (250, 190, 212)], np.uint8)
+
+
+def draw_overlay(frame, masks, boxes, labels, is_target, scale=2):
+    """Frame with translucent masks, boxes and labels (target in white), upscaled for viewing; (sH, sW, 3) uint8."""
+    import cv2
+    img = frame.astype(np.float32)
+    for i, m in enumerate(masks):
+        img[m] = 0.5 * img[m] + 0.5 * PALETTE[i % len(PALETTE)]
+    img = cv2.resize(img.clip(0, 255).astype(np.uint8), None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+    for i, (box, label) in enumerate(zip(boxes, labels)):
+        color = (255, 255, 255) if is_target[i] else tuple(int(c) for c in PALETTE[i % len(PALETTE)])
+        x1, y1, x2, y2 = (np.asarray(box) * scale).astype(int)
+        cv2.rectangle(img, (x1, y1), (x2 - 1, y2 - 1), color, 1)
+        cv2.putText(img, label, (x1, max(8, y1 - 2)), cv2.FONT_HERSHEY_SIMPLEX, 0.3, color, 1, cv2.LINE_AA)
+    return img
+
+
+# ------------------------------------------------------------------------------------------------------ Perception
+class Perception:
+    """Frozen detector + segmenter producing the (B, 3, H, W) encoding for the agent's CNN.
+
+    masks: "sam" (SAM from the boxes) | "box" (filled boxes) | "gt" (the simulator's instance masks; with YOLO
+    detections each box takes the mask of the ground-truth object whose box overlaps it most).
+    detections: "yolo" | "gt" (ground-truth objects of the target types, from info["gt"], confidence 1).
+    precision: "fp32" | "bf16" | "fp16" (autocast on CUDA; bf16 also on CPU); compile: torch.compile SAM's encoder
+    and decoder; sam_img_size: official SAM encoder input size (1024 by default)."""
+
+    def __init__(self, targets=CLASSES, yolo_weights=DEFAULT_YOLO_WEIGHTS, sam_checkpoint=DEFAULT_SAM_CHECKPOINT,
+                 sam_type=DEFAULT_SAM_TYPE, masks="sam", detections="yolo", device="cpu", conf=0.25, iou=0.7,
+                 yolo_imgsz=None, precision="fp32", compile=False, sam_img_size=None):
+        if masks not in ("sam", "box", "gt"):
+            raise ValueError(f"masks must be one of sam, box, gt; got '{masks}'")
+        if detections not in ("yolo", "gt"):
+            raise ValueError(f"detections must be one of yolo, gt; got '{detections}'")
+        if precision not in ("fp32", "bf16", "fp16"):
+            raise ValueError(f"precision must be one of fp32, bf16, fp16; got '{precision}'")
+        self.targets, self.masks, self.detections = tuple(targets), masks, detections
+        self.device, self.conf, self.iou, self.precision = torch.device(device), conf, iou, precision
+        self.num_channels = NUM_CHANNELS
+        self.yolo = self.sam = None
+        if detections == "yolo":
+            self.yolo = load_yolo(yolo_weights)
+            self.names = self.yolo.names
+            self.match = class_target_matrix(self.names, self.targets)
+            self.keep_classes = [c for c in self.names if self.match[c].any()]
+            self.yolo_imgsz = yolo_imgsz or (self.yolo.overrides.get("imgsz") or 640)
+            self.yolo.to(self.device)
+        if masks == "sam":
+            self.sam = build_sam(sam_type, sam_checkpoint, sam_img_size).to(self.device).eval()
+            for p in self.sam.parameters():
+                p.requires_grad_(False)
+            if compile:
+                self.sam.image_encoder = torch.compile(self.sam.image_encoder)
+                self.sam.mask_decoder.transformer = torch.compile(self.sam.mask_decoder.transformer)
+        self.last = None  # the detections of the last encode() call, for overlay()
+
+    def _autocast(self):
+        dtype = {"bf16": torch.bfloat16, "fp16": torch.float16}.get(self.precision)
+        return torch.autocast(self.device.type, dtype=dtype, enabled=dtype is not None)
+
+    def detect(self, frames, gt=None):
+        """Per frame dict(boxes (N, 4) float32 xyxy, scores (N,), match (N, T) bool, labels list[str])."""
+        T = len(self.targets)
+        dets = []
+        if self.detections == "gt":
+            if gt is None:
+                raise ValueError("detections='gt' needs the env's info['gt'] (ThorPickupEnv(ground_truth=True))")
+            for g in gt:
+                keep = [i for i, t in enumerate(g["types"]) if t in self.targets]
+                m = np.zeros((len(keep), T), bool)
+                m[np.arange(len(keep)), [self.targets.index(g["types"][i]) for i in keep]] = True
+                masks = np.asarray(g["masks"], bool)[keep]
+                dets.append(dict(boxes=boxes_from_masks(masks), scores=np.ones(len(keep), np.float32), match=m,
+                                 labels=[g["types"][i] for i in keep], gt_masks=masks))
+            return dets
+        # ultralytics takes numpy images as BGR; one call for all frames
+        results = self.yolo.predict([f[..., ::-1] for f in frames], imgsz=self.yolo_imgsz, conf=self.conf,
+                                    iou=self.iou, classes=self.keep_classes, device=self.device, verbose=False,
+                                    half=self.precision == "fp16" and self.device.type == "cuda")
+        for r in results:
+            cls = r.boxes.cls.cpu().numpy().astype(int)
+            dets.append(dict(boxes=r.boxes.xyxy.cpu().numpy().astype(np.float32),
+                             scores=r.boxes.conf.cpu().numpy().astype(np.float32), match=self.match[cls],
+                             labels=[self.names[c] for c in cls]))
+        return dets
+
+    def segment(self, frames, dets, gt=None):
+        """Adds masks (N, H, W) bool to every detection dict."""
+        H, W = frames[0].shape[:2]
+        if self.masks == "box":
+            for d in dets:
+                d["masks"] = box_masks(d["boxes"], H, W)
+        elif self.masks == "gt":
+            if gt is None:
+                raise ValueError("masks='gt' needs the env's info['gt'] (ThorPickupEnv(ground_truth=True))")
+            for d, g in zip(dets, gt):
+                if "gt_masks" in d:
+                    d["masks"] = d["gt_masks"]
+                    continue
+                gm = np.asarray(g["masks"], bool)
+                d["masks"] = np.zeros((len(d["boxes"]), H, W), bool)
+                if len(gm) and len(d["boxes"]):
+                    ious = box_iou(d["boxes"], boxes_from_masks(gm))
+                    for i, j in enumerate(ious.argmax(1)):
+                        if ious[i, j] > 0:
+                            d["masks"][i] = gm[j]
+        else:
+            with self._autocast():
+                out = sam_predict_batched(self.sam, frames, [d["boxes"] for d in dets])
+            for d, (logits, _, _) in zip(dets, out):
+                d["masks"] = (logits[:, 0] > self.sam.mask_threshold).cpu().numpy()
+        return dets
+
+    @torch.no_grad()
+    def encode(self, frames, target_idx, gt=None):
+        """frames (B, H, W, 3) uint8 RGB, target_idx (B,) int64 into `targets`, gt the envs' info["gt"] (needed by
+        the gt ablations) -> float32 (B, 3, H, W) on `device`, layout in the module docstring."""
+        frames = np.asarray(frames)
+        dets = self.segment(frames, self.detect(frames, gt), gt)
+        self.last = dict(dets=dets, target_idx=np.asarray(target_idx))
+        return encode_detections(dets, np.asarray(target_idx), *frames.shape[1:3]).to(self.device)
+
+    def overlay(self, frame, index=0, scale=2):
+        """uint8 (scale*H, scale*W, 3) image (HWC, for SummaryWriter.add_image(..., dataformats="HWC")) of frame
+        `index` of the last encode() call: masks, boxes, labels with confidences; the target's boxes in white."""
+        if self.last is None:
+            return draw_overlay(frame, [], [], [], [], scale)
+        d, t = self.last["dets"][index], self.last["target_idx"][index]
+        labels = [f"{lab} {s:.2f}" for lab, s in zip(d["labels"], d["scores"])]
+        return draw_overlay(frame, d["masks"], d["boxes"], labels, d["match"][:, t], scale)
+
+
+# ------------------------------------------------------------------------------------------------------- benchmark
+def benchmark(num_envs=8, size=128, repeats=10, yolo_weights=DEFAULT_YOLO_WEIGHTS,
+              sam_checkpoint=DEFAULT_SAM_CHECKPOINT, sam_type=DEFAULT_SAM_TYPE, device="cpu", precision="fp32"):
+    """Batched vs per-image perception on `num_envs` frames (MiniThor frames when the env is there, else noise)."""
+    frames = None
+    try:
+        from envs.thor import ThorPickupEnv
+        env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", width=size, height=size)
+        frames, targets = [], []
+        obs, _ = env.reset(seed=0)
+        rng = np.random.default_rng(0)
+        while len(frames) < num_envs:
+            obs, *_ = env.step(int(rng.integers(0, 5)))
+            frames.append(obs["rgb"])
+            targets.append(obs["target"])
+        env.close()
+        frames, targets, source = np.stack(frames), np.array(targets), "MiniThor FloorPlan1"
+    except Exception as e:  # the env is optional here
+        rng = np.random.default_rng(0)
+        frames = rng.integers(0, 256, (num_envs, size, size, 3), dtype=np.uint8)
+        targets, source = np.zeros(num_envs, np.int64), f"random noise ({type(e).__name__}: no MiniThor)"
+    p = Perception(yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, sam_type=sam_type, device=device,
+                   precision=precision)
+    p.conf = 0.01  # enough boxes to exercise SAM even on frames with few objects
+
+    def sync():
+        if p.device.type == "cuda":
+            torch.cuda.synchronize()
+
+    def run_batched():
+        p.encode(frames, targets)
+
+    def run_per_image():
+        for b in range(num_envs):
+            p.encode(frames[b:b + 1], targets[b:b + 1])
+
+    res = {}
+    for name, fn in (("batched", run_batched), ("per_image", run_per_image)):
+        fn()
+        sync()
+        t = time.perf_counter()
+        for _ in range(repeats):
+            fn()
+        sync()
+        res[name] = (time.perf_counter() - t) / repeats * 1000
+    n_boxes = sum(len(d["boxes"]) for d in p.last["dets"]) if p.last else 0
+    print(f"frames: {num_envs} x {size}x{size} ({source}), device {device}, threads {torch.get_num_threads()}, "
+          f"sam {sam_type}, boxes in the last call {n_boxes}")
+    print(f"batched_ms={res['batched']:.1f} per_image_ms={res['per_image']:.1f} "
+          f"speedup={res['per_image'] / res['batched']:.2f}")
+    return res
+
+
+def benchmark_sam_throughput(sam_type="vit_b", batch=32, repeats=5, device="cuda", precision="bf16",
+                             boxes_per_image=1):
+    """Batched SAM images/s (random init; encoder + decoder, one box per image), for the GPU report."""
+    sam = build_sam(sam_type, None).to(device).eval()
+    s = sam.image_encoder.img_size
+    frames = np.random.default_rng(0).integers(0, 256, (batch, s, s, 3), dtype=np.uint8)
+    boxes = [np.array([[s * 0.25, s * 0.25, s * 0.75, s * 0.75]] * boxes_per_image, np.float32)] * batch
+    dtype = {"bf16": torch.bfloat16, "fp16": torch.float16}.get(precision)
+    with torch.autocast(torch.device(device).type, dtype=dtype, enabled=dtype is not None):
+        sam_predict_batched(sam, frames, boxes)
+        torch.cuda.synchronize() if device.startswith("cuda") else None
+        t = time.perf_counter()
+        for _ in range(repeats):
+            sam_predict_batched(sam, frames, boxes)
+        torch.cuda.synchronize() if device.startswith("cuda") else None
+    ips = batch * repeats / (time.perf_counter() - t)
+    print(f"sam {sam_type} batch {batch} {precision} on {device}: images_per_s={ips:.1f}")
+    return ips
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--benchmark", action="store_true", help="batched vs per-image perception at --num-envs")
+    ap.add_argument("--sam-throughput", action="store_true", help="batched SAM images/s (GPU report)")
+    ap.add_argument("--num-envs", type=int, default=8)
+    ap.add_argument("--size", type=int, default=128)
+    ap.add_argument("--threads", type=int, default=1, help="torch threads (1 = one core, as measured in README)")
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--precision", default="fp32")
+    ap.add_argument("--sam-type", default=DEFAULT_SAM_TYPE)
+    ap.add_argument("--batch", type=int, default=32)
+    a = ap.parse_args()
+    torch.set_num_threads(a.threads)
+    if a.benchmark:
+        benchmark(a.num_envs, a.size, device=a.device, precision=a.precision)
+    if a.sam_throughput:
+        benchmark_sam_throughput(a.sam_type, a.batch, device=a.device, precision=a.precision)

@@ -1,0 +1,182 @@
+# Tests of perception/ (offline, tiny models): batched SAM == SamPredictor, the encoding layout, weights errors,
+# the class mapping, the dataset writer.
+import os
+
+import numpy as np
+import pytest
+import torch
+
+os.environ.setdefault("YOLO_OFFLINE", "1")
+
+from perception import yolo_sam as ys  # noqa: E402
+from perception.dataset import load_masks, write_data_yaml, write_sample, yolo_label_lines  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def sam():
+    torch.manual_seed(0)
+    return ys.build_sam_mini(None)
+
+
+def random_frames_and_boxes(B=5, size=128, seed=0):
+    rng = np.random.default_rng(seed)
+    frames = rng.integers(0, 256, (B, size, size, 3), dtype=np.uint8)
+    boxes = []
+    for k in [3, 0, 2, 1, 4][:B]:
+        xy = rng.uniform(0, size / 2, (k, 2))
+        boxes.append(np.concatenate([xy, xy + rng.uniform(4, size / 2, (k, 2))], 1).astype(np.float32))
+    return frames, boxes
+
+
+@pytest.mark.parametrize("multimask", [False, True])
+def test_batched_sam_equals_per_image_predictor(sam, multimask):
+    frames, boxes = random_frames_and_boxes()
+    out = ys.sam_predict_batched(sam, frames, boxes, multimask_output=multimask)
+    predictor = ys.SamPredictor(sam)
+    for b in range(len(frames)):
+        logits, iou, low_res = out[b]
+        assert logits.shape == (len(boxes[b]), 3 if multimask else 1, 128, 128)
+        for i, box in enumerate(boxes[b]):  # the public per-image, per-box API
+            predictor.set_image(frames[b])
+            m_ref, iou_ref, low_ref = predictor.predict(box=box, multimask_output=multimask, return_logits=True)
+            np.testing.assert_allclose(logits[i].numpy(), m_ref, atol=1e-4)
+            np.testing.assert_allclose(iou[i].numpy(), iou_ref, atol=1e-5)
+            np.testing.assert_allclose(low_res[i].numpy(), low_ref, atol=1e-4)
+            decided = np.abs(m_ref) > 1e-3
+            assert ((logits[i].numpy() > 0) == (m_ref > 0))[decided].all()
+
+
+def test_batched_sam_resizes_like_predictor_for_other_frame_sizes(sam):
+    frames, boxes = random_frames_and_boxes(B=2, size=96, seed=1)
+    out = ys.sam_predict_batched(sam, frames, boxes)
+    predictor = ys.SamPredictor(sam)
+    predictor.set_image(frames[0])
+    ref, _, _ = predictor.predict_torch(None, None, predictor.transform.apply_boxes_torch(
+        torch.as_tensor(boxes[0]), (96, 96)), multimask_output=False, return_logits=True)
+    assert out[0][0].shape == (3, 1, 96, 96)
+    np.testing.assert_allclose(out[0][0].numpy(), ref.numpy(), atol=1e-4)
+
+
+def test_batched_sam_frames_without_boxes(sam):
+    frames, _ = random_frames_and_boxes(B=2)
+    out = ys.sam_predict_batched(sam, frames, [np.zeros((0, 4), np.float32)] * 2)
+    assert [o[0].shape for o in out] == [(0, 1, 128, 128)] * 2
+
+
+def hand_gt():
+    """8x8 frame: a Mug (target 0) at rows 1-2 cols 1-3, an Apple at rows 5-6 cols 4-6, a CounterTop (unknown)."""
+    masks = np.zeros((3, 8, 8), bool)
+    masks[0, 1:3, 1:4] = True
+    masks[1, 5:7, 4:7] = True
+    masks[2, 7, :] = True
+    return dict(types=["Mug", "Apple", "CounterTop"], boxes=ys.boxes_from_masks(masks), masks=masks)
+
+
+def test_encoding_layout_from_ground_truth():
+    g = hand_gt()
+    p = ys.Perception(targets=("Mug", "Apple"), masks="gt", detections="gt")
+    assert p.num_channels == 3
+    frames = np.zeros((2, 8, 8, 3), np.uint8)
+    enc = p.encode(frames, np.array([0, 1]), [g, g])
+    assert enc.shape == (2, 3, 8, 8) and enc.dtype == torch.float32
+    mug, apple = g["masks"][0].astype(np.float32), g["masks"][1].astype(np.float32)
+    np.testing.assert_array_equal(enc[0, 0].numpy(), mug)  # target = Mug
+    np.testing.assert_array_equal(enc[0, 1].numpy(), np.maximum(mug, apple))  # CounterTop is not a known type
+    np.testing.assert_array_equal(enc[0, 2].numpy(), mug)  # ground-truth confidence is 1
+    np.testing.assert_array_equal(enc[1, 0].numpy(), apple)  # target = Apple
+    assert p.overlay(frames[0], index=1).shape == (16, 16, 3)
+
+
+def test_encoding_confidence_and_box_masks():
+    d = dict(boxes=np.array([[0, 0, 4, 4], [2, 2, 6, 6], [6, 0, 8, 2]], np.float32),
+             scores=np.array([0.5, 0.9, 0.3], np.float32), match=np.array([[1, 0], [1, 0], [0, 1]], bool))
+    d["masks"] = ys.box_masks(d["boxes"], 8, 8)
+    assert d["masks"][0].sum() == 16 and d["masks"][0][:4, :4].all()
+    enc = ys.encode_detections([d], np.array([0]), 8, 8).numpy()[0]
+    assert enc[2, 0, 0] == 0.5 and enc[2, 3, 3] == pytest.approx(0.9) and enc[2, 5, 5] == pytest.approx(0.9)
+    assert enc[0, 0, 7] == 0 and enc[1, 0, 7] == 1  # the other type is an object but not the target
+    assert enc[:, 7, 0].sum() == 0
+
+
+def test_yolo_detections_with_masks_from_gt():
+    g = hand_gt()
+    p = ys.Perception(targets=("Mug", "Apple"), masks="gt", detections="gt")
+    dets = [dict(boxes=np.array([[1, 1, 4, 3.5], [0, 0, 1, 1]], np.float32), scores=np.array([0.8, 0.4]),
+                 match=np.array([[1, 0], [0, 1]], bool), labels=["Mug", "Apple"])]
+    p.segment(np.zeros((1, 8, 8, 3), np.uint8), dets, [g])
+    np.testing.assert_array_equal(dets[0]["masks"][0], g["masks"][0])
+    assert not dets[0]["masks"][1].any()  # no ground-truth object under the box
+
+
+def test_perception_with_tiny_yolo_and_sam_runs(sam):
+    p = ys.Perception(yolo_weights="yolov5nu.yaml", sam_checkpoint=None, conf=0.0)
+    p.sam = sam
+    frames, _ = random_frames_and_boxes(B=3)
+    enc = p.encode(frames, np.array([0, 3, 5]))
+    assert enc.shape == (3, 3, 128, 128)
+    assert ((enc >= 0) & (enc <= 1)).all()
+    assert p.overlay(frames[0]).shape == (256, 256, 3)
+
+
+def test_missing_weights_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match=r"yolov5su\.pt.*github\.com/ultralytics/assets"):
+        ys.load_yolo("yolov5su.pt")
+    with pytest.raises(FileNotFoundError, match="nope.pt"):
+        ys.load_yolo(str(tmp_path / "nope.pt"))
+    with pytest.raises(FileNotFoundError, match=r"sam_vit_b_01ec64\.pth.*dl\.fbaipublicfiles\.com"):
+        ys.download_sam_checkpoint("vit_b", cache_dir=tmp_path)
+    with pytest.raises(FileNotFoundError, match=r"sam_vit_h_4b8939\.pth"):
+        ys.build_sam("vit_h", "sam_vit_h_4b8939.pth")
+    with pytest.raises(FileNotFoundError, match="train_sam"):
+        ys.build_sam("mini", str(tmp_path / "missing.pt"))
+    with pytest.raises(ValueError, match="vit_b"):
+        ys.build_sam("vit_x", None)
+    with pytest.raises(ValueError, match="sam, box, gt"):
+        ys.Perception(masks="points", detections="gt")
+
+
+def test_class_mapping():
+    assert ys.THOR_TO_COCO["Mug"] == ys.THOR_TO_COCO["Cup"] == "cup"
+    assert ys.THOR_TO_COCO["ButterKnife"] == "knife" and ys.THOR_TO_COCO["CellPhone"] == "cell phone"
+    assert ys.THOR_TO_COCO["HousePlant"] == "potted plant" and ys.THOR_TO_COCO["Fridge"] == "refrigerator"
+    assert not set(ys.THOR_WITHOUT_COCO) & set(ys.THOR_TO_COCO)
+    coco = {0: "person", 41: "cup", 43: "knife", 47: "apple"}
+    m = ys.class_target_matrix(coco, ("Mug", "Cup", "Bread", "ButterKnife", "Apple"))
+    assert m.shape == (48, 5) and m.sum() == 4
+    np.testing.assert_array_equal(m[[0, 41, 43, 47]], [[0, 0, 0, 0, 0], [1, 1, 0, 0, 0], [0, 0, 0, 1, 0], [0, 0, 0, 0, 1]])
+    own = ys.class_target_matrix(dict(enumerate(ys.CLASSES)), ys.CLASSES)
+    np.testing.assert_array_equal(own, np.eye(len(ys.CLASSES), dtype=bool))
+
+
+def test_classes_match_env_targets():
+    thor = pytest.importorskip("envs.thor")
+    assert ys.CLASSES == tuple(thor.DEFAULT_TARGETS)
+
+
+def test_dataset_writer(tmp_path):
+    g = hand_gt()
+    classes = ("Apple", "Mug")
+    lines = yolo_label_lines(g["types"], g["masks"], classes, min_pixels=4)
+    # Mug: x 1..4, y 1..3 on an 8x8 frame; Apple: x 4..7, y 5..7; CounterTop is not a class
+    assert lines == ["1 0.312500 0.250000 0.375000 0.250000", "0 0.687500 0.750000 0.375000 0.250000"]
+    assert yolo_label_lines(g["types"], g["masks"], classes, min_pixels=7) == []
+    frame = np.zeros((8, 8, 3), np.uint8)
+    frame[..., 0] = 200  # red, to check the RGB -> PNG channel order
+    write_sample(tmp_path, "train", "f0", frame, g, classes)
+    assert (tmp_path / "labels/train/f0.txt").read_text() == "".join(x + "\n" for x in lines)
+    import cv2
+    assert cv2.imread(str(tmp_path / "images/train/f0.png"))[0, 0].tolist() == [0, 0, 200]  # BGR on read
+    masks, cls = load_masks(tmp_path / "masks/train/f0.npz")
+    np.testing.assert_array_equal(masks, g["masks"][:2])
+    assert cls.tolist() == [1, 0]
+    text = write_data_yaml(tmp_path, classes).read_text()
+    assert "train: images/train" in text and "  0: Apple\n  1: Mug\n" in text
+
+
+def test_default_weights_load_and_detect():
+    if not (os.path.exists(ys.DEFAULT_YOLO_WEIGHTS) and os.path.exists(ys.DEFAULT_SAM_CHECKPOINT)):
+        pytest.skip("committed weights not present")
+    p = ys.Perception()
+    assert tuple(p.names.values()) == ys.CLASSES
+    enc = p.encode(np.zeros((2, 128, 128, 3), np.uint8), np.array([0, 1]))
+    assert enc.shape == (2, 3, 128, 128)

@@ -1,0 +1,309 @@
+"""ppo_baseline.py: hand-computed maths (also run on ppo_perception.py via the `ppo` fixture), argument validation,
+and subprocess smoke runs on MiniThor asserting what the run wrote (TensorBoard tags, eval.json, checkpoint, resume)."""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "ppo_baseline.py"
+
+EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes",
+             "global_step", "scene", "backend", "seed", "exp_name"}  # fmt: skip
+TAGS = [
+    # CleanRL's
+    "charts/episodic_return", "charts/episodic_length", "charts/learning_rate", "charts/SPS", "losses/value_loss",
+    "losses/policy_loss", "losses/entropy", "losses/old_approx_kl", "losses/approx_kl", "losses/clipfrac",
+    "losses/explained_variance",
+    # the task's
+    "charts/success_rate", "charts/navigation_efficiency", "charts/interaction_attempts", "charts/collisions",
+    "charts/reward_delta_d", "charts/reward_success", "charts/reward_collision",
+    "eval/success_rate", "eval/avg_cumulative_reward", "eval/navigation_efficiency", "eval/interaction_efficiency",
+    "perf/env_step_ms", "perf/forward_ms", "perf/update_ms", "perf/peak_memory_mb",
+]  # fmt: skip
+SMOKE = ["--backend", "minithor", "--scene", "FloorPlan1", "--num-envs", "2", "--num-steps", "64",
+         "--max-episode-steps", "16", "--eval-episodes", "2", "--eval-interval", "128", "--seed", "3"]  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------------------------------- maths
+def test_compute_gae_termination_and_truncation(ppo):
+    """gamma = lambda = 0.5 so that every number is exact. Columns: env 0 terminates after step 1 and is truncated
+    after step 2; env 1 never ends; env 2 is truncated after the last step (next_value must then be ignored)."""
+    t = lambda rows: torch.tensor(rows, dtype=torch.float32)  # noqa: E731
+    rewards = t([[1, 1, 0], [2, 1, 0], [3, 1, 0], [4, 1, 0]])
+    values = t([[0.5, 0, 0], [1.0, 0, 0], [1.5, 0, 0], [2.0, 0, 0]])
+    terminations = t([[0, 0, 0], [1, 0, 0], [0, 0, 0], [0, 0, 0]])
+    truncations = t([[0, 0, 0], [0, 0, 0], [1, 0, 0], [0, 0, 1]])
+    # V(final_obs); where the step was not a truncation (t=1 env 0: a termination) it must not be used
+    final_values = t([[0, 0, 0], [100, 0, 0], [4.0, 0, 0], [0, 0, 2.0]])
+    next_value = t([[3.0, 2.0, 50.0]])
+    advantages, returns = ppo.compute_gae(rewards, values, terminations, truncations, final_values, next_value,
+                                          gamma=0.5, gae_lambda=0.5)  # fmt: skip
+    # env 0, backwards: t3 4 + .5*3 - 2 = 3.5 | t2 (truncated) 3 + .5*4 - 1.5 = 3.5, trace cut |
+    #                   t1 (terminated) 2 - 1 = 1, trace cut | t0 1 + .5*1 - .5 = 1, + .25*1 = 1.25
+    # env 1: deltas 2, 1, 1, 1 -> 2, 1.5, 1.375, 1.34375
+    # env 2: t3 (truncated) 0 + .5*2 = 1 (not .5*50) -> 1, .25, .0625, .015625
+    expected = t([[1.25, 1.34375, 0.015625], [1.0, 1.375, 0.0625], [3.5, 1.5, 0.25], [3.5, 2.0, 1.0]])
+    torch.testing.assert_close(advantages, expected)
+    torch.testing.assert_close(returns, expected + values)
+
+
+def test_compute_gae_matches_cleanrl_without_truncations(ppo):
+    """With no truncation the result is CleanRL's GAE (its `dones` are ours shifted by one step)."""
+    g = torch.Generator().manual_seed(0)
+    T, N, gamma, lam = 7, 3, 0.99, 0.95
+    rewards, values = torch.randn(T, N, generator=g), torch.randn(T, N, generator=g)
+    terminations = (torch.rand(T, N, generator=g) < 0.3).float()
+    next_value = torch.randn(1, N, generator=g)
+    adv, _ = ppo.compute_gae(rewards, values, terminations, torch.zeros(T, N), torch.zeros(T, N), next_value,
+                             gamma, lam)  # fmt: skip
+    dones = torch.cat([torch.zeros(1, N), terminations[:-1]])  # CleanRL: dones[t] = the episode ended before t
+    next_done = terminations[-1]
+    ref, lastgaelam = torch.zeros(T, N), 0
+    for t in reversed(range(T)):
+        if t == T - 1:
+            nextnonterminal, nextvalues = 1.0 - next_done, next_value
+        else:
+            nextnonterminal, nextvalues = 1.0 - dones[t + 1], values[t + 1]
+        delta = rewards[t] + gamma * nextvalues * nextnonterminal - values[t]
+        ref[t] = lastgaelam = delta + gamma * lam * nextnonterminal * lastgaelam
+    torch.testing.assert_close(adv, ref)
+
+
+def loss_case():
+    # ratios 1.5 (A=+1, clipped to 1.2), 0.5 (A=-1, clipped to 0.8), 1.1 (A=+2, inside the clip range)
+    return dict(
+        newlogprob=torch.log(torch.tensor([1.5, 0.5, 1.1])),
+        oldlogprob=torch.zeros(3),
+        advantages=torch.tensor([1.0, -1.0, 2.0]),
+        newvalue=torch.tensor([[1.0], [-0.1], [0.1]]),
+        oldvalue=torch.zeros(3),
+        returns=torch.tensor([2.0, 1.0, 0.1]),
+        entropy=torch.tensor([1.0, 2.0, 0.0]),
+        clip_coef=0.2,
+    )
+
+
+def test_ppo_loss_clipped(ppo):
+    pg, v, ent, old_kl, kl, clipfrac = ppo.ppo_loss(**loss_case(), clip_vloss=True, norm_adv=False)
+    # pg: max(-A r, -A clip(r)) = max(-1.5, -1.2), max(.5, .8), max(-2.2, -2.2) -> (-1.2 + .8 - 2.2) / 3
+    assert pg.item() == pytest.approx(-2.6 / 3)
+    # v: clipped values .2, -.1, .1 -> max((1-2)^2, (.2-2)^2) = 3.24, max(1.21, 1.21), max(0, 0)
+    assert v.item() == pytest.approx(0.5 * (3.24 + 1.21 + 0.0) / 3)
+    assert ent.item() == pytest.approx(1.0)
+    logr = [math.log(1.5), math.log(0.5), math.log(1.1)]
+    assert old_kl.item() == pytest.approx(-sum(logr) / 3)
+    assert kl.item() == pytest.approx(sum(math.exp(x) - 1 - x for x in logr) / 3)
+    assert clipfrac.item() == pytest.approx(2 / 3)
+
+
+def test_ppo_loss_unclipped_value_and_normalised_advantages(ppo):
+    case = loss_case()
+    _, v, *_ = ppo.ppo_loss(**case, clip_vloss=False, norm_adv=False)
+    assert v.item() == pytest.approx(0.5 * (1.0 + 1.21 + 0.0) / 3)
+    pg, *_ = ppo.ppo_loss(**case, clip_vloss=True, norm_adv=True)
+    a = case["advantages"]
+    a = ((a - a.mean()) / (a.std() + 1e-8)).tolist()  # [0, -1.09109, 1.09109] (std is the unbiased one)
+    r, clipped = [1.5, 0.5, 1.1], [1.2, 0.8, 1.1]
+    expected = sum(max(-ai * ri, -ai * ci) for ai, ri, ci in zip(a, r, clipped)) / 3
+    assert pg.item() == pytest.approx(expected, abs=1e-6)
+
+
+def test_ppo_loss_gradient_is_zero_where_clipped(ppo):
+    case = loss_case()
+    case["newlogprob"] = case["newlogprob"].clone().requires_grad_()
+    pg, *_ = ppo.ppo_loss(**case, norm_adv=False)
+    pg.backward()
+    grad = case["newlogprob"].grad
+    assert grad[0].item() == 0.0 and grad[1].item() == 0.0  # both clipped: no gradient
+    assert grad[2].item() == pytest.approx(-2.0 * 1.1 / 3)  # d(-A r / 3)/dlogp = -A r / 3
+
+
+def test_compute_reward(ppo):
+    info = dict(delta_d=0.25, success=True, collision=False)
+    assert ppo.compute_reward(info, alpha=1.0, beta=10.0, gamma_c=0.1) == pytest.approx(10.25)
+    info = dict(delta_d=np.array([-0.25, 0.0, 0.5]), success=np.array([False, False, True]),
+                collision=np.array([False, True, False]))  # fmt: skip
+    np.testing.assert_allclose(ppo.compute_reward(info, 2.0, 5.0, 0.5), [-0.5, -0.5, 6.0])
+
+
+class CountingEnv(gym.Env):
+    """Episodes of 3 steps; delta_d = the step number, success on the last step of odd episodes."""
+
+    observation_space = gym.spaces.Dict(rgb=gym.spaces.Box(0, 255, (4, 4, 3), np.uint8), target=gym.spaces.Discrete(2))
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t, self.episodes = 0, getattr(self, "episodes", 0) + 1
+        return self._obs(), dict(delta_d=0.0, success=False, collision=False)
+
+    def _obs(self):
+        return dict(rgb=np.full((4, 4, 3), self.t, np.uint8), target=self.episodes % 2)
+
+    def step(self, action):
+        self.t += 1
+        end = self.t == 3
+        success = end and self.episodes % 2 == 1
+        info = dict(delta_d=float(self.t), success=success, collision=bool(action))
+        if end:
+            info["episode"] = dict(success=success, length=self.t, navigation_efficiency=50.0 if success else math.nan)
+        return self._obs(), 0.0, success, end and not success, info
+
+
+def test_step_info_reads_the_step_not_the_autoreset(ppo):
+    """SAME_STEP autoreset: an env that just ended reports its reset info at the top level; the step's delta_d,
+    success and episode stats must come from final_info, and final_obs must be the episode's last frame."""
+    envs = gym.vector.SyncVectorEnv([CountingEnv, CountingEnv], autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+    envs.reset(seed=0)
+    envs.step(np.array([0, 0]))
+    envs.step(np.array([0, 1]))
+    _, _, terminated, truncated, infos = envs.step(np.array([1, 0]))
+    done = terminated | truncated
+    assert done.all() and terminated.all()  # first episodes are odd: success
+    info, episodes = ppo.step_info(infos, done)
+    np.testing.assert_array_equal(info["delta_d"], [3.0, 3.0])
+    np.testing.assert_array_equal(info["success"], [1.0, 1.0])
+    np.testing.assert_array_equal(info["collision"], [1.0, 0.0])
+    assert [ep["length"] for ep in episodes] == [3, 3] and all(ep["success"] for ep in episodes)
+    assert infos["final_obs"][0]["rgb"][0, 0, 0] == 3
+    _, _, _, _, infos = envs.step(np.array([0, 0]))
+    info, episodes = ppo.step_info(infos, np.zeros(2, bool))
+    np.testing.assert_array_equal(info["delta_d"], [1.0, 1.0])
+    assert episodes == [None, None]
+
+
+def test_agent_shapes(ppo):
+    envs = gym.vector.SyncVectorEnv([lambda: DummyThorEnv()] * 2)
+    agent = ppo.Agent(envs)
+    rgb = torch.randint(0, 256, (5, 128, 128, 3), dtype=torch.uint8)
+    target = torch.tensor([0, 1, 2, 0, 1])
+    action, logprob, entropy, value = agent.get_action_and_value(rgb, target)
+    assert action.shape == logprob.shape == entropy.shape == (5,) and value.shape == (5, 1)
+    assert agent.get_value(rgb, target).shape == (5, 1)
+
+
+class DummyThorEnv(gym.Env):
+    observation_space = gym.spaces.Dict(rgb=gym.spaces.Box(0, 255, (128, 128, 3), np.uint8),
+                                        target=gym.spaces.Discrete(19))  # fmt: skip
+    action_space = gym.spaces.Discrete(7)
+
+
+# ------------------------------------------------------------------------------------------- command line, runs
+def run_script(args, cwd, timeout=600):
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
+    return subprocess.run([sys.executable, str(SCRIPT), *args], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=timeout)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--total-timesteps", "0"], "--total-timesteps"),
+        (["--num-envs", "-1"], "--num-envs"),
+        (["--num-steps", "10"], "does not split"),
+        (["--learning-rate", "0"], "--learning-rate"),
+        (["--gamma", "1.5"], "--gamma"),
+        (["--total-timesteps", "100"], "less than one batch"),
+        (["--scene", "FloorPlan9", "--backend", "minithor"], "valid scenes"),
+        (["--targets", "Unicorn"], "Unicorn"),
+        (["--resume", "no/such/checkpoint.pt"], "no such checkpoint"),
+    ],
+)
+def test_bad_arguments_stop_with_one_line(args, words, tmp_path):
+    result = run_script(args, tmp_path, timeout=120)
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and words in lines[0], result.stderr
+    assert "Traceback" not in result.stderr + result.stdout
+    assert not (tmp_path / "runs").exists()  # stopped before any run directory or env
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    """256 steps on MiniThor: 2 iterations of 2 envs x 64 steps, 16-step episodes, an eval after each."""
+    cwd = tmp_path_factory.mktemp("smoke")
+    result = run_script([*SMOKE, "--total-timesteps", "256", "--capture-video", "--save-model"], cwd)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    (run_dir,) = (cwd / "runs").iterdir()
+    return cwd, run_dir, result
+
+
+def scalars(run_dir):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(run_dir), size_guidance={"scalars": 0, "images": 0, "tensors": 0})
+    acc.Reload()
+    return acc
+
+
+def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
+    cwd, run_dir, result = smoke_run
+    assert run_dir.name.startswith("FloorPlan1__ppo_baseline__minithor__3__")
+    acc = scalars(run_dir)
+    missing = [tag for tag in TAGS if tag not in acc.Tags()["scalars"]]
+    assert not missing, f"missing TensorBoard tags: {missing}"
+    assert "images/first_person" in acc.Tags()["images"]
+    assert any(tag.startswith("hyperparameters") for tag in acc.Tags()["tensors"])
+    assert max(e.step for e in acc.Scalars("charts/SPS")) == 256
+
+    metrics = json.loads((run_dir / "eval.json").read_text())
+    assert set(metrics) == EVAL_KEYS
+    assert metrics["global_step"] == 256 and metrics["episodes"] == 2
+    assert (metrics["scene"], metrics["backend"], metrics["seed"], metrics["exp_name"]) == (
+        "FloorPlan1", "minithor", 3, "ppo_baseline")  # fmt: skip
+    assert 0.0 <= metrics["success_rate"] <= 100.0
+    assert [e.step for e in acc.Scalars("eval/success_rate")] == [128, 256]
+
+    videos = sorted((cwd / "videos" / run_dir.name).glob("*.mp4"))
+    assert [v.name for v in videos] == ["eval_step128.mp4", "eval_step256.mp4"]
+    assert all(v.stat().st_size > 1000 for v in videos)
+    assert (run_dir / "ppo_baseline.cleanrl_model").exists()
+    checkpoint = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    assert (checkpoint["global_step"], checkpoint["iteration"]) == (256, 2)
+    assert set(checkpoint["rng"]) == {"python", "numpy", "torch", "cuda"}
+    assert checkpoint["args"]["backend"] == "minithor" and checkpoint["run_name"] == run_dir.name
+
+
+def test_resume_continues_the_same_run(smoke_run):
+    cwd, run_dir, _ = smoke_run
+    result = run_script(["--resume", str(run_dir / "checkpoint.pt"), "--total-timesteps", "512"], cwd)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert f"resuming {run_dir.name} from global_step=256" in result.stdout
+    assert [p.name for p in (cwd / "runs").iterdir()] == [run_dir.name]  # the same run directory
+    steps = sorted(e.step for e in scalars(run_dir).Scalars("charts/SPS"))
+    assert steps == [128, 256, 384, 512]  # continues from 256, no duplicated steps
+    checkpoint = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    assert (checkpoint["global_step"], checkpoint["iteration"]) == (512, 4)
+    assert checkpoint["args"]["seed"] == 3  # the saved arguments are kept
+    assert json.loads((run_dir / "eval.json").read_text())["global_step"] == 512
+
+
+def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path):
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, str(SCRIPT), *SMOKE, "--total-timesteps", "100000",
+                             "--checkpoint-interval", "0", "--eval-interval", "0"], cwd=tmp_path, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)  # fmt: skip
+    try:
+        deadline = time.time() + 300
+        for line in proc.stdout:  # wait for the first finished iteration
+            if line.startswith("SPS:") or time.time() > deadline:
+                break
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, out[-3000:]
+    assert "saved" in out and "--resume" in out
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    checkpoint = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    assert checkpoint["global_step"] % 128 == 0 and 0 < checkpoint["global_step"] < 100000

@@ -505,7 +505,7 @@ if __name__ == "__main__":
                         dict(best_success=best_success, evals_since_best=evals_since_best,
                              next_eval_step=next_eval_step))  # fmt: skip
 
-    def run_eval(iteration):
+    def run_eval():
         global best_success, evals_since_best
         video_path = None
         if args.capture_video:
@@ -682,7 +682,7 @@ if __name__ == "__main__":
         if eval_env is not None and global_step >= next_eval_step:
             while next_eval_step <= global_step:
                 next_eval_step += args.eval_interval
-            run_eval(iteration)
+            run_eval()
             last_eval_step = global_step
             if args.early_stop_patience and evals_since_best >= args.early_stop_patience:
                 print(f"early stop: eval success has not improved for {evals_since_best} evaluations")
@@ -698,7 +698,7 @@ if __name__ == "__main__":
 
     if not stop_signal:
         if eval_env is not None and last_eval_step != global_step:
-            run_eval(iteration)
+            run_eval()
         checkpoint_now(iteration)
         if args.save_model:
             model_path = f"{run_dir}/{args.exp_name}.cleanrl_model"

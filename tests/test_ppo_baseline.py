@@ -182,9 +182,11 @@ def test_step_info_reads_the_step_not_the_autoreset(ppo):
     assert episodes == [None, None]
 
 
-def test_agent_shapes(ppo):
+def test_baseline_agent_shapes():
+    import ppo_baseline
+
     envs = gym.vector.SyncVectorEnv([lambda: DummyThorEnv()] * 2)
-    agent = ppo.Agent(envs)
+    agent = ppo_baseline.Agent(envs)
     rgb = torch.randint(0, 256, (5, 128, 128, 3), dtype=torch.uint8)
     target = torch.tensor([0, 1, 2, 0, 1])
     action, logprob, entropy, value = agent.get_action_and_value(rgb, target)

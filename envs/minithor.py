@@ -1,0 +1,881 @@
+# MiniThor: an in-process numpy/OpenCV stand-in for the AI2-THOR API subset that envs/thor.py uses (README.md).
+# Scenes are real ALFRED/AI2-THOR data in envs/scenes/ (see envs/scenes/README.md); everything else is drawn here.
+import argparse
+import hashlib
+import json
+import math
+import os
+import time
+from collections import OrderedDict
+
+import cv2
+import numpy as np
+
+SCENES_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")
+AGENT_Y = 0.9009992  # agent position y in these kitchens (ALFRED init actions)
+CAMERA_HEIGHT = 0.675  # camera above the agent position, as in AI2-THOR
+NEAR, FAR = 0.1, 20.0  # AI2-THOR's cameraNearPlane / cameraFarPlane
+CELL = 0.25  # the grid of the ALFRED layouts
+WALL_HEIGHT = 2.6
+HORIZON_MIN, HORIZON_MAX = -30.0, 60.0
+SHIFT = 4  # sub-pixel bits for cv2.fillConvexPoly
+CACHE_BYTES = 128 * 2**20  # static id buffers kept per controller
+
+# pickupable types: (width x, height y, depth z) in metres, RGB, and whether the pose is the box centre (else bottom)
+OBJECTS = {
+    "Apple": ((0.09, 0.09, 0.09), (200, 30, 30), True),
+    "Tomato": ((0.08, 0.07, 0.08), (240, 70, 40), True),
+    "Potato": ((0.10, 0.07, 0.07), (150, 110, 60), True),
+    "Egg": ((0.05, 0.06, 0.05), (250, 240, 210), True),
+    "Lettuce": ((0.16, 0.16, 0.16), (90, 200, 60), True),
+    "Bread": ((0.30, 0.12, 0.13), (215, 160, 90), True),
+    "Mug": ((0.10, 0.10, 0.10), (40, 90, 220), False),
+    "Cup": ((0.08, 0.10, 0.08), (120, 200, 240), False),
+    "Bowl": ((0.15, 0.07, 0.15), (250, 150, 20), False),
+    "Plate": ((0.25, 0.03, 0.25), (245, 245, 245), False),
+    "Pot": ((0.30, 0.20, 0.30), (70, 70, 80), False),
+    "Pan": ((0.30, 0.05, 0.45), (25, 25, 25), False),
+    "Kettle": ((0.20, 0.25, 0.20), (190, 190, 200), False),
+    "Knife": ((0.03, 0.02, 0.30), (160, 170, 180), True),
+    "ButterKnife": ((0.02, 0.015, 0.22), (210, 200, 150), True),
+    "Fork": ((0.03, 0.015, 0.19), (130, 130, 230), True),
+    "Spoon": ((0.03, 0.015, 0.18), (230, 130, 230), True),
+    "Spatula": ((0.06, 0.02, 0.30), (250, 90, 160), True),
+    "Ladle": ((0.08, 0.03, 0.30), (120, 60, 160), True),
+    "SaltShaker": ((0.04, 0.10, 0.04), (225, 225, 190), False),
+    "PepperShaker": ((0.04, 0.10, 0.04), (60, 40, 30), False),
+    "SoapBottle": ((0.07, 0.18, 0.07), (30, 170, 130), False),
+    "DishSponge": ((0.10, 0.04, 0.06), (250, 230, 40), False),
+    "WineBottle": ((0.08, 0.32, 0.08), (20, 90, 40), False),
+    "Glassbottle": ((0.08, 0.25, 0.08), (110, 220, 190), False),
+    "Vase": ((0.12, 0.25, 0.12), (150, 60, 200), False),
+    "CreditCard": ((0.08, 0.01, 0.05), (255, 200, 0), False),
+    "CellPhone": ((0.07, 0.015, 0.14), (10, 10, 60), False),
+    "PaperTowelRoll": ((0.12, 0.25, 0.12), (235, 235, 255), False),
+    "Statue": ((0.10, 0.25, 0.10), (200, 170, 40), False),
+    "Book": ((0.20, 0.04, 0.25), (160, 20, 80), False),
+}
+DEFAULT_OBJECT = ((0.10, 0.10, 0.10), (255, 0, 255), True)
+
+# receptacles drawn as boxes: size (x, y, z), RGB, y of the box bottom relative to the objectId's y (None: floor)
+RECEPTACLES = {
+    "Fridge": ((0.75, 1.85, 0.75), (225, 230, 235), None),
+    "Microwave": ((0.50, 0.30, 0.38), (50, 50, 55), -0.15),
+    "Shelf": ((0.40, 0.03, 0.30), (140, 100, 60), -0.02),
+    "GarbageCan": ((0.30, 0.45, 0.30), (60, 120, 60), None),
+    "SinkBasin": ((0.45, 0.03, 0.35), (110, 120, 130), None),  # laid on the counter top
+    "Cabinet": ((0.45, 0.60, 0.04), (120, 75, 40), -0.30),  # lower ones become door panels on the counter front
+    "Drawer": ((0.45, 0.14, 0.04), (170, 110, 60), -0.07),
+}
+SURFACES = ("CounterTop", "DiningTable", "SideTable")  # receptacles that are counter blocks
+OPENABLE = ("Cabinet", "Drawer", "Fridge", "Microwave")
+FLOOR_RGB, WALL_RGB, CEILING_RGB, COUNTER_RGB = (150, 130, 110), (200, 205, 195), (235, 235, 235), (185, 180, 170)
+STRUCTURE_IDS = ("Floor", "Wall", "Ceiling", "Counter")
+
+# box face k: corner indices (corners ordered by bits x, y, z) and outward normal
+BOX_FACES = np.array([[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]])
+BOX_NORMALS = np.array([[-1, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1], [0, 0, 1]], float)
+FACE_SHADE = np.array([0.75, 0.85, 0.5, 1.0, 0.65, 0.9])
+
+
+def available_scenes():
+    return sorted(d for d in os.listdir(SCENES_DIR) if os.path.isfile(os.path.join(SCENES_DIR, d, "layout.npy")))
+
+
+def object_id(object_type, x, y, z):
+    """AI2-THOR's objectId: `Mug|-00.67|+00.77|-00.84` (sign always, two digits before the point)."""
+    return f"{object_type}|{x:+06.2f}|{y:+06.2f}|{z:+06.2f}"
+
+
+def _vec(x, y, z):
+    return {"x": float(x), "y": float(y), "z": float(z)}
+
+
+def _box_corners(centre, size, yaw=0.0):
+    """8 world corners of a box rotated by yaw (degrees, Unity's y rotation) about its centre."""
+    bits = np.array([[(i >> 2) & 1, (i >> 1) & 1, i & 1] for i in range(8)], float) - 0.5
+    local = bits * np.asarray(size, float)
+    c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
+    rot = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])  # local x,z -> world (left-handed y rotation)
+    return np.asarray(centre, float) + local @ rot.T, rot
+
+
+def _box_faces(centre, size, yaw=0.0):
+    corners, rot = _box_corners(centre, size, yaw)
+    return corners[BOX_FACES], BOX_NORMALS @ rot.T
+
+
+def _load_scene(name):
+    """Scene data and its static geometry (floor, walls, counters, receptacles) as flat face arrays."""
+    folder = os.path.join(SCENES_DIR, name)
+    layout = np.load(os.path.join(folder, "layout.npy"))
+    with open(os.path.join(folder, "openable.json")) as f:
+        openable = json.load(f)
+    with open(os.path.join(folder, "object-poses.json")) as f:
+        samples = json.load(f)["samples"]
+    cells = {(round(x / CELL), round(z / CELL)) for x, z in layout}
+    receptacles = []
+    for rid in sorted(openable):
+        parts = rid.split("|")
+        receptacles.append(dict(objectId=rid, objectType=parts[4] if len(parts) > 4 else parts[0],
+                                position=np.array([float(p) for p in parts[1:4]]), reach=openable[rid]))
+    poses = np.array([[p["position"][k] for k in "xyz"] for s in samples for p in s["object_poses"]])
+    points = np.concatenate([layout, poses[:, [0, 2]], [r["position"][[0, 2]] for r in receptacles]])
+    lo, hi = points.min(0) - 0.3, points.max(0) + 0.3
+    scene = dict(name=name, layout=layout, cells=cells, receptacles=receptacles, samples=samples, lo=lo, hi=hi)
+    scene["tops"] = _counter_tops(scene, poses)
+    _static_geometry(scene)
+    return scene
+
+
+def _counter_tops(scene, poses):
+    """Counter blocks: non-reachable cells holding objects or receptacles; top = the commonest object bottom."""
+    bottoms = {}
+    for name_pose in (p for s in scene["samples"] for p in s["object_poses"]):
+        otype = name_pose["objectName"].split("_")[0]
+        size, _, centred = OBJECTS.get(otype, DEFAULT_OBJECT)
+        pos = name_pose["position"]
+        bottom = pos["y"] - (size[1] / 2 if centred else 0.0)
+        key = (round(pos["x"] / CELL), round(pos["z"] / CELL))
+        if 0.5 <= bottom <= 1.5 and key not in scene["cells"]:
+            bottoms.setdefault(key, []).append(round(bottom, 2))
+    fridges = [r["position"] for r in scene["receptacles"] if r["objectType"] == "Fridge"]
+    for r in scene["receptacles"]:
+        x, y, z = r["position"]
+        key = (round(x / CELL), round(z / CELL))
+        if r["objectType"] not in ("Fridge", "GarbageCan", "Shelf") and y < 1.45 and key not in scene["cells"]:
+            bottoms.setdefault(key, [])
+    # close one-cell gaps between counter cells so counters run along the walls
+    for (i, j) in list(bottoms):
+        for di, dj in ((1, 0), (0, 1)):
+            gap, far = (i + di, j + dj), (i + 2 * di, j + 2 * dj)
+            if far in bottoms and gap not in bottoms and gap not in scene["cells"]:
+                bottoms[gap] = []
+    tops = {}
+    for key, values in bottoms.items():
+        x, z = key[0] * CELL, key[1] * CELL
+        if any(abs(x - f[0]) < 0.45 and abs(z - f[2]) < 0.45 for f in fridges):
+            continue  # the fridge box stands there
+        if values:  # the highest level holding many objects: the top, not a drawer inside
+            vals, counts = np.unique(values, return_counts=True)
+            tops[key] = float(vals[counts >= min(counts.max(), max(2, counts.max() / 4))].max()) - 0.005
+    for key in bottoms:  # cells without objects take their nearest neighbour's height (0.9 m default)
+        if key not in tops and not any(abs(key[0] * CELL - f[0]) < 0.45 and abs(key[1] * CELL - f[2]) < 0.45
+                                       for f in fridges):
+            known = [(abs(k[0] - key[0]) + abs(k[1] - key[1]), t) for k, t in tops.items()]
+            near = [t for d, t in known if d <= 2]
+            tops[key] = min(near) if near else 0.9
+    return _merge_levels(tops)
+
+
+def _merge_levels(tops, gap=0.03):
+    """Snap nearly equal counter heights to one level (their median) so a counter reads as one slab."""
+    keys = sorted(tops, key=tops.get)
+    clusters, current = [], [keys[0]] if keys else []
+    for a, b in zip(keys, keys[1:]):
+        if tops[b] - tops[a] > gap:
+            clusters.append(current)
+            current = []
+        current.append(b)
+    clusters.append(current)
+    return {k: float(np.median([tops[c] for c in cluster])) for cluster in clusters if cluster for k in cluster}
+
+
+def _front_axis(r):
+    """Unit xz direction from a receptacle towards the agent pose that reaches it (its front)."""
+    d = np.array([r["reach"][0] - r["position"][0], r["reach"][1] - r["position"][2]])
+    axis = np.zeros(2)
+    k = int(np.argmax(np.abs(d)))
+    axis[k] = np.sign(d[k]) or 1.0
+    return axis
+
+
+def _static_geometry(scene):
+    """Flat arrays of static faces: corners (S,4,3), normals, RGB, instance index, group (for drawing order)."""
+    faces, normals, rgbs, insts, groups, centres, kinds = [], [], [], [], [], [], []
+    n_rec = len(scene["receptacles"])
+    structure = {name: n_rec + k for k, name in enumerate(STRUCTURE_IDS)}  # indices after the receptacles
+
+    def add_box(corners, norms, rgb, inst, kind, keep=range(6)):
+        group = len(centres)
+        centres.append(corners.reshape(-1, 3).mean(0))
+        kinds.append(kind)
+        for k in keep:
+            faces.append(corners[k])
+            normals.append(norms[k])
+            rgbs.append(np.clip(np.array(rgb) * FACE_SHADE[k], 0, 255))
+            insts.append(inst)
+            groups.append(group)
+
+    (x0, z0), (x1, z1) = scene["lo"], scene["hi"]
+    shell = [  # the room seen from inside: floor, ceiling, four walls
+        ([[x0, 0, z0], [x1, 0, z0], [x1, 0, z1], [x0, 0, z1]], [0, 1, 0], FLOOR_RGB, "Floor"),
+        ([[x0, WALL_HEIGHT, z0], [x0, WALL_HEIGHT, z1], [x1, WALL_HEIGHT, z1], [x1, WALL_HEIGHT, z0]], [0, -1, 0],
+         CEILING_RGB, "Ceiling"),
+        ([[x0, 0, z0], [x0, WALL_HEIGHT, z0], [x1, WALL_HEIGHT, z0], [x1, 0, z0]], [0, 0, 1], WALL_RGB, "Wall"),
+        ([[x0, 0, z1], [x1, 0, z1], [x1, WALL_HEIGHT, z1], [x0, WALL_HEIGHT, z1]], [0, 0, -1],
+         np.array(WALL_RGB) * 0.9, "Wall"),
+        ([[x0, 0, z0], [x0, 0, z1], [x0, WALL_HEIGHT, z1], [x0, WALL_HEIGHT, z0]], [1, 0, 0],
+         np.array(WALL_RGB) * 0.8, "Wall"),
+        ([[x1, 0, z0], [x1, WALL_HEIGHT, z0], [x1, WALL_HEIGHT, z1], [x1, 0, z1]], [-1, 0, 0],
+         np.array(WALL_RGB) * 0.95, "Wall"),
+    ]
+    for quad, normal, rgb, name in shell:
+        add_box(np.array([quad], float), np.array([normal], float), rgb, structure[name], "shell", keep=[0])
+        rgbs[-1] = np.array(rgb, float)
+
+    surfaces = [(k, r) for k, r in enumerate(scene["receptacles"]) if r["objectType"] in SURFACES]
+    tops = scene["tops"]
+    for (i, j), top in tops.items():
+        x, z = i * CELL, j * CELL
+        # a counter cell belongs to the nearest counter-top receptacle (for its mask), else it is structure
+        best = min(surfaces, key=lambda kr: (kr[1]["position"][0] - x) ** 2 + (kr[1]["position"][2] - z) ** 2,
+                   default=None)
+        inst = structure["Counter"]
+        if best is not None and math.dist(best[1]["position"][[0, 2]], (x, z)) < 1.5:
+            inst = best[0]
+        # hide side faces that a neighbour at least as high covers
+        sides = {0: (-1, 0), 1: (1, 0), 4: (0, -1), 5: (0, 1)}
+        keep = [3] + [k for k, (di, dj) in sides.items() if tops.get((i + di, j + dj), -1) < top]
+        corners, norms = _box_faces((x, top / 2, z), (CELL, top, CELL))
+        add_box(corners, norms, COUNTER_RGB, inst, "counter", keep)
+
+    for k, r in enumerate(scene["receptacles"]):
+        if r["objectType"] not in RECEPTACLES:
+            continue
+        size, rgb, dy = RECEPTACLES[r["objectType"]]
+        x, y, z = r["position"]
+        key = (round(x / CELL), round(z / CELL))
+        size = np.array(size)
+        if r["objectType"] == "SinkBasin":
+            y = tops.get(key, y) + size[1] / 2
+        elif dy is None:
+            y = y + size[1] / 2
+        else:
+            y = y + dy + size[1] / 2
+        if r["objectType"] in ("Cabinet", "Drawer") and y < 1.3:
+            # a door/drawer panel on the counter face that looks at its agent pose
+            axis = _front_axis(r)
+            if key in tops:
+                edge = (np.array(key) * CELL + axis * CELL / 2)
+                x, z = np.where(axis != 0, edge + axis * 0.02, (x, z))
+            y = min(y, tops.get(key, 0.9) - size[1] / 2 - 0.02)
+            if axis[0] != 0:
+                size = size[[2, 1, 0]]
+        elif r["objectType"] == "Cabinet":
+            size = np.array([0.5, 0.75, 0.35])  # wall cabinets: objects stored inside are hidden
+            y = r["position"][1] - 0.1
+        corners, norms = _box_faces((x, y, z), size)
+        add_box(corners, norms, rgb, k, "receptacle")
+        r["box"] = corners.reshape(-1, 3)
+
+    scene["faces"] = np.array(faces)
+    scene["normals"] = np.array(normals)
+    scene["rgb"] = np.array(rgbs).astype(np.uint8)
+    scene["inst"] = np.array(insts)
+    scene["group"] = np.array(groups)
+    scene["group_centre"] = np.array(centres)
+    scene["group_kind"] = np.array(kinds)
+    scene["structure"] = structure
+
+
+def _spawn(scene, sample_index):
+    """The pickupable objects of one ALFRED pose set: ids, names, types and box faces."""
+    objects, seen_ids, seen_names = [], set(), set()
+    for pose in scene["samples"][sample_index]["object_poses"]:
+        name = pose["objectName"]
+        otype = name.split("_")[0]
+        p, r = pose["position"], pose["rotation"]
+        oid = object_id(otype, p["x"], p["y"], p["z"])
+        while oid in seen_ids:  # two copies at the same spot would share an id
+            oid += "|copy"
+        if name in seen_names:  # a second instance of the same object (ALFRED duplicates it)
+            name = f"{otype}_{hashlib.md5(oid.encode()).hexdigest()[:8]}"
+        seen_ids.add(oid)
+        seen_names.add(name)
+        objects.append(dict(objectId=oid, objectType=otype, name=name, position=np.array([p["x"], p["y"], p["z"]]),
+                            rotation=_vec(r["x"], r["y"], r["z"])))
+    return objects
+
+
+def _object_box(obj):
+    size, _, centred = OBJECTS.get(obj["objectType"], DEFAULT_OBJECT)
+    centre = obj["position"] + (0.0, 0.0 if centred else size[1] / 2, 0.0)
+    return _box_faces(centre, size, obj["rotation"]["y"])
+
+
+def _seg_colour(object_id_):
+    return tuple(hashlib.md5(object_id_.encode()).digest()[:3])
+
+
+def _meta_template(oid, otype, name, pos, rot, corners, pickupable, receptacle):
+    lo, hi = corners.min(0), corners.max(0)
+    return {
+        "name": name, "position": _vec(*pos), "rotation": rot, "visible": False, "obstructed": False,
+        "receptacle": receptacle, "toggleable": False, "isToggled": False, "breakable": False, "isBroken": False,
+        "canFillWithLiquid": False, "fillLiquid": None, "isFilledWithLiquid": False, "dirtyable": False,
+        "isDirty": False, "canBeUsedUp": False, "isUsedUp": False, "cookable": False, "isCooked": False,
+        "ObjectTemperature": "RoomTemp", "isHeatSource": False, "isColdSource": False, "sliceable": False,
+        "isSliced": False, "openable": otype in OPENABLE, "isOpen": False, "pickupable": pickupable,
+        "isPickedUp": False, "moveable": pickupable, "mass": 0.2 if pickupable else 0.0, "salientMaterials": None,
+        "receptacleObjectIds": [] if receptacle else None, "distance": 0.0, "objectType": otype, "objectId": oid,
+        "parentReceptacles": None, "isMoving": False,
+        "axisAlignedBoundingBox": {"cornerPoints": corners.round(4).tolist(), "center": _vec(*((lo + hi) / 2)),
+                                   "size": _vec(*(hi - lo))},
+        "objectOrientedBoundingBox": {"cornerPoints": corners.round(4).tolist()} if pickupable else None,
+    }
+
+
+def _camera(position, yaw, horizon):
+    """Camera centre and rows (right, up, forward) of its rotation, Unity axes (x right, y up, z forward)."""
+    y, h = math.radians(yaw), math.radians(horizon)
+    rot = np.array([[math.cos(y), 0.0, -math.sin(y)],
+                    [math.sin(y) * math.sin(h), math.cos(h), math.cos(y) * math.sin(h)],
+                    [math.sin(y) * math.cos(h), -math.sin(h), math.cos(y) * math.cos(h)]])
+    return np.array([position[0], position[1] + CAMERA_HEIGHT, position[2]]), rot
+
+
+def _planes(faces, normals, cam, rot):
+    """Per face (a, b, c) with 1/depth = a*xn + b*yn + c at normalised pixel coords (zeros for back faces), and
+    which faces look at the camera."""
+    nc = normals @ rot.T
+    d = np.einsum("ij,ij->i", normals, faces[:, 0] - cam)
+    out = np.zeros((len(faces), 3))
+    front = d < -1e-9
+    out[front] = nc[front] / d[front, None]
+    return out, front
+
+
+def _clip_near(poly):
+    """Sutherland-Hodgman clip of a camera-space polygon against z = NEAR (plain floats: 4 corners)."""
+    out = []
+    pts = poly.tolist()
+    for a, b in zip(pts, pts[1:] + pts[:1]):
+        if a[2] >= NEAR:
+            out.append(a)
+        if (a[2] >= NEAR) != (b[2] >= NEAR):
+            t = (NEAR - a[2]) / (b[2] - a[2])
+            out.append([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), NEAR])
+    return np.array(out)
+
+
+class Event:
+    """One step's answer, with ai2thor's attribute names; masks and boxes are computed on first use."""
+
+    def __init__(self, metadata, frame, depth_frame, segmentation, inst_buffer, instance_ids, counts):
+        self.metadata = metadata
+        self.frame = frame
+        self.depth_frame = depth_frame
+        self.instance_segmentation_frame = segmentation
+        self._inst, self._ids, self._counts = inst_buffer, instance_ids, counts
+        self._masks = self._boxes = None
+
+    def _compute_masks(self):
+        self._masks, self._boxes = {}, {}
+        if self._inst is None:
+            return
+        for i in np.flatnonzero(self._counts[: len(self._ids)]):
+            mask = self._inst == i
+            rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
+            self._masks[self._ids[i]] = mask
+            self._boxes[self._ids[i]] = (int(cols[0]), int(rows[0]), int(cols[-1]), int(rows[-1]))
+
+    @property
+    def instance_masks(self):
+        if self._masks is None:
+            self._compute_masks()
+        return self._masks
+
+    @property
+    def instance_detections2D(self):
+        if self._boxes is None:
+            self._compute_masks()
+        return self._boxes
+
+
+class Controller:
+    """The ai2thor.controller.Controller subset MiniThor supports (README.md lists it)."""
+
+    def __init__(self, scene="FloorPlan1", gridSize=0.25, rotateStepDegrees=90, visibilityDistance=1.5, width=300,
+                 height=300, fieldOfView=90, renderInstanceSegmentation=False, renderDepthImage=False, **ignored):
+        self.scene = None
+        self.last_event = None
+        self.reset(scene=scene, gridSize=gridSize, rotateStepDegrees=rotateStepDegrees,
+                   visibilityDistance=visibilityDistance, width=width, height=height, fieldOfView=fieldOfView,
+                   renderInstanceSegmentation=renderInstanceSegmentation, renderDepthImage=renderDepthImage)
+
+    # SETUP
+    def reset(self, scene=None, **settings):
+        """Load (or reload) a scene: pose set 0 and its agent start pose, like a fresh ai2thor scene."""
+        scene = scene or self.scene["name"]
+        valid = available_scenes()
+        if scene not in valid:
+            raise ValueError(f"Unknown scene {scene!r}; valid scenes: {', '.join(valid)}")
+        for key in ("gridSize", "rotateStepDegrees", "visibilityDistance", "width", "height", "fieldOfView",
+                    "renderInstanceSegmentation", "renderDepthImage"):
+            if key in settings:
+                setattr(self, key, settings[key])
+        self.width, self.height = int(self.width), int(self.height)
+        if self.scene is None or self.scene["name"] != scene:
+            self.scene = _load_scene(scene)
+        self._cache = OrderedDict()
+        self._cache_size = max(16, CACHE_BYTES // (self.width * self.height * 2))
+        f = (self.height / 2) / math.tan(math.radians(self.fieldOfView) / 2)  # fieldOfView is vertical, as Unity
+        self._f = f
+        self._xn = ((np.arange(self.width) + 0.5 - self.width / 2) / f).astype(np.float32)
+        self._yn = (-(np.arange(self.height) + 0.5 - self.height / 2) / f).astype(np.float32)[:, None]
+        self._held = None
+        self._horizon, self._yaw, self._standing = 0.0, 0.0, True
+        self._constant = self._constant_metadata()
+        self._set_objects(0)
+        init = self.scene["samples"][0]["init_action"]
+        self._position = self._snap(init["x"], init["z"])
+        self._yaw, self._horizon = float(init["rotation"]) % 360, float(init["horizon"])
+        return self._event("Initialize", True, "", {"cameraFarPlane": FAR, "cameraNearPlane": NEAR})
+
+    def stop(self):
+        self._cache.clear()
+
+    def _set_objects(self, sample_index):
+        """Objects of one pose set, and the per-spawn tables (face ids, colour LUTs, metadata templates)."""
+        scene = self.scene
+        self._sample = sample_index
+        self._objects = _spawn(scene, sample_index)
+        self._held = None
+        recs = scene["receptacles"]
+        self._ids = [r["objectId"] for r in recs] + [o["objectId"] for o in self._objects]
+        self._n_rec = len(recs)
+        self._templates = []
+        for r in recs:
+            box = r.get("box", _box_corners(r["position"], (0.5, 0.5, 0.5))[0])
+            self._templates.append(_meta_template(r["objectId"], r["objectType"], f"{r['objectType']}_"
+                                                  f"{hashlib.md5(r['objectId'].encode()).hexdigest()[:8]}",
+                                                  r["position"], _vec(0, 0, 0), box, False, True))
+        for o in self._objects:
+            self._templates.append(self._object_template(o))
+        self._update_object_geometry()
+        # face id 0 = nothing, 1..S static faces, then 6 faces per object; instance n = none (structure)
+        n = len(self._ids)
+        n_static = len(scene["faces"])
+        struct = scene["structure"]
+        static_inst = np.where(scene["inst"] >= self._n_rec, n, scene["inst"])
+        obj_inst = np.repeat(np.arange(self._n_rec, n), 6)
+        self._face_inst = np.concatenate([[n], static_inst, obj_inst]).astype(np.int32)
+        self._face_rgb = np.concatenate([[[0, 0, 0]], scene["rgb"], self._obj_rgb.reshape(-1, 3)]).astype(np.uint8)
+        colours = [_seg_colour(oid) for oid in self._ids] + [(0, 0, 0)]
+        struct_colour = {idx: _seg_colour(name) for name, idx in struct.items()}
+        seg_static = [struct_colour[i] if i >= self._n_rec else colours[i] for i in scene["inst"]]
+        self._face_seg = np.concatenate([[[0, 0, 0]], seg_static, np.repeat(colours[self._n_rec:n], 6, 0)],
+                                        axis=0).astype(np.uint8)
+        self.object_id_to_color = {oid: colours[i] for i, oid in enumerate(self._ids)}
+        self.object_id_to_color.update({name: struct_colour[idx] for name, idx in struct.items()})
+        self.color_to_object_id = {c: oid for oid, c in self.object_id_to_color.items()}
+        self._n_static = n_static
+
+    def _object_template(self, o):
+        faces, _ = _object_box(o)
+        corners = np.unique(faces.reshape(-1, 3).round(6), axis=0)
+        return _meta_template(o["objectId"], o["objectType"], o["name"], o["position"], o["rotation"], corners,
+                              True, o["objectType"] in ("Bowl", "Plate", "Pot", "Pan", "Mug", "Cup"))
+
+    def _update_object_geometry(self):
+        boxes = [_object_box(o) for o in self._objects]
+        self._obj_faces = np.array([b[0] for b in boxes]).reshape(-1, 6, 4, 3)
+        self._obj_normals = np.array([b[1] for b in boxes]).reshape(-1, 6, 3)
+        self._obj_centres = np.array([o["position"] for o in self._objects]).reshape(-1, 3)
+        rgb = np.array([OBJECTS.get(o["objectType"], DEFAULT_OBJECT)[1] for o in self._objects]).reshape(-1, 1, 3)
+        self._obj_rgb = np.clip(rgb * FACE_SHADE[None, :, None], 0, 255).astype(np.uint8)
+        rec_pos = np.array([r["position"] for r in self.scene["receptacles"]]).reshape(-1, 3)
+        self._centres = np.concatenate([rec_pos, self._obj_centres])
+
+    # GEOMETRY HELPERS
+    def _snap(self, x, z):
+        """The nearest reachable cell (AI2-THOR start poses can sit just off the grid)."""
+        layout = self.scene["layout"]
+        k = int(np.argmin((layout[:, 0] - x) ** 2 + (layout[:, 1] - z) ** 2))
+        return np.array([layout[k, 0], AGENT_Y, layout[k, 1]])
+
+    def _reachable(self, x, z):
+        i, j = x / CELL, z / CELL
+        return abs(i - round(i)) < 0.02 and abs(j - round(j)) < 0.02 and (round(i), round(j)) in self.scene["cells"]
+
+    # ACTIONS
+    def step(self, action=None, **kwargs):
+        if isinstance(action, dict):
+            kwargs = {**action, **kwargs}
+            action = kwargs.pop("action", None)
+        handler = getattr(self, "_do_" + str(action), None)
+        if handler is None:
+            raise ValueError(f"Invalid action: {action!r}")
+        success, error, ret = handler(**kwargs)
+        return self._event(action, success, error, ret)
+
+    def _move(self, angle, moveMagnitude=None, **_):
+        mag = self.gridSize if moveMagnitude is None else moveMagnitude
+        a = math.radians(self._yaw + angle)
+        x, z = self._position[0] + mag * math.sin(a), self._position[2] + mag * math.cos(a)
+        if not self._reachable(x, z):
+            return False, f"Collided with something while moving to ({x:.2f}, {z:.2f}): position is not reachable.", None
+        self._position = np.array([round(x / CELL) * CELL, AGENT_Y, round(z / CELL) * CELL])
+        return True, "", None
+
+    def _do_MoveAhead(self, **kw):
+        return self._move(0, **kw)
+
+    def _do_MoveRight(self, **kw):
+        return self._move(90, **kw)
+
+    def _do_MoveBack(self, **kw):
+        return self._move(180, **kw)
+
+    def _do_MoveLeft(self, **kw):
+        return self._move(270, **kw)
+
+    def _do_RotateRight(self, degrees=None, **_):
+        self._yaw = (self._yaw + (self.rotateStepDegrees if degrees is None else degrees)) % 360
+        return True, "", None
+
+    def _do_RotateLeft(self, degrees=None, **_):
+        self._yaw = (self._yaw - (self.rotateStepDegrees if degrees is None else degrees)) % 360
+        return True, "", None
+
+    def _look(self, delta):
+        horizon = self._horizon + delta
+        if horizon < HORIZON_MIN - 1e-3:
+            return False, f"can't look up beyond {-HORIZON_MIN:g} degrees above the forward horizon", None
+        if horizon > HORIZON_MAX + 1e-3:
+            return False, f"can't look down beyond {HORIZON_MAX:g} degrees below the forward horizon", None
+        self._horizon = horizon
+        return True, "", None
+
+    def _do_LookUp(self, degrees=30, **_):
+        return self._look(-degrees)
+
+    def _do_LookDown(self, degrees=30, **_):
+        return self._look(degrees)
+
+    def _do_Pass(self, **_):
+        return True, "", None
+
+    def _do_Teleport(self, x=None, y=None, z=None, rotation=None, horizon=None, standing=True, position=None, **_):
+        if position is not None:
+            x, z = position["x"], position["z"]
+        x = self._position[0] if x is None else x
+        z = self._position[2] if z is None else z
+        if isinstance(rotation, dict):
+            rotation = rotation["y"]
+        if horizon is not None and not HORIZON_MIN - 1e-3 <= horizon <= HORIZON_MAX + 1e-3:
+            return False, f"horizon {horizon} is outside [{HORIZON_MIN:g}, {HORIZON_MAX:g}]", None
+        self._position = self._snap(x, z)
+        if rotation is not None:
+            self._yaw = float(rotation) % 360
+        if horizon is not None:
+            self._horizon = float(horizon)
+        self._standing = bool(standing)
+        return True, "", None
+
+    def _do_TeleportFull(self, **kw):
+        return self._do_Teleport(**kw)
+
+    def _do_GetReachablePositions(self, **_):
+        return True, "", [_vec(round(x, 2), AGENT_Y, round(z, 2)) for x, z in self.scene["layout"]]
+
+    def _do_InitialRandomSpawn(self, randomSeed=0, **_):
+        """Re-place the objects: the seed picks one of the scene's real pose sets (seed mod their number)."""
+        self._set_objects(int(randomSeed) % len(self.scene["samples"]))
+        return True, "", None
+
+    def _do_PickupObject(self, objectId=None, forceAction=False, **_):
+        if objectId not in self._ids:
+            return False, f"Object ID appears to be invalid: {objectId}", None
+        k = self._ids.index(objectId)
+        if self._held is not None:
+            return False, "Agent hand has something in it already! Can't pick up anything else", None
+        if k < self._n_rec:
+            return False, f"{objectId} must have the Pickupable property to be picked up.", None
+        if not forceAction and not (self._visible[k] and self._distance[k] <= self.visibilityDistance):
+            return False, f"{objectId} is not interactable and (perhaps it is occluded by something).", None
+        self._held = k
+        self._templates[k] = dict(self._templates[k], isPickedUp=True)
+        return True, "", None
+
+    def _do_DropHandObject(self, **_):
+        if self._held is None:
+            return False, "nothing in hand to drop!", None
+        k = self._held
+        obj = self._objects[k - self._n_rec]
+        size, _, centred = OBJECTS.get(obj["objectType"], DEFAULT_OBJECT)
+        a = math.radians(self._yaw)
+        x, z = self._position[0] + 0.3 * math.sin(a), self._position[2] + 0.3 * math.cos(a)
+        floor = self.scene["tops"].get((round(x / CELL), round(z / CELL)), 0.0)  # a counter top or the floor
+        obj["position"] = np.array([x, floor + (size[1] / 2 if centred else 0.0), z])
+        self._held = None
+        self._templates[k] = self._object_template(obj)  # its objectId stays, as in AI2-THOR
+        i = k - self._n_rec
+        self._obj_faces[i], self._obj_normals[i] = _object_box(obj)
+        self._obj_centres[i] = obj["position"]
+        self._centres[k] = obj["position"]
+        return True, "", None
+
+    # RENDERING
+    def _static(self):
+        """Id buffer (int16) and per-face inverse-depth planes of the static scene for this pose (cached)."""
+        key = (round(self._position[0], 3), round(self._position[2], 3), round(self._yaw, 2),
+               round(self._horizon, 2))
+        hit = self._cache.get(key)
+        if hit is not None:
+            self._cache.move_to_end(key)
+            return hit
+        scene = self.scene
+        cam, rot = _camera(self._position, self._yaw, self._horizon)
+        planes = np.zeros((len(scene["faces"]) + 1, 3), np.float32)
+        planes[1:], front = _planes(scene["faces"], scene["normals"], cam, rot)
+        buf = np.zeros((self.height, self.width), np.int32)
+        polys = self._project_many((scene["faces"] - cam) @ rot.T, front)
+        dist = np.linalg.norm(scene["group_centre"] - cam, axis=1)[scene["group"]]
+        kinds = scene["group_kind"][scene["group"]]
+        boxes = {}
+        for k in np.lexsort((-dist, kinds != "shell")):  # shell first, then counters far to near
+            if k in polys:
+                if kinds[k] == "receptacle":  # they overlap counters: z-test instead of painter's order
+                    boxes.setdefault(scene["group"][k], []).append((polys[k], k + 1))
+                else:
+                    cv2.fillConvexPoly(buf, polys[k], int(k + 1), cv2.LINE_8, SHIFT)
+        for box in boxes.values():
+            self._draw_ztest(buf, box, planes)
+        hit = (buf.astype(np.int16), planes)
+        self._cache[key] = hit
+        if len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+        return hit
+
+    def _project_many(self, q, mask):
+        """{face: cv2 points (shifted ints)} for camera-space quads q (n,4,3) under mask that reach the screen."""
+        idx = np.flatnonzero(mask)
+        qm = q[idx]
+        x, y, z = qm[..., 0] * self._f, qm[..., 1] * self._f, qm[..., 2]
+        hw, hh = self.width / 2 * z, self.height / 2 * z
+        # frustum cull: all corners outside one side plane (or behind the near plane)
+        out = ((x < -hw).all(1) | (x > hw).all(1) | (y < -hh).all(1) | (y > hh).all(1) | (z < NEAR).all(1))
+        ahead = ~out & (z >= NEAR).all(1)
+        qa = qm[ahead]
+        u = self.width / 2 + self._f * qa[..., 0] / qa[..., 2]
+        v = self.height / 2 - self._f * qa[..., 1] / qa[..., 2]
+        pts = np.round((np.stack([u, v], -1) - 0.5) * (1 << SHIFT)).astype(np.int32)
+        polys = dict(zip(idx[ahead].tolist(), pts))
+        for k in idx[~out & ~ahead]:  # crossing the near plane: clip (floor, walls, boxes beside the camera)
+            poly = self._project(q[k])
+            if poly is not None:
+                polys[int(k)] = poly
+        return polys
+
+    def _project(self, q):
+        """One camera-space polygon -> cv2 points, clipped at the near plane; None if off screen."""
+        q = _clip_near(q)
+        u = self.width / 2 + self._f * q[:, 0] / q[:, 2]
+        v = self.height / 2 - self._f * q[:, 1] / q[:, 2]
+        if u.max() < 0 or v.max() < 0 or u.min() > self.width or v.min() > self.height:
+            return None
+        return np.round((np.stack([u, v], 1) - 0.5) * (1 << SHIFT)).astype(np.int32)
+
+    def _inv_depth(self, ids, planes, x0=0, y0=0):
+        """1/depth per pixel from each face's plane (linear in the normalised pixel coordinates)."""
+        h, w = ids.shape
+        return (np.take(planes[:, 0], ids) * self._xn[x0:x0 + w] + np.take(planes[:, 1], ids) * self._yn[y0:y0 + h]
+                + np.take(planes[:, 2], ids))
+
+    def _draw_ztest(self, buf, polys, planes):
+        """Draw polygons into buf where they are nearer than what it holds, over their bounding patch."""
+        pts = np.concatenate([p for p, _ in polys]) >> SHIFT
+        x0, y0 = max(int(pts[:, 0].min()) - 1, 0), max(int(pts[:, 1].min()) - 1, 0)
+        x1, y1 = min(int(pts[:, 0].max()) + 2, self.width), min(int(pts[:, 1].max()) + 2, self.height)
+        if x1 <= x0 or y1 <= y0:
+            return
+        patch = np.zeros((y1 - y0, x1 - x0), np.int32)
+        offset = np.array([x0, y0], np.int32) << SHIFT
+        for poly, fid in polys:  # painter's order among the polygons themselves
+            cv2.fillConvexPoly(patch, poly - offset, int(fid), cv2.LINE_8, SHIFT)
+        cur = buf[y0:y1, x0:x1]
+        rows, cols = np.nonzero(patch)  # test only the covered pixels: objects cover little of their patch
+        ids, old = patch[rows, cols], cur[rows, cols]
+        xn, yn = self._xn[cols + x0], self._yn[rows + y0, 0]
+        p0, p1, p2 = planes[:, 0], planes[:, 1], planes[:, 2]
+        nearer = (np.take(p0, ids) - np.take(p0, old)) * xn + (np.take(p1, ids) - np.take(p1, old)) * yn \
+            + (np.take(p2, ids) - np.take(p2, old)) > 0
+        cur[rows[nearer], cols[nearer]] = ids[nearer]
+
+    def _render(self):
+        """Per-pixel face ids: the cached static scene, then every object face z-tested against it."""
+        static_buf, static_planes = self._static()
+        buf = static_buf.astype(np.int32)
+        cam, rot = _camera(self._position, self._yaw, self._horizon)
+        # cull whole objects outside the view cone first (0.3 m covers the largest object's half diagonal)
+        c = (self._obj_centres - cam) @ rot.T
+        r = 0.3 * self._f
+        keep = ((c[:, 2] > -0.3) & (np.abs(c[:, 0] * self._f) < c[:, 2] * self.width / 2 + r)
+                & (np.abs(c[:, 1] * self._f) < c[:, 2] * self.height / 2 + r + 0.3 * self._f))
+        if self._held is not None:
+            keep[self._held - self._n_rec] = False
+        kept = np.flatnonzero(keep)
+        faces = self._obj_faces[kept].reshape(-1, 4, 3)
+        obj_planes = np.zeros((len(self._objects), 6, 3), np.float32)
+        kept_planes, front = _planes(faces, self._obj_normals[kept].reshape(-1, 3), cam, rot)
+        obj_planes[kept] = kept_planes.reshape(-1, 6, 3)
+        planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
+        polys = self._project_many((faces - cam) @ rot.T, front)
+        if polys:
+            dist = np.linalg.norm(c, axis=1)
+            base = self._n_static + 1
+            fid = {k: base + 6 * kept[k // 6] + k % 6 for k in polys}
+            order = sorted(polys, key=lambda k: -dist[kept[k // 6]])  # objects far to near
+            self._draw_ztest(buf, [(polys[k], fid[k]) for k in order], planes)
+        return buf, planes, cam
+
+    def _event(self, action, success, error, action_return):
+        buf, planes, cam = self._render()
+        inst = np.take(self._face_inst, buf)
+        n = len(self._ids)
+        counts = np.bincount(inst.ravel(), minlength=n + 1)
+        self._distance = np.linalg.norm(self._centres - cam, axis=1)
+        self._visible = (counts[:n] > 0) & (self._distance <= self.visibilityDistance)
+        depth = None
+        if self.renderDepthImage:
+            inv = self._inv_depth(buf, planes)
+            depth = np.where(inv > 0, 1.0 / np.maximum(inv, 1e-6), FAR).astype(np.float32)
+        seg = np.take(self._face_seg, buf, axis=0) if self.renderInstanceSegmentation else None
+        objects = [dict(t, visible=v, distance=d)
+                   for t, v, d in zip(self._templates, self._visible.tolist(), self._distance.round(4).tolist())]
+        if self._held is not None:
+            objects[self._held]["visible"] = False
+        return self._finish(action, success, error, action_return, objects, buf, depth, seg, inst, counts, cam)
+
+    def _constant_metadata(self):
+        """The metadata fields that never change within a scene (copied into each event)."""
+        (x0, z0), (x1, z1) = self.scene["lo"], self.scene["hi"]
+        bounds = np.array([[x, y, z] for x in (x0, x1) for y in (0.0, WALL_HEIGHT) for z in (z0, z1)])
+        return {
+            "isSceneAtRest": True, "fov": float(self.fieldOfView), "cameraOrthSize": 0.0, "thirdPartyCameras": [],
+            "collided": False, "collidedObjects": [], "sceneName": self.scene["name"], "errorCode": None,
+            "screenWidth": self.width, "screenHeight": self.height, "agentId": 0, "colors": None,
+            "colorBounds": None, "flatSurfacesOnGrid": [], "distances": [], "normals": [], "isOpenableGrid": [],
+            "segmentedObjectIds": [], "objectIdsInBox": [], "actionIntReturn": 0, "actionFloatReturn": 0.0,
+            "actionStringsReturn": [], "actionFloatsReturn": [], "actionVector3sReturn": [], "visibleRange": None,
+            "currentTime": 0.0,
+            "sceneBounds": {"cornerPoints": bounds.tolist(), "center": _vec(*bounds.mean(0)),
+                            "size": _vec(*(bounds.max(0) - bounds.min(0)))},
+        }
+
+    def _finish(self, action, success, error, action_return, objects, buf, depth, seg, inst, counts, cam):
+        held = self._templates[self._held] if self._held is not None else None
+        metadata = dict(self._constant)
+        metadata.update({
+            "objects": objects,
+            "agent": {"name": "agent", "position": _vec(*self._position), "rotation": _vec(0.0, self._yaw, 0.0),
+                      "cameraHorizon": float(self._horizon), "isStanding": self._standing,
+                      "inHighFrictionArea": False},
+            "heldObjectPose": {"position": held["position"] if held else _vec(0, 0, 0),
+                               "rotation": held["rotation"] if held else _vec(0, 0, 0),
+                               "localPosition": _vec(0, -0.25, 0.5) if held else _vec(0, 0, 0),
+                               "localRotation": _vec(0, 0, 0)},
+            "cameraPosition": _vec(*cam),
+            "inventoryObjects": [{"objectId": held["objectId"], "objectType": held["objectType"]}] if held else [],
+            "lastAction": action, "errorMessage": error, "lastActionSuccess": bool(success),
+            "actionReturn": action_return,
+        })
+        frame = np.take(self._face_rgb, buf, axis=0)
+        masks = inst if self.renderInstanceSegmentation else None
+        self.last_event = Event(metadata, frame, depth, seg, masks, self._ids, counts)
+        return self.last_event
+
+
+# PICTURES AND BENCHMARK
+def top_down_map(controller, scale=80):
+    """A map of the scene seen from above (x right, z up): reachable cells, counters, receptacles, objects, agent."""
+    scene = controller.scene
+    (x0, z0), (x1, z1) = scene["lo"], scene["hi"]
+    w, h = int((x1 - x0) * scale), int((z1 - z0) * scale)
+    img = np.full((h, w, 3), 60, np.uint8)
+
+    def px(x, z):
+        return int((x - x0) * scale), int((z1 - z) * scale)
+
+    half = CELL / 2
+    for (i, j), top in scene["tops"].items():
+        shade = int(120 + 80 * min(top, 1.4) / 1.4)
+        cv2.rectangle(img, px(i * CELL - half, j * CELL + half), px(i * CELL + half, j * CELL - half),
+                      (shade, shade - 10, shade - 25), -1)
+    for i, j in scene["cells"]:
+        cv2.rectangle(img, px(i * CELL - half + 0.02, j * CELL + half - 0.02),
+                      px(i * CELL + half - 0.02, j * CELL - half + 0.02), (170, 170, 170), -1)
+    for r in scene["receptacles"]:
+        if "box" in r:
+            lo, hi = r["box"].min(0), r["box"].max(0)
+            rgb = RECEPTACLES[r["objectType"]][1]
+            cv2.rectangle(img, px(lo[0], hi[2]), px(hi[0], lo[2]), rgb, -1)
+        cv2.circle(img, px(r["position"][0], r["position"][2]), 3, (120, 60, 20), -1)
+    for k, o in enumerate(controller._objects):
+        if k + controller._n_rec != controller._held:
+            rgb = OBJECTS.get(o["objectType"], DEFAULT_OBJECT)[1]
+            cv2.circle(img, px(o["position"][0], o["position"][2]), 4, rgb, -1)
+            cv2.circle(img, px(o["position"][0], o["position"][2]), 4, (0, 0, 0), 1)
+    ax, az = controller._position[0], controller._position[2]
+    a = math.radians(controller._yaw)
+    cv2.circle(img, px(ax, az), 8, (30, 60, 255), -1)
+    cv2.line(img, px(ax, az), px(ax + 0.3 * math.sin(a), az + 0.3 * math.cos(a)), (30, 60, 255), 3)
+    return img
+
+
+def write_pictures(folder, size=256):
+    os.makedirs(folder, exist_ok=True)
+    for name in available_scenes():
+        c = Controller(scene=name, width=size, height=size, renderDepthImage=True, renderInstanceSegmentation=True)
+        e = c.last_event
+        depth = cv2.applyColorMap(np.clip(e.depth_frame / 5.0 * 255, 0, 255).astype(np.uint8), cv2.COLORMAP_VIRIDIS)
+        views = np.concatenate([e.frame, depth[..., ::-1], e.instance_segmentation_frame], axis=1)
+        cv2.imwrite(os.path.join(folder, f"{name}-view.png"), views[..., ::-1])
+        cv2.imwrite(os.path.join(folder, f"{name}-map.png"), top_down_map(c)[..., ::-1])
+        print(f"{name}: {os.path.join(folder, name)}-view.png, -map.png")
+
+
+def benchmark(steps=10000, size=128, seed=0):
+    """Random actions with RGB + instance segmentation, one thread: cold (cache filling) and warm figures."""
+    cv2.setNumThreads(1)
+    rng = np.random.default_rng(seed)
+    c = Controller(scene="FloorPlan1", width=size, height=size, renderInstanceSegmentation=True)
+    actions = ["MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "PickupObject", "DropHandObject"]
+
+    def run(n):
+        start = time.perf_counter()
+        for t in range(n):
+            a = actions[rng.integers(len(actions))]
+            if a == "PickupObject":
+                ids = [o["objectId"] for o in c.last_event.metadata["objects"] if o["visible"] and o["pickupable"]]
+                c.step(action=a, objectId=ids[0] if ids else "Mug|+00.00|+00.00|+00.00")
+            else:
+                c.step(action=a)
+            if t % 200 == 199:
+                c.step(action="InitialRandomSpawn", randomSeed=int(rng.integers(1 << 30)))
+        return n / (time.perf_counter() - start)
+
+    cold = run(steps)
+    # the static scene is cached per pose; visit every pose once so the figure is the long-run (training) speed
+    for x, z in c.scene["layout"]:
+        for yaw in (0, 90, 180, 270):
+            for horizon in (-30, 0, 30, 60):
+                c.step(action="TeleportFull", x=x, y=AGENT_Y, z=z, rotation=yaw, horizon=horizon)
+    warm = run(steps)
+    print(f"{steps} random steps at {size}x{size}, RGB + instance segmentation, one thread: "
+          f"{cold:.0f} steps/s from a cold start, {warm:.0f} steps/s with the static-scene cache filled")
+    print(f"steps_per_s={warm:.0f}")
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--benchmark", action="store_true", help="print steps_per_s of random actions at 128x128")
+    parser.add_argument("--steps", type=int, default=10000, help="benchmark steps")
+    parser.add_argument("--pictures", metavar="FOLDER", help="write a first-person view and a map per scene")
+    args = parser.parse_args()
+    if args.pictures:
+        write_pictures(args.pictures)
+    if args.benchmark:
+        benchmark(args.steps)

@@ -1,0 +1,209 @@
+# MiniThor physics, rendering and metadata checks (envs/minithor.py); hand-chosen cells from envs/scenes/FloorPlan1.
+import json
+import os
+
+import jsonschema
+import numpy as np
+import pytest
+
+from envs.minithor import AGENT_Y, Controller, available_scenes
+
+SCHEMA = os.path.join(os.path.dirname(__file__), "..", "envs", "scenes", "ai2thor-metadata-schema.json")
+
+
+@pytest.fixture
+def c():
+    return Controller(scene="FloorPlan1", width=64, height=64, renderInstanceSegmentation=True, renderDepthImage=True)
+
+
+def teleport(c, x, z, rotation, horizon=0):
+    return c.step(action="TeleportFull", x=x, y=AGENT_Y, z=z, rotation=rotation, horizon=horizon, standing=True)
+
+
+def test_scenes_are_found_from_the_data_folder():
+    assert available_scenes() == ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
+    with pytest.raises(ValueError, match="FloorPlan1"):
+        Controller(scene="FloorPlan999")
+
+
+def test_unknown_action_raises(c):
+    with pytest.raises(ValueError):
+        c.step(action="Fly")
+    with pytest.raises(ValueError):
+        c.step(dict(action="Fly"))
+
+
+def test_blocked_moves_at_the_grid_edge(c):
+    # (1.75, -2.0) is FloorPlan1's corner cell: x=2.0 and z=-2.25 are off the grid, (1.5, -2.0) is on it
+    teleport(c, 1.75, -2.0, rotation=90)
+    e = c.step(action="MoveAhead")  # facing +x
+    assert not e.metadata["lastActionSuccess"] and e.metadata["errorMessage"]
+    assert e.metadata["agent"]["position"]["x"] == pytest.approx(1.75)
+    e = c.step(action="MoveRight")  # right of +x is -z
+    assert not e.metadata["lastActionSuccess"]
+    e = c.step(action="MoveBack")
+    assert e.metadata["lastActionSuccess"]
+    assert (e.metadata["agent"]["position"]["x"], e.metadata["agent"]["position"]["z"]) == pytest.approx((1.5, -2.0))
+    e = c.step(dict(action="MoveLeft"))  # left of +x is +z: (1.5, -1.75)
+    assert e.metadata["lastActionSuccess"]
+    assert e.metadata["agent"]["position"]["z"] == pytest.approx(-1.75)
+
+
+def test_rotation(c):
+    teleport(c, 0.75, 0.0, rotation=0)
+    assert c.step(action="RotateRight").metadata["agent"]["rotation"]["y"] == pytest.approx(90)
+    assert c.step(action="RotateLeft", degrees=180).metadata["agent"]["rotation"]["y"] == pytest.approx(270)
+    assert c.step(action="RotateLeft").metadata["agent"]["rotation"]["y"] == pytest.approx(180)
+
+
+def test_horizon_limits(c):
+    teleport(c, 0.75, 0.0, rotation=0, horizon=-30)
+    assert not c.step(action="LookUp").metadata["lastActionSuccess"]
+    horizons = [c.step(action="LookDown").metadata for _ in range(3)]
+    assert [m["agent"]["cameraHorizon"] for m in horizons] == [0, 30, 60]
+    e = c.step(action="LookDown")
+    assert not e.metadata["lastActionSuccess"] and e.metadata["agent"]["cameraHorizon"] == 60
+    assert e.metadata["errorMessage"]
+
+
+def test_off_grid_start_snaps_to_the_nearest_cell():
+    c = Controller(scene="FloorPlan2", width=32, height=32)
+    pos = c.last_event.metadata["agent"]["position"]  # ALFRED's first start pose is (-2.75, 3.0), off the grid
+    reachable = {(p["x"], p["z"]) for p in c.step(action="GetReachablePositions").metadata["actionReturn"]}
+    assert (pos["x"], pos["z"]) in reachable
+    assert abs(pos["x"] + 2.75) + abs(pos["z"] - 3.0) <= 0.5
+
+
+def test_reachable_positions_equal_the_layout(c):
+    e = c.step(action="GetReachablePositions")
+    layout = np.load(os.path.join(os.path.dirname(__file__), "..", "envs", "scenes", "FloorPlan1", "layout.npy"))
+    got = sorted((p["x"], p["z"]) for p in e.metadata["actionReturn"])
+    assert got == sorted((round(x, 2), round(z, 2)) for x, z in layout)
+    assert all(p["y"] == pytest.approx(AGENT_Y) for p in e.metadata["actionReturn"])
+
+
+def find_pickup_pose(c, max_distance, min_distance=0.0):
+    """A reachable pose and a pickupable object that is visible from it within the given camera distance."""
+    for p in c.step(action="GetReachablePositions").metadata["actionReturn"]:
+        for rotation in (0, 90, 180, 270):
+            for horizon in (30, 60):
+                e = teleport(c, p["x"], p["z"], rotation, horizon)
+                for o in e.metadata["objects"]:
+                    if o["pickupable"] and o["visible"] and min_distance <= o["distance"] <= max_distance:
+                        return p, rotation, horizon, o
+    raise AssertionError("no pose sees a pickupable object")
+
+
+def test_pickup_only_when_visible_and_close_then_drop(c):
+    p, rotation, horizon, o = find_pickup_pose(c, 1.2)
+    oid = o["objectId"]
+    e = c.step(action="PickupObject", objectId=oid)
+    assert e.metadata["lastActionSuccess"], e.metadata["errorMessage"]
+    assert e.metadata["inventoryObjects"] == [{"objectId": oid, "objectType": o["objectType"]}]
+    held = next(x for x in e.metadata["objects"] if x["objectId"] == oid)
+    assert held["isPickedUp"] and oid not in e.instance_masks  # the held object leaves the frame
+    assert not c.step(action="PickupObject", objectId=oid).metadata["lastActionSuccess"]  # hand full
+    e = c.step(action="DropHandObject")
+    assert e.metadata["lastActionSuccess"] and e.metadata["inventoryObjects"] == []
+    dropped = next(x for x in e.metadata["objects"] if x["objectId"] == oid)
+    assert not dropped["isPickedUp"] and dropped["position"] != o["position"]
+    assert not c.step(action="DropHandObject").metadata["lastActionSuccess"]  # nothing to drop
+    # too far: the same kind of object seen beyond visibilityDistance (1.5 m) cannot be picked up
+    c.step(action="InitialRandomSpawn", randomSeed=0)
+    far = next((x for x in c.last_event.metadata["objects"] if x["pickupable"] and x["distance"] > 1.6), None)
+    assert far is not None and not far["visible"]
+    e = c.step(action="PickupObject", objectId=far["objectId"])
+    assert not e.metadata["lastActionSuccess"] and e.metadata["errorMessage"]
+    # forceAction skips the visibility check, but not the object's existence
+    assert c.step(action="PickupObject", objectId=far["objectId"], forceAction=True).metadata["lastActionSuccess"]
+    c.step(action="DropHandObject")
+    assert not c.step(action="PickupObject", objectId="Mug|+09.00|+09.00|+09.00",
+                      forceAction=True).metadata["lastActionSuccess"]
+
+
+def test_not_visible_when_turned_away(c):
+    p, rotation, horizon, o = find_pickup_pose(c, 1.2)
+    teleport(c, p["x"], p["z"], (rotation + 180) % 360, horizon)
+    e = c.step(action="PickupObject", objectId=o["objectId"])
+    seen = next(x for x in c.last_event.metadata["objects"] if x["objectId"] == o["objectId"])
+    assert not seen["visible"] and not e.metadata["lastActionSuccess"]
+
+
+def test_receptacles_and_object_ids(c):
+    objects = c.last_event.metadata["objects"]
+    ids = [o["objectId"] for o in objects]
+    assert len(ids) == len(set(ids))
+    assert "Cabinet|+00.68|+00.50|-02.20" in ids and "Sink|-01.90|+00.97|-01.50|SinkBasin" in ids
+    for o in objects:
+        if o["pickupable"]:
+            t, x, y, z = o["objectId"].split("|")[:4]
+            assert t == o["objectType"] and o["name"].startswith(t + "_") and len(o["name"]) == len(t) + 9
+            assert all(len(v) == 6 and v[0] in "+-" for v in (x, y, z))
+            assert float(x) == pytest.approx(o["position"]["x"], abs=0.006)
+
+
+def test_determinism():
+    def run(seed):
+        c = Controller(scene="FloorPlan1", width=48, height=48, renderInstanceSegmentation=True)
+        c.step(action="InitialRandomSpawn", randomSeed=seed)
+        frames, metas = [], []
+        for a in ["MoveAhead", "RotateLeft", "LookDown", "MoveAhead", "RotateRight", "MoveAhead"]:
+            e = c.step(action=a)
+            frames.append(e.frame.copy())
+            metas.append(json.dumps(e.metadata, sort_keys=True))
+        return frames, metas, {o["objectId"] for o in e.metadata["objects"] if o["pickupable"]}
+
+    f1, m1, ids1 = run(3)
+    f2, m2, ids2 = run(3)
+    assert all((a == b).all() for a, b in zip(f1, f2)) and m1 == m2
+    _, _, ids3 = run(4)
+    assert ids1 != ids3
+
+
+def test_frames_masks_depth_and_visibility_agree(c):
+    checked = 0
+    for p, rotation, horizon in [((0.75, 0.0), 180, 30), ((0.0, -1.0), 180, 30), ((-0.75, -0.5), 270, 30),
+                                 ((0.75, -1.25), 270, 60)]:
+        e = teleport(c, p[0], p[1], rotation, horizon)
+        assert e.frame.shape == (64, 64, 3) and e.frame.dtype == np.uint8
+        assert e.depth_frame.shape == (64, 64) and e.depth_frame.dtype == np.float32
+        assert np.isfinite(e.depth_frame).all() and (e.depth_frame > 0).all()
+        for o in e.metadata["objects"]:
+            mask = e.instance_masks.get(o["objectId"])
+            assert o["visible"] == (mask is not None and o["distance"] <= 1.5)
+            if mask is None:
+                continue
+            checked += 1
+            colour = np.array(c.object_id_to_color[o["objectId"]], np.uint8)
+            assert (e.instance_segmentation_frame[mask] == colour).all()
+            assert ((e.instance_segmentation_frame == colour).all(-1) == mask).all()
+            x1, y1, x2, y2 = e.instance_detections2D[o["objectId"]]
+            rows, cols = np.nonzero(mask)
+            assert (x1, y1, x2, y2) == (cols.min(), rows.min(), cols.max(), rows.max())
+    assert checked > 5
+
+
+def test_depth_and_segmentation_only_on_request():
+    c = Controller(scene="FloorPlan3", width=32, height=24)
+    e = c.last_event
+    assert e.frame.shape == (24, 32, 3) and e.depth_frame is None and e.instance_segmentation_frame is None
+    c2 = Controller(scene="FloorPlan3", width=32, height=24, renderDepthImage=True, quality="Very Low")
+    assert (c2.last_event.frame == e.frame).all() and c2.last_event.depth_frame.shape == (24, 32)
+
+
+def test_metadata_validates_against_ai2thor_schema(c):
+    with open(SCHEMA) as f:
+        schema = json.load(f)
+    events = [c.last_event, c.step(action="MoveAhead"), c.step(action="RotateLeft"), c.step(action="LookUp"),
+              c.step(action="InitialRandomSpawn", randomSeed=7), c.step(action="Pass"),
+              c.step(action="DropHandObject"), c.step(action="GetReachablePositions")]
+    p, rotation, horizon, o = find_pickup_pose(c, 1.4)
+    events.append(c.step(action="PickupObject", objectId=o["objectId"]))
+    assert events[-1].metadata["lastActionSuccess"]
+    for e in events:
+        metadata = dict(e.metadata)
+        if metadata["lastAction"] == "GetReachablePositions":
+            # real AI2-THOR answers GetReachablePositions with a list, which its own schema (object|null) omits
+            assert isinstance(metadata["actionReturn"], list)
+            metadata["actionReturn"] = None
+        jsonschema.validate(metadata, schema)

@@ -396,8 +396,8 @@ class Event:
 class Controller:
     """The ai2thor.controller.Controller subset MiniThor supports (README.md lists it)."""
 
-    def __init__(self, scene="FloorPlan1", gridSize=0.25, rotateStepDegrees=90, visibilityDistance=1.5, width=300,
-                 height=300, fieldOfView=90, renderInstanceSegmentation=False, renderDepthImage=False, **ignored):
+    def __init__(self, scene="FloorPlan1", gridSize=0.25, rotateStepDegrees=90, visibilityDistance=1.5, width=128,
+                 height=128, fieldOfView=90, renderInstanceSegmentation=False, renderDepthImage=False, **ignored):
         self.scene = None
         self.last_event = None
         self.reset(scene=scene, gridSize=gridSize, rotateStepDegrees=rotateStepDegrees,

@@ -56,8 +56,8 @@ def write_data_yaml(root, classes=CLASSES):
 
 @dataclass
 class Args:
-    out: str = "datasets/minithor"
-    """output folder (not committed)"""
+    out: str = "runs/perception/minithor_data"
+    """output folder (under runs/, not committed)"""
     frames: int = 1500
     """frames in total (train + val)"""
     val_fraction: float = 0.2

@@ -16,7 +16,7 @@ from perception.yolo_sam import box_masks, boxes_from_masks, build_sam_mini, sam
 
 @dataclass
 class Args:
-    data: str = "datasets/minithor"
+    data: str = "runs/perception/minithor_data"
     """dataset root written by python -m perception.dataset"""
     out: str = "perception/weights/sam_mini_minithor.pt"
     """checkpoint (config + fp16 weights)"""
@@ -34,7 +34,7 @@ class Args:
     """AdamW learning rate (cosine-decayed over the time budget)"""
     box_jitter: float = 0.1
     """box corners move by up to this share of the box size (detector boxes are not exact)"""
-    threads: int = 2
+    threads: int = 1
     """torch threads"""
 
 
@@ -116,7 +116,7 @@ if __name__ == "__main__":
         torch.nn.utils.clip_grad_norm_(sam.parameters(), 1.0)
         optimizer.step()
         step += 1
-        if step % 100 == 0:
+        if step % 50 == 0:
             print(f"step {step} {time.time() - start:.0f}s loss {loss.item():.3f} batch IoU {iou.mean().item():.3f}")
     sam.eval()
     miou, box_miou, n = evaluate(sam, val_frames, val_masks)

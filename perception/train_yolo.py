@@ -10,7 +10,7 @@ import tyro
 
 @dataclass
 class Args:
-    data: str = "datasets/minithor/data.yaml"
+    data: str = "runs/perception/minithor_data/data.yaml"
     """data.yaml written by python -m perception.dataset"""
     model: str = "yolov5nu.yaml"
     """ultralytics model: a .yaml trains from scratch, a .pt fine-tunes (e.g. yolov5su.pt on AI2-THOR frames)"""
@@ -26,6 +26,14 @@ class Args:
     """cpu or a CUDA index such as 0"""
     seed: int = 0
     """ultralytics seed"""
+    optimizer: str = "AdamW"
+    """ultralytics optimizer ("auto" picks a tiny AdamW learning rate for short runs, too low from scratch)"""
+    lr0: float = 0.003
+    """initial learning rate"""
+    scale: float = 0.25
+    """random rescale range (the objects are only a few pixels at 128 px: do not shrink them much)"""
+    close_mosaic: int = 5
+    """last epochs without mosaic augmentation"""
     project: str = "runs/perception"
     """ultralytics output root (not committed)"""
     name: str = "yolov5nu_minithor"
@@ -57,7 +65,8 @@ if __name__ == "__main__":
 
     model = YOLO(args.model)
     model.train(data=args.data, epochs=args.epochs, imgsz=args.imgsz, batch=args.batch, workers=args.workers,
-                device=args.device, seed=args.seed, project=str(Path(args.project).resolve()), name=args.name,
+                device=args.device, seed=args.seed, optimizer=args.optimizer, lr0=args.lr0, warmup_epochs=1,
+                scale=args.scale, close_mosaic=args.close_mosaic, project=str(Path(args.project).resolve()), name=args.name,
                 exist_ok=True, pretrained=args.model.endswith(".pt"), amp=False, plots=False, verbose=False)
     best = Path(model.trainer.best)
     metrics = YOLO(str(best)).val(data=args.data, imgsz=args.imgsz, batch=args.batch, device=args.device,

@@ -416,10 +416,14 @@ class Controller:
             if key in settings:
                 setattr(self, key, settings[key])
         self.width, self.height = int(self.width), int(self.height)
+        view = (scene, self.width, self.height, self.fieldOfView, self.visibilityDistance)
         if self.scene is None or self.scene["name"] != scene:
             self.scene = _load_scene(scene)
-        self._cache = OrderedDict()
-        self._cache_size = max(16, CACHE_BYTES // (self.width * self.height * 2))
+        if getattr(self, "_view", None) != view:  # renders and pose answers stay valid across resets of one scene
+            self._view = view
+            self._cache = OrderedDict()
+            self._cache_size = max(16, CACHE_BYTES // (self.width * self.height * 2))
+            self._interactable_cache = {}
         f = (self.height / 2) / math.tan(math.radians(self.fieldOfView) / 2)  # fieldOfView is vertical, as Unity
         self._f = f
         self._xn = ((np.arange(self.width) + 0.5 - self.width / 2) / f).astype(np.float32)
@@ -441,6 +445,7 @@ class Controller:
         scene = self.scene
         self._sample = sample_index
         self._objects = _spawn(scene, sample_index)
+        self._moved = False  # GetInteractablePoses answers are cached per pose set while no object has moved
         self._held = None
         recs = scene["receptacles"]
         self._ids = [r["objectId"] for r in recs] + [o["objectId"] for o in self._objects]
@@ -585,6 +590,49 @@ class Controller:
         self._set_objects(int(randomSeed) % len(self.scene["samples"]))
         return True, "", None
 
+    def _do_GetInteractablePoses(self, objectId=None, positions=None, rotations=None, horizons=None,
+                                 standings=None, **_):
+        """Agent poses (reachable cell, heading, horizon) from which objectId is visible and within reach: each
+        candidate within visibilityDistance and facing the object is rendered, so occlusion counts."""
+        if objectId not in self._ids:
+            return False, f"Object ID appears to be invalid: {objectId}", None
+        k = self._ids.index(objectId)
+        rotations = tuple(rotations if rotations is not None else range(0, 360, int(self.rotateStepDegrees)))
+        horizons = tuple(horizons if horizons is not None else (-30, 0, 30, 60))
+        key = (self._sample, k, rotations, horizons, positions and tuple((p["x"], p["z"]) for p in positions))
+        poses = self._interactable_cache.get(key) if not self._moved else None
+        if poses is None:
+            poses = self._interactable_poses(k, positions, rotations, horizons)
+            if not self._moved:
+                self._interactable_cache[key] = poses
+        return True, "", [dict(p) for p in poses]
+
+    def _interactable_poses(self, k, positions, rotations, horizons):
+        saved = self._position, self._yaw, self._horizon
+        cells = self.scene["layout"] if positions is None else [(p["x"], p["z"]) for p in positions]
+        centre = self._centres[k]
+        half_fov = math.radians(self.fieldOfView) / 2 * max(1.0, self.width / self.height) + 0.35  # + object size
+        poses = []
+        try:
+            for x, z in cells:
+                cam_y = AGENT_Y + CAMERA_HEIGHT
+                if math.dist((x, cam_y, z), centre) > self.visibilityDistance:
+                    continue
+                bearing = math.degrees(math.atan2(centre[0] - x, centre[2] - z))
+                for rotation in rotations:
+                    off = abs((bearing - rotation + 180) % 360 - 180)
+                    if math.radians(off) > half_fov:
+                        continue
+                    for horizon in horizons:
+                        self._position, self._yaw, self._horizon = np.array([x, AGENT_Y, z]), float(rotation), float(horizon)
+                        buf = self._render()[0]
+                        if (np.take(self._face_inst, buf) == k).any():
+                            poses.append(dict(x=float(x), y=AGENT_Y, z=float(z), rotation=float(rotation),
+                                              standing=True, horizon=float(horizon)))
+        finally:
+            self._position, self._yaw, self._horizon = saved
+        return poses
+
     def _do_PickupObject(self, objectId=None, forceAction=False, **_):
         if objectId not in self._ids:
             return False, f"Object ID appears to be invalid: {objectId}", None
@@ -597,6 +645,7 @@ class Controller:
             return False, f"{objectId} is not interactable and (perhaps it is occluded by something).", None
         self._held = k
         self._templates[k] = dict(self._templates[k], isPickedUp=True)
+        self._moved = True
         return True, "", None
 
     def _do_DropHandObject(self, **_):
@@ -615,6 +664,7 @@ class Controller:
         self._obj_faces[i], self._obj_normals[i] = _object_box(obj)
         self._obj_centres[i] = obj["position"]
         self._centres[k] = obj["position"]
+        self._moved = True
         return True, "", None
 
     # RENDERING

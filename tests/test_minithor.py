@@ -207,3 +207,31 @@ def test_metadata_validates_against_ai2thor_schema(c):
             assert isinstance(metadata["actionReturn"], list)
             metadata["actionReturn"] = None
         jsonschema.validate(metadata, schema)
+
+
+def test_get_interactable_poses_are_exactly_the_poses_that_see_the_object(c):
+    c.step(action="InitialRandomSpawn", randomSeed=2)
+    answers = {}
+    for o in c.last_event.metadata["objects"]:
+        if o["pickupable"]:
+            e = c.step(action="GetInteractablePoses", objectId=o["objectId"], horizons=[-30, 0, 30, 60])
+            answers[o["objectId"]] = e.metadata["actionReturn"]
+    # objects inside closed cabinets and the fridge are seen from nowhere; most others from somewhere
+    assert sum(bool(p) for p in answers.values()) >= len(answers) / 2
+    obj_id, poses = max(answers.items(), key=lambda kv: len(kv[1]))
+    obj = {"objectId": obj_id}
+    seen = set()
+    for p in poses:
+        e = teleport(c, p["x"], p["z"], rotation=p["rotation"], horizon=p["horizon"])
+        o = next(o for o in e.metadata["objects"] if o["objectId"] == obj["objectId"])
+        assert o["visible"] and o["distance"] <= 1.5
+        seen.add((p["x"], p["z"], p["rotation"], p["horizon"]))
+    # a pose of the same cells that is not in the answer does not see it
+    x, z = poses[0]["x"], poses[0]["z"]
+    for rotation in (0, 90, 180, 270):
+        for horizon in (-30, 0, 30, 60):
+            if (x, z, rotation, horizon) not in seen:
+                e = teleport(c, x, z, rotation=rotation, horizon=horizon)
+                assert not next(o for o in e.metadata["objects"] if o["objectId"] == obj["objectId"])["visible"]
+    bad = c.step(action="GetInteractablePoses", objectId="Egg|+09.99|+09.99|+09.99")
+    assert not bad.metadata["lastActionSuccess"]

@@ -109,8 +109,13 @@ if __name__ == "__main__":
         with torch.no_grad():
             p = logits > 0
             iou = (p & (target > 0)).flatten(1).sum(1) / ((p | (target > 0)).flatten(1).sum(1)).clamp(min=1)
-        loss = (F.binary_cross_entropy_with_logits(logits, target) + dice_loss(logits, target)
-                + F.mse_loss(iou_pred[:, 0], iou.float()))
+        # most pixels are far from the (small) objects: BCE over the whole frame saturates every logit negative
+        # before dice can act, so BCE is weighted to the prompt box grown by half its size
+        grow = np.tile(boxes[:, 2:] - boxes[:, :2], 2) * np.array([-0.5, -0.5, 0.5, 0.5])
+        near = torch.as_tensor(box_masks(boxes + grow, H, W), dtype=torch.float32)
+        bce = F.binary_cross_entropy_with_logits(logits, target, reduction="none")
+        bce = ((bce * near).flatten(1).sum(1) / near.flatten(1).sum(1).clamp(min=1)).mean() + 0.1 * bce.mean()
+        loss = bce + dice_loss(logits, target) + F.mse_loss(iou_pred[:, 0], iou.float())
         optimizer.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(sam.parameters(), 1.0)

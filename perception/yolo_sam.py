@@ -73,9 +73,12 @@ SAM_CHECKPOINTS = {
 }
 SAM_CACHE = Path(os.environ.get("SAM_CACHE", Path.home() / ".cache" / "segment_anything"))
 
-# the project's small SAM, same modules as the official ones, shrunk to 128x128 frames (no upscaling)
+# the project's small SAM, same modules as the official ones, shrunk to 128x128 frames (no upscaling).
+# box_mask_prompt: each box is also given as SAM's dense (mask) prompt, the filled box at the mask-input
+# resolution; a SAM trained from scratch on a few minutes of CPU learns from that prior far faster than from the
+# two box-corner tokens alone (the official checkpoints are used without it)
 MINI_SAM_CONFIG = dict(img_size=128, patch_size=8, encoder_embed_dim=128, encoder_depth=4, encoder_num_heads=4,
-                       prompt_embed_dim=128, decoder_mlp_dim=512, decoder_num_heads=4)
+                       prompt_embed_dim=128, decoder_mlp_dim=512, decoder_num_heads=4, box_mask_prompt=True)
 
 
 def is_online(timeout=2.0):
@@ -265,13 +268,27 @@ def sam_embed(sam, frames, transform=None):
     return sam.image_encoder(sam.preprocess(x)), input_size
 
 
+def box_mask_prompt(sam, boxes):
+    """(N, 1, h, w) mask-prompt logits (+1 in the box, -1 outside) at SAM's mask-input resolution, from boxes
+    already in the model's input frame (N, 4); `box_masks` at that scale."""
+    h, w = sam.prompt_encoder.mask_input_size
+    scale = h / sam.image_encoder.img_size
+    b = boxes.detach().float().cpu().numpy() * scale
+    return torch.as_tensor(box_masks(b, h, w)[:, None] * 2.0 - 1.0, dtype=torch.float32, device=boxes.device)
+
+
+def uses_box_mask_prompt(sam):
+    return bool(getattr(sam, "config", {}).get("box_mask_prompt", False))
+
+
 def sam_decode(sam, embeddings, frame_of_box, boxes, input_size, original_size, multimask_output=False):
     """One prompt-encoder + mask-decoder call for all boxes (xyxy pixels of the original frames, (N, 4) tensor);
     frame_of_box (N,) indexes `embeddings`. Returns mask logits at the original size (N, M, H, W), iou (N, M),
     low-res logits (N, M, h, w)."""
     transform = ResizeLongestSide(sam.image_encoder.img_size)
     boxes = transform.apply_boxes_torch(boxes.to(sam.device, torch.float32), original_size)
-    sparse, dense = sam.prompt_encoder(points=None, boxes=boxes, masks=None)
+    masks = box_mask_prompt(sam, boxes) if uses_box_mask_prompt(sam) else None
+    sparse, dense = sam.prompt_encoder(points=None, boxes=boxes, masks=masks)
     low_res, iou = _decode(sam.mask_decoder, embeddings[frame_of_box], sam.prompt_encoder.get_dense_pe(),
                            sparse, dense, multimask_output)
     logits = sam.postprocess_masks(low_res.float(), input_size, original_size)

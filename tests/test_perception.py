@@ -15,7 +15,9 @@ from perception.dataset import load_masks, write_data_yaml, write_sample, yolo_l
 @pytest.fixture(scope="module")
 def sam():
     torch.manual_seed(0)
-    return ys.build_sam_mini(None)
+    sam = ys.build_sam_mini(None)
+    yield sam
+    sam.config["box_mask_prompt"] = True
 
 
 def random_frames_and_boxes(B=5, size=128, seed=0):
@@ -28,8 +30,9 @@ def random_frames_and_boxes(B=5, size=128, seed=0):
     return frames, boxes
 
 
-@pytest.mark.parametrize("multimask", [False, True])
-def test_batched_sam_equals_per_image_predictor(sam, multimask):
+@pytest.mark.parametrize("multimask,box_prompt", [(False, True), (True, True), (False, False)])
+def test_batched_sam_equals_per_image_predictor(sam, multimask, box_prompt):
+    sam.config["box_mask_prompt"] = box_prompt  # False: the official checkpoints' prompting (boxes only)
     frames, boxes = random_frames_and_boxes()
     out = ys.sam_predict_batched(sam, frames, boxes, multimask_output=multimask)
     predictor = ys.SamPredictor(sam)
@@ -38,7 +41,12 @@ def test_batched_sam_equals_per_image_predictor(sam, multimask):
         assert logits.shape == (len(boxes[b]), 3 if multimask else 1, 128, 128)
         for i, box in enumerate(boxes[b]):  # the public per-image, per-box API
             predictor.set_image(frames[b])
-            m_ref, iou_ref, low_ref = predictor.predict(box=box, multimask_output=multimask, return_logits=True)
+            mask_input = None
+            if box_prompt:
+                model_box = torch.as_tensor(predictor.transform.apply_boxes(box[None], (128, 128)))
+                mask_input = ys.box_mask_prompt(sam, model_box)[0].numpy()
+            m_ref, iou_ref, low_ref = predictor.predict(box=box, mask_input=mask_input, multimask_output=multimask,
+                                                        return_logits=True)
             np.testing.assert_allclose(logits[i].numpy(), m_ref, atol=1e-4)
             np.testing.assert_allclose(iou[i].numpy(), iou_ref, atol=1e-5)
             np.testing.assert_allclose(low_res[i].numpy(), low_ref, atol=1e-4)
@@ -47,12 +55,14 @@ def test_batched_sam_equals_per_image_predictor(sam, multimask):
 
 
 def test_batched_sam_resizes_like_predictor_for_other_frame_sizes(sam):
+    sam.config["box_mask_prompt"] = True
     frames, boxes = random_frames_and_boxes(B=2, size=96, seed=1)
     out = ys.sam_predict_batched(sam, frames, boxes)
     predictor = ys.SamPredictor(sam)
     predictor.set_image(frames[0])
-    ref, _, _ = predictor.predict_torch(None, None, predictor.transform.apply_boxes_torch(
-        torch.as_tensor(boxes[0]), (96, 96)), multimask_output=False, return_logits=True)
+    model_boxes = predictor.transform.apply_boxes_torch(torch.as_tensor(boxes[0]), (96, 96))
+    ref, _, _ = predictor.predict_torch(None, None, model_boxes, ys.box_mask_prompt(sam, model_boxes),
+                                        multimask_output=False, return_logits=True)
     assert out[0][0].shape == (3, 1, 96, 96)
     np.testing.assert_allclose(out[0][0].numpy(), ref.numpy(), atol=1e-4)
 

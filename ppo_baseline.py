@@ -395,6 +395,11 @@ if __name__ == "__main__":
     problem = validate(args)
     if problem:
         fail(problem)
+    if args.track:
+        try:
+            import wandb
+        except ImportError:
+            fail("--track needs Weights and Biases: pip install wandb")
     args.batch_size = int(args.num_envs * args.num_steps)
     args.num_minibatches = int(args.batch_size // args.minibatch_size)
     args.num_iterations = args.total_timesteps // args.batch_size
@@ -409,11 +414,6 @@ if __name__ == "__main__":
         run_name = f"{args.scene}__{args.exp_name}__{args.backend}__{args.seed}__{int(time.time())}"
     run_dir = f"runs/{run_name}"
     if args.track:
-        try:
-            import wandb
-        except ImportError:
-            fail("--track needs Weights and Biases: pip install wandb")
-
         wandb.init(
             project=args.wandb_project_name,
             entity=args.wandb_entity,

@@ -309,3 +309,15 @@ def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path):
     (run_dir,) = (tmp_path / "runs").iterdir()
     checkpoint = torch.load(run_dir / "checkpoint.pt", weights_only=False)
     assert checkpoint["global_step"] % 128 == 0 and 0 < checkpoint["global_step"] < 100000
+
+
+def test_track_without_wandb_stops_with_one_line(tmp_path):
+    try:
+        import wandb  # noqa: F401
+
+        pytest.skip("wandb is installed here")
+    except ImportError:
+        pass
+    result = run_script(["--track"], tmp_path, timeout=120)
+    assert result.returncode == 2 and result.stderr.strip().endswith("pip install wandb"), result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr

@@ -36,6 +36,8 @@ class Args:
     """box corners move by up to this share of the box size (detector boxes are not exact)"""
     threads: int = 1
     """torch threads"""
+    init: str = ""
+    """continue from this checkpoint (the same format as --out) instead of a random init"""
 
 
 def load_split(root, split):
@@ -82,7 +84,7 @@ if __name__ == "__main__":
     with_objects = [i for i in range(len(frames)) if len(masks[i])]
     print(f"train {len(frames)} frames ({len(with_objects)} with objects, {sum(map(len, masks))} masks), "
           f"val {len(val_frames)} frames")
-    sam = build_sam_mini(None).train()
+    sam = build_sam_mini(args.init or None).float().train()
     H, W = frames.shape[1:3]
     optimizer = torch.optim.AdamW(sam.parameters(), lr=args.learning_rate, weight_decay=1e-4)
     start, step = time.time(), 0
@@ -129,5 +131,5 @@ if __name__ == "__main__":
           f"{step} steps")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     torch.save(dict(config=sam.config, model={k: v.half() for k, v in sam.state_dict().items()},
-                    val_mask_iou=miou, val_box_iou=box_miou, steps=step), args.out)
+                    val_mask_iou=miou, val_box_iou=box_miou, steps=step, init=args.init), args.out)
     print(f"{args.out}: {Path(args.out).stat().st_size / 2**20:.1f} MiB")

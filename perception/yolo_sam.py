@@ -444,9 +444,9 @@ class Perception:
                                  labels=[g["types"][i] for i in keep], gt_masks=masks))
             return dets
         # ultralytics takes numpy images as BGR; one call for all frames
+        half = dict(half=True) if self.precision == "fp16" and self.device.type == "cuda" else {}
         results = self.yolo.predict([f[..., ::-1] for f in frames], imgsz=self.yolo_imgsz, conf=self.conf,
-                                    iou=self.iou, classes=self.keep_classes, device=self.device, verbose=False,
-                                    half=self.precision == "fp16" and self.device.type == "cuda")
+                                    iou=self.iou, classes=self.keep_classes, device=self.device, verbose=False, **half)
         for r in results:
             cls = r.boxes.cls.cpu().numpy().astype(int)
             dets.append(dict(boxes=r.boxes.xyxy.cpu().numpy().astype(np.float32),
@@ -523,7 +523,6 @@ def benchmark(num_envs=8, size=128, repeats=10, yolo_weights=DEFAULT_YOLO_WEIGHT
         targets, source = np.zeros(num_envs, np.int64), f"random noise ({type(e).__name__}: no MiniThor)"
     p = Perception(yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, sam_type=sam_type, device=device,
                    precision=precision)
-    p.conf = 0.01  # enough boxes to exercise SAM even on frames with few objects
 
     def sync():
         if p.device.type == "cuda":
@@ -531,6 +530,7 @@ def benchmark(num_envs=8, size=128, repeats=10, yolo_weights=DEFAULT_YOLO_WEIGHT
 
     def run_batched():
         p.encode(frames, targets)
+        res["boxes"] = sum(len(d["boxes"]) for d in p.last["dets"])
 
     def run_per_image():
         for b in range(num_envs):
@@ -545,9 +545,8 @@ def benchmark(num_envs=8, size=128, repeats=10, yolo_weights=DEFAULT_YOLO_WEIGHT
             fn()
         sync()
         res[name] = (time.perf_counter() - t) / repeats * 1000
-    n_boxes = sum(len(d["boxes"]) for d in p.last["dets"]) if p.last else 0
     print(f"frames: {num_envs} x {size}x{size} ({source}), device {device}, threads {torch.get_num_threads()}, "
-          f"sam {sam_type}, boxes in the last call {n_boxes}")
+          f"sam {sam_type}, conf {p.conf}, boxes per batched call {res['boxes']}")
     print(f"batched_ms={res['batched']:.1f} per_image_ms={res['per_image']:.1f} "
           f"speedup={res['per_image'] / res['batched']:.2f}")
     return res

@@ -26,6 +26,7 @@ official file name (downloaded to a cache and checked against its SHA-256 when o
 """
 
 import argparse
+import copy
 import hashlib
 import os
 import time
@@ -73,12 +74,16 @@ SAM_CHECKPOINTS = {
 }
 SAM_CACHE = Path(os.environ.get("SAM_CACHE", Path.home() / ".cache" / "segment_anything"))
 
-# the project's small SAM, same modules as the official ones, shrunk to 128x128 frames (no upscaling).
+# the project's small SAM, same modules as the official ones, shrunk to 128x128 frames (no upscaling): patch 16
+# (an 8x8 token grid, like the official 64x64 grid at 1024 px, 32x32 low-res masks), a 4-block ViT of width 128 with
+# global attention and relative positions, prompt/decoder width 64 (decoder MLP 256); sized so that the SAM part of
+# batched perception of 8 frames and ~13 boxes costs ~20 ms on one CPU thread.
 # box_mask_prompt: each box is also given as SAM's dense (mask) prompt, the filled box at the mask-input
 # resolution; a SAM trained from scratch on a few minutes of CPU learns from that prior far faster than from the
 # two box-corner tokens alone (the official checkpoints are used without it)
-MINI_SAM_CONFIG = dict(img_size=128, patch_size=8, encoder_embed_dim=128, encoder_depth=4, encoder_num_heads=4,
-                       prompt_embed_dim=128, decoder_mlp_dim=512, decoder_num_heads=4, box_mask_prompt=True)
+MINI_SAM_CONFIG = dict(img_size=128, patch_size=16, encoder_embed_dim=128, encoder_depth=4, encoder_num_heads=4,
+                       prompt_embed_dim=64, decoder_mlp_dim=256, decoder_num_heads=4, use_rel_pos=True,
+                       box_mask_prompt=True)
 
 
 def is_online(timeout=2.0):
@@ -137,7 +142,7 @@ def build_sam_mini(checkpoint=None, **overrides):
         image_encoder=ImageEncoderViT(
             img_size=s, patch_size=p, embed_dim=cfg["encoder_embed_dim"], depth=cfg["encoder_depth"],
             num_heads=cfg["encoder_num_heads"], mlp_ratio=4, norm_layer=partial(torch.nn.LayerNorm, eps=1e-6),
-            qkv_bias=True, use_rel_pos=True, window_size=0, out_chans=d),
+            qkv_bias=True, use_rel_pos=cfg["use_rel_pos"], window_size=0, out_chans=d),
         prompt_encoder=PromptEncoder(embed_dim=d, image_embedding_size=(s // p, s // p), input_image_size=(s, s),
                                      mask_in_chans=16),
         mask_decoder=MaskDecoder(
@@ -296,21 +301,27 @@ def sam_decode(sam, embeddings, frame_of_box, boxes, input_size, original_size, 
 
 
 @torch.no_grad()
-def sam_predict_batched(sam, frames, boxes, multimask_output=False):
+def sam_predict_batched(sam, frames, boxes, multimask_output=False, times=None):
     """Masks for every box of every frame with one encoder and one decoder call.
     frames: (B, H, W, 3) uint8 RGB; boxes: list of B arrays (Ni, 4) xyxy pixels.
     Returns a list of B tuples (mask logits (Ni, M, H, W), iou (Ni, M), low-res logits), as SamPredictor.predict_torch
-    (return_logits=True) gives per image; threshold the logits at sam.mask_threshold (0) for masks."""
+    (return_logits=True) gives per image; threshold the logits at sam.mask_threshold (0) for masks.
+    times: a dict that receives sam_encoder_ms and sam_decoder_ms (CPU wall clock; unsynchronised on CUDA)."""
     B, H, W = len(frames), frames[0].shape[0], frames[0].shape[1]
     m = 3 if multimask_output else 1
     out = [None] * B
     with_boxes = [b for b in range(B) if len(boxes[b])]
     if with_boxes:
+        t0 = time.perf_counter()
         emb, input_size = sam_embed(sam, [frames[b] for b in with_boxes])
+        t1 = time.perf_counter()
         frame_of_box = torch.cat([torch.full((len(boxes[b]),), j, dtype=torch.long)
                                   for j, b in enumerate(with_boxes)]).to(sam.device)
         flat = torch.as_tensor(np.concatenate([np.asarray(boxes[b], np.float32) for b in with_boxes]))
         logits, iou, low_res = sam_decode(sam, emb, frame_of_box, flat, input_size, (H, W), multimask_output)
+        if times is not None:
+            times["sam_encoder_ms"] = (t1 - t0) * 1000
+            times["sam_decoder_ms"] = (time.perf_counter() - t1) * 1000
         splits = [len(boxes[b]) for b in with_boxes]
         for b, lg, io, lr in zip(with_boxes, logits.split(splits), iou.split(splits), low_res.split(splits)):
             out[b] = (lg, io, lr)
@@ -392,12 +403,15 @@ class Perception:
     masks: "sam" (SAM from the boxes) | "box" (filled boxes) | "gt" (the simulator's instance masks; with YOLO
     detections each box takes the mask of the ground-truth object whose box overlaps it most).
     detections: "yolo" | "gt" (ground-truth objects of the target types, from info["gt"], confidence 1).
+    yolo_fast: frames already at the detector's input size (e.g. 128x128 with the MiniThor detector) skip
+    `YOLO.predict`'s per-call pipeline: the fused ultralytics model runs on one batched tensor, then ultralytics' NMS
+    (same result as predict(), tested); other sizes, or yolo_fast=False, go through predict() with its letterbox.
     precision: "fp32" | "bf16" | "fp16" (autocast on CUDA; bf16 also on CPU); compile: torch.compile SAM's encoder
     and decoder; sam_img_size: official SAM encoder input size (1024 by default)."""
 
     def __init__(self, targets=CLASSES, yolo_weights=DEFAULT_YOLO_WEIGHTS, sam_checkpoint=DEFAULT_SAM_CHECKPOINT,
                  sam_type=DEFAULT_SAM_TYPE, masks="sam", detections="yolo", device="cpu", conf=0.25, iou=0.7,
-                 yolo_imgsz=None, precision="fp32", compile=False, sam_img_size=None):
+                 yolo_imgsz=None, precision="fp32", compile=False, sam_img_size=None, yolo_fast=True):
         if masks not in ("sam", "box", "gt"):
             raise ValueError(f"masks must be one of sam, box, gt; got '{masks}'")
         if detections not in ("yolo", "gt"):
@@ -407,7 +421,8 @@ class Perception:
         self.targets, self.masks, self.detections = tuple(targets), masks, detections
         self.device, self.conf, self.iou, self.precision = torch.device(device), conf, iou, precision
         self.num_channels = NUM_CHANNELS
-        self.yolo = self.sam = None
+        self.yolo = self.sam = self._yolo_net = None
+        self.yolo_fast = yolo_fast
         if detections == "yolo":
             self.yolo = load_yolo(yolo_weights)
             self.names = self.yolo.names
@@ -423,6 +438,7 @@ class Perception:
                 self.sam.image_encoder = torch.compile(self.sam.image_encoder)
                 self.sam.mask_decoder.transformer = torch.compile(self.sam.mask_decoder.transformer)
         self.last = None  # the detections of the last encode() call, for overlay()
+        self.times = {}  # per-stage wall-clock ms of the last encode() call (detect, segment = SAM encoder+decoder)
 
     def _autocast(self):
         dtype = {"bf16": torch.bfloat16, "fp16": torch.float16}.get(self.precision)
@@ -443,16 +459,46 @@ class Perception:
                 dets.append(dict(boxes=boxes_from_masks(masks), scores=np.ones(len(keep), np.float32), match=m,
                                  labels=[g["types"][i] for i in keep], gt_masks=masks))
             return dets
-        # ultralytics takes numpy images as BGR; one call for all frames
-        half = dict(half=True) if self.precision == "fp16" and self.device.type == "cuda" else {}
-        results = self.yolo.predict([f[..., ::-1] for f in frames], imgsz=self.yolo_imgsz, conf=self.conf,
-                                    iou=self.iou, classes=self.keep_classes, device=self.device, verbose=False, **half)
-        for r in results:
-            cls = r.boxes.cls.cpu().numpy().astype(int)
-            dets.append(dict(boxes=r.boxes.xyxy.cpu().numpy().astype(np.float32),
-                             scores=r.boxes.conf.cpu().numpy().astype(np.float32), match=self.match[cls],
-                             labels=[self.names[c] for c in cls]))
+        frames = np.asarray(frames)
+        if (self.yolo_fast and isinstance(self.yolo_imgsz, int) and self.yolo_imgsz % 32 == 0
+                and frames.shape[1] == frames.shape[2] == self.yolo_imgsz):
+            preds = self._yolo_direct(frames)
+        else:
+            # ultralytics takes numpy images as BGR; one call for all frames
+            half = dict(half=True) if self.precision == "fp16" and self.device.type == "cuda" else {}
+            results = self.yolo.predict([f[..., ::-1] for f in frames], imgsz=self.yolo_imgsz, conf=self.conf,
+                                        iou=self.iou, classes=self.keep_classes, device=self.device, verbose=False,
+                                        **half)
+            preds = [r.boxes.data for r in results]
+        for p in preds:
+            p = p.float().cpu().numpy()
+            cls = p[:, 5].astype(int)
+            dets.append(dict(boxes=p[:, :4].astype(np.float32), scores=p[:, 4].astype(np.float32),
+                             match=self.match[cls], labels=[self.names[c] for c in cls]))
         return dets
+
+    def _yolo_direct(self, frames):
+        """What `YOLO.predict` computes for frames already at the detector's input size (no letterbox needed): the
+        fused ultralytics model on one (B, 3, S, S) tensor, then ultralytics' own NMS and box clipping. Returns per
+        frame an (N, 6) tensor xyxy, conf, cls like `Results.boxes.data`."""
+        from ultralytics.utils import nms, ops
+        if self._yolo_net is None:  # Conv+BN fused, as the predictor's AutoBackend does; channels_last: ~1.5x
+            # faster convolutions on CPU (oneDNN), same result up to float rounding
+            net = copy.deepcopy(self.yolo.model).to(self.device).float().fuse(verbose=False).eval()
+            self._yolo_net = net.to(memory_format=torch.channels_last)
+            for q in self._yolo_net.parameters():
+                q.requires_grad_(False)
+        x = torch.from_numpy(np.ascontiguousarray(frames)).to(self.device).permute(0, 3, 1, 2).float().div_(255)
+        x = x.contiguous(memory_format=torch.channels_last)
+        dtype = torch.float16 if self.precision == "fp16" and self.device.type == "cuda" else None
+        with torch.inference_mode():
+            net = self._yolo_net.half() if dtype else self._yolo_net
+            preds = net(x.half() if dtype else x)
+            out = nms.non_max_suppression(preds, self.conf, self.iou, self.keep_classes, False, max_det=300,
+                                          end2end=getattr(net, "end2end", False))
+            for p in out:
+                p[:, :4] = ops.scale_boxes(x.shape[2:], p[:, :4], frames.shape[1:3])
+        return out
 
     def segment(self, frames, dets, gt=None):
         """Adds masks (N, H, W) bool to every detection dict."""
@@ -476,7 +522,7 @@ class Perception:
                             d["masks"][i] = gm[j]
         else:
             with self._autocast():
-                out = sam_predict_batched(self.sam, frames, [d["boxes"] for d in dets])
+                out = sam_predict_batched(self.sam, frames, [d["boxes"] for d in dets], times=self.times)
             for d, (logits, _, _) in zip(dets, out):
                 d["masks"] = (logits[:, 0] > self.sam.mask_threshold).cpu().numpy()
         return dets
@@ -486,9 +532,17 @@ class Perception:
         """frames (B, H, W, 3) uint8 RGB, target_idx (B,) int64 into `targets`, gt the envs' info["gt"] (needed by
         the gt ablations) -> float32 (B, 3, H, W) on `device`, layout in the module docstring."""
         frames = np.asarray(frames)
-        dets = self.segment(frames, self.detect(frames, gt), gt)
+        self.times = dict(sam_encoder_ms=0.0, sam_decoder_ms=0.0)
+        t0 = time.perf_counter()
+        dets = self.detect(frames, gt)
+        t1 = time.perf_counter()
+        dets = self.segment(frames, dets, gt)
+        t2 = time.perf_counter()
         self.last = dict(dets=dets, target_idx=np.asarray(target_idx))
-        return encode_detections(dets, np.asarray(target_idx), *frames.shape[1:3]).to(self.device)
+        enc = encode_detections(dets, np.asarray(target_idx), *frames.shape[1:3]).to(self.device)
+        self.times.update(detect_ms=(t1 - t0) * 1000, segment_ms=(t2 - t1) * 1000,
+                          encode_ms=(time.perf_counter() - t2) * 1000)
+        return enc
 
     def overlay(self, frame, index=0, scale=2):
         """uint8 (scale*H, scale*W, 3) image (HWC, for SummaryWriter.add_image(..., dataformats="HWC")) of frame
@@ -523,32 +577,45 @@ def benchmark(num_envs=8, size=128, repeats=10, yolo_weights=DEFAULT_YOLO_WEIGHT
         targets, source = np.zeros(num_envs, np.int64), f"random noise ({type(e).__name__}: no MiniThor)"
     p = Perception(yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, sam_type=sam_type, device=device,
                    precision=precision)
+    stages = ("detect_ms", "sam_encoder_ms", "sam_decoder_ms", "encode_ms")
 
     def sync():
         if p.device.type == "cuda":
             torch.cuda.synchronize()
 
-    def run_batched():
-        p.encode(frames, targets)
-        res["boxes"] = sum(len(d["boxes"]) for d in p.last["dets"])
-
-    def run_per_image():
-        for b in range(num_envs):
-            p.encode(frames[b:b + 1], targets[b:b + 1])
-
-    res = {}
-    for name, fn in (("batched", run_batched), ("per_image", run_per_image)):
-        fn()
+    def run(chunks):
+        """One encode per chunk of frames; returns wall ms and per-stage ms summed over the chunks."""
         sync()
         t = time.perf_counter()
-        for _ in range(repeats):
-            fn()
+        st = dict.fromkeys(stages, 0.0)
+        boxes = 0
+        for c in chunks:
+            p.encode(frames[c], targets[c])
+            boxes += sum(len(d["boxes"]) for d in p.last["dets"])
+            for k in stages:
+                st[k] += p.times[k]
         sync()
-        res[name] = (time.perf_counter() - t) / repeats * 1000
+        return (time.perf_counter() - t) * 1000, st, boxes
+
+    modes = {"batched": [slice(0, num_envs)],  # one encode on B = num_envs frames
+             "per_image": [slice(b, b + 1) for b in range(num_envs)]}  # the same encode on B = 1, frame by frame
+    res = {}
+    for name, chunks in modes.items():
+        run(chunks)  # warm-up
+        runs = [run(chunks) for _ in range(repeats)]
+        order = np.argsort([r[0] for r in runs])
+        ms, st, boxes = runs[order[len(order) // 2]]  # the median repetition
+        res[name] = dict(ms=ms, boxes=boxes, **st)
     print(f"frames: {num_envs} x {size}x{size} ({source}), device {device}, threads {torch.get_num_threads()}, "
-          f"sam {sam_type}, conf {p.conf}, boxes per batched call {res['boxes']}")
-    print(f"batched_ms={res['batched']:.1f} per_image_ms={res['per_image']:.1f} "
-          f"speedup={res['per_image'] / res['batched']:.2f}")
+          f"sam {sam_type} ({Path(sam_checkpoint).name if sam_checkpoint else 'random init'}), yolo "
+          f"{Path(str(yolo_weights)).name}, conf {p.conf}, boxes {res['batched']['boxes']}, median of {repeats}")
+    for name in modes:
+        r = res[name]
+        print(f"  {name:9s}: total {r['ms']:6.1f} ms = detect {r['detect_ms']:5.1f} + sam encoder "
+              f"{r['sam_encoder_ms']:5.1f} + sam decoder {r['sam_decoder_ms']:5.1f} + encoding {r['encode_ms']:4.1f} "
+              f"(+ rest {r['ms'] - sum(r[k] for k in stages):4.1f})")
+    print(f"batched_ms={res['batched']['ms']:.1f} per_image_ms={res['per_image']['ms']:.1f} "
+          f"speedup={res['per_image']['ms'] / res['batched']['ms']:.2f}")
     return res
 
 

@@ -190,3 +190,38 @@ def test_default_weights_load_and_detect():
     assert tuple(p.names.values()) == ys.CLASSES
     enc = p.encode(np.zeros((2, 128, 128, 3), np.uint8), np.array([0, 1]))
     assert enc.shape == (2, 3, 128, 128)
+
+
+@pytest.mark.parametrize("weights", ["yolov5nu.yaml", "default"])
+def test_direct_yolo_equals_predict(weights):
+    """The batched direct path (fused ultralytics model on one tensor + ultralytics NMS) == YOLO.predict()."""
+    if weights == "default":
+        if not os.path.exists(ys.DEFAULT_YOLO_WEIGHTS):
+            pytest.skip("committed weights not present")
+        weights, conf, targets = ys.DEFAULT_YOLO_WEIGHTS, 0.05, ys.CLASSES
+    else:
+        torch.manual_seed(0)
+        conf, targets = 0.0, tuple(str(c) for c in range(10))  # a yaml-built model's class names are "0", "1", ...
+    p = ys.Perception(targets=targets, yolo_weights=weights, masks="box", yolo_imgsz=128, conf=conf)
+    frames, _ = random_frames_and_boxes(B=4)
+    frames[1:] = (frames[1:] // 64) * 64  # flatter images: fewer, more separated boxes than pure noise
+    fast = p.detect(frames)
+    assert p._yolo_net is not None  # the direct path ran
+    p.yolo_fast = False
+    ref = p.detect(frames)
+    assert sum(len(d["boxes"]) for d in ref) > 0, [len(d["boxes"]) for d in fast]
+    for a, b in zip(fast, ref):
+        assert a["labels"] == b["labels"]
+        np.testing.assert_allclose(a["boxes"], b["boxes"], atol=1e-3)
+        np.testing.assert_allclose(a["scores"], b["scores"], atol=1e-4)
+        np.testing.assert_array_equal(a["match"], b["match"])
+    single = p.detect(frames[2:3])  # B = 1 through predict and directly
+    p.yolo_fast = True
+    np.testing.assert_allclose(p.detect(frames[2:3])[0]["boxes"], single[0]["boxes"], atol=1e-3)
+
+
+def test_encode_records_stage_times():
+    g = hand_gt()
+    p = ys.Perception(targets=("Mug", "Apple"), masks="gt", detections="gt")
+    p.encode(np.zeros((1, 8, 8, 3), np.uint8), np.array([0]), [g])
+    assert set(p.times) >= {"detect_ms", "segment_ms", "sam_encoder_ms", "sam_decoder_ms", "encode_ms"}

@@ -89,8 +89,8 @@ class Args:
     """alpha, reward per metre of geodesic progress towards the target (delta_d)"""
     beta: float = 10.0
     """beta, reward for picking up the target (ends the episode)"""
-    gamma_c: float = 0.1
-    """gamma_c, penalty for a failed action (blocked move, failed pickup/drop, look past its limit)"""
+    gamma_c: float = 0.01
+    """gamma_c, penalty for a failed action (blocked move, failed pickup/drop, look past its limit); see README"""
 
     # Evaluation
     eval_interval: int = 50_000

@@ -18,6 +18,7 @@ import math
 import os
 import re
 import sys
+import types as types_
 
 import gymnasium as gym
 import numpy as np
@@ -176,7 +177,7 @@ def navigation_efficiency(success: bool, optimal_path_length: float, path_length
     return min(100.0, 100.0 * optimal_path_length / path_length)
 
 
-def ground_truth(event, objects_by_id: dict) -> dict:
+def ground_truth(event, objects_by_id: dict) -> types_.MappingProxyType:
     """Instance masks, xyxy boxes (pixel edges) and types of every scene object with at least one pixel in view."""
     types, boxes, masks = [], [], []
     for object_id, mask in (event.instance_masks or {}).items():
@@ -187,11 +188,13 @@ def ground_truth(event, objects_by_id: dict) -> dict:
         boxes.append((xs.min(), ys.min(), xs.max() + 1, ys.max() + 1))
         masks.append(mask)
     h, w = event.frame.shape[:2]
-    return dict(
+    # A read-only mapping, not a dict: gymnasium's vector envs would try to stack its per-frame-sized arrays
+    # across envs (and fail); other objects they keep whole, one per env, in an object array.
+    return types_.MappingProxyType(dict(
         types=types,
         boxes=np.asarray(boxes, dtype=np.float32).reshape(-1, 4),
         masks=np.asarray(masks, dtype=bool).reshape(-1, h, w),
-    )
+    ))  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -317,3 +317,21 @@ def test_minithor_episodes_are_solvable_and_delta_d_adds_up():
                 ep = info["episode"]
                 assert 0 <= ep["navigation_efficiency"] <= 100 and ep["interaction_attempts"] == 1
     assert successes / episodes >= 0.6, f"{successes}/{episodes}"
+
+
+def test_ground_truth_survives_gymnasium_vector_envs():
+    """Frames see different numbers of objects; the vector env must keep each env's gt whole, not stack it."""
+    import gymnasium as gym
+
+    envs = gym.vector.SyncVectorEnv(
+        [thor.make_env("FloorPlan1", "minithor", 0, i, ground_truth=True, max_episode_steps=5) for i in range(2)],
+        autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
+    )
+    obs, infos = envs.reset(seed=0)
+    for _ in range(6):  # through an autoreset
+        for i in range(2):
+            gt = infos["gt"][i]
+            n = len(gt["types"])
+            assert gt["boxes"].shape == (n, 4) and gt["masks"].shape == (n, 128, 128)
+        obs, _, _, _, infos = envs.step(envs.action_space.sample())
+    envs.close()

@@ -1,0 +1,756 @@
+# PPO on the YOLO + SAM perception encoding + target type (the paper's agent); usage and tags in README.md
+"""CleanRL-style PPO perception agent: ppo_baseline.py behind the frozen perception/yolo_sam.py (read top to bottom).
+
+Batch: 8 envs x 128 steps = 1024 transitions per iteration = 16 minibatches of the paper's 64, 4 epochs each (64
+gradient steps per iteration). 8 envs keep the CNN forward batched and decorrelate the batch; 128 steps is well under
+an episode (200) so advantages are refreshed often, and 1,000,000 steps give 976 iterations.
+
+Where this goes further than CleanRL's ppo_atari.py: time-limit truncations are bootstrapped with V(final_obs)
+(see compute_gae), the reward is computed here from the env's step info (compute_reward), periodic evaluation on
+held-out episode seeds writes runs/<run_name>/eval.json, and checkpoints allow an exact-state resume.
+"""
+import json
+import math
+import os
+import random
+import re
+import resource
+import signal
+import sys
+import time
+from dataclasses import asdict, dataclass
+from typing import Literal, Optional
+
+import gymnasium as gym
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.optim as optim
+import tyro
+from torch.distributions.categorical import Categorical
+from torch.utils.tensorboard import SummaryWriter
+
+from envs.thor import (  # isort:skip
+    DEFAULT_TARGETS,
+    BackendUnavailable,
+    ThorPickupEnv,
+    check_scene,
+    check_targets,
+    make_env,
+    resolve_backend,
+)
+from perception.yolo_sam import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS, Perception  # isort:skip
+
+EVAL_SEED_OFFSET = 10**6  # evaluation episodes use reset seeds 10**6 + k; training resets use seed + env index
+
+
+@dataclass
+class Args:
+    exp_name: str = os.path.basename(__file__)[: -len(".py")]
+    """the name of this experiment"""
+    seed: int = 1
+    """seed of the experiment"""
+    torch_deterministic: bool = True
+    """if toggled, `torch.backends.cudnn.deterministic=False`"""
+    cuda: bool = True
+    """if toggled, cuda will be enabled by default"""
+    track: bool = False
+    """if toggled, this experiment will be tracked with Weights and Biases (needs `pip install wandb`)"""
+    wandb_project_name: str = "thor-pickup"
+    """the wandb's project name"""
+    wandb_entity: Optional[str] = None
+    """the entity (team) of wandb's project"""
+    capture_video: bool = False
+    """whether to write mp4s of evaluation episodes under videos/<run_name>/"""
+    save_model: bool = False
+    """whether to save the final model weights to runs/<run_name>/<exp_name>.cleanrl_model"""
+    resume: Optional[str] = None
+    """path of a checkpoint.pt to continue from (same run directory, same global_step)"""
+    checkpoint_interval: int = 10
+    """save runs/<run_name>/checkpoint.pt every this many iterations (0: only at the end and on SIGINT/SIGTERM)"""
+    image_interval: int = 25
+    """log a first-person frame to TensorBoard every this many iterations"""
+
+    # Environment specific arguments
+    scene: str = "FloorPlan1"
+    """the scene: FloorPlan1..FloorPlan4, or all (one of the four per episode); any iTHOR kitchen on --backend thor"""
+    backend: Literal["auto", "thor", "minithor"] = "auto"
+    """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
+    width: int = 128
+    """frame width in pixels"""
+    height: int = 128
+    """frame height in pixels"""
+    max_episode_steps: int = 200
+    """episodes are truncated (and bootstrapped) after this many steps"""
+    targets: tuple[str, ...] = DEFAULT_TARGETS
+    """object types the episode target is drawn from (those present in the scene)"""
+
+    # Reward: alpha * delta_d + beta * success - gamma_c * collision
+    alpha: float = 1.0
+    """alpha, reward per metre of geodesic progress towards the target (delta_d)"""
+    beta: float = 10.0
+    """beta, reward for picking up the target (ends the episode)"""
+    gamma_c: float = 0.01
+    """gamma_c, penalty for a failed action (blocked move, failed pickup/drop, look past its limit); see README"""
+
+    # Perception (frozen: not trained, not in the checkpoint; its settings are, with the other args)
+    yolo_weights: str = DEFAULT_YOLO_WEIGHTS
+    """the ultralytics YOLO .pt (default: the project's MiniThor detector; yolov5su.pt = official, when online)"""
+    sam_checkpoint: str = DEFAULT_SAM_CHECKPOINT
+    """the SAM checkpoint (default: the project's MiniThor SAM; sam_vit_b_01ec64.pth etc. = official, when online)"""
+    sam_type: Literal["mini", "vit_b", "vit_l", "vit_h"] = "mini"
+    """the SAM architecture of --sam-checkpoint (mini: the project's small SAM)"""
+    masks: Literal["sam", "box", "gt"] = "sam"
+    """where the masks come from: sam (prompted by the boxes), box (filled boxes), gt (the simulator's, ablation)"""
+    detections: Literal["yolo", "gt"] = "yolo"
+    """where the boxes come from: yolo, or gt (the simulator's objects of the target types, ablation)"""
+    perception_device: Optional[str] = None
+    """the device of the perception models (default: the agent's)"""
+    precision: Literal["fp32", "bf16", "fp16"] = "fp32"
+    """perception autocast precision (bf16/fp16 on CUDA; bf16 also on CPU)"""
+    compile: bool = False
+    """torch.compile SAM's image encoder and mask decoder"""
+    conf: float = 0.25
+    """the detector's confidence threshold"""
+
+    # Evaluation
+    eval_interval: int = 50_000
+    """evaluate every this many environment steps (0: only at the end)"""
+    eval_episodes: int = 20
+    """number of held-out evaluation episodes (reset seeds 10**6 + k, the same at every evaluation)"""
+    eval_deterministic: bool = False
+    """evaluate the greedy (argmax) policy instead of sampling from it (a memoryless greedy policy can loop forever)"""
+    early_stop_patience: int = 0
+    """stop when eval success has not improved for this many evaluations (0: off)"""
+
+    # Algorithm specific arguments
+    total_timesteps: int = 1_000_000
+    """total timesteps of the experiments"""
+    learning_rate: float = 3e-4
+    """the learning rate of the optimizer"""
+    num_envs: int = 8
+    """the number of parallel game environments"""
+    num_steps: int = 128
+    """the number of steps to run in each environment per policy rollout"""
+    anneal_lr: bool = True
+    """Toggle learning rate annealing for policy and value networks"""
+    gamma: float = 0.99
+    """the discount factor gamma"""
+    gae_lambda: float = 0.95
+    """the lambda for the general advantage estimation"""
+    minibatch_size: int = 64
+    """the mini-batch size (num_envs * num_steps must be a multiple of it)"""
+    update_epochs: int = 4
+    """the K epochs to update the policy"""
+    norm_adv: bool = True
+    """Toggles advantages normalization"""
+    clip_coef: float = 0.2
+    """the surrogate clipping coefficient"""
+    clip_vloss: bool = True
+    """Toggles whether or not to use a clipped loss for the value function, as per the paper."""
+    ent_coef: float = 0.01
+    """coefficient of the entropy"""
+    vf_coef: float = 0.5
+    """coefficient of the value function"""
+    max_grad_norm: float = 0.5
+    """the maximum norm for the gradient clipping"""
+    target_kl: Optional[float] = None
+    """the target KL divergence threshold"""
+
+    # to be filled in runtime
+    batch_size: int = 0
+    """the batch size (computed in runtime)"""
+    num_minibatches: int = 0
+    """the number of mini-batches (computed in runtime)"""
+    num_iterations: int = 0
+    """the number of iterations (computed in runtime)"""
+
+
+def validate(args: Args) -> Optional[str]:
+    """Return one line saying what is wrong with the arguments, or None. Runs before any environment starts."""
+    positive = ["total_timesteps", "num_envs", "num_steps", "minibatch_size", "update_epochs", "eval_episodes",
+                "max_episode_steps", "learning_rate", "clip_coef"]  # fmt: skip
+    for name in positive:
+        if not getattr(args, name) > 0:
+            return f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}"
+    for name in ["eval_interval", "early_stop_patience", "checkpoint_interval", "image_interval", "alpha", "beta",
+                 "gamma_c", "ent_coef", "vf_coef", "max_grad_norm"]:  # fmt: skip
+        if not getattr(args, name) >= 0:
+            return f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}"
+    if not (0 < args.gamma <= 1 and 0 <= args.gae_lambda <= 1):
+        return f"need 0 < --gamma <= 1 and 0 <= --gae-lambda <= 1, got {args.gamma} and {args.gae_lambda}"
+    if args.width < 36 or args.height < 36:
+        return f"--width/--height must be >= 36 for the Nature CNN, got {args.width}x{args.height}"
+    batch = args.num_envs * args.num_steps
+    if batch % args.minibatch_size:
+        return (f"the batch num_envs * num_steps = {args.num_envs} * {args.num_steps} = {batch} does not split into "
+                f"minibatches of {args.minibatch_size}")  # fmt: skip
+    if args.total_timesteps < batch:
+        return f"--total-timesteps {args.total_timesteps} is less than one batch ({batch} = num_envs * num_steps)"
+    if args.target_kl is not None and not args.target_kl > 0:
+        return f"--target-kl must be > 0, got {args.target_kl}"
+    try:
+        check_targets(tuple(args.targets))
+        # "auto" may become thor, which knows more scenes: checked again once the backend is resolved
+        check_scene(args.scene, "minithor" if args.backend == "minithor" else "thor")
+    except ValueError as e:
+        return str(e)
+    if args.resume is not None and not os.path.isfile(args.resume):
+        return f"--resume {args.resume}: no such checkpoint file"
+    return None
+
+
+def compute_reward(info, alpha, beta, gamma_c):
+    """The paper's reward from the env's step info: alpha * delta_d + beta * success - gamma_c * collision."""
+    delta_d = np.asarray(info["delta_d"], dtype=np.float64)
+    success = np.asarray(info["success"], dtype=np.float64)
+    collision = np.asarray(info["collision"], dtype=np.float64)
+    return alpha * delta_d + beta * success - gamma_c * collision
+
+
+def step_info(infos, done):
+    """This step's delta_d/success/collision per env, and the stats of the episodes that ended.
+
+    With AutoresetMode.SAME_STEP an env that just finished reports its *reset* info at the top level and this
+    step's info under infos["final_info"] (gymnasium batches both dicts; `_key` arrays say which env has the key).
+    """
+    final = infos.get("final_info", {})
+    n = len(done)
+    out = {}
+    for key in ("delta_d", "success", "collision"):
+        top = np.asarray(infos.get(key, np.zeros(n)), dtype=np.float64)
+        fin = np.asarray(final.get(key, np.zeros(n)), dtype=np.float64)
+        out[key] = np.where(done, fin, top)
+    episodes = [None] * n
+    if "episode" in final:
+        for i in np.nonzero(final["_episode"])[0]:
+            episodes[i] = {k: v[i] for k, v in final["episode"].items() if not k.startswith("_")}
+    return out, episodes
+
+
+def perceive(perception, frames, target, gt=None):
+    """The perception encoding of a batch of frames as uint8 (B, C, H, W) = round(255 x value): the rollout stores it
+    in a quarter of float32's memory (float32 (128, 8, 3, 128, 128) is 200 MB), 1/255 is plenty for 0/1 masks and a
+    confidence, and the policy reads the same rounded values in the rollout and in the update."""
+    encoding = perception.encode(np.asarray(frames), np.asarray(target), gt)
+    return (encoding * 255.0).round_().to(torch.uint8)
+
+
+def compute_gae(rewards, values, terminations, truncations, final_values, next_value, gamma, gae_lambda):
+    """GAE(lambda) over a (num_steps, num_envs) rollout; returns (advantages, returns).
+
+    terminations[t] / truncations[t]: the episode ended after action t (success / time limit). An ended episode
+    cuts the trace (nextnonterminal = 0), like CleanRL; but a time-limit truncation is not a real end, so its
+    step's target is r_t + gamma * V(final_obs) (final_values[t], the value of the observation the env returned
+    before its autoreset), not r_t alone. A termination bootstraps nothing. next_value: V(next_obs) after the
+    last step, used unless that step ended an episode.
+    """
+    num_steps = rewards.shape[0]
+    dones = torch.maximum(terminations, truncations)
+    bootstrap = gamma * final_values * truncations * (1.0 - terminations)
+    advantages = torch.zeros_like(rewards)
+    lastgaelam = 0
+    for t in reversed(range(num_steps)):
+        nextnonterminal = 1.0 - dones[t]
+        nextvalues = next_value if t == num_steps - 1 else values[t + 1]
+        delta = rewards[t] + bootstrap[t] + gamma * nextvalues * nextnonterminal - values[t]
+        advantages[t] = lastgaelam = delta + gamma * gae_lambda * nextnonterminal * lastgaelam
+    returns = advantages + values
+    return advantages, returns
+
+
+def ppo_loss(newlogprob, oldlogprob, advantages, newvalue, oldvalue, returns, entropy, clip_coef, clip_vloss=True,
+             norm_adv=True):  # fmt: skip
+    """Clipped surrogate, (clipped) value loss, entropy and the diagnostics, as in CleanRL's update loop.
+
+    Returns pg_loss, v_loss, entropy_loss, old_approx_kl, approx_kl, clipfrac; the loss to minimise is
+    pg_loss - ent_coef * entropy_loss + vf_coef * v_loss.
+    """
+    logratio = newlogprob - oldlogprob
+    ratio = logratio.exp()
+    with torch.no_grad():
+        # calculate approx_kl http://joschu.net/blog/kl-approx.html
+        old_approx_kl = (-logratio).mean()
+        approx_kl = ((ratio - 1) - logratio).mean()
+        clipfrac = ((ratio - 1.0).abs() > clip_coef).float().mean()
+    if norm_adv:
+        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+    pg_loss1 = -advantages * ratio
+    pg_loss2 = -advantages * torch.clamp(ratio, 1 - clip_coef, 1 + clip_coef)
+    pg_loss = torch.max(pg_loss1, pg_loss2).mean()
+    newvalue = newvalue.view(-1)
+    if clip_vloss:
+        v_loss_unclipped = (newvalue - returns) ** 2
+        v_clipped = oldvalue + torch.clamp(newvalue - oldvalue, -clip_coef, clip_coef)
+        v_loss_clipped = (v_clipped - returns) ** 2
+        v_loss = 0.5 * torch.max(v_loss_unclipped, v_loss_clipped).mean()
+    else:
+        v_loss = 0.5 * ((newvalue - returns) ** 2).mean()
+    return pg_loss, v_loss, entropy.mean(), old_approx_kl, approx_kl, clipfrac
+
+
+def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
+    torch.nn.init.orthogonal_(layer.weight, std)
+    torch.nn.init.constant_(layer.bias, bias_const)
+    return layer
+
+
+class Agent(nn.Module):
+    """Nature CNN over the perception encoding (C x 128x128 -> 64x12x12) + an embedding of the target type."""
+
+    def __init__(self, envs, num_channels, embed_dim=32):
+        super().__init__()
+        obs_space = envs.single_observation_space
+        (h, w, _), c = obs_space["rgb"].shape, num_channels
+        self.network = nn.Sequential(
+            layer_init(nn.Conv2d(c, 32, 8, stride=4)),
+            nn.ReLU(),
+            layer_init(nn.Conv2d(32, 64, 4, stride=2)),
+            nn.ReLU(),
+            layer_init(nn.Conv2d(64, 64, 3, stride=1)),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+        with torch.no_grad():
+            n_flat = self.network(torch.zeros(1, c, h, w)).shape[1]
+        self.target_embedding = nn.Embedding(obs_space["target"].n, embed_dim)
+        self.trunk = nn.Sequential(layer_init(nn.Linear(n_flat + embed_dim, 512)), nn.ReLU())
+        self.actor = layer_init(nn.Linear(512, envs.single_action_space.n), std=0.01)
+        self.critic = layer_init(nn.Linear(512, 1), std=1)
+
+    def hidden(self, percept, target):
+        """percept: (B, C, H, W) uint8 tensor from perceive(); target: (B,) int64 tensor."""
+        x = self.network(percept.float() / 255.0)
+        return self.trunk(torch.cat([x, self.target_embedding(target)], dim=1))
+
+    def get_value(self, percept, target):
+        return self.critic(self.hidden(percept, target))
+
+    def get_action_and_value(self, percept, target, action=None):
+        hidden = self.hidden(percept, target)
+        logits = self.actor(hidden)
+        probs = Categorical(logits=logits)
+        if action is None:
+            action = probs.sample()
+        return action, probs.log_prob(action), probs.entropy(), self.critic(hidden)
+
+
+def evaluate(agent, perception, env, args, device, video_path=None):
+    """Run args.eval_episodes held-out episodes (reset seeds 10**6 + k); return the paper's four metrics.
+
+    The policy is sampled (or argmax with --eval-deterministic) with its own generator, so evaluating does not
+    change the training RNG streams. With video_path the first episode is written there as mp4.
+    """
+    generator = torch.Generator().manual_seed(args.seed)
+    returns, successes, nav_effs, attempts = [], [], [], []
+    for k in range(args.eval_episodes):
+        obs, info = env.reset(seed=EVAL_SEED_OFFSET + k)
+        video = None
+        if video_path is not None and k == 0:
+            import cv2
+
+            video = cv2.VideoWriter(video_path, cv2.VideoWriter_fourcc(*"mp4v"), 10, (args.width, args.height))
+        ep_return, done = 0.0, False
+        while not done:
+            if video is not None:
+                video.write(obs["rgb"][:, :, ::-1])  # opencv wants BGR
+            percept = perceive(perception, obs["rgb"][None], [obs["target"]], [info["gt"]] if "gt" in info else None)
+            target = torch.as_tensor([obs["target"]], device=device)
+            with torch.no_grad():
+                logits = agent.actor(agent.hidden(percept.to(device), target)).cpu()
+            if args.eval_deterministic:
+                action = int(logits.argmax(dim=1))
+            else:
+                action = int(torch.multinomial(torch.softmax(logits, dim=1), 1, generator=generator))
+            obs, _, terminated, truncated, info = env.step(action)
+            ep_return += float(compute_reward(info, args.alpha, args.beta, args.gamma_c))
+            done = terminated or truncated
+        if video is not None:
+            video.write(obs["rgb"][:, :, ::-1])
+            video.release()
+        ep = info["episode"]
+        returns.append(ep_return)
+        successes.append(bool(ep["success"]))
+        if ep["success"]:
+            nav_effs.append(float(ep["navigation_efficiency"]))
+            attempts.append(float(ep["interaction_attempts"]))
+    return dict(
+        success_rate=100.0 * float(np.mean(successes)),
+        avg_cumulative_reward=float(np.mean(returns)),
+        # over successful episodes only; null in eval.json (nan in TensorBoard) when none succeeded
+        navigation_efficiency=float(np.mean(nav_effs)) if nav_effs else None,
+        interaction_efficiency=float(np.mean(attempts)) if attempts else None,
+        episodes=args.eval_episodes,
+    )
+
+
+def save_checkpoint(path, agent, optimizer, args, run_name, global_step, iteration, extra):
+    """Everything needed to continue the run: weights, optimizer, counters, RNG states, args (nanoGPT-style)."""
+    checkpoint = dict(
+        model=agent.state_dict(),
+        optimizer=optimizer.state_dict(),
+        global_step=global_step,
+        iteration=iteration,
+        args=asdict(args),
+        run_name=run_name,
+        rng=dict(
+            python=random.getstate(),
+            numpy=np.random.get_state(),
+            torch=torch.get_rng_state(),
+            cuda=torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None,
+        ),
+        **extra,
+    )
+    torch.save(checkpoint, path + ".tmp")
+    os.replace(path + ".tmp", path)  # never leave a half-written checkpoint behind
+
+
+def fail(message, status=2):
+    print(f"{os.path.basename(__file__)}: error: {message}", file=sys.stderr)
+    sys.exit(status)
+
+
+if __name__ == "__main__":
+    args = tyro.cli(Args)
+    checkpoint = None
+    if args.resume is not None:
+        if not os.path.isfile(args.resume):
+            fail(f"--resume {args.resume}: no such checkpoint file")
+        checkpoint = torch.load(args.resume, map_location="cpu", weights_only=False)
+        # the checkpoint's arguments are the defaults; flags given now (e.g. a larger --total-timesteps) override them
+        saved = {k: v for k, v in checkpoint["args"].items() if k in Args.__dataclass_fields__}
+        saved["targets"] = tuple(saved["targets"])
+        args = tyro.cli(Args, default=Args(**{**saved, "resume": args.resume}))
+    problem = validate(args)
+    if problem:
+        fail(problem)
+    if args.track:
+        try:
+            import wandb
+        except ImportError:
+            fail("--track needs Weights and Biases: pip install wandb")
+    try:  # frozen (eval mode, no grad, not in the optimizer); a missing weights file stops here, before any env
+        perception = Perception(args.targets, args.yolo_weights, args.sam_checkpoint, args.sam_type, args.masks,
+                                args.detections, args.perception_device or ("cuda" if torch.cuda.is_available()
+                                and args.cuda else "cpu"), args.conf, precision=args.precision, compile=args.compile)
+    except (FileNotFoundError, ValueError, RuntimeError) as e:
+        fail(str(e))
+    args.batch_size = int(args.num_envs * args.num_steps)
+    args.num_minibatches = int(args.batch_size // args.minibatch_size)
+    args.num_iterations = args.total_timesteps // args.batch_size
+    try:
+        args.backend = resolve_backend(args.backend)  # the one that runs, recorded in run_name and hyperparameters
+        check_scene(args.scene, args.backend)
+    except (BackendUnavailable, ValueError) as e:
+        fail(str(e), status=1)
+    if checkpoint is not None:
+        run_name = checkpoint["run_name"]
+    else:
+        run_name = f"{args.scene}__{args.exp_name}__{args.backend}__{args.seed}__{int(time.time())}"
+    run_dir = f"runs/{run_name}"
+    if args.track:
+        wandb.init(
+            project=args.wandb_project_name,
+            entity=args.wandb_entity,
+            sync_tensorboard=True,
+            config=vars(args),
+            name=run_name,
+            id=re.sub(r"[^A-Za-z0-9_-]", "-", run_name)[-64:],
+            resume="allow",
+            save_code=True,
+        )
+    start_step = 0 if checkpoint is None else checkpoint["global_step"]
+    # purge_step: a resumed run drops whatever the crashed run logged after its checkpoint
+    writer = SummaryWriter(run_dir, purge_step=None if checkpoint is None else start_step + 1)
+    writer.add_text(
+        "hyperparameters",
+        "|param|value|\n|-|-|\n%s" % ("\n".join([f"|{key}|{value}|" for key, value in vars(args).items()])),
+        start_step,
+    )
+
+    # TRY NOT TO MODIFY: seeding
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.backends.cudnn.deterministic = args.torch_deterministic
+
+    device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
+
+    # env setup. SAME_STEP autoreset: a finished env is reset inside step() and infos["final_obs"] holds the
+    # observation the episode ended on, which the truncation bootstrap needs.
+    env_kwargs = dict(width=args.width, height=args.height, max_episode_steps=args.max_episode_steps,
+                      targets=args.targets, ground_truth="gt" in (args.masks, args.detections))  # fmt: skip
+    try:
+        envs = gym.vector.SyncVectorEnv(
+            [make_env(args.scene, args.backend, args.seed, i, **env_kwargs) for i in range(args.num_envs)],
+            autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
+        )
+        eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, **env_kwargs) if args.eval_episodes else None
+    except ValueError as e:
+        fail(str(e))
+    assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
+
+    agent = Agent(envs, perception.num_channels).to(device)
+    optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
+
+    # ALGO Logic: Storage setup
+    obs_percept = torch.zeros((args.num_steps, args.num_envs, perception.num_channels, args.height, args.width),
+                              dtype=torch.uint8, device=device)  # uint8: see perceive()
+    obs_target = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)
+    actions = torch.zeros((args.num_steps, args.num_envs) + envs.single_action_space.shape).to(device)
+    logprobs = torch.zeros((args.num_steps, args.num_envs)).to(device)
+    rewards = torch.zeros((args.num_steps, args.num_envs)).to(device)
+    terminations = torch.zeros((args.num_steps, args.num_envs)).to(device)
+    truncations = torch.zeros((args.num_steps, args.num_envs)).to(device)
+    final_values = torch.zeros((args.num_steps, args.num_envs)).to(device)
+    values = torch.zeros((args.num_steps, args.num_envs)).to(device)
+
+    global_step, start_iteration = 0, 1
+    best_success, evals_since_best = -1.0, 0
+    next_eval_step = args.eval_interval if args.eval_interval else math.inf
+    reset_seed = args.seed
+    if checkpoint is not None:
+        agent.load_state_dict(checkpoint["model"])
+        optimizer.load_state_dict(checkpoint["optimizer"])
+        global_step, start_iteration = checkpoint["global_step"], checkpoint["iteration"] + 1
+        best_success, evals_since_best = checkpoint["best_success"], checkpoint["evals_since_best"]
+        next_eval_step = checkpoint["next_eval_step"] if args.eval_interval else math.inf
+        random.setstate(checkpoint["rng"]["python"])
+        np.random.set_state(checkpoint["rng"]["numpy"])
+        torch.set_rng_state(checkpoint["rng"]["torch"])
+        if checkpoint["rng"]["cuda"] is not None and device.type == "cuda":
+            torch.cuda.set_rng_state_all(checkpoint["rng"]["cuda"])
+        # the simulators' state is not in the checkpoint: the episodes in progress are dropped and new ones
+        # start from seeds that differ from the first run's
+        reset_seed = args.seed + global_step
+        print(f"resuming {run_name} from global_step={global_step} (iteration {start_iteration})")
+
+    stop_signal = []
+
+    def on_signal(signum, frame):
+        # only set a flag: the checkpoint is written at the end of the iteration, where the state is consistent
+        stop_signal.append(signum)
+        signal.signal(signum, signal.SIG_DFL)  # a second Ctrl-C kills at once
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+    def checkpoint_now(iteration):
+        save_checkpoint(f"{run_dir}/checkpoint.pt", agent, optimizer, args, run_name, global_step, iteration,
+                        dict(best_success=best_success, evals_since_best=evals_since_best,
+                             next_eval_step=next_eval_step))  # fmt: skip
+
+    def run_eval():
+        global best_success, evals_since_best
+        video_path = None
+        if args.capture_video:
+            os.makedirs(f"videos/{run_name}", exist_ok=True)
+            video_path = f"videos/{run_name}/eval_step{global_step}.mp4"
+        agent.eval()
+        metrics = evaluate(agent, perception, eval_env, args, device, video_path)
+        agent.train()
+        metrics.update(global_step=global_step, scene=args.scene, backend=args.backend, seed=args.seed,
+                       exp_name=args.exp_name)  # fmt: skip
+        with open(f"{run_dir}/eval.json", "w") as f:
+            json.dump(metrics, f, indent=2)
+        for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
+            value = metrics[key]
+            writer.add_scalar(f"eval/{key}", math.nan if value is None else value, global_step)
+        print(f"eval global_step={global_step}, success_rate={metrics['success_rate']:.1f}%, "
+              f"avg_cumulative_reward={metrics['avg_cumulative_reward']:.2f}")  # fmt: skip
+        if metrics["success_rate"] > best_success:
+            best_success, evals_since_best = metrics["success_rate"], 0
+        else:
+            evals_since_best += 1
+
+    # TRY NOT TO MODIFY: start the game
+    start_time = time.time()
+    next_obs, infos = envs.reset(seed=reset_seed)
+    next_percept = perceive(perception, next_obs["rgb"], next_obs["target"], infos.get("gt")).to(device)
+    next_target = torch.as_tensor(next_obs["target"], device=device)
+    ep_return = np.zeros(args.num_envs)
+    ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
+    iteration, last_eval_step, stopped_early = start_iteration - 1, -1, False
+
+    for iteration in range(start_iteration, args.num_iterations + 1):
+        # Annealing the rate if instructed to do so.
+        if args.anneal_lr:
+            frac = 1.0 - (iteration - 1.0) / args.num_iterations
+            lrnow = frac * args.learning_rate
+            optimizer.param_groups[0]["lr"] = lrnow
+
+        env_time, forward_time, perception_time, perceived, finished = 0.0, 0.0, 0.0, 0, []
+        for step in range(0, args.num_steps):
+            global_step += args.num_envs
+            obs_percept[step] = next_percept
+            obs_target[step] = next_target
+
+            # ALGO LOGIC: action logic
+            t0 = time.perf_counter()
+            with torch.no_grad():
+                action, logprob, _, value = agent.get_action_and_value(next_percept, next_target)
+                values[step] = value.flatten()
+            actions[step] = action
+            logprobs[step] = logprob
+            forward_time += time.perf_counter() - t0
+
+            # TRY NOT TO MODIFY: execute the game and log data.
+            t0 = time.perf_counter()
+            next_obs, _, terminated, truncated, infos = envs.step(action.cpu().numpy())
+            env_time += time.perf_counter() - t0
+            done = np.logical_or(terminated, truncated)
+            info, episodes = step_info(infos, done)
+            reward = compute_reward(info, args.alpha, args.beta, args.gamma_c)
+            rewards[step] = torch.as_tensor(reward, dtype=torch.float32, device=device)
+            terminations[step] = torch.as_tensor(terminated, dtype=torch.float32, device=device)
+            truncations[step] = torch.as_tensor(truncated, dtype=torch.float32, device=device)
+            next_target = torch.as_tensor(next_obs["target"], device=device)
+
+            # bootstrap time-limit truncations: V(final_obs), the observation before the autoreset
+            final_values[step] = 0.0
+            # of the *perceived* final observation (with the finished step's ground truth for the gt ablations)
+            cut = np.nonzero(truncated & ~terminated)[0]
+            t0 = time.perf_counter()
+            if len(cut):
+                final_gt = infos["final_info"]["gt"][cut] if "gt" in infos["final_info"] else None
+                final_target = torch.as_tensor([infos["final_obs"][i]["target"] for i in cut], device=device)
+                final_percept = perceive(perception, np.stack([infos["final_obs"][i]["rgb"] for i in cut]),
+                                         final_target.cpu(), final_gt).to(device)  # fmt: skip
+                with torch.no_grad():
+                    final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
+                        final_percept, final_target
+                    ).flatten()
+            # all envs in one batched call, after the final observations: overlay() below shows next_obs
+            next_percept = perceive(perception, next_obs["rgb"], next_obs["target"], infos.get("gt")).to(device)
+            perception_time += time.perf_counter() - t0
+            perceived += args.num_envs + len(cut)
+
+            ep_return += reward
+            ep_terms += np.stack([args.alpha * info["delta_d"], args.beta * info["success"],
+                                  -args.gamma_c * info["collision"]], axis=1)  # fmt: skip
+            for i in np.nonzero(done)[0]:
+                ep = episodes[i]
+                print(f"global_step={global_step}, episodic_return={ep_return[i]:.2f}, success={ep['success']}")
+                writer.add_scalar("charts/episodic_return", ep_return[i], global_step)
+                writer.add_scalar("charts/episodic_length", ep["length"], global_step)
+                writer.add_scalar("charts/reward_delta_d", ep_terms[i, 0], global_step)
+                writer.add_scalar("charts/reward_success", ep_terms[i, 1], global_step)
+                writer.add_scalar("charts/reward_collision", ep_terms[i, 2], global_step)
+                finished.append(ep)
+                ep_return[i], ep_terms[i] = 0.0, 0.0
+
+        # task metrics of the episodes that ended in this rollout
+        if finished:
+            successes = [ep for ep in finished if ep["success"]]
+            writer.add_scalar("charts/success_rate", 100.0 * len(successes) / len(finished), global_step)
+            writer.add_scalar("charts/navigation_efficiency",
+                              np.mean([ep["navigation_efficiency"] for ep in successes]) if successes else math.nan,
+                              global_step)  # fmt: skip
+            writer.add_scalar("charts/interaction_attempts",
+                              np.mean([ep["interaction_attempts"] for ep in finished]), global_step)  # fmt: skip
+            writer.add_scalar("charts/collisions", np.mean([ep["collisions"] for ep in finished]), global_step)
+        if iteration == start_iteration or (args.image_interval and iteration % args.image_interval == 0):
+            writer.add_image("images/first_person", next_obs["rgb"][0], global_step, dataformats="HWC")
+            writer.add_image("perception/overlay", perception.overlay(next_obs["rgb"][0]), global_step,
+                             dataformats="HWC")  # fmt: skip
+
+        # bootstrap value if not done
+        with torch.no_grad():
+            next_value = agent.get_value(next_percept, next_target).reshape(1, -1)
+            advantages, returns = compute_gae(rewards, values, terminations, truncations, final_values, next_value,
+                                              args.gamma, args.gae_lambda)  # fmt: skip
+
+        # flatten the batch
+        b_percept = obs_percept.reshape((-1,) + obs_percept.shape[2:])
+        b_target = obs_target.reshape(-1)
+        b_logprobs = logprobs.reshape(-1)
+        b_actions = actions.reshape((-1,) + envs.single_action_space.shape)
+        b_advantages = advantages.reshape(-1)
+        b_returns = returns.reshape(-1)
+        b_values = values.reshape(-1)
+
+        # Optimizing the policy and value network
+        t0 = time.perf_counter()
+        b_inds = np.arange(args.batch_size)
+        clipfracs = []
+        for epoch in range(args.update_epochs):
+            np.random.shuffle(b_inds)
+            for start in range(0, args.batch_size, args.minibatch_size):
+                end = start + args.minibatch_size
+                mb_inds = b_inds[start:end]
+
+                _, newlogprob, entropy, newvalue = agent.get_action_and_value(
+                    b_percept[mb_inds], b_target[mb_inds], b_actions.long()[mb_inds]
+                )
+                pg_loss, v_loss, entropy_loss, old_approx_kl, approx_kl, clipfrac = ppo_loss(
+                    newlogprob, b_logprobs[mb_inds], b_advantages[mb_inds], newvalue, b_values[mb_inds],
+                    b_returns[mb_inds], entropy, args.clip_coef, args.clip_vloss, args.norm_adv,
+                )  # fmt: skip
+                clipfracs += [clipfrac.item()]
+                loss = pg_loss - args.ent_coef * entropy_loss + v_loss * args.vf_coef
+
+                optimizer.zero_grad()
+                loss.backward()
+                nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
+                optimizer.step()
+
+            if args.target_kl is not None and approx_kl > args.target_kl:
+                break
+        update_time = time.perf_counter() - t0
+
+        y_pred, y_true = b_values.cpu().numpy(), b_returns.cpu().numpy()
+        var_y = np.var(y_true)
+        explained_var = np.nan if var_y == 0 else 1 - np.var(y_true - y_pred) / var_y
+
+        # TRY NOT TO MODIFY: record rewards for plotting purposes
+        writer.add_scalar("charts/learning_rate", optimizer.param_groups[0]["lr"], global_step)
+        writer.add_scalar("losses/value_loss", v_loss.item(), global_step)
+        writer.add_scalar("losses/policy_loss", pg_loss.item(), global_step)
+        writer.add_scalar("losses/entropy", entropy_loss.item(), global_step)
+        writer.add_scalar("losses/old_approx_kl", old_approx_kl.item(), global_step)
+        writer.add_scalar("losses/approx_kl", approx_kl.item(), global_step)
+        writer.add_scalar("losses/clipfrac", np.mean(clipfracs), global_step)
+        writer.add_scalar("losses/explained_variance", explained_var, global_step)
+        sps = int((global_step - start_step) / (time.time() - start_time))
+        print("SPS:", sps)
+        writer.add_scalar("charts/SPS", sps, global_step)
+        writer.add_scalar("perf/env_step_ms", 1000.0 * env_time / args.num_steps, global_step)
+        writer.add_scalar("perf/forward_ms", 1000.0 * forward_time / args.num_steps, global_step)
+        writer.add_scalar("perf/perception_ms", 1000.0 * perception_time / perceived, global_step)  # per frame
+        writer.add_scalar("perf/update_ms", 1000.0 * update_time, global_step)
+        if device.type == "cuda":
+            peak_mb = torch.cuda.max_memory_allocated(device) / 2**20
+        else:
+            peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
+        writer.add_scalar("perf/peak_memory_mb", peak_mb, global_step)
+
+        if eval_env is not None and global_step >= next_eval_step:
+            while next_eval_step <= global_step:
+                next_eval_step += args.eval_interval
+            run_eval()
+            last_eval_step = global_step
+            if args.early_stop_patience and evals_since_best >= args.early_stop_patience:
+                print(f"early stop: eval success has not improved for {evals_since_best} evaluations")
+                stopped_early = True
+        if stop_signal or stopped_early or (args.checkpoint_interval and iteration % args.checkpoint_interval == 0):
+            checkpoint_now(iteration)
+        if stop_signal:
+            print(f"got signal {stop_signal[0]}: saved {run_dir}/checkpoint.pt at global_step={global_step}; "
+                  f"continue with --resume {run_dir}/checkpoint.pt")  # fmt: skip
+            break
+        if stopped_early:
+            break
+
+    if not stop_signal:
+        if eval_env is not None and last_eval_step != global_step:
+            run_eval()
+        checkpoint_now(iteration)
+        if args.save_model:
+            model_path = f"{run_dir}/{args.exp_name}.cleanrl_model"
+            torch.save(agent.state_dict(), model_path)
+            print(f"model saved to {model_path}")
+
+    envs.close()
+    if eval_env is not None:
+        eval_env.close()
+    writer.close()

@@ -229,9 +229,8 @@ def step_info(infos, done):
 
 
 def perceive(perception, frames, target, gt=None):
-    """The perception encoding of a batch of frames as uint8 (B, C, H, W) = round(255 x value): the rollout stores it
-    in a quarter of float32's memory (float32 (128, 8, 3, 128, 128) is 200 MB), 1/255 is plenty for 0/1 masks and a
-    confidence, and the policy reads the same rounded values in the rollout and in the update."""
+    """Encoding as uint8 (B, C, H, W) = round(255 x value): rollout storage in 1/4 of float32's (128, 8, 3, 128, 128)
+    200 MB, plenty for 0/1 masks and a confidence, and the policy reads the same values in rollout and update."""
     encoding = perception.encode(np.asarray(frames), np.asarray(target), gt)
     return (encoding * 255.0).round_().to(torch.uint8)
 
@@ -579,7 +578,7 @@ if __name__ == "__main__":
             lrnow = frac * args.learning_rate
             optimizer.param_groups[0]["lr"] = lrnow
 
-        env_time, forward_time, perception_time, perceived, finished = 0.0, 0.0, 0.0, 0, []
+        env_time, forward_time, perception_time, perceived, reused, finished = 0.0, 0.0, 0.0, 0, 0, []
         for step in range(0, args.num_steps):
             global_step += args.num_envs
             obs_percept[step] = next_percept
@@ -593,6 +592,7 @@ if __name__ == "__main__":
             actions[step] = action
             logprobs[step] = logprob
             forward_time += time.perf_counter() - t0
+            last_obs = next_obs
 
             # TRY NOT TO MODIFY: execute the game and log data.
             t0 = time.perf_counter()
@@ -608,22 +608,25 @@ if __name__ == "__main__":
 
             # bootstrap time-limit truncations: V(final_obs), the observation before the autoreset
             final_values[step] = 0.0
-            # of the *perceived* final observation (with the finished step's ground truth for the gt ablations)
             cut = np.nonzero(truncated & ~terminated)[0]
             t0 = time.perf_counter()
             if len(cut):
-                final_gt = infos["final_info"]["gt"][cut] if "gt" in infos["final_info"] else None
                 final_target = torch.as_tensor([infos["final_obs"][i]["target"] for i in cut], device=device)
-                final_percept = perceive(perception, np.stack([infos["final_obs"][i]["rgb"] for i in cut]),
-                                         final_target.cpu(), final_gt).to(device)  # fmt: skip
+                final_gt = infos["final_info"]["gt"][cut] if "gt" in infos["final_info"] else None  # the step's gt
+                final_percept = perceive(perception, np.stack([o["rgb"] for o in infos["final_obs"][cut]]),
+                                         final_target.cpu(), final_gt).to(device)
                 with torch.no_grad():
                     final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
                         final_percept, final_target
                     ).flatten()
-            # all envs in one batched call, after the final observations: overlay() below shows next_obs
-            next_percept = perceive(perception, next_obs["rgb"], next_obs["target"], infos.get("gt")).to(device)
+            # one batched call for the envs whose frame changed (a failed action leaves it, and its encoding, as it was)
+            fresh = np.nonzero(done | (next_obs["target"] != last_obs["target"]) | ~np.array(
+                [np.array_equal(a, b) for a, b in zip(next_obs["rgb"], last_obs["rgb"])]))[0]  # fmt: skip
+            if len(fresh):
+                next_percept[torch.as_tensor(fresh, device=device)] = perceive(perception, next_obs["rgb"][fresh],
+                    next_obs["target"][fresh], infos["gt"][fresh] if "gt" in infos else None).to(device)  # fmt: skip
             perception_time += time.perf_counter() - t0
-            perceived += args.num_envs + len(cut)
+            perceived, reused = perceived + len(fresh) + len(cut), reused + args.num_envs - len(fresh)
 
             ep_return += reward
             ep_terms += np.stack([args.alpha * info["delta_d"], args.beta * info["success"],
@@ -651,6 +654,8 @@ if __name__ == "__main__":
             writer.add_scalar("charts/collisions", np.mean([ep["collisions"] for ep in finished]), global_step)
         if iteration == start_iteration or (args.image_interval and iteration % args.image_interval == 0):
             writer.add_image("images/first_person", next_obs["rgb"][0], global_step, dataformats="HWC")
+            perceive(perception, next_obs["rgb"][:1], next_obs["target"][:1],
+                     infos["gt"][:1] if "gt" in infos else None)  # overlay() draws the last encode()
             writer.add_image("perception/overlay", perception.overlay(next_obs["rgb"][0]), global_step,
                              dataformats="HWC")  # fmt: skip
 
@@ -716,7 +721,8 @@ if __name__ == "__main__":
         writer.add_scalar("charts/SPS", sps, global_step)
         writer.add_scalar("perf/env_step_ms", 1000.0 * env_time / args.num_steps, global_step)
         writer.add_scalar("perf/forward_ms", 1000.0 * forward_time / args.num_steps, global_step)
-        writer.add_scalar("perf/perception_ms", 1000.0 * perception_time / perceived, global_step)  # per frame
+        writer.add_scalar("perf/perception_ms", 1000.0 * perception_time / max(perceived, 1), global_step)
+        writer.add_scalar("perf/perception_reused", reused / args.batch_size, global_step)
         writer.add_scalar("perf/update_ms", 1000.0 * update_time, global_step)
         if device.type == "cuda":
             peak_mb = torch.cuda.max_memory_allocated(device) / 2**20

@@ -31,12 +31,14 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     (run_dir,) = (tmp_path / "runs").iterdir()
     assert run_dir.name.startswith("FloorPlan1__ppo_perception__minithor__3__")
     acc = scalars(run_dir)
-    missing = [tag for tag in [*TAGS, "perf/perception_ms"] if tag not in acc.Tags()["scalars"]]
+    tags = [*TAGS, "perf/perception_ms", "perf/perception_reused"]
+    missing = [tag for tag in tags if tag not in acc.Tags()["scalars"]]
     assert not missing, f"missing TensorBoard tags: {missing}"
     assert {"images/first_person", "perception/overlay"} <= set(acc.Tags()["images"])
     overlay = acc.Images("perception/overlay")[0]
     assert (overlay.width, overlay.height) == (256, 256)  # the 128x128 frame at overlay()'s scale 2
     assert all(e.value > 0 for e in acc.Scalars("perf/perception_ms"))
+    assert all(0 <= e.value < 1 for e in acc.Scalars("perf/perception_reused"))
     metrics = json.loads((run_dir / "eval.json").read_text())
     assert set(metrics) == EVAL_KEYS
     assert (metrics["global_step"], metrics["exp_name"], metrics["episodes"]) == (256, "ppo_perception", 1)

@@ -26,6 +26,8 @@ class Args:
     """cpu or a CUDA index such as 0"""
     seed: int = 0
     """ultralytics seed"""
+    time: float = 0.0
+    """wall-clock budget in hours (ultralytics `time`, overrides epochs when > 0)"""
     optimizer: str = "AdamW"
     """ultralytics optimizer ("auto" picks a tiny AdamW learning rate for short runs, too low from scratch)"""
     lr0: float = 0.003
@@ -67,7 +69,8 @@ if __name__ == "__main__":
     model.train(data=args.data, epochs=args.epochs, imgsz=args.imgsz, batch=args.batch, workers=args.workers,
                 device=args.device, seed=args.seed, optimizer=args.optimizer, lr0=args.lr0, warmup_epochs=1,
                 scale=args.scale, close_mosaic=args.close_mosaic, project=str(Path(args.project).resolve()), name=args.name,
-                exist_ok=True, pretrained=args.model.endswith(".pt"), amp=False, plots=False, verbose=False)
+                exist_ok=True, pretrained=args.model.endswith(".pt"), amp=False, plots=False, verbose=False,
+                **(dict(time=args.time) if args.time > 0 else {}))
     best = Path(model.trainer.best)
     metrics = YOLO(str(best)).val(data=args.data, imgsz=args.imgsz, batch=args.batch, device=args.device,
                                   workers=args.workers, plots=False, project=str(Path(args.project).resolve()),

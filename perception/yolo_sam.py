@@ -18,7 +18,7 @@ predicts THOR types directly; the official COCO detector (yolov5su.pt) goes thro
 both Mug and Cup, and types COCO lacks (Bread, Egg, Pan, ...) are never detected by it.
 
 Weights: by default the MiniThor detector and small SAM the project trains and commits under perception/weights/
-(see perception/README_SECTION.md for the commands). Official weights: ``yolo_weights="yolov5su.pt"`` (ultralytics
+(see the Perception section of README.md for the commands). Official weights: ``yolo_weights="yolov5su.pt"`` (ultralytics
 downloads it when online) and ``sam_type="vit_b"|"vit_l"|"vit_h"`` with ``sam_checkpoint`` a local file or the
 official file name (downloaded to a cache and checked against its SHA-256 when online).
 

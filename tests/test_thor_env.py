@@ -176,8 +176,8 @@ def test_bad_input_names_the_valid_values(kwargs, match):
 
 
 def test_resolve_backend_here(capsys):
-    reason = thor.thor_unavailable_reason()
-    assert reason is not None  # these machines have no Unity build and no renderer
+    if thor.thor_unavailable_reason() is None:
+        pytest.skip("AI2-THOR can start on this machine; the no-renderer/no-build case is what this checks")
     assert thor.resolve_backend("auto") == "minithor"
     assert "backend auto -> minithor (AI2-THOR cannot start here:" in capsys.readouterr().err
     with pytest.raises(thor.BackendUnavailable, match="Use --backend minithor"):

@@ -19,15 +19,16 @@ import sys
 import time
 
 
-def sweep_commands(agents, scenes, seeds, ablations=(), extra="", python=sys.executable) -> list[str]:
-    """One command per (agent, ablation, scene, seed); ablations only apply to ppo_perception.
+def sweep_commands(agents, scenes, seeds, ablations=(), extra="", python=sys.executable, only_ablations=False):
+    """One command per (agent, ablation, scene, seed); ablations only apply to ppo_perception (with only_ablations,
+    its default variant is left out, e.g. when it already ran in the main sweep).
 
     An ablation is a space-separated flag string such as "--masks box" or "--detections gt --masks gt"; its run is
     named by --exp-name so that results/aggregate.py can tell the variants apart.
     """
     commands = []
     for agent in agents:
-        variants = [("", "")]
+        variants = [] if only_ablations and agent == "ppo_perception" else [("", "")]
         if agent == "ppo_perception":
             variants += [(a, f"{agent}__" + "_".join(a.replace("--", "").split())) for a in ablations]
         for flags, exp_name in variants:
@@ -64,6 +65,7 @@ def main(argv=None) -> int:
     p.add_argument("--scenes", nargs="+", default=["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"])
     p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     p.add_argument("--ablations", nargs="*", default=[], help='perception variants, e.g. "--masks box" "--masks gt"')
+    p.add_argument("--only-ablations", action="store_true", help="leave out ppo_perception's default variant")
     p.add_argument("--extra", default="", help="flags passed to every run, e.g. '--total-timesteps 50000'")
     p.add_argument("--workers", type=int, default=1, help="runs at a time (one per free core is a good start)")
     p.add_argument("--log", default="results/sweep_commands.log", help="where each command and its status go")
@@ -74,7 +76,8 @@ def main(argv=None) -> int:
     unknown = [a for a in args.agents if a not in ("ppo_baseline", "ppo_perception")]
     if unknown:
         p.error(f"unknown agent(s) {unknown}; valid: ppo_baseline, ppo_perception")
-    commands = sweep_commands(args.agents, args.scenes, args.seeds, args.ablations, args.extra)
+    commands = sweep_commands(args.agents, args.scenes, args.seeds, args.ablations, args.extra,
+                              only_ablations=args.only_ablations)
     if args.print_commands:
         print("\n".join(commands))
         return 0

@@ -24,6 +24,12 @@ def test_sweep_commands_share_seeds_and_name_ablations():
     ]
 
 
+def test_sweep_only_ablations():
+    cmds = sweep.sweep_commands(["ppo_perception"], ["FloorPlan1"], [1], ["--masks gt"], python="python",
+                                only_ablations=True)  # fmt: skip
+    assert cmds == ["python ppo_perception.py --seed 1 --scene FloorPlan1 --masks gt --exp-name ppo_perception__masks_gt"]
+
+
 def test_sweep_runs_and_logs(tmp_path):
     log = tmp_path / "log.txt"
     assert sweep.run_all(["true", "false"], workers=2, log_path=str(log)) == 1

@@ -144,12 +144,16 @@ def per_scene_table(groups: dict) -> str:
 
 
 def ablation_table(groups: dict) -> str:
-    names = sorted(a for a in groups if a.startswith("ppo_perception"))
+    """The perception variants (and the baseline, for reference) on the scenes that every variant ran."""
+    names = sorted(a for a in groups if a.startswith("ppo_perception")) + [a for a in ("ppo_baseline",) if a in groups]
+    scenes = set.intersection(*({r["scene"] for r in groups[a]} for a in names))
     head = ["Variant"] + [label for _, label in METRICS] + ["runs"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [f"On {', '.join(sorted(scenes))} (the scenes every variant ran); mean ± std over seeds.", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]  # fmt: skip
     for a in names:
-        cells = [fmt(*mean_std(per_seed(groups[a], key))[:2]) for key, _ in METRICS]
-        lines.append(f"| {a} | " + " | ".join(cells) + f" | {len(groups[a])} |")
+        runs = [r for r in groups[a] if r["scene"] in scenes]
+        cells = [fmt(*mean_std(per_seed(runs, key))[:2]) for key, _ in METRICS]
+        lines.append(f"| {a} | " + " | ".join(cells) + f" | {len(runs)} |")
     return "\n".join(lines)
 
 

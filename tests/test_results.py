@@ -69,7 +69,9 @@ def test_aggregate_tables(tmp_path):
     readme = (out / "README.md").read_text()
     assert "| Success rate (%) | 60.0 | 40.0 ± 14.1 | 73.5 ± 2.1 | 48.2 ± 4.5 |" in readme
     assert "| FloorPlan1 | 35.0 ± 21.2 (n=2) | 60.0 (n=1) |" in readme
-    assert "| ppo_baseline | 167 ± 115 |" in readme  # SPS: mean of the second half of each run's values
+    assert "| ppo_baseline | 167 ± 115 |" in readme
+    # ablations compare on the scenes every variant ran (FloorPlan1): baseline seeds 1, 2 there -> 20, 50
+    assert "On FloorPlan1 (the scenes every variant ran)" in readme and "| ppo_baseline | 35.0 ± 21.2 |" in readme  # SPS: mean of the second half of each run's values
     assert os.path.exists(out / "success_rate.png") and os.path.exists(out / "data" / "a" / "curves.csv")
     # rebuilt from the committed data alone
     os.remove(out / "README.md")

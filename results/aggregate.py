@@ -33,7 +33,7 @@ PAPER = {
     "ppo_baseline": dict(success_rate=(48.2, 4.5), avg_cumulative_reward=(81.1, 9.3),
                          navigation_efficiency=(61.7, 3.1), interaction_efficiency=(2.1, 0.3)),
 }  # fmt: skip
-CURVE_TAGS = ("charts/success_rate", "charts/episodic_return")
+CURVE_TAGS = ("charts/success_rate", "charts/episodic_return", "eval/success_rate")
 COST_TAGS = ("charts/SPS", "perf/perception_ms", "perf/env_step_ms", "perf/peak_memory_mb")
 
 
@@ -200,17 +200,19 @@ def plot_curves(groups: dict, out_dir: str) -> list[str]:
             curves = [(s, v) for s, v in curves if len(s) > 1]
             if not curves:
                 continue
-            grid = np.linspace(0, min(s[-1] for s, _ in curves), 50)
+            grid = np.linspace(max(s[0] for s, _ in curves), min(s[-1] for s, _ in curves), 50)  # no extrapolation
             ys = np.stack([np.interp(grid, s, v) for s, v in curves])
             mean, std = ys.mean(0), ys.std(0, ddof=1) if len(ys) > 1 else np.zeros(len(grid))
             ax.plot(grid, mean, label=f"{a} (n={len(ys)})")
             ax.fill_between(grid, mean - std, mean + std, alpha=0.2)
         ax.set_xlabel("environment steps")
-        ax.set_ylabel(tag.split("/")[1])
-        ax.set_title(f"{tag} on MiniThor (mean ± std over runs)")
-        ax.legend(fontsize=8)
+        ax.set_ylabel(tag)
+        what = "held-out evaluation" if tag.startswith("eval/") else "training episodes ended in each iteration"
+        ax.set_title(f"{tag} on MiniThor\n{what}; mean ± std over runs", fontsize=9)
+        if ax.lines:
+            ax.legend(fontsize=8)
         fig.tight_layout()
-        path = os.path.join(out_dir, tag.split("/")[1] + ".png")
+        path = os.path.join(out_dir, tag.replace("/", "_") + ".png")
         fig.savefig(path, dpi=100)
         plt.close(fig)
         written.append(path)
@@ -234,6 +236,10 @@ def write_readme(runs: list[dict], out_dir: str) -> str:
         f"Backend of our runs: {', '.join(backends) or 'none yet'}. The paper's numbers are AI2-THOR results from "
         "the paper (1M steps, 5 runs, FloorPlan1-4), not reproduced here; ours use the budgets in the cost table, "
         "which are far smaller.",
+        "",
+        f"Training wall-clock of these {len(runs)} runs: {sum(r['cost'].get('wall_clock_s', 0) for r in runs) / 60:.0f} "
+        "minutes in all (sum over runs; they ran one or two at a time on this 2-core CPU machine, shared with other "
+        "jobs). Per-run budgets and times are in the cost table.",
         "",
         "## Table I",
         "",

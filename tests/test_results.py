@@ -72,7 +72,7 @@ def test_aggregate_tables(tmp_path):
     assert "| ppo_baseline | 167 ± 115 |" in readme
     # ablations compare on the scenes every variant ran (FloorPlan1): baseline seeds 1, 2 there -> 20, 50
     assert "On FloorPlan1 (the scenes every variant ran)" in readme and "| ppo_baseline | 35.0 ± 21.2 |" in readme  # SPS: mean of the second half of each run's values
-    assert os.path.exists(out / "success_rate.png") and os.path.exists(out / "data" / "a" / "curves.csv")
+    assert os.path.exists(out / "charts_success_rate.png") and os.path.exists(out / "data" / "a" / "curves.csv")
     # rebuilt from the committed data alone
     os.remove(out / "README.md")
     aggregate.main(["--out", str(out), "--no-collect"])

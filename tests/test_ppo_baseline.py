@@ -201,9 +201,9 @@ class DummyThorEnv(gym.Env):
 
 
 # ------------------------------------------------------------------------------------------- command line, runs
-def run_script(args, cwd, timeout=600):
+def run_script(args, cwd, timeout=600, script=SCRIPT):
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
-    return subprocess.run([sys.executable, str(SCRIPT), *args], cwd=cwd, env=env, capture_output=True, text=True,
+    return subprocess.run([sys.executable, str(script), *args], cwd=cwd, env=env, capture_output=True, text=True,
                           timeout=timeout)  # fmt: skip
 
 

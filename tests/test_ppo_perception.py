@@ -3,13 +3,11 @@ the missing-weights error, and that the fork stays a short, perception-only diff
 checked by tests/test_ppo_baseline.py (the `ppo` fixture runs those cases on both scripts)."""
 import difflib
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+import test_ppo_baseline
 from test_ppo_baseline import EVAL_KEYS, TAGS, scalars
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -20,9 +18,7 @@ SMOKE = ["--backend", "minithor", "--scene", "FloorPlan1", "--num-envs", "2", "-
 
 
 def run_script(args, cwd, timeout=300):
-    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
-    return subprocess.run([sys.executable, str(SCRIPT), *args], cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=timeout)  # fmt: skip
+    return test_ppo_baseline.run_script(args, cwd, timeout, script=SCRIPT)
 
 
 def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):

@@ -456,7 +456,8 @@ class Perception:
                 m = np.zeros((len(keep), T), bool)
                 m[np.arange(len(keep)), [self.targets.index(g["types"][i]) for i in keep]] = True
                 masks = np.asarray(g["masks"], bool)[keep]
-                dets.append(dict(boxes=boxes_from_masks(masks), scores=np.ones(len(keep), np.float32), match=m,
+                boxes = np.asarray(g["boxes"], np.float32).reshape(-1, 4)[keep]  # the env's boxes = mask extents
+                dets.append(dict(boxes=boxes, scores=np.ones(len(keep), np.float32), match=m,
                                  labels=[g["types"][i] for i in keep], gt_masks=masks))
             return dets
         frames = np.asarray(frames)
@@ -516,7 +517,7 @@ class Perception:
                 gm = np.asarray(g["masks"], bool)
                 d["masks"] = np.zeros((len(d["boxes"]), H, W), bool)
                 if len(gm) and len(d["boxes"]):
-                    ious = box_iou(d["boxes"], boxes_from_masks(gm))
+                    ious = box_iou(d["boxes"], np.asarray(g["boxes"], np.float32).reshape(-1, 4))
                     for i, j in enumerate(ious.argmax(1)):
                         if ious[i, j] > 0:
                             d["masks"][i] = gm[j]

@@ -54,15 +54,15 @@ def fmt(mean: float, std: float, digits: int = 1) -> str:
 # ---------------------------------------------------------------------------------------------------------------
 # Collecting from runs/
 # ---------------------------------------------------------------------------------------------------------------
-def read_scalars(run_dir: str, tags) -> dict:
-    """{tag: (steps, values, wall_times)} from a run's TensorBoard event files."""
+def read_scalars(run_dir: str, tags=None) -> dict:
+    """{tag: (steps, values, wall_times)} from a run's TensorBoard event files (tags=None: every scalar tag)."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     acc = EventAccumulator(run_dir, size_guidance={"scalars": 0})
     acc.Reload()
     have = set(acc.Tags().get("scalars", []))
     out = {}
-    for tag in tags:
+    for tag in have if tags is None else tags:
         if tag in have:
             events = acc.Scalars(tag)
             out[tag] = ([e.step for e in events], [e.value for e in events], [e.wall_time for e in events])

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
+from results.aggregate import read_scalars
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_sps(script, flags):
     """Run one script with flags; return (its charts/SPS values after the first iteration, perf/* means)."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
     with tempfile.TemporaryDirectory(prefix="compare_sps_") as cwd:
         env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
         result = subprocess.run([sys.executable, str(ROOT / script), *flags], cwd=cwd, env=env, capture_output=True,
@@ -32,11 +32,9 @@ def run_sps(script, flags):
         if result.returncode != 0:
             sys.exit(f"{script} failed ({result.returncode}):\n{result.stdout[-2000:]}{result.stderr[-2000:]}")
         (run_dir,) = (Path(cwd) / "runs").iterdir()
-        acc = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
-        acc.Reload()
-        sps = [e.value for e in sorted(acc.Scalars("charts/SPS"), key=lambda e: e.step)]
-        perf = {tag: float(np.mean([e.value for e in acc.Scalars(tag)]))
-                for tag in acc.Tags()["scalars"] if tag.startswith("perf/")}  # fmt: skip
+        scalars = read_scalars(str(run_dir))
+        sps = [v for _, v in sorted(zip(*scalars["charts/SPS"][:2]))]
+        perf = {tag: float(np.mean(values)) for tag, (_, values, _) in scalars.items() if tag.startswith("perf/")}
     return sps, perf
 
 

@@ -118,6 +118,16 @@ def load_yolo(weights=DEFAULT_YOLO_WEIGHTS):
     return YOLO(weights)
 
 
+def predict_keeping_threads(yolo, source, **kwargs):
+    """`yolo.predict(source, **kwargs)` without its side effect on CPU: ultralytics' select_device sets torch's
+    thread count to min(8, cpu_count - 1) on every call (1 on a 2-core machine), for the whole process."""
+    threads = torch.get_num_threads()
+    try:
+        return yolo.predict(source, **kwargs)
+    finally:
+        torch.set_num_threads(threads)
+
+
 def class_target_matrix(names, targets):
     """(max class id + 1, len(targets)) bool: which episode target types a detector class counts for."""
     m = np.zeros((max(names) + 1, len(targets)), dtype=bool)
@@ -270,7 +280,9 @@ def sam_embed(sam, frames, transform=None):
         imgs = np.stack([transform.apply_image(f) for f in frames])  # the predictor's exact (PIL) resize
     x = torch.as_tensor(imgs, device=sam.device).permute(0, 3, 1, 2).contiguous()
     input_size = tuple(x.shape[-2:])
-    return sam.image_encoder(sam.preprocess(x)), input_size
+    dtype = sam.image_encoder.patch_embed.proj.weight.dtype  # bf16 when Perception cast the encoder (CPU)
+    emb = sam.image_encoder(sam.preprocess(x).to(dtype))
+    return (emb if dtype == torch.float32 else emb.float()), input_size
 
 
 def box_mask_prompt(sam, boxes):
@@ -406,7 +418,9 @@ class Perception:
     yolo_fast: frames already at the detector's input size (e.g. 128x128 with the MiniThor detector) skip
     `YOLO.predict`'s per-call pipeline: the fused ultralytics model runs on one batched tensor, then ultralytics' NMS
     (same result as predict(), tested); other sizes, or yolo_fast=False, go through predict() with its letterbox.
-    precision: "fp32" | "bf16" | "fp16" (autocast on CUDA; bf16 also on CPU); compile: torch.compile SAM's encoder
+    precision: "fp32" | "bf16" | "fp16": on CUDA, autocast for SAM and a half/fp32 detector; on CPU, "bf16" casts
+    the two backbones' weights (the YOLO net of the direct path and SAM's image encoder; pays off at B >= 8 on CPUs
+    with AMX, costs at B = 1), "fp16" is ignored; compile: torch.compile SAM's encoder
     and decoder; sam_img_size: official SAM encoder input size (1024 by default)."""
 
     def __init__(self, targets=CLASSES, yolo_weights=DEFAULT_YOLO_WEIGHTS, sam_checkpoint=DEFAULT_SAM_CHECKPOINT,
@@ -434,6 +448,10 @@ class Perception:
             self.sam = build_sam(sam_type, sam_checkpoint, sam_img_size).to(self.device).eval()
             for p in self.sam.parameters():
                 p.requires_grad_(False)
+            if precision == "bf16" and self.device.type == "cpu":
+                # bf16 weights for the ViT encoder on CPU (oneDNN, AMX where the CPU has it); the small decoder
+                # stays fp32: its many tiny matmuls run slower in bf16 on CPU (README, "Benchmark")
+                self.sam.image_encoder.to(torch.bfloat16)
             if compile:
                 self.sam.image_encoder = torch.compile(self.sam.image_encoder)
                 self.sam.mask_decoder.transformer = torch.compile(self.sam.mask_decoder.transformer)
@@ -441,8 +459,14 @@ class Perception:
         self.times = {}  # per-stage wall-clock ms of the last encode() call (detect, segment = SAM encoder+decoder)
 
     def _autocast(self):
+        """CUDA: autocast for SAM. CPU: none; bf16 there is the backbones' weight cast (see __init__)."""
         dtype = {"bf16": torch.bfloat16, "fp16": torch.float16}.get(self.precision)
-        return torch.autocast(self.device.type, dtype=dtype, enabled=dtype is not None)
+        return torch.autocast(self.device.type, dtype=dtype, enabled=dtype is not None and self.device.type == "cuda")
+
+    def _yolo_dtype(self):
+        if self.precision == "bf16":
+            return torch.bfloat16
+        return torch.float16 if self.precision == "fp16" and self.device.type == "cuda" else torch.float32
 
     def detect(self, frames, gt=None):
         """Per frame dict(boxes (N, 4) float32 xyxy, scores (N,), match (N, T) bool, labels list[str])."""
@@ -467,9 +491,9 @@ class Perception:
         else:
             # ultralytics takes numpy images as BGR; one call for all frames
             half = dict(half=True) if self.precision == "fp16" and self.device.type == "cuda" else {}
-            results = self.yolo.predict([f[..., ::-1] for f in frames], imgsz=self.yolo_imgsz, conf=self.conf,
-                                        iou=self.iou, classes=self.keep_classes, device=self.device, verbose=False,
-                                        **half)
+            results = predict_keeping_threads(self.yolo, [f[..., ::-1] for f in frames], imgsz=self.yolo_imgsz,
+                                              conf=self.conf, iou=self.iou, classes=self.keep_classes,
+                                              device=self.device, verbose=False, **half)
             preds = [r.boxes.data for r in results]
         for p in preds:
             p = p.float().cpu().numpy()
@@ -486,15 +510,16 @@ class Perception:
         if self._yolo_net is None:  # Conv+BN fused, as the predictor's AutoBackend does; channels_last: ~1.5x
             # faster convolutions on CPU (oneDNN), same result up to float rounding
             net = copy.deepcopy(self.yolo.model).to(self.device).float().fuse(verbose=False).eval()
-            self._yolo_net = net.to(memory_format=torch.channels_last)
+            self._yolo_net = net.to(self._yolo_dtype(), memory_format=torch.channels_last)
             for q in self._yolo_net.parameters():
                 q.requires_grad_(False)
         x = torch.from_numpy(np.ascontiguousarray(frames)).to(self.device).permute(0, 3, 1, 2).float().div_(255)
-        x = x.contiguous(memory_format=torch.channels_last)
-        dtype = torch.float16 if self.precision == "fp16" and self.device.type == "cuda" else None
+        dtype = self._yolo_dtype()  # bf16 on CPU: ~1.8x faster at B = 8 with AMX, slower at B = 1 (README)
+        x = x.to(dtype).contiguous(memory_format=torch.channels_last)
         with torch.inference_mode():
-            net = self._yolo_net.half() if dtype else self._yolo_net
-            preds = net(x.half() if dtype else x)
+            net = self._yolo_net
+            preds = net(x)
+            preds = (preds[0] if isinstance(preds, (list, tuple)) else preds).float()
             out = nms.non_max_suppression(preds, self.conf, self.iou, self.keep_classes, False, max_det=300,
                                           end2end=getattr(net, "end2end", False))
             for p in out:
@@ -556,9 +581,43 @@ class Perception:
 
 
 # ------------------------------------------------------------------------------------------------------- benchmark
+@torch.no_grad()
+def encode_per_image_reference(p, frames, target_idx):
+    """The conventional per-image pipeline through the packages' public APIs, for the benchmark and the tests: per
+    frame one `YOLO.predict`, one `SamPredictor.set_image` and one `SamPredictor.predict` per box; then the same
+    encoding as `Perception.encode` (which must give the same tensor, fp32). Needs detections="yolo", masks="sam"."""
+    if p.yolo is None or p.sam is None:
+        raise ValueError("the per-image reference needs Perception(detections='yolo', masks='sam')")
+    predictor = SamPredictor(p.sam)
+    H, W = frames[0].shape[:2]
+    dets = []
+    for f in frames:
+        r = predict_keeping_threads(p.yolo, f[..., ::-1], imgsz=p.yolo_imgsz, conf=p.conf, iou=p.iou,
+                                    classes=p.keep_classes, device=p.device, verbose=False)[0]
+        data = r.boxes.data.float().cpu().numpy()
+        cls = data[:, 5].astype(int)
+        masks = np.zeros((len(data), H, W), bool)
+        if len(data):
+            predictor.set_image(f)
+        for i, box in enumerate(data[:, :4]):
+            mask_input = None
+            if uses_box_mask_prompt(p.sam):
+                model_box = torch.as_tensor(predictor.transform.apply_boxes(box[None], (H, W)))
+                mask_input = box_mask_prompt(p.sam, model_box)[0].cpu().numpy()
+            m, _, _ = predictor.predict(box=box, mask_input=mask_input, multimask_output=False)
+            masks[i] = m[0]
+        dets.append(dict(boxes=data[:, :4].astype(np.float32), scores=data[:, 4].astype(np.float32),
+                         match=p.match[cls], labels=[p.names[c] for c in cls], masks=masks))
+    p.last = dict(dets=dets, target_idx=np.asarray(target_idx))
+    return encode_detections(dets, np.asarray(target_idx), H, W).to(p.device)
+
+
 def benchmark(num_envs=8, size=128, repeats=10, yolo_weights=DEFAULT_YOLO_WEIGHTS,
-              sam_checkpoint=DEFAULT_SAM_CHECKPOINT, sam_type=DEFAULT_SAM_TYPE, device="cpu", precision="fp32"):
-    """Batched vs per-image perception on `num_envs` frames (MiniThor frames when the env is there, else noise)."""
+              sam_checkpoint=DEFAULT_SAM_CHECKPOINT, sam_type=DEFAULT_SAM_TYPE, device="cpu", precision="fp32",
+              reference=True):
+    """Batched vs per-image perception on `num_envs` frames (MiniThor frames when the env is there, else noise):
+    batched = one `Perception.encode` of all frames; per_image = the same `encode` one frame at a time (B = 1), both
+    at `precision`; reference = `encode_per_image_reference` (the packages' per-image APIs, fp32)."""
     frames = None
     try:
         from envs.thor import ThorPickupEnv
@@ -578,45 +637,64 @@ def benchmark(num_envs=8, size=128, repeats=10, yolo_weights=DEFAULT_YOLO_WEIGHT
         targets, source = np.zeros(num_envs, np.int64), f"random noise ({type(e).__name__}: no MiniThor)"
     p = Perception(yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, sam_type=sam_type, device=device,
                    precision=precision)
+    # fp32 models for the public per-image APIs, and for per-image at fp32 when `precision` is not: bf16 only pays off
+    # batched, so batched bf16 is compared with the faster of the two per-image runs
+    p32 = p if precision == "fp32" else Perception(yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint,
+                                                   sam_type=sam_type, device=device)
     stages = ("detect_ms", "sam_encoder_ms", "sam_decoder_ms", "encode_ms")
 
     def sync():
         if p.device.type == "cuda":
             torch.cuda.synchronize()
 
-    def run(chunks):
+    def run(model, chunks, ref=False):
         """One encode per chunk of frames; returns wall ms and per-stage ms summed over the chunks."""
         sync()
         t = time.perf_counter()
         st = dict.fromkeys(stages, 0.0)
         boxes = 0
         for c in chunks:
-            p.encode(frames[c], targets[c])
-            boxes += sum(len(d["boxes"]) for d in p.last["dets"])
-            for k in stages:
-                st[k] += p.times[k]
+            if ref:
+                encode_per_image_reference(model, frames[c], targets[c])
+            else:
+                model.encode(frames[c], targets[c])
+                for k in stages:
+                    st[k] += model.times[k]
+            boxes += sum(len(d["boxes"]) for d in model.last["dets"])
         sync()
         return (time.perf_counter() - t) * 1000, st, boxes
 
-    modes = {"batched": [slice(0, num_envs)],  # one encode on B = num_envs frames
-             "per_image": [slice(b, b + 1) for b in range(num_envs)]}  # the same encode on B = 1, frame by frame
+    whole, singles = [slice(0, num_envs)], [slice(b, b + 1) for b in range(num_envs)]
+    modes = {"batched": (p, whole),  # one encode on B = num_envs frames
+             "per_image": (p, singles)}  # the same encode on B = 1, frame by frame
+    if p32 is not p:
+        modes["per_image_fp32"] = (p32, singles)
+    if reference:  # YOLO.predict + SamPredictor, frame by frame and box by box
+        modes["reference"] = (p32, whole)
     res = {}
-    for name, chunks in modes.items():
-        run(chunks)  # warm-up
-        runs = [run(chunks) for _ in range(repeats)]
+    for name, (model, chunks) in modes.items():
+        run(model, chunks, name == "reference")  # warm-up
+        runs = [run(model, chunks, name == "reference") for _ in range(repeats)]
         order = np.argsort([r[0] for r in runs])
         ms, st, boxes = runs[order[len(order) // 2]]  # the median repetition
         res[name] = dict(ms=ms, boxes=boxes, **st)
     print(f"frames: {num_envs} x {size}x{size} ({source}), device {device}, threads {torch.get_num_threads()}, "
           f"sam {sam_type} ({Path(sam_checkpoint).name if sam_checkpoint else 'random init'}), yolo "
           f"{Path(str(yolo_weights)).name}, conf {p.conf}, boxes {res['batched']['boxes']}, median of {repeats}")
-    for name in modes:
+    for name in [m for m in modes if m != "reference"]:
         r = res[name]
         print(f"  {name:9s}: total {r['ms']:6.1f} ms = detect {r['detect_ms']:5.1f} + sam encoder "
               f"{r['sam_encoder_ms']:5.1f} + sam decoder {r['sam_decoder_ms']:5.1f} + encoding {r['encode_ms']:4.1f} "
               f"(+ rest {r['ms'] - sum(r[k] for k in stages):4.1f})")
-    print(f"batched_ms={res['batched']['ms']:.1f} per_image_ms={res['per_image']['ms']:.1f} "
-          f"speedup={res['per_image']['ms'] / res['batched']['ms']:.2f}")
+    best = min(res["per_image"]["ms"], res.get("per_image_fp32", res["per_image"])["ms"])  # the faster per-image
+    line = (f"batched_ms={res['batched']['ms']:.1f} per_image_ms={best:.1f} "
+            f"speedup={best / res['batched']['ms']:.2f}")
+    if reference:
+        print(f"  reference: total {res['reference']['ms']:6.1f} ms (YOLO.predict + SamPredictor per frame and box, "
+              f"fp32; boxes {res['reference']['boxes']})")
+        line += (f" reference_ms={res['reference']['ms']:.1f} "
+                 f"speedup_vs_reference={res['reference']['ms'] / res['batched']['ms']:.2f}")
+    print(line)
     return res
 
 

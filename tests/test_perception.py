@@ -225,3 +225,81 @@ def test_encode_records_stage_times():
     p = ys.Perception(targets=("Mug", "Apple"), masks="gt", detections="gt")
     p.encode(np.zeros((1, 8, 8, 3), np.uint8), np.array([0]), [g])
     assert set(p.times) >= {"detect_ms", "segment_ms", "sam_encoder_ms", "sam_decoder_ms", "encode_ms"}
+
+
+def minithor_frames(n=8, seed=0):
+    """n MiniThor FloorPlan1 frames (128x128, random moves) and their targets, as the benchmark takes them."""
+    from envs.thor import ThorPickupEnv
+    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", width=128, height=128)
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    frames, targets = [], []
+    while len(frames) < n:
+        obs, *_ = env.step(int(rng.integers(0, 5)))
+        frames.append(obs["rgb"])
+        targets.append(obs["target"])
+    env.close()
+    return np.stack(frames), np.array(targets)
+
+
+@pytest.fixture(scope="module")
+def default_perception():
+    if not (os.path.exists(ys.DEFAULT_YOLO_WEIGHTS) and os.path.exists(ys.DEFAULT_SAM_CHECKPOINT)):
+        pytest.skip("committed weights not present")
+    return ys.Perception()
+
+
+def test_batched_encode_equals_per_image_reference(default_perception):
+    """The whole batched pipeline (direct YOLO, one SAM encoder and decoder call) == YOLO.predict + SamPredictor
+    frame by frame and box by box, through the packages' public APIs (the benchmark's reference)."""
+    p = default_perception
+    frames, targets = minithor_frames()
+    batched = p.encode(frames, targets).numpy()
+    boxes = [d["boxes"] for d in p.last["dets"]]
+    reference = ys.encode_per_image_reference(p, frames, targets).numpy()
+    assert sum(len(b) for b in boxes) >= 5 and batched[:, 1].any()  # real detections and masks, not empty frames
+    for b, d in zip(boxes, p.last["dets"]):
+        np.testing.assert_allclose(b, d["boxes"], atol=1e-3)
+    np.testing.assert_allclose(batched[:, 2], reference[:, 2], atol=1e-4)  # confidences under the target mask
+    # masks: pixels whose SAM logit is within float rounding of the threshold may flip; no more than that
+    assert (batched[:, :2] != reference[:, :2]).mean() < 1e-3
+
+
+def test_predict_keeps_torch_threads(default_perception):
+    """ultralytics' predict() sets torch's thread count to cpu_count - 1; Perception's predict path restores it."""
+    p = default_perception
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(3)
+        p.yolo_fast = False
+        p.detect(np.zeros((1, 128, 128, 3), np.uint8))
+        assert torch.get_num_threads() == 3
+    finally:
+        p.yolo_fast = True
+        torch.set_num_threads(before)
+
+
+def test_bf16_on_cpu_casts_backbones_and_agrees_with_fp32(default_perception):
+    frames, targets = minithor_frames()
+    p16 = ys.Perception(precision="bf16")
+    enc16 = p16.encode(frames, targets)
+    assert enc16.dtype == torch.float32 and enc16.shape == (8, 3, 128, 128)
+    assert p16._yolo_net.model[0].conv.weight.dtype == torch.bfloat16
+    assert p16.sam.image_encoder.patch_embed.proj.weight.dtype == torch.bfloat16
+    assert p16.sam.mask_decoder.iou_token.weight.dtype == torch.float32  # the decoder stays fp32 on CPU
+    default_perception.encode(frames, targets)
+    ref = default_perception.last["dets"]
+    matched = total = 0
+    for a, b in zip(p16.last["dets"], ref):  # bf16 boxes land on the fp32 ones (same class, IoU > 0.8)
+        total += len(b["boxes"])
+        if len(a["boxes"]) and len(b["boxes"]):
+            iou = ys.box_iou(b["boxes"], a["boxes"]) * (np.array(b["labels"])[:, None] == np.array(a["labels"]))
+            matched += int((iou.max(1) > 0.8).sum())
+    assert total >= 5 and matched >= 0.8 * total
+
+
+def test_benchmark_reports_all_modes():
+    res = ys.benchmark(num_envs=2, repeats=1, precision="bf16")
+    assert set(res) == {"batched", "per_image", "per_image_fp32", "reference"}
+    assert all(r["ms"] > 0 for r in res.values())
+    assert res["batched"]["boxes"] == res["reference"]["boxes"] == res["per_image_fp32"]["boxes"]

@@ -1,0 +1,136 @@
+# Held-out quality of the perception models under a given precision/device: detector mAP50 and SAM mask IoU.
+# Results: README.md, section "Perception" (fp32 vs bf16 on the MiniThor val split).
+"""Evaluates a `Perception` configuration on a split written by `python -m perception.dataset`.
+
+- detector mAP50: `Perception.detect` on every frame at a low confidence threshold (0.001, as ultralytics' val), each
+  prediction matched to at most one ground-truth box of its class at IoU >= 0.5 (highest IoU first, as ultralytics'
+  `match_predictions`), then ultralytics' own `ap_per_class`; ground-truth boxes are the mask extents (the labels);
+- mask IoU: SAM prompted with the ground-truth boxes, mean IoU with the ground-truth masks over all objects, beside
+  the IoU of the filled boxes themselves.
+Both go through the same code as RL (detect, sam_predict_batched), so `--precision bf16` measures what bf16 costs.
+"""
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+import tyro
+
+from perception.dataset import load_masks
+from perception.yolo_sam import (CLASSES, DEFAULT_SAM_CHECKPOINT, DEFAULT_SAM_TYPE, DEFAULT_YOLO_WEIGHTS, THOR_TO_COCO,
+                                 Perception, box_iou, box_masks, boxes_from_masks, sam_predict_batched)
+
+
+@dataclass
+class Args:
+    data: str = "runs/perception/minithor_data"
+    """dataset root written by python -m perception.dataset"""
+    split: str = "val"
+    """split to evaluate"""
+    yolo_weights: str = DEFAULT_YOLO_WEIGHTS
+    """detector weights"""
+    sam_checkpoint: str = DEFAULT_SAM_CHECKPOINT
+    """SAM checkpoint"""
+    sam_type: str = DEFAULT_SAM_TYPE
+    """mini | vit_b | vit_l | vit_h"""
+    precision: str = "fp32"
+    """fp32 | bf16 | fp16 (as Perception)"""
+    device: str = "cpu"
+    """torch device"""
+    batch: int = 8
+    """frames per call (the RL's number of envs)"""
+    threads: int = 1
+    """torch threads"""
+
+
+def load_split(root, split):
+    """uint8 RGB frames (N, H, W, 3), per frame the instance masks (Ni, H, W) bool and class ids (Ni,)."""
+    frames, masks, classes = [], [], []
+    for img in sorted((Path(root) / "images" / split).glob("*.png")):
+        frames.append(cv2.imread(str(img))[..., ::-1].copy())
+        m, c = load_masks(Path(root) / "masks" / split / f"{img.stem}.npz")
+        masks.append(m)
+        classes.append(np.asarray(c, np.int64))
+    if not frames:
+        raise FileNotFoundError(f"no images under {Path(root) / 'images' / split}: write the dataset first with "
+                                f"python -m perception.dataset --out {root}")
+    return np.stack(frames), masks, classes
+
+
+def match_at_iou(pred_boxes, pred_cls, gt_boxes, gt_cls, threshold=0.5):
+    """(N,) bool: prediction i is a true positive; each ground-truth box takes at most one prediction, pairs of the
+    same class taken by decreasing IoU (ultralytics' match_predictions)."""
+    tp = np.zeros(len(pred_boxes), bool)
+    if not len(pred_boxes) or not len(gt_boxes):
+        return tp
+    iou = box_iou(np.asarray(pred_boxes, np.float32), np.asarray(gt_boxes, np.float32))
+    iou = iou * (np.asarray(pred_cls)[:, None] == np.asarray(gt_cls)[None])
+    p, g = np.nonzero(iou >= threshold)
+    order = np.argsort(-iou[p, g], kind="stable")
+    used_p, used_g = set(), set()
+    for i, j in zip(p[order], g[order]):
+        if i not in used_p and j not in used_g:
+            tp[i] = True
+            used_p.add(i)
+            used_g.add(j)
+    return tp
+
+
+def map50(tp, conf, pred_cls, target_cls):
+    """Mean over the classes present in the ground truth of ultralytics' AP at IoU 0.5."""
+    from ultralytics.utils.metrics import ap_per_class
+    if not len(target_cls):
+        return float("nan")
+    if not len(tp):
+        return 0.0
+    ap = ap_per_class(np.asarray(tp, bool)[:, None], np.asarray(conf), np.asarray(pred_cls),
+                      np.asarray(target_cls))[5]
+    return float(ap[:, 0].sum() / len(np.unique(target_cls)))  # classes never predicted count as AP 0
+
+
+@torch.no_grad()
+def evaluate(p, frames, masks, classes, batch=8):
+    """dict(map50, mask_iou, box_iou, frames, boxes) for Perception p (detections="yolo", masks="sam")."""
+    tp, conf, pred_cls, target_cls = [], [], [], []
+    ious, box_ious = [], []
+    names = {v: k for k, v in p.names.items()}  # detector class name -> its id
+    H, W = frames.shape[1:3]
+    for s in range(0, len(frames), batch):
+        chunk = slice(s, min(s + batch, len(frames)))
+        with p._autocast():
+            dets = p.detect(frames[chunk])
+        gt_boxes = [boxes_from_masks(m) for m in masks[chunk]]
+        for d, gb, gc in zip(dets, gt_boxes, classes[chunk]):
+            pc = np.array([names[lab] for lab in d["labels"]], np.int64)
+            # dataset ids index CLASSES; with the COCO detector a THOR type goes through THOR_TO_COCO, and types
+            # COCO lacks get -1 (never predicted: AP 0)
+            gc_det = np.array([names.get(CLASSES[c], names.get(THOR_TO_COCO.get(CLASSES[c]), -1)) for c in gc],
+                              np.int64)
+            tp.append(match_at_iou(d["boxes"], pc, gb, gc_det))
+            conf.append(d["scores"])
+            pred_cls.append(pc)
+            target_cls.append(gc_det)
+        with p._autocast():
+            out = sam_predict_batched(p.sam, frames[chunk], gt_boxes)
+        for (logits, _, _), gb, gm in zip(out, gt_boxes, masks[chunk]):
+            pred = (logits[:, 0] > p.sam.mask_threshold).cpu().numpy()
+            for pm, g, bm in zip(pred, gm, box_masks(gb, H, W)):
+                ious.append((pm & g).sum() / max((pm | g).sum(), 1))
+                box_ious.append((bm & g).sum() / max((bm | g).sum(), 1))
+    cat = np.concatenate
+    return dict(map50=map50(cat(tp), cat(conf), cat(pred_cls), cat(target_cls)), mask_iou=float(np.mean(ious)),
+                box_iou=float(np.mean(box_ious)), frames=len(frames), boxes=len(ious))
+
+
+if __name__ == "__main__":
+    args = tyro.cli(Args)
+    torch.set_num_threads(args.threads)
+    frames, masks, classes = load_split(args.data, args.split)
+    p = Perception(yolo_weights=args.yolo_weights, sam_checkpoint=args.sam_checkpoint, sam_type=args.sam_type,
+                   device=args.device, precision=args.precision, conf=0.001)
+    r = evaluate(p, frames, masks, classes, args.batch)
+    print(f"{args.data} {args.split}: {r['frames']} frames, {r['boxes']} objects; precision {args.precision}, "
+          f"device {args.device}; yolo {Path(args.yolo_weights).name}, sam {args.sam_type} "
+          f"({Path(args.sam_checkpoint).name})")
+    print(f"map50={r['map50']:.3f} mask_iou={r['mask_iou']:.3f} box_iou={r['box_iou']:.3f}")

@@ -1,0 +1,39 @@
+# Tests of perception/evaluate.py: the prediction-to-ground-truth matching and mAP50, on hand-made cases.
+import numpy as np
+import pytest
+
+from perception.evaluate import map50, match_at_iou
+
+
+def test_match_is_one_to_one_class_aware_highest_iou_first():
+    gt = np.array([[0, 0, 10, 10], [20, 20, 30, 30]], np.float32)
+    gt_cls = np.array([0, 1])
+    pred = np.array([[0, 0, 10, 9],     # IoU 0.9 with gt 0, class 0: TP
+                     [0, 0, 10, 10],    # IoU 1.0 with gt 0, class 0: takes gt 0 first -> the one above is a FP
+                     [20, 20, 30, 30],  # exact box of gt 1 but class 0: FP
+                     [20, 20, 30, 26],  # IoU 0.6 with gt 1, class 1: TP
+                     [40, 40, 50, 50]], np.float32)  # nothing there: FP
+    pred_cls = np.array([0, 0, 0, 1, 1])
+    np.testing.assert_array_equal(match_at_iou(pred, pred_cls, gt, gt_cls), [False, True, False, True, False])
+    # below the threshold: no match
+    np.testing.assert_array_equal(match_at_iou(pred[3:4], [1], gt, gt_cls, threshold=0.7), [False])
+    assert match_at_iou(np.zeros((0, 4)), [], gt, gt_cls).shape == (0,)
+    assert not match_at_iou(pred, pred_cls, np.zeros((0, 4)), []).any()
+
+
+def test_map50_hand_cases():
+    # one class, two objects, one found by the only prediction: precision 1 up to recall 0.5, then 0 (ultralytics
+    # 8.4 closes the curve with a step at the last recall); trapezoid over the 101 COCO recall points 0, 0.01, ...:
+    # 1 on [0, 0.49], 0 from 0.50 on -> 0.49 + 0.01 * (1 + 0) / 2 = 0.495
+    assert map50([True], [0.9], [0], [0, 0]) == pytest.approx(0.495, abs=1e-9)
+    # a second class with an object that is never predicted counts as AP 0: the mean halves
+    assert map50([True], [0.9], [0], [0, 0, 1]) == pytest.approx(0.2475, abs=1e-9)
+    # both objects found, a false positive ranked in between: the envelope is 1 to recall 0.5, then 2/3 up to
+    # recall 1, then the closing 0: 1 on [0, 0.49], 2/3 on [0.50, 0.99], 0 at 1.0
+    ranked = map50([True, False, True], [0.9, 0.8, 0.7], [0, 0, 0], [0, 0])
+    assert ranked == pytest.approx(0.49 + 0.005 * (1 + 2 / 3) + 0.49 * 2 / 3 + 0.005 * 2 / 3, abs=1e-9)
+    # a false positive ranked above the true one lowers AP; no true positive at all gives 0
+    ranked_low = map50([False, True], [0.9, 0.8], [0, 0], [0, 0])
+    assert 0 < ranked_low < 0.495
+    assert map50([False], [0.9], [0], [0]) == 0.0
+    assert map50([], [], [], [0]) == 0.0

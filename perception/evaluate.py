@@ -90,12 +90,28 @@ def map50(tp, conf, pred_cls, target_cls):
 
 
 @torch.no_grad()
+def mask_iou(sam, frames, masks, batch=32):
+    """Mean IoU with the ground-truth masks of SAM prompted with the ground-truth boxes, and of those filled boxes,
+    over all objects (masks: per frame (Ni, H, W) bool); returns (sam IoU, box IoU, objects)."""
+    ious, box_ious = [], []
+    H, W = frames.shape[1:3]
+    for s in range(0, len(frames), batch):
+        chunk = slice(s, min(s + batch, len(frames)))
+        gt_boxes = [boxes_from_masks(m) for m in masks[chunk]]
+        out = sam_predict_batched(sam, frames[chunk], gt_boxes)
+        for (logits, _, _), gb, gm in zip(out, gt_boxes, masks[chunk]):
+            pred = (logits[:, 0] > sam.mask_threshold).cpu().numpy()
+            for pm, g, bm in zip(pred, gm, box_masks(gb, H, W)):
+                ious.append((pm & g).sum() / max((pm | g).sum(), 1))
+                box_ious.append((bm & g).sum() / max((bm | g).sum(), 1))
+    return float(np.mean(ious)), float(np.mean(box_ious)), len(ious)
+
+
+@torch.no_grad()
 def evaluate(p, frames, masks, classes, batch=8):
     """dict(map50, mask_iou, box_iou, frames, boxes) for Perception p (detections="yolo", masks="sam")."""
     tp, conf, pred_cls, target_cls = [], [], [], []
-    ious, box_ious = [], []
     names = {v: k for k, v in p.names.items()}  # detector class name -> its id
-    H, W = frames.shape[1:3]
     for s in range(0, len(frames), batch):
         chunk = slice(s, min(s + batch, len(frames)))
         with p._autocast():
@@ -111,16 +127,11 @@ def evaluate(p, frames, masks, classes, batch=8):
             conf.append(d["scores"])
             pred_cls.append(pc)
             target_cls.append(gc_det)
-        with p._autocast():
-            out = sam_predict_batched(p.sam, frames[chunk], gt_boxes)
-        for (logits, _, _), gb, gm in zip(out, gt_boxes, masks[chunk]):
-            pred = (logits[:, 0] > p.sam.mask_threshold).cpu().numpy()
-            for pm, g, bm in zip(pred, gm, box_masks(gb, H, W)):
-                ious.append((pm & g).sum() / max((pm | g).sum(), 1))
-                box_ious.append((bm & g).sum() / max((bm | g).sum(), 1))
+    with p._autocast():
+        miou, box_miou, n = mask_iou(p.sam, frames, masks, batch)
     cat = np.concatenate
-    return dict(map50=map50(cat(tp), cat(conf), cat(pred_cls), cat(target_cls)), mask_iou=float(np.mean(ious)),
-                box_iou=float(np.mean(box_ious)), frames=len(frames), boxes=len(ious))
+    return dict(map50=map50(cat(tp), cat(conf), cat(pred_cls), cat(target_cls)), mask_iou=miou, box_iou=box_miou,
+                frames=len(frames), boxes=n)
 
 
 if __name__ == "__main__":

@@ -4,13 +4,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
 import tyro
 
-from perception.dataset import load_masks
+from perception.evaluate import load_split, mask_iou
 from perception.yolo_sam import box_masks, boxes_from_masks, build_sam_mini, sam_decode, sam_embed
 
 
@@ -38,14 +37,11 @@ class Args:
     """torch threads"""
     init: str = ""
     """continue from this checkpoint (the same format as --out) instead of a random init"""
-
-
-def load_split(root, split):
-    frames, masks = [], []
-    for img in sorted((Path(root) / "images" / split).glob("*.png")):
-        frames.append(cv2.imread(str(img))[..., ::-1].copy())
-        masks.append(load_masks(Path(root) / "masks" / split / f"{img.stem}.npz")[0])
-    return np.stack(frames), masks
+    box_logit_prior: float = 4.0
+    """the box prior on the mask logits (yolo_sam.MINI_SAM_CONFIG); when the model did not have this one, the
+    decoder's mask output layers start at zero, so training starts from the filled boxes"""
+    val_data: str = ""
+    """dataset whose val split is evaluated at the end (default: --data)"""
 
 
 def dice_loss(logits, target):
@@ -54,38 +50,26 @@ def dice_loss(logits, target):
     return (1 - (2 * (p * t).sum(1) + 1) / (p.sum(1) + t.sum(1) + 1)).mean()
 
 
-@torch.no_grad()
-def evaluate(sam, frames, masks, batch=32):
-    """Mean IoU of SAM masks (prompted with the ground-truth boxes) and of the filled boxes, over all objects."""
-    ious, box_ious = [], []
-    for s in range(0, len(frames), batch):
-        idx = [i for i in range(s, min(s + batch, len(frames))) if len(masks[i])]
-        if not idx:
-            continue
-        emb, input_size = sam_embed(sam, [frames[i] for i in idx])
-        gt = np.concatenate([masks[i] for i in idx])
-        boxes = boxes_from_masks(gt)
-        fob = torch.cat([torch.full((len(masks[i]),), j) for j, i in enumerate(idx)])
-        logits, _, _ = sam_decode(sam, emb, fob, torch.as_tensor(boxes), input_size, frames.shape[1:3])
-        pred = (logits[:, 0] > 0).numpy()
-        for p, g, bm in zip(pred, gt, box_masks(boxes, *frames.shape[1:3])):
-            ious.append((p & g).sum() / max((p | g).sum(), 1))
-            box_ious.append((bm & g).sum() / max((bm | g).sum(), 1))
-    return float(np.mean(ious)), float(np.mean(box_ious)), len(ious)
-
-
 if __name__ == "__main__":
     args = tyro.cli(Args)
     torch.manual_seed(args.seed)
     torch.set_num_threads(args.threads)
     rng = np.random.default_rng(args.seed)
-    frames, masks = load_split(args.data, "train")
-    val_frames, val_masks = load_split(args.data, "val")
+    frames, masks, _ = load_split(args.data, "train")
+    val_frames, val_masks, _ = load_split(args.val_data or args.data, "val")
     with_objects = [i for i in range(len(frames)) if len(masks[i])]
     print(f"train {len(frames)} frames ({len(with_objects)} with objects, {sum(map(len, masks))} masks), "
           f"val {len(val_frames)} frames")
     sam = build_sam_mini(args.init or None).float().train()
+    if sam.config["box_logit_prior"] != args.box_logit_prior or not args.init:
+        sam.config["box_logit_prior"] = args.box_logit_prior
+        for mlp in sam.mask_decoder.output_hypernetworks_mlps:  # logits = the prior: the masks start as the boxes
+            torch.nn.init.zeros_(mlp.layers[-1].weight)
+            torch.nn.init.zeros_(mlp.layers[-1].bias)
     H, W = frames.shape[1:3]
+    sam.eval()
+    print(f"start: val mask IoU (SAM, gt box prompts) = {mask_iou(sam, val_frames, val_masks)[0]:.3f}")
+    sam.train()
     optimizer = torch.optim.AdamW(sam.parameters(), lr=args.learning_rate, weight_decay=1e-4)
     start, step = time.time(), 0
     budget = args.minutes * 60
@@ -126,7 +110,7 @@ if __name__ == "__main__":
         if step % 50 == 0:
             print(f"step {step} {time.time() - start:.0f}s loss {loss.item():.3f} batch IoU {iou.mean().item():.3f}")
     sam.eval()
-    miou, box_miou, n = evaluate(sam, val_frames, val_masks)
+    miou, box_miou, n = mask_iou(sam, val_frames, val_masks)
     print(f"val mask IoU (SAM, gt box prompts) = {miou:.3f}; filled-box IoU = {box_miou:.3f}; {n} objects; "
           f"{step} steps")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

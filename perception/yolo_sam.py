@@ -81,9 +81,12 @@ SAM_CACHE = Path(os.environ.get("SAM_CACHE", Path.home() / ".cache" / "segment_a
 # box_mask_prompt: each box is also given as SAM's dense (mask) prompt, the filled box at the mask-input
 # resolution; a SAM trained from scratch on a few minutes of CPU learns from that prior far faster than from the
 # two box-corner tokens alone (the official checkpoints are used without it)
+# box_logit_prior: the mask logits at the frame's resolution get + prior inside the box and - prior outside, so the
+# decoder predicts a correction of the filled box (trained from a zero output layer, it starts at the box): an 8x8
+# token grid cannot draw the edges of objects a few pixels wide, the box can; 0 (older checkpoints) = off
 MINI_SAM_CONFIG = dict(img_size=128, patch_size=16, encoder_embed_dim=128, encoder_depth=4, encoder_num_heads=4,
                        prompt_embed_dim=64, decoder_mlp_dim=256, decoder_num_heads=4, use_rel_pos=True,
-                       box_mask_prompt=True)
+                       box_mask_prompt=True, box_logit_prior=4.0)
 
 
 def is_online(timeout=2.0):
@@ -144,6 +147,7 @@ def build_sam_mini(checkpoint=None, **overrides):
     cfg = dict(MINI_SAM_CONFIG)
     if checkpoint is not None:
         ckpt = torch.load(checkpoint, map_location="cpu", weights_only=True)
+        cfg["box_logit_prior"] = 0.0  # checkpoints from before the prior have no such key
         cfg.update(ckpt["config"])
         state = ckpt["model"]
     cfg.update(overrides)
@@ -298,18 +302,29 @@ def uses_box_mask_prompt(sam):
     return bool(getattr(sam, "config", {}).get("box_mask_prompt", False))
 
 
+def add_box_logit_prior(sam, logits, boxes, H, W):
+    """logits (N, M, H, W) at the frame's resolution + the mini SAM's box prior (MINI_SAM_CONFIG) for boxes (N, 4)
+    xyxy pixels of the frame; unchanged for SAMs without one (the official checkpoints)."""
+    prior = float(getattr(sam, "config", {}).get("box_logit_prior", 0.0))
+    if not prior:
+        return logits
+    b = boxes.detach().float().cpu().numpy() if torch.is_tensor(boxes) else np.asarray(boxes, np.float32)
+    inside = torch.as_tensor(box_masks(b, H, W), dtype=logits.dtype, device=logits.device)
+    return logits + (prior * (2 * inside - 1))[:, None]
+
+
 def sam_decode(sam, embeddings, frame_of_box, boxes, input_size, original_size, multimask_output=False):
     """One prompt-encoder + mask-decoder call for all boxes (xyxy pixels of the original frames, (N, 4) tensor);
-    frame_of_box (N,) indexes `embeddings`. Returns mask logits at the original size (N, M, H, W), iou (N, M),
-    low-res logits (N, M, h, w)."""
+    frame_of_box (N,) indexes `embeddings`. Returns mask logits at the original size (N, M, H, W) (with the mini
+    SAM's box prior added, `add_box_logit_prior`), iou (N, M), the decoder's own low-res logits (N, M, h, w)."""
     transform = ResizeLongestSide(sam.image_encoder.img_size)
-    boxes = transform.apply_boxes_torch(boxes.to(sam.device, torch.float32), original_size)
-    masks = box_mask_prompt(sam, boxes) if uses_box_mask_prompt(sam) else None
-    sparse, dense = sam.prompt_encoder(points=None, boxes=boxes, masks=masks)
+    model_boxes = transform.apply_boxes_torch(boxes.to(sam.device, torch.float32), original_size)
+    masks = box_mask_prompt(sam, model_boxes) if uses_box_mask_prompt(sam) else None
+    sparse, dense = sam.prompt_encoder(points=None, boxes=model_boxes, masks=masks)
     low_res, iou = _decode(sam.mask_decoder, embeddings[frame_of_box], sam.prompt_encoder.get_dense_pe(),
                            sparse, dense, multimask_output)
     logits = sam.postprocess_masks(low_res.float(), input_size, original_size)
-    return logits, iou, low_res
+    return add_box_logit_prior(sam, logits, boxes, *original_size), iou, low_res
 
 
 @torch.no_grad()
@@ -604,8 +619,10 @@ def encode_per_image_reference(p, frames, target_idx):
             if uses_box_mask_prompt(p.sam):
                 model_box = torch.as_tensor(predictor.transform.apply_boxes(box[None], (H, W)))
                 mask_input = box_mask_prompt(p.sam, model_box)[0].cpu().numpy()
-            m, _, _ = predictor.predict(box=box, mask_input=mask_input, multimask_output=False)
-            masks[i] = m[0]
+            logits, _, _ = predictor.predict(box=box, mask_input=mask_input, multimask_output=False,
+                                             return_logits=True)
+            logits = add_box_logit_prior(p.sam, torch.as_tensor(logits)[None], box[None], H, W)[0]
+            masks[i] = (logits[0] > p.sam.mask_threshold).numpy()
         dets.append(dict(boxes=data[:, :4].astype(np.float32), scores=data[:, 4].astype(np.float32),
                          match=p.match[cls], labels=[p.names[c] for c in cls], masks=masks))
     p.last = dict(dets=dets, target_idx=np.asarray(target_idx))

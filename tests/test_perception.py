@@ -17,7 +17,7 @@ def sam():
     torch.manual_seed(0)
     sam = ys.build_sam_mini(None)
     yield sam
-    sam.config["box_mask_prompt"] = True
+    sam.config.update(box_mask_prompt=True, box_logit_prior=1.0)
 
 
 def random_frames_and_boxes(B=5, size=128, seed=0):
@@ -32,7 +32,8 @@ def random_frames_and_boxes(B=5, size=128, seed=0):
 
 @pytest.mark.parametrize("multimask,box_prompt", [(False, True), (True, True), (False, False)])
 def test_batched_sam_equals_per_image_predictor(sam, multimask, box_prompt):
-    sam.config["box_mask_prompt"] = box_prompt  # False: the official checkpoints' prompting (boxes only)
+    # False: the official checkpoints' prompting (boxes only, no box prior on the logits)
+    sam.config.update(box_mask_prompt=box_prompt, box_logit_prior=1.0 if box_prompt else 0.0)
     frames, boxes = random_frames_and_boxes()
     out = ys.sam_predict_batched(sam, frames, boxes, multimask_output=multimask)
     predictor = ys.SamPredictor(sam)
@@ -47,6 +48,7 @@ def test_batched_sam_equals_per_image_predictor(sam, multimask, box_prompt):
                 mask_input = ys.box_mask_prompt(sam, model_box)[0].numpy()
             m_ref, iou_ref, low_ref = predictor.predict(box=box, mask_input=mask_input, multimask_output=multimask,
                                                         return_logits=True)
+            m_ref = ys.add_box_logit_prior(sam, torch.as_tensor(m_ref)[None], box[None], 128, 128)[0].numpy()
             np.testing.assert_allclose(logits[i].numpy(), m_ref, atol=1e-4)
             np.testing.assert_allclose(iou[i].numpy(), iou_ref, atol=1e-5)
             np.testing.assert_allclose(low_res[i].numpy(), low_ref, atol=1e-4)
@@ -55,7 +57,7 @@ def test_batched_sam_equals_per_image_predictor(sam, multimask, box_prompt):
 
 
 def test_batched_sam_resizes_like_predictor_for_other_frame_sizes(sam):
-    sam.config["box_mask_prompt"] = True
+    sam.config.update(box_mask_prompt=True, box_logit_prior=1.0)
     frames, boxes = random_frames_and_boxes(B=2, size=96, seed=1)
     out = ys.sam_predict_batched(sam, frames, boxes)
     predictor = ys.SamPredictor(sam)
@@ -63,8 +65,29 @@ def test_batched_sam_resizes_like_predictor_for_other_frame_sizes(sam):
     model_boxes = predictor.transform.apply_boxes_torch(torch.as_tensor(boxes[0]), (96, 96))
     ref, _, _ = predictor.predict_torch(None, None, model_boxes, ys.box_mask_prompt(sam, model_boxes),
                                         multimask_output=False, return_logits=True)
+    ref = ys.add_box_logit_prior(sam, ref, boxes[0], 96, 96)
     assert out[0][0].shape == (3, 1, 96, 96)
     np.testing.assert_allclose(out[0][0].numpy(), ref.numpy(), atol=1e-4)
+
+
+def test_box_logit_prior_starts_at_the_filled_box(sam, tmp_path):
+    """With the decoder's mask output layers at zero (train_sam's start), the logits are exactly +prior inside the
+    box and -prior outside, so the masks are the filled boxes; a checkpoint without the key has no prior."""
+    import copy
+    zeroed = copy.deepcopy(sam)
+    zeroed.config.update(box_mask_prompt=True, box_logit_prior=2.0)
+    for mlp in zeroed.mask_decoder.output_hypernetworks_mlps:
+        torch.nn.init.zeros_(mlp.layers[-1].weight)
+        torch.nn.init.zeros_(mlp.layers[-1].bias)
+    frames, boxes = random_frames_and_boxes(B=2)
+    logits = ys.sam_predict_batched(zeroed, frames, boxes)[0][0]
+    inside = ys.box_masks(boxes[0], 128, 128)
+    np.testing.assert_array_equal(logits[:, 0].numpy(), np.where(inside, 2.0, -2.0))
+    old = dict(zeroed.config)
+    del old["box_logit_prior"]
+    torch.save(dict(config=old, model=zeroed.state_dict()), tmp_path / "old.pt")
+    assert ys.build_sam_mini(str(tmp_path / "old.pt")).config["box_logit_prior"] == 0.0
+    assert ys.build_sam_mini(None).config["box_logit_prior"] == ys.MINI_SAM_CONFIG["box_logit_prior"] > 0
 
 
 def test_batched_sam_frames_without_boxes(sam):

@@ -37,3 +37,31 @@ def test_map50_hand_cases():
     assert 0 < ranked_low < 0.495
     assert map50([False], [0.9], [0], [0]) == 0.0
     assert map50([], [], [], [0]) == 0.0
+
+
+def test_dataset_train_sam_and_evaluate_commands(tmp_path):
+    """The README's pipeline on a tiny MiniThor dataset: perception.dataset -> train_sam (a few steps, starting from
+    the filled boxes) -> perception.evaluate with the new checkpoint."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, OMP_NUM_THREADS="1", YOLO_OFFLINE="1", PYTHONPATH=str(root))
+
+    def run(*args):
+        r = subprocess.run([sys.executable, "-m", *args], cwd=tmp_path, env=env, capture_output=True, text=True,
+                           timeout=300)
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+        return r.stdout
+
+    run("perception.dataset", "--out", "data", "--frames", "24", "--scenes", "FloorPlan1", "--episode-steps", "12")
+    out = run("perception.train_sam", "--data", "data", "--out", "sam.pt", "--max-steps", "3",
+              "--frames-per-batch", "4")
+    start = [line for line in out.splitlines() if line.startswith("start:")]
+    end = [line for line in out.splitlines() if line.startswith("val mask IoU")]
+    assert start and end and "3 steps" in end[0]
+    box_iou = float(end[0].split("filled-box IoU = ")[1].split(";")[0])
+    assert float(start[0].rsplit("= ", 1)[1]) == box_iou  # zeroed mask outputs: the masks start as the boxes
+    out = run("perception.evaluate", "--data", "data", "--sam-checkpoint", "sam.pt")
+    assert "map50=" in out and f"box_iou={box_iou:.3f}" in out

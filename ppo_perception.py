@@ -466,6 +466,7 @@ if __name__ == "__main__":
         "|param|value|\n|-|-|\n%s" % ("\n".join([f"|{key}|{value}|" for key, value in vars(args).items()])),
         start_step,
     )
+    writer.add_text("perception/weights", perception.weights, start_step)  # file names + SHA-256: results' label
 
     # TRY NOT TO MODIFY: seeding
     random.seed(args.seed)

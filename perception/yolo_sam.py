@@ -121,6 +121,27 @@ def load_yolo(weights=DEFAULT_YOLO_WEIGHTS):
     return YOLO(weights)
 
 
+def file_digests(path, algorithms=("sha256",), chunk=1 << 20):
+    """Hex digests of a file, one per hashlib algorithm, in one read."""
+    hashes = [hashlib.new(a) for a in algorithms]
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(chunk), b""):
+            for h in hashes:
+                h.update(block)
+    return [h.hexdigest() for h in hashes]
+
+
+def describe_weights(yolo_weights, sam_type, sam_checkpoint):
+    """One line naming the weights in use by file name and SHA-256 prefix (a result's label: a file name alone does
+    not say which version of the file ran), e.g. "yolo yolov5nu_minithor.pt sha256:1a2b3c4d5e6f; sam mini ..."."""
+    def one(path):
+        return f"{Path(path).name} sha256:{file_digests(path)[0][:12]}" if path and os.path.isfile(path) else \
+            f"{path or 'random init'}"
+    parts = [f"yolo {one(yolo_weights)}" if yolo_weights else "yolo none (gt detections)",
+             f"sam {sam_type} {one(sam_checkpoint)}" if sam_type else "sam none (box or gt masks)"]
+    return "; ".join(parts)
+
+
 def predict_keeping_threads(yolo, source, **kwargs):
     """`yolo.predict(source, **kwargs)` without its side effect on CPU: ultralytics' select_device sets torch's
     thread count to min(8, cpu_count - 1) on every call (1 on a 2-core machine), for the whole process."""
@@ -185,15 +206,11 @@ def download_sam_checkpoint(sam_type, cache_dir=SAM_CACHE):
     tmp = path.with_suffix(".partial")
     print(f"downloading {url} -> {path}")
     urllib.request.urlretrieve(url, tmp)
-    h, m = hashlib.sha256(), hashlib.md5()
-    with open(tmp, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-            m.update(chunk)
+    got_sha256, got_md5 = file_digests(tmp, ("sha256", "md5"))
     md5_prefix = path.stem.split("_")[-1]
-    if h.hexdigest() != sha256 or not m.hexdigest().startswith(md5_prefix):
+    if got_sha256 != sha256 or not got_md5.startswith(md5_prefix):
         tmp.unlink()
-        raise RuntimeError(f"{url}: checksum mismatch (sha256 {h.hexdigest()}, expected {sha256}); file removed")
+        raise RuntimeError(f"{url}: checksum mismatch (sha256 {got_sha256}, expected {sha256}); file removed")
     tmp.rename(path)
     return str(path)
 
@@ -470,6 +487,8 @@ class Perception:
             if compile:
                 self.sam.image_encoder = torch.compile(self.sam.image_encoder)
                 self.sam.mask_decoder.transformer = torch.compile(self.sam.mask_decoder.transformer)
+        self.weights = describe_weights(yolo_weights if self.yolo else None, sam_type if self.sam else None,
+                                        sam_checkpoint if self.sam else None)
         self.last = None  # the detections of the last encode() call, for overlay()
         self.times = {}  # per-stage wall-clock ms of the last encode() call (detect, segment = SAM encoder+decoder)
 

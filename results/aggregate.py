@@ -69,8 +69,21 @@ def read_scalars(run_dir: str, tags=None) -> dict:
     return out
 
 
+def read_text(run_dir: str, tag: str) -> str | None:
+    """The first value of a text summary (SummaryWriter.add_text) in a run's event files, or None."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(run_dir, size_guidance={"tensors": 0})
+    acc.Reload()
+    name = f"{tag}/text_summary"
+    if name not in acc.Tags().get("tensors", []):
+        return None
+    return acc.Tensors(name)[0].tensor_proto.string_val[0].decode()
+
+
 def collect(runs_dir: str, data_dir: str) -> int:
-    """Copy each finished run's eval.json, its curves and its cost figures into data_dir/<run_name>/."""
+    """Copy each finished run's eval.json, its curves, its cost figures and (perception runs) the weights it used
+    into data_dir/<run_name>/."""
     n = 0
     for eval_path in sorted(glob.glob(os.path.join(runs_dir, "*", "eval.json"))):
         run_dir = os.path.dirname(eval_path)
@@ -88,6 +101,10 @@ def collect(runs_dir: str, data_dir: str) -> int:
         cost["wall_clock_s"] = float(max(walls) - min(walls)) if walls else math.nan
         with open(os.path.join(out, "cost.json"), "w") as f:
             json.dump(cost, f, indent=1)
+        weights = read_text(run_dir, "perception/weights")
+        if weights is not None:  # runs from before the tag keep the weights.txt written for them, if any
+            with open(os.path.join(out, "weights.txt"), "w") as f:
+                f.write(weights + "\n")
         n += 1
     return n
 
@@ -100,6 +117,8 @@ def load(data_dir: str) -> list[dict]:
         cost_path = os.path.join(os.path.dirname(path), "cost.json")
         run["cost"] = json.load(open(cost_path)) if os.path.exists(cost_path) else {}
         run["curves_path"] = os.path.join(os.path.dirname(path), "curves.csv")
+        weights_path = os.path.join(os.path.dirname(path), "weights.txt")
+        run["weights"] = open(weights_path).read().strip() if os.path.exists(weights_path) else None
         runs.append(run)
     return runs
 
@@ -241,6 +260,7 @@ def write_readme(runs: list[dict], out_dir: str) -> str:
         "minutes in all (sum over runs; they ran one or two at a time on this 2-core CPU machine, shared with other "
         "jobs). Per-run budgets and times are in the cost table.",
         "",
+        *weights_lines(groups),
         "## Table I",
         "",
         table_one(groups) if main_groups else "No runs of ppo_baseline or ppo_perception yet.",
@@ -265,6 +285,18 @@ def write_readme(runs: list[dict], out_dir: str) -> str:
     with open(path, "w") as f:
         f.write("\n".join(text) + "\n")
     return path
+
+
+def weights_lines(groups: dict) -> list[str]:
+    """Which perception weights each perception agent's runs used (their weights.txt), one bullet per distinct
+    set, with the run count."""
+    lines = []
+    for agent, runs in sorted(groups.items()):
+        if not agent.startswith("ppo_perception"):
+            continue
+        for weights, n in collections.Counter(r.get("weights") or "not recorded" for r in runs).most_common():
+            lines.append(f"- {agent} ({n} runs): {weights}")
+    return ["Perception weights (file, SHA-256 prefix):", "", *lines, ""] if lines else []
 
 
 def main(argv=None) -> None:

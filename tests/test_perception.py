@@ -326,3 +326,28 @@ def test_benchmark_reports_all_modes():
     assert set(res) == {"batched", "per_image", "per_image_fp32", "reference"}
     assert all(r["ms"] > 0 for r in res.values())
     assert res["batched"]["boxes"] == res["reference"]["boxes"] == res["per_image_fp32"]["boxes"]
+
+
+def test_sam_download_checks_sha256_and_md5_prefix(tmp_path, monkeypatch):
+    """The online path, offline: urlretrieve writes known bytes; a matching file is kept under its official name,
+    a mismatching one is removed with an error naming both digests."""
+    import hashlib
+    data = b"not really a checkpoint"
+    sha, md5 = hashlib.sha256(data).hexdigest(), hashlib.md5(data).hexdigest()
+    monkeypatch.setattr(ys, "is_online", lambda: True)
+    monkeypatch.setattr(ys.urllib.request, "urlretrieve", lambda url, dst: open(dst, "wb").write(data))
+    monkeypatch.setitem(ys.SAM_CHECKPOINTS, "vit_t", (f"https://example.org/sam_vit_t_{md5[:6]}.pth", sha, len(data)))
+    path = ys.download_sam_checkpoint("vit_t", cache_dir=tmp_path)
+    assert open(path, "rb").read() == data and path.endswith(f"sam_vit_t_{md5[:6]}.pth")
+    monkeypatch.setitem(ys.SAM_CHECKPOINTS, "vit_u", (f"https://example.org/sam_vit_u_{md5[:6]}.pth", "0" * 64, 1))
+    with pytest.raises(RuntimeError, match=f"checksum mismatch \\(sha256 {sha}"):
+        ys.download_sam_checkpoint("vit_u", cache_dir=tmp_path)
+    assert not list(tmp_path.glob("sam_vit_u*"))
+
+
+def test_weights_are_named_with_their_sha256(tmp_path):
+    import hashlib
+    (tmp_path / "w.pt").write_bytes(b"weights")
+    line = ys.describe_weights(str(tmp_path / "w.pt"), "mini", None)
+    assert line == f"yolo w.pt sha256:{hashlib.sha256(b'weights').hexdigest()[:12]}; sam mini random init"
+    assert ys.describe_weights(None, None, None) == "yolo none (gt detections); sam none (box or gt masks)"

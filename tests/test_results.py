@@ -43,9 +43,11 @@ def test_mean_std_and_format():
     assert aggregate.fmt(2.0, 1.0) == "2.0 ± 1.0" and aggregate.fmt(2.0, math.nan) == "2.0"
 
 
-def make_run(runs, name, exp_name, scene, seed, success, sps):
+def make_run(runs, name, exp_name, scene, seed, success, sps, weights=None):
     d = runs / name
     w = SummaryWriter(str(d))
+    if weights:
+        w.add_text("perception/weights", weights, 0)
     for step in (0, 100, 200):
         w.add_scalar("charts/success_rate", success * step / 200, step)
         w.add_scalar("charts/episodic_return", step / 10, step)
@@ -63,10 +65,13 @@ def test_aggregate_tables(tmp_path):
     make_run(runs, "a", "ppo_baseline", "FloorPlan1", 1, 20.0, 100)
     make_run(runs, "b", "ppo_baseline", "FloorPlan2", 1, 40.0, 100)
     make_run(runs, "c", "ppo_baseline", "FloorPlan1", 2, 50.0, 300)
-    make_run(runs, "d", "ppo_perception", "FloorPlan1", 1, 60.0, 50)
+    make_run(runs, "d", "ppo_perception", "FloorPlan1", 1, 60.0, 50, weights="yolo y.pt sha256:abc; sam mini s.pt")
     out = tmp_path / "results"
     aggregate.main(["--runs", str(runs), "--out", str(out)])
     readme = (out / "README.md").read_text()
+    assert "- ppo_perception (1 runs): yolo y.pt sha256:abc; sam mini s.pt" in readme
+    assert (out / "data" / "d" / "weights.txt").read_text() == "yolo y.pt sha256:abc; sam mini s.pt\n"
+    assert not (out / "data" / "a" / "weights.txt").exists()
     assert "| Success rate (%) | 60.0 | 40.0 ± 14.1 | 73.5 ± 2.1 | 48.2 ± 4.5 |" in readme
     assert "| FloorPlan1 | 35.0 ± 21.2 (n=2) | 60.0 (n=1) |" in readme
     assert "| ppo_baseline | 167 ± 115 |" in readme

@@ -38,6 +38,8 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     metrics = json.loads((run_dir / "eval.json").read_text())
     assert set(metrics) == EVAL_KEYS
     assert (metrics["global_step"], metrics["exp_name"], metrics["episodes"]) == (256, "ppo_perception", 1)
+    from results.aggregate import read_text  # the weights label the run carries into results/
+    assert read_text(str(run_dir), "perception/weights").startswith("yolo yolov5nu_minithor.pt sha256:")
     assert [e.step for e in acc.Scalars("eval/success_rate")] == [128, 256]
     import torch
 

@@ -648,7 +648,7 @@ def encode_per_image_reference(p, frames, target_idx):
     return encode_detections(dets, np.asarray(target_idx), H, W).to(p.device)
 
 
-def benchmark(num_envs=8, size=128, repeats=10, yolo_weights=DEFAULT_YOLO_WEIGHTS,
+def benchmark(num_envs=8, size=128, repeats=20, yolo_weights=DEFAULT_YOLO_WEIGHTS,
               sam_checkpoint=DEFAULT_SAM_CHECKPOINT, sam_type=DEFAULT_SAM_TYPE, device="cpu", precision="fp32",
               reference=True):
     """Batched vs per-image perception on `num_envs` frames (MiniThor frames when the env is there, else noise):
@@ -707,12 +707,17 @@ def benchmark(num_envs=8, size=128, repeats=10, yolo_weights=DEFAULT_YOLO_WEIGHT
         modes["per_image_fp32"] = (p32, singles)
     if reference:  # YOLO.predict + SamPredictor, frame by frame and box by box
         modes["reference"] = (p32, whole)
-    res = {}
     for name, (model, chunks) in modes.items():
         run(model, chunks, name == "reference")  # warm-up
-        runs = [run(model, chunks, name == "reference") for _ in range(repeats)]
-        order = np.argsort([r[0] for r in runs])
-        ms, st, boxes = runs[order[len(order) // 2]]  # the median repetition
+    # the modes take turns within each repetition, so that a slow spell of a shared machine hits all of them
+    runs = {name: [] for name in modes}
+    for _ in range(repeats):
+        for name, (model, chunks) in modes.items():
+            runs[name].append(run(model, chunks, name == "reference"))
+    res = {}
+    for name in modes:
+        order = np.argsort([r[0] for r in runs[name]])
+        ms, st, boxes = runs[name][order[len(order) // 2]]  # the median repetition
         res[name] = dict(ms=ms, boxes=boxes, **st)
     print(f"frames: {num_envs} x {size}x{size} ({source}), device {device}, threads {torch.get_num_threads()}, "
           f"sam {sam_type} ({Path(sam_checkpoint).name if sam_checkpoint else 'random init'}), yolo "

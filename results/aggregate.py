@@ -238,7 +238,7 @@ def plot_curves(groups: dict, out_dir: str) -> list[str]:
     return written
 
 
-def write_readme(runs: list[dict], out_dir: str) -> str:
+def write_readme(runs: list[dict], out_dir: str, note: str = "") -> str:
     groups = collections.defaultdict(list)
     for r in runs:
         groups[r["exp_name"]].append(r)
@@ -248,7 +248,9 @@ def write_readme(runs: list[dict], out_dir: str) -> str:
     text = [
         "# Results",
         "",
-        "Made by `python -m results.aggregate` from the runs in `results/data/` (each run's eval.json, its curves "
+        *([note, ""] if note else []),
+        f"Made by `python -m results.aggregate` from the runs in `{os.path.join(out_dir, 'data')}/` (each run's "
+        "eval.json, its curves "
         "and its cost figures, copied from `runs/`). The commands that produced the runs are in "
         "`results/sweep_commands.log`.",
         "",
@@ -304,11 +306,12 @@ def main(argv=None) -> None:
     p.add_argument("--runs", default="runs", help="where the training scripts wrote their runs")
     p.add_argument("--out", default="results", help="where data/, README.md and the plots go")
     p.add_argument("--no-collect", action="store_true", help="only rebuild from <out>/data")
+    p.add_argument("--note", default="", help="a paragraph under the title (what these runs are)")
     args = p.parse_args(argv)
     data_dir = os.path.join(args.out, "data")
     if not args.no_collect:
         print(f"collected {collect(args.runs, data_dir)} runs from {args.runs}/")
-    print(f"wrote {write_readme(load(data_dir), args.out)}")
+    print(f"wrote {write_readme(load(data_dir), args.out, args.note)}")
 
 
 if __name__ == "__main__":

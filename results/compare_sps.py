@@ -2,6 +2,7 @@
 
     nice -n 5 python -m results.compare_sps            # defaults below; extra flags go to both scripts
     python -m results.compare_sps --total-timesteps 8192 -- --scene FloorPlan2
+    python -m results.compare_sps --perception-flags "--precision bf16"   # flags for ppo_perception alone
 
 Both scripts run as subprocesses on MiniThor with the same budget, seed, scene and OMP_NUM_THREADS=1, each in its
 own temporary directory; charts/SPS is read from each run's event file and averaged over the iterations after the
@@ -45,6 +46,7 @@ def main(argv=None):
     p.add_argument("--num-steps", type=int, default=128)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--scene", default="FloorPlan1")
+    p.add_argument("--perception-flags", default="", help="flags for ppo_perception only, e.g. '--precision bf16'")
     p.add_argument("extra", nargs="*", help="further flags for both scripts (after --)")
     args = p.parse_args(argv)
     flags = ["--backend", "minithor", "--scene", args.scene, "--seed", str(args.seed), "--total-timesteps",
@@ -54,7 +56,7 @@ def main(argv=None):
     means = {}
     for name in ("ppo_baseline", "ppo_perception"):
         load = os.getloadavg()[0]
-        sps, perf = run_sps(f"{name}.py", flags)
+        sps, perf = run_sps(f"{name}.py", flags + (args.perception_flags.split() if name == "ppo_perception" else []))
         if len(sps) < 2:
             sys.exit(f"{name}: need >= 2 iterations to drop the first, got {len(sps)} (raise --total-timesteps)")
         means[name] = float(np.mean(sps[1:]))

@@ -82,3 +82,15 @@ def test_aggregate_tables(tmp_path):
     os.remove(out / "README.md")
     aggregate.main(["--out", str(out), "--no-collect"])
     assert (out / "README.md").read_text() == readme
+
+
+def test_compare_sps_runs_both_scripts(capsys):
+    """Two tiny runs; --perception-flags reach ppo_perception only (ppo_baseline would exit 2 on --precision)."""
+    from results import compare_sps
+    compare_sps.main(["--total-timesteps", "256", "--num-envs", "2", "--num-steps", "64",
+                      "--perception-flags", "--precision bf16"])
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    values = dict(kv.split("=") for kv in last.split())
+    assert set(values) == {"baseline_sps", "perception_sps", "ratio"}
+    x, y, r = (float(values[k]) for k in ("baseline_sps", "perception_sps", "ratio"))
+    assert x > 0 and y > 0 and abs(r - y / x) < 5e-3  # the printed values are rounded

@@ -523,18 +523,23 @@ class Perception:
                 and frames.shape[1] == frames.shape[2] == self.yolo_imgsz):
             preds = self._yolo_direct(frames)
         else:
-            # ultralytics takes numpy images as BGR; one call for all frames
-            half = dict(half=True) if self.precision == "fp16" and self.device.type == "cuda" else {}
-            results = predict_keeping_threads(self.yolo, [f[..., ::-1] for f in frames], imgsz=self.yolo_imgsz,
-                                              conf=self.conf, iou=self.iou, classes=self.keep_classes,
-                                              device=self.device, verbose=False, **half)
-            preds = [r.boxes.data for r in results]
-        for p in preds:
-            p = p.float().cpu().numpy()
-            cls = p[:, 5].astype(int)
-            dets.append(dict(boxes=p[:, :4].astype(np.float32), scores=p[:, 4].astype(np.float32),
-                             match=self.match[cls], labels=[self.names[c] for c in cls]))
-        return dets
+            preds = self._predict(frames)
+        return [self._detection(p) for p in preds]
+
+    def _predict(self, frames):
+        """One `YOLO.predict` call for RGB frames (ultralytics takes numpy images as BGR) -> per frame (N, 6)."""
+        half = dict(half=True) if self.precision == "fp16" and self.device.type == "cuda" else {}
+        results = predict_keeping_threads(self.yolo, [f[..., ::-1] for f in frames], imgsz=self.yolo_imgsz,
+                                          conf=self.conf, iou=self.iou, classes=self.keep_classes, device=self.device,
+                                          verbose=False, **half)
+        return [r.boxes.data for r in results]
+
+    def _detection(self, pred):
+        """One frame's detection dict from an (N, 6) tensor xyxy, conf, cls (`Results.boxes.data`)."""
+        p = pred.float().cpu().numpy()
+        cls = p[:, 5].astype(int)
+        return dict(boxes=p[:, :4].astype(np.float32), scores=p[:, 4].astype(np.float32), match=self.match[cls],
+                    labels=[self.names[c] for c in cls])
 
     def _yolo_direct(self, frames):
         """What `YOLO.predict` computes for frames already at the detector's input size (no letterbox needed): the
@@ -626,14 +631,11 @@ def encode_per_image_reference(p, frames, target_idx):
     H, W = frames[0].shape[:2]
     dets = []
     for f in frames:
-        r = predict_keeping_threads(p.yolo, f[..., ::-1], imgsz=p.yolo_imgsz, conf=p.conf, iou=p.iou,
-                                    classes=p.keep_classes, device=p.device, verbose=False)[0]
-        data = r.boxes.data.float().cpu().numpy()
-        cls = data[:, 5].astype(int)
-        masks = np.zeros((len(data), H, W), bool)
-        if len(data):
+        d = p._detection(p._predict([f])[0])
+        d["masks"] = np.zeros((len(d["boxes"]), H, W), bool)
+        if len(d["boxes"]):
             predictor.set_image(f)
-        for i, box in enumerate(data[:, :4]):
+        for i, box in enumerate(d["boxes"]):
             mask_input = None
             if uses_box_mask_prompt(p.sam):
                 model_box = torch.as_tensor(predictor.transform.apply_boxes(box[None], (H, W)))
@@ -641,9 +643,8 @@ def encode_per_image_reference(p, frames, target_idx):
             logits, _, _ = predictor.predict(box=box, mask_input=mask_input, multimask_output=False,
                                              return_logits=True)
             logits = add_box_logit_prior(p.sam, torch.as_tensor(logits)[None], box[None], H, W)[0]
-            masks[i] = (logits[0] > p.sam.mask_threshold).numpy()
-        dets.append(dict(boxes=data[:, :4].astype(np.float32), scores=data[:, 4].astype(np.float32),
-                         match=p.match[cls], labels=[p.names[c] for c in cls], masks=masks))
+            d["masks"][i] = (logits[0] > p.sam.mask_threshold).numpy()
+        dets.append(d)
     p.last = dict(dets=dets, target_idx=np.asarray(target_idx))
     return encode_detections(dets, np.asarray(target_idx), H, W).to(p.device)
 

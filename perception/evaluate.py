@@ -114,8 +114,7 @@ def evaluate(p, frames, masks, classes, batch=8):
     names = {v: k for k, v in p.names.items()}  # detector class name -> its id
     for s in range(0, len(frames), batch):
         chunk = slice(s, min(s + batch, len(frames)))
-        with p._autocast():
-            dets = p.detect(frames[chunk])
+        dets = p.detect(frames[chunk])  # as Perception.encode: no autocast around the detector
         gt_boxes = [boxes_from_masks(m) for m in masks[chunk]]
         for d, gb, gc in zip(dets, gt_boxes, classes[chunk]):
             pc = np.array([names[lab] for lab in d["labels"]], np.int64)

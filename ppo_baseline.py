@@ -25,11 +25,13 @@ import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
 import torch.optim as optim
 import tyro
 from torch.distributions.categorical import Categorical
 from torch.utils.tensorboard import SummaryWriter
 
+from envs import hardware  # isort:skip
 from envs.thor import (  # isort:skip
     DEFAULT_TARGETS,
     BackendUnavailable,
@@ -76,9 +78,11 @@ class Args:
     backend: Literal["auto", "thor", "minithor"] = "auto"
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
     width: int = 128
-    """frame width in pixels"""
+    """frame width in pixels (the render size: it decides what is visible, so keep it equal across agents)"""
     height: int = 128
     """frame height in pixels"""
+    policy_input_size: int = 64
+    """the CNN's input is the frame area-resized to this square size (5x cheaper updates at 64 than at 128)"""
     max_episode_steps: int = 200
     """episodes are truncated (and bootstrapped) after this many steps"""
     targets: tuple[str, ...] = DEFAULT_TARGETS
@@ -96,7 +100,10 @@ class Args:
     eval_interval: int = 50_000
     """evaluate every this many environment steps (0: only at the end)"""
     eval_episodes: int = 20
-    """number of held-out evaluation episodes (reset seeds 10**6 + k, the same at every evaluation)"""
+    """number of held-out evaluation episodes of the periodic evaluations (reset seeds 10**6 + k, k < this)"""
+    final_eval_episodes: int = 100
+    """number of held-out episodes of the final evaluation (the same seeds 10**6 + k as results/reference_policies.py;
+    100 episodes give about +/- 5 points of binomial noise, 20 about +/- 10)"""
     eval_deterministic: bool = False
     """evaluate the greedy (argmax) policy instead of sampling from it (a memoryless greedy policy can loop forever)"""
     early_stop_patience: int = 0
@@ -136,6 +143,13 @@ class Args:
     target_kl: Optional[float] = None
     """the target KL divergence threshold"""
 
+    # Speed (recorded in the hyperparameters and eval.json: they change SPS, not the algorithm)
+    threads: int = 0
+    """torch CPU threads (0: torch's default, one per core); 1 for two runs side by side on two cores"""
+    policy_precision: Literal["auto", "fp32", "bf16"] = "auto"
+    """autocast precision of the CNN's convolutions (auto: bf16 on CUDA or a CPU with AMX, else fp32); the heads,
+    the distribution and the losses always run in fp32"""
+
     # to be filled in runtime
     batch_size: int = 0
     """the batch size (computed in runtime)"""
@@ -148,6 +162,7 @@ class Args:
 def validate(args: Args) -> Optional[str]:
     """Return one line saying what is wrong with the arguments, or None. Runs before any environment starts."""
     positive = ["total_timesteps", "num_envs", "num_steps", "minibatch_size", "update_epochs", "eval_episodes",
+                "final_eval_episodes",
                 "max_episode_steps", "learning_rate", "clip_coef"]  # fmt: skip
     for name in positive:
         if not getattr(args, name) > 0:
@@ -158,8 +173,12 @@ def validate(args: Args) -> Optional[str]:
             return f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}"
     if not (0 < args.gamma <= 1 and 0 <= args.gae_lambda <= 1):
         return f"need 0 < --gamma <= 1 and 0 <= --gae-lambda <= 1, got {args.gamma} and {args.gae_lambda}"
-    if args.width < 36 or args.height < 36:
-        return f"--width/--height must be >= 36 for the Nature CNN, got {args.width}x{args.height}"
+    if args.policy_input_size < 36:
+        return f"--policy-input-size must be >= 36 for the Nature CNN, got {args.policy_input_size}"
+    if args.width < 16 or args.height < 16:
+        return f"--width/--height must be >= 16, got {args.width}x{args.height}"
+    if args.threads < 0:
+        return f"--threads must be >= 0 (0: torch's default), got {args.threads}"
     batch = args.num_envs * args.num_steps
     if batch % args.minibatch_size:
         return (f"the batch num_envs * num_steps = {args.num_envs} * {args.num_steps} = {batch} does not split into "
@@ -260,6 +279,15 @@ def ppo_loss(newlogprob, oldlogprob, advantages, newvalue, oldvalue, returns, en
     return pg_loss, v_loss, entropy.mean(), old_approx_kl, approx_kl, clipfrac
 
 
+def policy_view(rgb, size, device):
+    """(N, H, W, 3) uint8 frames -> (N, 3, size, size) uint8 on device: the CNN's input. Area resize (block means
+    when H and W are multiples of size), rounded back to uint8 so rollout storage stays small."""
+    x = torch.as_tensor(np.asarray(rgb), device=device).permute(0, 3, 1, 2)
+    if tuple(x.shape[-2:]) == (size, size):
+        return x.contiguous()
+    return F.interpolate(x.float(), size=(size, size), mode="area").round_().to(torch.uint8)
+
+
 def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
     torch.nn.init.orthogonal_(layer.weight, std)
     torch.nn.init.constant_(layer.bias, bias_const)
@@ -267,12 +295,14 @@ def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
 
 
 class Agent(nn.Module):
-    """Nature CNN over the RGB frame (128x128 -> 64x12x12) + an embedding of the target type -> policy and value."""
+    """Nature CNN over the RGB frame at the policy's input size (64x64 -> 64x4x4) + an embedding of the target type
+    -> policy and value. precision "bf16" autocasts the convolutions only."""
 
-    def __init__(self, envs, embed_dim=32):
+    def __init__(self, envs, input_size, precision="fp32", embed_dim=32):
         super().__init__()
         obs_space = envs.single_observation_space
-        h, w, c = obs_space["rgb"].shape
+        h, w, c = input_size, input_size, obs_space["rgb"].shape[2]
+        self.precision = precision
         self.network = nn.Sequential(
             layer_init(nn.Conv2d(c, 32, 8, stride=4)),
             nn.ReLU(),
@@ -290,9 +320,10 @@ class Agent(nn.Module):
         self.critic = layer_init(nn.Linear(512, 1), std=1)
 
     def hidden(self, rgb, target):
-        """rgb: (B, H, W, 3) uint8 tensor; target: (B,) int64 tensor."""
-        x = self.network(rgb.permute(0, 3, 1, 2).float() / 255.0)
-        return self.trunk(torch.cat([x, self.target_embedding(target)], dim=1))
+        """rgb: (B, 3, S, S) uint8 tensor from policy_view(); target: (B,) int64 tensor."""
+        with torch.autocast(rgb.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
+            x = self.network(rgb.float() / 255.0)
+        return self.trunk(torch.cat([x.float(), self.target_embedding(target)], dim=1))
 
     def get_value(self, rgb, target):
         return self.critic(self.hidden(rgb, target))
@@ -306,15 +337,15 @@ class Agent(nn.Module):
         return action, probs.log_prob(action), probs.entropy(), self.critic(hidden)
 
 
-def evaluate(agent, env, args, device, video_path=None):
-    """Run args.eval_episodes held-out episodes (reset seeds 10**6 + k); return the paper's four metrics.
+def evaluate(agent, env, args, device, episodes, video_path=None):
+    """Run `episodes` held-out episodes (reset seeds 10**6 + k); return the paper's four metrics.
 
     The policy is sampled (or argmax with --eval-deterministic) with its own generator, so evaluating does not
     change the training RNG streams. With video_path the first episode is written there as mp4.
     """
     generator = torch.Generator().manual_seed(args.seed)
     returns, successes, nav_effs, attempts = [], [], [], []
-    for k in range(args.eval_episodes):
+    for k in range(episodes):
         obs, _ = env.reset(seed=EVAL_SEED_OFFSET + k)
         video = None
         if video_path is not None and k == 0:
@@ -325,7 +356,7 @@ def evaluate(agent, env, args, device, video_path=None):
         while not done:
             if video is not None:
                 video.write(obs["rgb"][:, :, ::-1])  # opencv wants BGR
-            rgb = torch.as_tensor(obs["rgb"][None], device=device)
+            rgb = policy_view(obs["rgb"][None], args.policy_input_size, device)
             target = torch.as_tensor([obs["target"]], device=device)
             with torch.no_grad():
                 logits = agent.actor(agent.hidden(rgb, target)).cpu()
@@ -351,7 +382,7 @@ def evaluate(agent, env, args, device, video_path=None):
         # over successful episodes only; null in eval.json (nan in TensorBoard) when none succeeded
         navigation_efficiency=float(np.mean(nav_effs)) if nav_effs else None,
         interaction_efficiency=float(np.mean(attempts)) if attempts else None,
-        episodes=args.eval_episodes,
+        episodes=episodes,
     )
 
 
@@ -440,6 +471,13 @@ if __name__ == "__main__":
     torch.backends.cudnn.deterministic = args.torch_deterministic
 
     device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    precision = hardware.resolve_precision(args.policy_precision, device)  # "auto" resolved here, on this machine
+    speed_settings = dict(policy_input_size=args.policy_input_size, render_size=f"{args.width}x{args.height}",
+                          threads=torch.get_num_threads(), policy_precision=precision, device=str(device),
+                          cpu=hardware.describe())  # fmt: skip
+    writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in speed_settings.items()), start_step)
 
     # env setup. SAME_STEP autoreset: a finished env is reset inside step() and infos["final_obs"] holds the
     # observation the episode ended on, which the truncation bootstrap needs.
@@ -455,12 +493,12 @@ if __name__ == "__main__":
         fail(str(e))
     assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
 
-    agent = Agent(envs).to(device)
+    agent = Agent(envs, args.policy_input_size, precision).to(device)
     optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
 
     # ALGO Logic: Storage setup
-    obs_rgb = torch.zeros((args.num_steps, args.num_envs) + envs.single_observation_space["rgb"].shape,
-                          dtype=torch.uint8, device=device)  # fmt: skip
+    rgb_shape = (3, args.policy_input_size, args.policy_input_size)  # policy_view()'s output
+    obs_rgb = torch.zeros((args.num_steps, args.num_envs) + rgb_shape, dtype=torch.uint8, device=device)
     obs_target = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)
     actions = torch.zeros((args.num_steps, args.num_envs) + envs.single_action_space.shape).to(device)
     logprobs = torch.zeros((args.num_steps, args.num_envs)).to(device)
@@ -505,17 +543,19 @@ if __name__ == "__main__":
                         dict(best_success=best_success, evals_since_best=evals_since_best,
                              next_eval_step=next_eval_step))  # fmt: skip
 
-    def run_eval():
+    def run_eval(episodes, final=False):
         global best_success, evals_since_best
         video_path = None
         if args.capture_video:
             os.makedirs(f"videos/{run_name}", exist_ok=True)
             video_path = f"videos/{run_name}/eval_step{global_step}.mp4"
         agent.eval()
-        metrics = evaluate(agent, eval_env, args, device, video_path)
+        t_eval = time.perf_counter()
+        metrics = evaluate(agent, eval_env, args, device, episodes, video_path)
         agent.train()
         metrics.update(global_step=global_step, scene=args.scene, backend=args.backend, seed=args.seed,
-                       exp_name=args.exp_name)  # fmt: skip
+                       exp_name=args.exp_name, final=final, eval_seconds=round(time.perf_counter() - t_eval, 1),
+                       **speed_settings)  # fmt: skip
         with open(f"{run_dir}/eval.json", "w") as f:
             json.dump(metrics, f, indent=2)
         for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
@@ -531,7 +571,7 @@ if __name__ == "__main__":
     # TRY NOT TO MODIFY: start the game
     start_time = time.time()
     next_obs, _ = envs.reset(seed=reset_seed)
-    next_rgb = torch.as_tensor(next_obs["rgb"], device=device)
+    next_rgb = policy_view(next_obs["rgb"], args.policy_input_size, device)
     next_target = torch.as_tensor(next_obs["target"], device=device)
     ep_return = np.zeros(args.num_envs)
     ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
@@ -569,14 +609,15 @@ if __name__ == "__main__":
             rewards[step] = torch.as_tensor(reward, dtype=torch.float32, device=device)
             terminations[step] = torch.as_tensor(terminated, dtype=torch.float32, device=device)
             truncations[step] = torch.as_tensor(truncated, dtype=torch.float32, device=device)
-            next_rgb = torch.as_tensor(next_obs["rgb"], device=device)
+            next_rgb = policy_view(next_obs["rgb"], args.policy_input_size, device)
             next_target = torch.as_tensor(next_obs["target"], device=device)
 
             # bootstrap time-limit truncations: V(final_obs), the observation before the autoreset
             final_values[step] = 0.0
             cut = np.nonzero(truncated & ~terminated)[0]
             if len(cut):
-                final_rgb = torch.as_tensor(np.stack([infos["final_obs"][i]["rgb"] for i in cut]), device=device)
+                final_rgb = policy_view(np.stack([infos["final_obs"][i]["rgb"] for i in cut]), args.policy_input_size,
+                                        device)  # fmt: skip
                 final_target = torch.as_tensor([infos["final_obs"][i]["target"] for i in cut], device=device)
                 with torch.no_grad():
                     final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
@@ -617,7 +658,7 @@ if __name__ == "__main__":
                                               args.gamma, args.gae_lambda)  # fmt: skip
 
         # flatten the batch
-        b_rgb = obs_rgb.reshape((-1,) + envs.single_observation_space["rgb"].shape)
+        b_rgb = obs_rgb.reshape((-1,) + rgb_shape)
         b_target = obs_target.reshape(-1)
         b_logprobs = logprobs.reshape(-1)
         b_actions = actions.reshape((-1,) + envs.single_action_space.shape)
@@ -682,7 +723,7 @@ if __name__ == "__main__":
         if eval_env is not None and global_step >= next_eval_step:
             while next_eval_step <= global_step:
                 next_eval_step += args.eval_interval
-            run_eval()
+            run_eval(args.eval_episodes)
             last_eval_step = global_step
             if args.early_stop_patience and evals_since_best >= args.early_stop_patience:
                 print(f"early stop: eval success has not improved for {evals_since_best} evaluations")
@@ -697,8 +738,8 @@ if __name__ == "__main__":
             break
 
     if not stop_signal:
-        if eval_env is not None and last_eval_step != global_step:
-            run_eval()
+        if eval_env is not None and (last_eval_step != global_step or args.final_eval_episodes != args.eval_episodes):
+            run_eval(args.final_eval_episodes, final=True)
         checkpoint_now(iteration)
         if args.save_model:
             model_path = f"{run_dir}/{args.exp_name}.cleanrl_model"

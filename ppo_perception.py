@@ -25,11 +25,13 @@ import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
 import torch.optim as optim
 import tyro
 from torch.distributions.categorical import Categorical
 from torch.utils.tensorboard import SummaryWriter
 
+from envs import hardware  # isort:skip
 from envs.thor import (  # isort:skip
     DEFAULT_TARGETS,
     BackendUnavailable,
@@ -77,9 +79,14 @@ class Args:
     backend: Literal["auto", "thor", "minithor"] = "auto"
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
     width: int = 128
-    """frame width in pixels"""
+    """frame width in pixels (the render and perception size: it decides what is visible, so keep it equal across
+    agents)"""
     height: int = 128
     """frame height in pixels"""
+    policy_input_size: int = 64
+    """the CNN's input is the encoding area-resized to this square size (5x cheaper updates at 64 than at 128)"""
+    obs: Literal["percept", "rgb+percept"] = "percept"
+    """the CNN's input: the perception channels alone (the paper), or the RGB frame beside them (sees walls, floor)"""
     max_episode_steps: int = 200
     """episodes are truncated (and bootstrapped) after this many steps"""
     targets: tuple[str, ...] = DEFAULT_TARGETS
@@ -112,12 +119,17 @@ class Args:
     """torch.compile SAM's image encoder and mask decoder"""
     conf: float = 0.25
     """the detector's confidence threshold"""
+    perception_cache_mb: int = 512
+    """per-frame detection cache (exact: keyed by a digest of the frame's bytes; YOLO + SAM/box only); 0: off"""
 
     # Evaluation
     eval_interval: int = 50_000
     """evaluate every this many environment steps (0: only at the end)"""
     eval_episodes: int = 20
-    """number of held-out evaluation episodes (reset seeds 10**6 + k, the same at every evaluation)"""
+    """number of held-out evaluation episodes of the periodic evaluations (reset seeds 10**6 + k, k < this)"""
+    final_eval_episodes: int = 100
+    """number of held-out episodes of the final evaluation (the same seeds 10**6 + k as results/reference_policies.py;
+    100 episodes give about +/- 5 points of binomial noise, 20 about +/- 10)"""
     eval_deterministic: bool = False
     """evaluate the greedy (argmax) policy instead of sampling from it (a memoryless greedy policy can loop forever)"""
     early_stop_patience: int = 0
@@ -157,6 +169,13 @@ class Args:
     target_kl: Optional[float] = None
     """the target KL divergence threshold"""
 
+    # Speed (recorded in the hyperparameters and eval.json: they change SPS, not the algorithm)
+    threads: int = 0
+    """torch CPU threads (0: torch's default, one per core); 1 for two runs side by side on two cores"""
+    policy_precision: Literal["auto", "fp32", "bf16"] = "auto"
+    """autocast precision of the CNN's convolutions (auto: bf16 on CUDA or a CPU with AMX, else fp32); the heads,
+    the distribution and the losses always run in fp32"""
+
     # to be filled in runtime
     batch_size: int = 0
     """the batch size (computed in runtime)"""
@@ -169,6 +188,7 @@ class Args:
 def validate(args: Args) -> Optional[str]:
     """Return one line saying what is wrong with the arguments, or None. Runs before any environment starts."""
     positive = ["total_timesteps", "num_envs", "num_steps", "minibatch_size", "update_epochs", "eval_episodes",
+                "final_eval_episodes",
                 "max_episode_steps", "learning_rate", "clip_coef"]  # fmt: skip
     for name in positive:
         if not getattr(args, name) > 0:
@@ -179,8 +199,12 @@ def validate(args: Args) -> Optional[str]:
             return f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}"
     if not (0 < args.gamma <= 1 and 0 <= args.gae_lambda <= 1):
         return f"need 0 < --gamma <= 1 and 0 <= --gae-lambda <= 1, got {args.gamma} and {args.gae_lambda}"
-    if args.width < 36 or args.height < 36:
-        return f"--width/--height must be >= 36 for the Nature CNN, got {args.width}x{args.height}"
+    if args.policy_input_size < 36:
+        return f"--policy-input-size must be >= 36 for the Nature CNN, got {args.policy_input_size}"
+    if args.width < 16 or args.height < 16:
+        return f"--width/--height must be >= 16, got {args.width}x{args.height}"
+    if args.threads < 0 or args.perception_cache_mb < 0:
+        return f"--threads and --perception-cache-mb must be >= 0, got {args.threads} and {args.perception_cache_mb}"
     batch = args.num_envs * args.num_steps
     if batch % args.minibatch_size:
         return (f"the batch num_envs * num_steps = {args.num_envs} * {args.num_steps} = {batch} does not split into "
@@ -228,11 +252,17 @@ def step_info(infos, done):
     return out, episodes
 
 
-def perceive(perception, frames, target, gt=None):
-    """Encoding as uint8 (B, C, H, W) = round(255 x value): rollout storage in 1/4 of float32's (128, 8, 3, 128, 128)
-    200 MB, plenty for 0/1 masks and a confidence, and the policy reads the same values in rollout and update."""
-    encoding = perception.encode(np.asarray(frames), np.asarray(target), gt)
-    return (encoding * 255.0).round_().to(torch.uint8)
+def perceive(perception, frames, target, gt, size, with_rgb):
+    """The CNN's input: the encoding (computed at the frame's size) area-resized to size x size, with the RGB frame
+    as 3 more channels when with_rgb, as uint8 (B, C, size, size) = round(255 x value): a quarter of float32's
+    storage, plenty for 0/1 masks and a confidence, and the policy reads the same values in rollout and update."""
+    frames = np.asarray(frames)
+    x = perception.encode(frames, np.asarray(target), gt).float() * 255.0
+    if with_rgb:
+        x = torch.cat([x, torch.as_tensor(frames, device=x.device).permute(0, 3, 1, 2).float()], dim=1)
+    if tuple(x.shape[-2:]) != (size, size):
+        x = F.interpolate(x, size=(size, size), mode="area")
+    return x.round_().to(torch.uint8)
 
 
 def compute_gae(rewards, values, terminations, truncations, final_values, next_value, gamma, gae_lambda):
@@ -295,12 +325,14 @@ def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
 
 
 class Agent(nn.Module):
-    """Nature CNN over the perception encoding (C x 128x128 -> 64x12x12) + an embedding of the target type."""
+    """Nature CNN over perceive()'s input (C x 64x64 -> 64x4x4) + an embedding of the target type -> policy and
+    value. precision "bf16" autocasts the convolutions only."""
 
-    def __init__(self, envs, num_channels, embed_dim=32):
+    def __init__(self, envs, num_channels, input_size, precision="fp32", embed_dim=32):
         super().__init__()
         obs_space = envs.single_observation_space
-        (h, w, _), c = obs_space["rgb"].shape, num_channels
+        h, w, c = input_size, input_size, num_channels
+        self.precision = precision
         self.network = nn.Sequential(
             layer_init(nn.Conv2d(c, 32, 8, stride=4)),
             nn.ReLU(),
@@ -318,9 +350,10 @@ class Agent(nn.Module):
         self.critic = layer_init(nn.Linear(512, 1), std=1)
 
     def hidden(self, percept, target):
-        """percept: (B, C, H, W) uint8 tensor from perceive(); target: (B,) int64 tensor."""
-        x = self.network(percept.float() / 255.0)
-        return self.trunk(torch.cat([x, self.target_embedding(target)], dim=1))
+        """percept: (B, C, S, S) uint8 tensor from perceive(); target: (B,) int64 tensor."""
+        with torch.autocast(percept.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
+            x = self.network(percept.float() / 255.0)
+        return self.trunk(torch.cat([x.float(), self.target_embedding(target)], dim=1))
 
     def get_value(self, percept, target):
         return self.critic(self.hidden(percept, target))
@@ -334,15 +367,15 @@ class Agent(nn.Module):
         return action, probs.log_prob(action), probs.entropy(), self.critic(hidden)
 
 
-def evaluate(agent, perception, env, args, device, video_path=None):
-    """Run args.eval_episodes held-out episodes (reset seeds 10**6 + k); return the paper's four metrics.
+def evaluate(agent, perception, env, args, device, episodes, video_path=None):
+    """Run `episodes` held-out episodes (reset seeds 10**6 + k); return the paper's four metrics.
 
     The policy is sampled (or argmax with --eval-deterministic) with its own generator, so evaluating does not
     change the training RNG streams. With video_path the first episode is written there as mp4.
     """
     generator = torch.Generator().manual_seed(args.seed)
     returns, successes, nav_effs, attempts = [], [], [], []
-    for k in range(args.eval_episodes):
+    for k in range(episodes):
         obs, info = env.reset(seed=EVAL_SEED_OFFSET + k)
         video = None
         if video_path is not None and k == 0:
@@ -353,7 +386,8 @@ def evaluate(agent, perception, env, args, device, video_path=None):
         while not done:
             if video is not None:
                 video.write(obs["rgb"][:, :, ::-1])  # opencv wants BGR
-            percept = perceive(perception, obs["rgb"][None], [obs["target"]], [info["gt"]] if "gt" in info else None)
+            percept = perceive(perception, obs["rgb"][None], [obs["target"]], [info["gt"]] if "gt" in info else None,
+                               args.policy_input_size, args.obs == "rgb+percept")  # fmt: skip
             target = torch.as_tensor([obs["target"]], device=device)
             with torch.no_grad():
                 logits = agent.actor(agent.hidden(percept.to(device), target)).cpu()
@@ -379,7 +413,7 @@ def evaluate(agent, perception, env, args, device, video_path=None):
         # over successful episodes only; null in eval.json (nan in TensorBoard) when none succeeded
         navigation_efficiency=float(np.mean(nav_effs)) if nav_effs else None,
         interaction_efficiency=float(np.mean(attempts)) if attempts else None,
-        episodes=args.eval_episodes,
+        episodes=episodes,
     )
 
 
@@ -431,7 +465,8 @@ if __name__ == "__main__":
     try:  # frozen (eval mode, no grad, not in the optimizer); a missing weights file stops here, before any env
         perception = Perception(args.targets, args.yolo_weights, args.sam_checkpoint, args.sam_type, args.masks,
                                 args.detections, args.perception_device or ("cuda" if torch.cuda.is_available()
-                                and args.cuda else "cpu"), args.conf, precision=args.precision, compile=args.compile)
+                                and args.cuda else "cpu"), args.conf, precision=args.precision, compile=args.compile,
+                                cache_bytes=args.perception_cache_mb * 2**20)
     except (FileNotFoundError, ValueError, RuntimeError) as e:
         fail(str(e))
     args.batch_size = int(args.num_envs * args.num_steps)
@@ -475,6 +510,15 @@ if __name__ == "__main__":
     torch.backends.cudnn.deterministic = args.torch_deterministic
 
     device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    precision = hardware.resolve_precision(args.policy_precision, device)  # "auto" resolved here, on this machine
+    speed_settings = dict(policy_input_size=args.policy_input_size, render_size=f"{args.width}x{args.height}",
+                          threads=torch.get_num_threads(), policy_precision=precision, device=str(device),
+                          perception_precision=args.precision, perception_cache_mb=args.perception_cache_mb
+                          if perception.cache is not None else 0, cpu=hardware.describe())  # fmt: skip
+    writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in speed_settings.items()), start_step)
+    num_channels = perception.num_channels + 3 * (args.obs == "rgb+percept")
 
     # env setup. SAME_STEP autoreset: a finished env is reset inside step() and infos["final_obs"] holds the
     # observation the episode ended on, which the truncation bootstrap needs.
@@ -490,12 +534,12 @@ if __name__ == "__main__":
         fail(str(e))
     assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
 
-    agent = Agent(envs, perception.num_channels).to(device)
+    agent = Agent(envs, num_channels, args.policy_input_size, precision).to(device)
     optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
 
     # ALGO Logic: Storage setup
-    obs_percept = torch.zeros((args.num_steps, args.num_envs, perception.num_channels, args.height, args.width),
-                              dtype=torch.uint8, device=device)  # uint8: see perceive()
+    obs_percept = torch.zeros((args.num_steps, args.num_envs, num_channels, args.policy_input_size,
+                               args.policy_input_size), dtype=torch.uint8, device=device)  # uint8: see perceive()
     obs_target = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)
     actions = torch.zeros((args.num_steps, args.num_envs) + envs.single_action_space.shape).to(device)
     logprobs = torch.zeros((args.num_steps, args.num_envs)).to(device)
@@ -540,17 +584,19 @@ if __name__ == "__main__":
                         dict(best_success=best_success, evals_since_best=evals_since_best,
                              next_eval_step=next_eval_step))  # fmt: skip
 
-    def run_eval():
+    def run_eval(episodes, final=False):
         global best_success, evals_since_best
         video_path = None
         if args.capture_video:
             os.makedirs(f"videos/{run_name}", exist_ok=True)
             video_path = f"videos/{run_name}/eval_step{global_step}.mp4"
         agent.eval()
-        metrics = evaluate(agent, perception, eval_env, args, device, video_path)
+        t_eval = time.perf_counter()
+        metrics = evaluate(agent, perception, eval_env, args, device, episodes, video_path)
         agent.train()
         metrics.update(global_step=global_step, scene=args.scene, backend=args.backend, seed=args.seed,
-                       exp_name=args.exp_name)  # fmt: skip
+                       exp_name=args.exp_name, final=final, eval_seconds=round(time.perf_counter() - t_eval, 1),
+                       **speed_settings)  # fmt: skip
         with open(f"{run_dir}/eval.json", "w") as f:
             json.dump(metrics, f, indent=2)
         for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
@@ -566,7 +612,8 @@ if __name__ == "__main__":
     # TRY NOT TO MODIFY: start the game
     start_time = time.time()
     next_obs, infos = envs.reset(seed=reset_seed)
-    next_percept = perceive(perception, next_obs["rgb"], next_obs["target"], infos.get("gt")).to(device)
+    view = dict(size=args.policy_input_size, with_rgb=args.obs == "rgb+percept")  # perceive()'s output shape
+    next_percept = perceive(perception, next_obs["rgb"], next_obs["target"], infos.get("gt"), **view).to(device)
     next_target = torch.as_tensor(next_obs["target"], device=device)
     ep_return = np.zeros(args.num_envs)
     ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
@@ -615,7 +662,7 @@ if __name__ == "__main__":
                 final_target = torch.as_tensor([infos["final_obs"][i]["target"] for i in cut], device=device)
                 final_gt = infos["final_info"]["gt"][cut] if "gt" in infos["final_info"] else None  # the step's gt
                 final_percept = perceive(perception, np.stack([o["rgb"] for o in infos["final_obs"][cut]]),
-                                         final_target.cpu(), final_gt).to(device)
+                                         final_target.cpu(), final_gt, **view).to(device)
                 with torch.no_grad():
                     final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
                         final_percept, final_target
@@ -625,7 +672,7 @@ if __name__ == "__main__":
                 [np.array_equal(a, b) for a, b in zip(next_obs["rgb"], last_obs["rgb"])]))[0]  # fmt: skip
             if len(fresh):
                 next_percept[torch.as_tensor(fresh, device=device)] = perceive(perception, next_obs["rgb"][fresh],
-                    next_obs["target"][fresh], infos["gt"][fresh] if "gt" in infos else None).to(device)  # fmt: skip
+                    next_obs["target"][fresh], infos["gt"][fresh] if "gt" in infos else None, **view).to(device)  # fmt: skip
             perception_time += time.perf_counter() - t0
             perceived, reused = perceived + len(fresh) + len(cut), reused + args.num_envs - len(fresh)
 
@@ -656,7 +703,7 @@ if __name__ == "__main__":
         if iteration == start_iteration or (args.image_interval and iteration % args.image_interval == 0):
             writer.add_image("images/first_person", next_obs["rgb"][0], global_step, dataformats="HWC")
             perceive(perception, next_obs["rgb"][:1], next_obs["target"][:1],
-                     infos["gt"][:1] if "gt" in infos else None)  # overlay() draws the last encode()
+                     infos["gt"][:1] if "gt" in infos else None, **view)  # overlay() draws the last encode()
             writer.add_image("perception/overlay", perception.overlay(next_obs["rgb"][0]), global_step,
                              dataformats="HWC")  # fmt: skip
 
@@ -724,6 +771,9 @@ if __name__ == "__main__":
         writer.add_scalar("perf/forward_ms", 1000.0 * forward_time / args.num_steps, global_step)
         writer.add_scalar("perf/perception_ms", 1000.0 * perception_time / max(perceived, 1), global_step)
         writer.add_scalar("perf/perception_reused", reused / args.batch_size, global_step)
+        if perception.cache is not None:  # since the start of this process
+            writer.add_scalar("perf/perception_cache_hit_rate", perception.cache.hit_rate(), global_step)
+            writer.add_scalar("perf/perception_cache_mb", perception.cache.bytes / 2**20, global_step)
         writer.add_scalar("perf/update_ms", 1000.0 * update_time, global_step)
         if device.type == "cuda":
             peak_mb = torch.cuda.max_memory_allocated(device) / 2**20
@@ -734,7 +784,7 @@ if __name__ == "__main__":
         if eval_env is not None and global_step >= next_eval_step:
             while next_eval_step <= global_step:
                 next_eval_step += args.eval_interval
-            run_eval()
+            run_eval(args.eval_episodes)
             last_eval_step = global_step
             if args.early_stop_patience and evals_since_best >= args.early_stop_patience:
                 print(f"early stop: eval success has not improved for {evals_since_best} evaluations")
@@ -749,8 +799,8 @@ if __name__ == "__main__":
             break
 
     if not stop_signal:
-        if eval_env is not None and last_eval_step != global_step:
-            run_eval()
+        if eval_env is not None and (last_eval_step != global_step or args.final_eval_episodes != args.eval_episodes):
+            run_eval(args.final_eval_episodes, final=True)
         checkpoint_now(iteration)
         if args.save_model:
             model_path = f"{run_dir}/{args.exp_name}.cleanrl_model"

@@ -19,7 +19,10 @@ CELL = 0.25  # the grid of the ALFRED layouts
 WALL_HEIGHT = 2.6
 HORIZON_MIN, HORIZON_MAX = -30.0, 60.0
 SHIFT = 4  # sub-pixel bits for cv2.fillConvexPoly
-CACHE_BYTES = 128 * 2**20  # static id buffers kept per controller
+CACHE_BYTES = 128 * 2**20  # static id buffers kept per view (scene and camera settings)
+# Per view: (static id buffers by pose, interactable poses by spawn and object). Shared by every Controller of the
+# process, so that the 8 training envs and the eval env of one run fill them once, not each their own copy.
+_VIEW_CACHES = {}
 
 # pickupable types: (width x, height y, depth z) in metres, RGB, and whether the pose is the box centre (else bottom)
 OBJECTS = {
@@ -421,9 +424,8 @@ class Controller:
             self.scene = _load_scene(scene)
         if getattr(self, "_view", None) != view:  # renders and pose answers stay valid across resets of one scene
             self._view = view
-            self._cache = OrderedDict()
+            self._cache, self._interactable_cache = _VIEW_CACHES.setdefault(view, (OrderedDict(), {}))
             self._cache_size = max(16, CACHE_BYTES // (self.width * self.height * 2))
-            self._interactable_cache = {}
         f = (self.height / 2) / math.tan(math.radians(self.fieldOfView) / 2)  # fieldOfView is vertical, as Unity
         self._f = f
         self._xn = ((np.arange(self.width) + 0.5 - self.width / 2) / f).astype(np.float32)
@@ -438,7 +440,7 @@ class Controller:
         return self._event("Initialize", True, "", {"cameraFarPlane": FAR, "cameraNearPlane": NEAR})
 
     def stop(self):
-        self._cache.clear()
+        """Nothing to release: the render caches are shared by the process's controllers of the same view."""
 
     def _set_objects(self, sample_index):
         """Objects of one pose set, and the per-spawn tables (face ids, colour LUTs, metadata templates)."""

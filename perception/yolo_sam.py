@@ -31,6 +31,7 @@ import hashlib
 import os
 import time
 import urllib.request
+from collections import OrderedDict
 from functools import partial
 from pathlib import Path
 
@@ -441,6 +442,51 @@ def draw_overlay(frame, masks, boxes, labels, is_target, scale=2):
 
 
 # ------------------------------------------------------------------------------------------------------ Perception
+def frame_key(frame):
+    """Exact cache key of a frame: a 128-bit BLAKE2 digest of its bytes and shape."""
+    frame = np.ascontiguousarray(frame)
+    return hashlib.blake2b(frame.data, digest_size=16, person=str(frame.shape).encode()[:16]).digest()
+
+
+class DetectionCache:
+    """Bounded LRU of per-frame detection dicts (masks bit-packed, ~2 KB per 128x128 mask), keyed by frame_key().
+
+    Perception is frozen, so with YOLO detections and SAM or box masks a frame's detections are a pure function of
+    its pixels, and MiniThor renders the very same frame whenever an agent revisits a pose of the same object spawn.
+    """
+
+    def __init__(self, max_bytes=512 * 2**20):
+        self.max_bytes, self.bytes, self.hits, self.lookups = int(max_bytes), 0, 0, 0
+        self._items = OrderedDict()
+
+    def __len__(self):
+        return len(self._items)
+
+    def get(self, key):
+        self.lookups += 1
+        item = self._items.get(key)
+        if item is None:
+            return None
+        self.hits += 1
+        self._items.move_to_end(key)
+        d, shape, _ = item
+        return dict(d, masks=np.unpackbits(d["masks"], axis=-1, count=shape[-1]).astype(bool).reshape(shape))
+
+    def put(self, key, det):
+        masks = np.asarray(det["masks"], bool)
+        packed = dict(det, masks=np.packbits(masks, axis=-1))
+        size = packed["masks"].nbytes + packed["boxes"].nbytes + packed["match"].nbytes + 256
+        if key in self._items:
+            self.bytes -= self._items.pop(key)[2]
+        self._items[key] = (packed, masks.shape, size)
+        self.bytes += size
+        while self.bytes > self.max_bytes and self._items:
+            self.bytes -= self._items.popitem(last=False)[1][2]
+
+    def hit_rate(self):
+        return self.hits / self.lookups if self.lookups else 0.0
+
+
 class Perception:
     """Frozen detector + segmenter producing the (B, 3, H, W) encoding for the agent's CNN.
 
@@ -453,11 +499,13 @@ class Perception:
     precision: "fp32" | "bf16" | "fp16": on CUDA, autocast for SAM and a half/fp32 detector; on CPU, "bf16" casts
     the two backbones' weights (the YOLO net of the direct path and SAM's image encoder; pays off at B >= 8 on CPUs
     with AMX, costs at B = 1), "fp16" is ignored; compile: torch.compile SAM's encoder
-    and decoder; sam_img_size: official SAM encoder input size (1024 by default)."""
+    and decoder; sam_img_size: official SAM encoder input size (1024 by default); cache_bytes: the size of the
+    per-frame DetectionCache (0: none), used where the detections depend on the frame alone (YOLO + SAM or box)."""
 
     def __init__(self, targets=CLASSES, yolo_weights=DEFAULT_YOLO_WEIGHTS, sam_checkpoint=DEFAULT_SAM_CHECKPOINT,
                  sam_type=DEFAULT_SAM_TYPE, masks="sam", detections="yolo", device="cpu", conf=0.25, iou=0.7,
-                 yolo_imgsz=None, precision="fp32", compile=False, sam_img_size=None, yolo_fast=True):
+                 yolo_imgsz=None, precision="fp32", compile=False, sam_img_size=None, yolo_fast=True,
+                 cache_bytes=0):
         if masks not in ("sam", "box", "gt"):
             raise ValueError(f"masks must be one of sam, box, gt; got '{masks}'")
         if detections not in ("yolo", "gt"):
@@ -489,6 +537,8 @@ class Perception:
                 self.sam.mask_decoder.transformer = torch.compile(self.sam.mask_decoder.transformer)
         self.weights = describe_weights(yolo_weights if self.yolo else None, sam_type if self.sam else None,
                                         sam_checkpoint if self.sam else None)
+        cacheable = detections == "yolo" and masks != "gt"
+        self.cache = DetectionCache(cache_bytes) if cache_bytes and cacheable else None
         self.last = None  # the detections of the last encode() call, for overlay()
         self.times = {}  # per-stage wall-clock ms of the last encode() call (detect, segment = SAM encoder+decoder)
 
@@ -599,9 +649,19 @@ class Perception:
         frames = np.asarray(frames)
         self.times = dict(sam_encoder_ms=0.0, sam_decoder_ms=0.0)
         t0 = time.perf_counter()
-        dets = self.detect(frames, gt)
-        t1 = time.perf_counter()
-        dets = self.segment(frames, dets, gt)
+        if self.cache is None:
+            dets = self.detect(frames, gt)
+            t1 = time.perf_counter()
+            dets = self.segment(frames, dets, gt)
+        else:
+            keys = [frame_key(f) for f in frames]
+            dets = [self.cache.get(k) for k in keys]
+            miss = [i for i, d in enumerate(dets) if d is None]
+            fresh = self.detect(frames[miss]) if miss else []
+            t1 = time.perf_counter()
+            for i, d in zip(miss, self.segment(frames[miss], fresh) if miss else []):
+                dets[i] = d
+                self.cache.put(keys[i], d)
         t2 = time.perf_counter()
         self.last = dict(dets=dets, target_idx=np.asarray(target_idx))
         enc = encode_detections(dets, np.asarray(target_idx), *frames.shape[1:3]).to(self.device)

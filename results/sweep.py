@@ -3,7 +3,8 @@
     python -m results.sweep --agents ppo_baseline ppo_perception --scenes FloorPlan1 FloorPlan2 FloorPlan3 FloorPlan4 \
         --seeds 1 2 3 --workers 2 --extra "--total-timesteps 50000 --backend minithor"
 
-Every agent gets the same seeds. Each command is logged (with its start, end and exit status) to --log before it
+Every agent gets the same seeds. Run again after an interruption, the same command finishes the sweep: a run whose
+runs/<run_name>/eval.json is its final evaluation is skipped, one with a checkpoint.pt continues with --resume. Each command is logged (with its start, end and exit status) to --log before it
 runs, so that the sweep can be re-made. `--print-commands` only prints them, one per line, which is how the same
 sweep goes to a cluster (a Slurm job array runs line $SLURM_ARRAY_TASK_ID; see README.md).
 """
@@ -13,6 +14,10 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import datetime
+import glob
+import json
+import os
+import re
 import shlex
 import subprocess
 import sys
@@ -40,13 +45,49 @@ def sweep_commands(agents, scenes, seeds, ablations=(), extra="", python=sys.exe
     return commands
 
 
+def flag(argv: list[str], name: str, default=None):
+    """The value of `--name value` in argv (the last one wins, as in tyro), else default."""
+    values = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == name]
+    return values[-1] if values else default
+
+
+def existing_run(cmd: str, runs_dir: str = "runs"):
+    """The newest runs/<scene>__<exp_name>__<backend>__<seed>__<time> directory of this command, or None."""
+    argv = shlex.split(cmd)
+    script = next(a for a in argv if a.endswith(".py"))
+    exp_name = flag(argv, "--exp-name", os.path.basename(script)[: -len(".py")])
+    scene, seed = flag(argv, "--scene", "FloorPlan1"), flag(argv, "--seed", "1")
+    pattern = re.compile(rf"^{re.escape(scene)}__{re.escape(exp_name)}__(thor|minithor)__{re.escape(seed)}__\d+$")
+    found = [d for d in glob.glob(os.path.join(runs_dir, "*")) if pattern.match(os.path.basename(d))]
+    return max(found, key=lambda d: int(d.rsplit("__", 1)[1])) if found else None
+
+
+def plan(cmd: str, runs_dir: str = "runs"):
+    """(command to run or None, status): 'done' (final eval.json there), 'resume' (from its checkpoint) or 'new'."""
+    run_dir = existing_run(cmd, runs_dir)
+    if run_dir is None:
+        return cmd, "new"
+    eval_path = os.path.join(run_dir, "eval.json")
+    if os.path.isfile(eval_path):
+        with open(eval_path) as f:
+            if json.load(f).get("final"):
+                return None, "done"
+    checkpoint = os.path.join(run_dir, "checkpoint.pt")
+    if os.path.isfile(checkpoint):
+        return f"{cmd} --resume {shlex.quote(checkpoint)}", "resume"
+    return cmd, "new"  # died before its first checkpoint: start again
+
+
 def run_all(commands: list[str], workers: int, log_path: str) -> int:
     """Run the commands with `workers` at a time; return how many failed."""
 
     def run_one(cmd: str) -> int:
         start = time.time()
+        cmd, status = plan(cmd)
+        if cmd is None:
+            return 0
         with open(log_path, "a") as log:
-            log.write(f"{datetime.datetime.now().isoformat(timespec='seconds')} START {cmd}\n")
+            log.write(f"{datetime.datetime.now().isoformat(timespec='seconds')} START ({status}) {cmd}\n")
         rc = subprocess.run(cmd, shell=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         with open(log_path, "a") as log:
             log.write(f"END rc={rc.returncode} wall_s={time.time() - start:.0f} {cmd}\n")

@@ -31,7 +31,8 @@ TAGS = [
     "perf/env_step_ms", "perf/forward_ms", "perf/update_ms", "perf/peak_memory_mb",
 ]  # fmt: skip
 SMOKE = ["--backend", "minithor", "--scene", "FloorPlan1", "--num-envs", "2", "--num-steps", "64",
-         "--max-episode-steps", "16", "--eval-episodes", "2", "--eval-interval", "128", "--seed", "3"]  # fmt: skip
+         "--max-episode-steps", "16", "--eval-episodes", "2", "--final-eval-episodes", "2", "--eval-interval", "128",
+         "--seed", "3"]  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------------------- maths

@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "ppo_perception.py"
 # 2 iterations of 2 envs x 64 steps; 16-step episodes so that truncations (perceived final_obs) happen
 SMOKE = ["--backend", "minithor", "--scene", "FloorPlan1", "--num-envs", "2", "--num-steps", "64",
-         "--max-episode-steps", "16", "--eval-episodes", "1", "--seed", "3", "--total-timesteps", "256"]  # fmt: skip
+         "--max-episode-steps", "16", "--eval-episodes", "1", "--final-eval-episodes", "1", "--seed", "3",
+         "--total-timesteps", "256"]  # fmt: skip
 
 
 def run_script(args, cwd, timeout=300):

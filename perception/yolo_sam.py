@@ -656,12 +656,17 @@ class Perception:
         else:
             keys = [frame_key(f) for f in frames]
             dets = [self.cache.get(k) for k in keys]
-            miss = [i for i, d in enumerate(dets) if d is None]
+            first = {}  # key -> index of its first missed frame: a frame twice in one batch is computed once
+            for i, d in enumerate(dets):
+                if d is None:
+                    first.setdefault(keys[i], i)
+            miss = list(first.values())
             fresh = self.detect(frames[miss]) if miss else []
             t1 = time.perf_counter()
-            for i, d in zip(miss, self.segment(frames[miss], fresh) if miss else []):
-                dets[i] = d
-                self.cache.put(keys[i], d)
+            computed = dict(zip(first, self.segment(frames[miss], fresh) if miss else []))
+            for key, d in computed.items():
+                self.cache.put(key, d)
+            dets = [d if d is not None else computed[k] for d, k in zip(dets, keys)]
         t2 = time.perf_counter()
         self.last = dict(dets=dets, target_idx=np.asarray(target_idx))
         enc = encode_detections(dets, np.asarray(target_idx), *frames.shape[1:3]).to(self.device)

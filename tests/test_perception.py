@@ -351,3 +351,37 @@ def test_weights_are_named_with_their_sha256(tmp_path):
     line = ys.describe_weights(str(tmp_path / "w.pt"), "mini", None)
     assert line == f"yolo w.pt sha256:{hashlib.sha256(b'weights').hexdigest()[:12]}; sam mini random init"
     assert ys.describe_weights(None, None, None) == "yolo none (gt detections); sam none (box or gt masks)"
+
+
+def test_detection_cache_gives_exactly_the_computed_encoding(default_perception):
+    """A cached frame's encoding equals a freshly computed one, bit for bit; repeats are hits; the LRU stays under
+    its byte bound."""
+    frames, targets = minithor_frames(n=6, seed=1)
+    frames = np.concatenate([frames, frames[:3]])  # the agent comes back to three poses
+    targets = np.concatenate([targets, targets[:3]])
+    computed = default_perception.encode(frames, targets).numpy()
+    cached = ys.Perception(cache_bytes=2**20)
+    first = cached.encode(frames, targets).numpy()  # each distinct frame computed once
+    again = cached.encode(frames[::-1], targets[::-1]).numpy()  # all hits, in another order
+    np.testing.assert_array_equal(first, computed)
+    np.testing.assert_array_equal(again, computed[::-1])
+    # the first call's 9 lookups all miss (its 3 repeats are computed once, with their first); the second's 9 hit
+    assert cached.cache.lookups == 18 and cached.cache.hits == 9
+    assert len(cached.cache) == len({ys.frame_key(f) for f in frames}) >= 3  # a blocked move repeats a frame too
+    small = ys.DetectionCache(max_bytes=1)  # room for none: every put is evicted again
+    small.put(b"k", cached.cache.get(ys.frame_key(frames[0])))
+    assert len(small) == 0 and small.bytes == 0
+
+
+def test_detection_cache_is_off_where_the_frame_alone_does_not_decide():
+    """gt detections or gt masks depend on the simulator's state, not on the pixels: no cache there."""
+    assert ys.Perception(detections="gt", masks="gt", cache_bytes=2**20).cache is None
+    assert ys.Perception(masks="box", cache_bytes=2**20).cache is not None
+
+
+def test_frame_key_is_exact():
+    a = np.zeros((4, 4, 3), np.uint8)
+    b = a.copy()
+    b[3, 3, 2] = 1
+    assert ys.frame_key(a) == ys.frame_key(a.copy()) != ys.frame_key(b)
+    assert ys.frame_key(a) != ys.frame_key(a.reshape(4, 12, 1))  # same bytes, another shape

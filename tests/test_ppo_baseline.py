@@ -322,3 +322,26 @@ def test_track_without_wandb_stops_with_one_line(tmp_path):
     result = run_script(["--track"], tmp_path, timeout=120)
     assert result.returncode == 2 and result.stderr.strip().endswith("pip install wandb"), result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+
+
+# ------------------------------------------------------------------------------------- policy input size
+def test_policy_view_area_resizes_to_block_means(ppo):
+    """128x128 frames -> the CNN's 64x64 input: each output pixel is the rounded mean of a 2x2 block."""
+    if not hasattr(ppo, "policy_view"):
+        pytest.skip("ppo_perception resizes inside perceive()")
+    rgb = np.zeros((1, 4, 4, 3), np.uint8)
+    rgb[0, :2, :2] = [[[10, 0, 0], [20, 0, 0]], [[30, 0, 0], [41, 0, 0]]]  # mean 25.25 -> 25
+    rgb[0, 2:, 2:, 1] = 255
+    out = ppo.policy_view(rgb, 2, "cpu")
+    assert out.dtype == torch.uint8 and out.shape == (1, 3, 2, 2)
+    assert out[0, 0].tolist() == [[25, 0], [0, 0]] and out[0, 1].tolist() == [[0, 0], [0, 255]]
+    assert torch.equal(ppo.policy_view(rgb, 4, "cpu"), torch.as_tensor(rgb).permute(0, 3, 1, 2))  # same size: as is
+
+
+def test_agent_input_size_is_apart_from_the_render_size(ppo):
+    """A 128x128 render with a 64x64 policy input: the Nature CNN flattens to 64 x 4 x 4, whatever the render."""
+    envs = gym.vector.SyncVectorEnv([lambda: __import__("envs.thor", fromlist=["x"]).ThorPickupEnv(
+        backend="minithor", width=128, height=128)])  # fmt: skip
+    agent = ppo.Agent(envs, 64) if hasattr(ppo, "policy_view") else ppo.Agent(envs, 3, 64)
+    assert agent.trunk[0].in_features == 64 * 4 * 4 + 32
+    envs.close()

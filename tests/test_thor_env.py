@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from envs import thor
+from envs.oracle import oracle_actions
 from envs.thor import ACTIONS, ThorPickupEnv
 
 A = {name: i for i, name in enumerate(ACTIONS)}
@@ -260,47 +261,9 @@ def test_minithor_episode_contract():
     assert ends == 1
 
 
-def oracle_actions(env) -> list[str]:
-    """Shortest action sequence (BFS over cell x heading x horizon) to a pose from which PickupObject takes the
-    target (visible, within reach and the nearest visible pickupable object), then PickupObject: what an agent with
-    a perfect map would do."""
-    c, agent = env.controller, env.event.metadata["agent"]
-    goals = set()
-    for o in env.event.metadata["objects"]:
-        if o["objectType"] == env.target_type:
-            ev = c.step(action="GetInteractablePoses", objectId=o["objectId"], horizons=list(thor.HORIZONS))
-            for p in ev.metadata["actionReturn"]:
-                seen = c.step(action="TeleportFull", **{k: p[k] for k in "xyz"}, horizon=p["horizon"],
-                              rotation=dict(x=0, y=p["rotation"], z=0)).metadata["objects"]  # fmt: skip
-                nearest = min((v for v in seen if v["visible"] and v["pickupable"]), key=lambda v: v["distance"])
-                if nearest["objectType"] == env.target_type:
-                    goals.add((round(p["x"] / 0.25), round(p["z"] / 0.25), int(p["rotation"]) % 360, int(p["horizon"])))
-    c.step(action="TeleportFull", **agent["position"], rotation=agent["rotation"], horizon=agent["cameraHorizon"])
-    agent = env.event.metadata["agent"]
-    start = (*thor.grid_cell(agent["position"], 0.25), int(agent["rotation"]["y"]) % 360, int(agent["cameraHorizon"]))
-    step = {0: (0, 1), 90: (1, 0), 180: (0, -1), 270: (-1, 0)}
-    parent, queue = {start: None}, [start]
-    for state in queue:
-        if state in goals:
-            plan = []
-            while parent[state] is not None:
-                state, action = parent[state]
-                plan.append(action)
-            return plan[::-1] + ["PickupObject"]
-        x, z, r, h = state
-        nexts = {"RotateLeft": (x, z, (r - 90) % 360, h), "RotateRight": (x, z, (r + 90) % 360, h),
-                 "LookUp": (x, z, r, max(h - 30, -30)), "LookDown": (x, z, r, min(h + 30, 60)),
-                 "MoveAhead": (x + step[r][0], z + step[r][1], r, h)}  # fmt: skip
-        for action, n in nexts.items():
-            if n[:2] in env.cells and n not in parent:
-                parent[n] = (state, action)
-                queue.append(n)
-    return []
-
-
 def test_minithor_episodes_are_solvable_and_delta_d_adds_up():
-    """An oracle that walks to a pose where the target is the nearest visible object succeeds in most episodes
-    (the others need clutter cleared first: pick the nearer objects and drop them); delta_d sums to d(0) - d(T)."""
+    """The oracle (envs/oracle.py: walk to a pose where the target is the nearest visible object, clearing nearer
+    objects where it must) succeeds in most episodes; delta_d sums to d(0) - d(T)."""
     successes, episodes = 0, 0
     for scene in thor.SCENES:
         env = ThorPickupEnv(scene=scene, backend="minithor")
@@ -308,15 +271,17 @@ def test_minithor_episodes_are_solvable_and_delta_d_adds_up():
             env.reset(seed=seed)
             d0, total, info = env.d, 0.0, {}
             for action in oracle_actions(env):
-                *_, terminated, truncated, info = env.step(A[action])
+                *_, terminated, truncated, info = env.step(action)
                 total += info["delta_d"]
+                if terminated or truncated:
+                    break
             assert total == pytest.approx(d0 - env.d)
             successes += info.get("success", False)
             episodes += 1
             if info.get("success"):
                 ep = info["episode"]
-                assert 0 <= ep["navigation_efficiency"] <= 100 and ep["interaction_attempts"] == 1
-    assert successes / episodes >= 0.6, f"{successes}/{episodes}"
+                assert 0 <= ep["navigation_efficiency"] <= 100 and ep["interaction_attempts"] >= 1
+    assert successes / episodes >= 0.75, f"{successes}/{episodes}"
 
 
 def test_ground_truth_survives_gymnasium_vector_envs():

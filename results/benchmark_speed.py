@@ -1,0 +1,90 @@
+"""Training speed of this checkout against an older commit, both scripts at their defaults, side by side in one run.
+
+    python -m results.benchmark_speed                       # against adecbe2 (before the speed work), 16 iterations
+    python -m results.benchmark_speed --against HEAD~3 --iterations 8 --rounds 1
+
+The old commit is checked out with `git worktree` into a temporary folder. Each round runs, one after another,
+old ppo_baseline, new ppo_baseline, old ppo_perception, new ppo_perception (MiniThor, FloorPlan1, seed 1, no periodic
+evaluation, no checkpoints, every other flag at the script's default), so a slow spell of a shared machine hits old
+and new alike. A run's speed is its steady state: environment steps over wall-clock between the charts/SPS events of
+its third and last iterations (start-up, the first resets and the cold caches are left out; the caches do warm further
+in a long run, so a 1M-step run gains more than this shows). The output names the CPU and whether it has AMX; the last
+lines are `<script>: old_sps=<x> new_sps=<y> ratio=<y/x>`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from envs import hardware
+from results.aggregate import read_scalars
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPTS = ("ppo_baseline", "ppo_perception")
+
+
+def steady_sps(run_dir: str) -> float:
+    """Steps per second between the third and the last charts/SPS events of a run (TensorBoard wall times)."""
+    steps, _, walls = read_scalars(run_dir, ["charts/SPS"])["charts/SPS"]
+    order = np.argsort(steps)
+    steps, walls = np.asarray(steps)[order], np.asarray(walls)[order]
+    if len(steps) < 4:
+        raise ValueError(f"{run_dir}: need >= 4 iterations for a steady-state SPS, got {len(steps)}")
+    return float((steps[-1] - steps[2]) / (walls[-1] - walls[2]))
+
+
+def run_once(tree: Path, script: str, iterations: int) -> float:
+    """Run tree/script.py for `iterations` PPO iterations in a temporary folder; return its steady-state SPS."""
+    source = (tree / f"{script}.py").read_text()
+    flags = ["--backend", "minithor", "--scene", "FloorPlan1", "--seed", "1", "--total-timesteps",
+             str(iterations * 1024), "--eval-interval", "0", "--eval-episodes", "1", "--checkpoint-interval", "0"]  # fmt: skip
+    if "final_eval_episodes" in source:  # the newer scripts evaluate 100 episodes at the end by default
+        flags += ["--final-eval-episodes", "1"]
+    with tempfile.TemporaryDirectory(prefix="benchmark_speed_") as cwd:
+        env = dict(os.environ, PYTHONUNBUFFERED="1", PYTHONPATH=str(tree))
+        result = subprocess.run([sys.executable, str(tree / f"{script}.py"), *flags], cwd=cwd, env=env,
+                                capture_output=True, text=True)  # fmt: skip
+        if result.returncode != 0:
+            sys.exit(f"{tree}/{script}.py failed ({result.returncode}):\n{result.stderr[-3000:]}")
+        (run_dir,) = (Path(cwd) / "runs").iterdir()
+        return steady_sps(str(run_dir))
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--against", default="adecbe2", help="the older commit (default: main before the speed work)")
+    p.add_argument("--iterations", type=int, default=16, help="PPO iterations (x 1024 steps) per run")
+    p.add_argument("--rounds", type=int, default=1, help="old/new pairs per script; the medians are compared")
+    p.add_argument("--scripts", nargs="+", default=list(SCRIPTS), choices=SCRIPTS)
+    args = p.parse_args(argv)
+    if args.iterations < 4:
+        p.error(f"--iterations must be >= 4 (the first two are start-up), got {args.iterations}")
+    print(f"CPU: {hardware.describe()}; torch threads: default; load average before: {os.getloadavg()[0]:.2f}")
+    with tempfile.TemporaryDirectory(prefix="benchmark_old_") as tmp:
+        old = Path(tmp) / "tree"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old), args.against], check=True,
+                       capture_output=True)  # fmt: skip
+        try:
+            sps = {(s, which): [] for s in args.scripts for which in ("old", "new")}
+            for r in range(args.rounds):
+                for script in args.scripts:
+                    for which, tree in (("old", old), ("new", ROOT)):
+                        sps[script, which].append(run_once(tree, script, args.iterations))
+                        print(f"round {r + 1} {script} {which}: {sps[script, which][-1]:.1f} SPS", flush=True)
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)], capture_output=True)
+    print(f"against {args.against}, {args.iterations} iterations per run, {args.rounds} round(s), medians:")
+    for script in args.scripts:
+        o, n = float(np.median(sps[script, "old"])), float(np.median(sps[script, "new"]))
+        print(f"{script}: old_sps={o:.1f} new_sps={n:.1f} ratio={n / o:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,102 @@
+"""Chance and the ceiling on exactly the agents' evaluation episodes: a uniformly random policy and the oracle.
+
+    python -m results.reference_policies                                   # both, FloorPlan1-4, 100 episodes each
+    python -m results.reference_policies --policies oracle --scenes FloorPlan2 --episodes 20
+
+Episodes are the ones every agent's final evaluation plays: ThorPickupEnv(scene, width=128, height=128,
+max_episode_steps=200) reset with seeds 10**6 + k, k < --episodes (EVAL_SEED_OFFSET of the PPO scripts). Each policy
+and scene writes runs/<scene>__<policy>__<backend>__<seed>__<time>/eval.json with the keys of a training run's final
+eval.json (exp_name "random" or "oracle", global_step 0), which `python -m results.aggregate` collects beside the
+agents. The reward is the scripts' default alpha * delta_d + beta * success - gamma_c * collision (1, 10, 0.01).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+from envs.oracle import oracle_actions
+from envs.thor import ACTIONS, SCENES, ThorPickupEnv, resolve_backend
+
+EVAL_SEED_OFFSET = 10**6  # as in ppo_baseline.py / ppo_perception.py
+ALPHA, BETA, GAMMA_C = 1.0, 10.0, 0.01  # the scripts' default reward weights
+
+
+def step_reward(info) -> float:
+    return ALPHA * info["delta_d"] + BETA * float(info["success"]) - GAMMA_C * float(info["collision"])
+
+
+def play(env, policy: str, rng) -> tuple[dict, float]:
+    """One episode of `policy` in env (already reset); returns (the env's episode stats, the return)."""
+    actions = oracle_actions(env) if policy == "oracle" else None
+    ep_return, done, info = 0.0, False, {}
+    while not done:
+        action = next(actions, None) if actions is not None else None
+        if action is None:  # random, or an oracle without a plan left: uniform over the actions
+            action = int(rng.integers(len(ACTIONS)))
+        _, _, terminated, truncated, info = env.step(action)
+        ep_return += step_reward(info)
+        done = terminated or truncated
+    return info["episode"], ep_return
+
+
+def metrics(episodes: list[dict], returns: list[float]) -> dict:
+    """The paper's four metrics, computed as the PPO scripts' evaluate() does (efficiencies over successes)."""
+    won = [ep for ep in episodes if ep["success"]]
+    return dict(
+        success_rate=100.0 * len(won) / len(episodes),
+        avg_cumulative_reward=float(np.mean(returns)),
+        navigation_efficiency=float(np.mean([ep["navigation_efficiency"] for ep in won])) if won else None,
+        interaction_efficiency=float(np.mean([ep["interaction_attempts"] for ep in won])) if won else None,
+        episodes=len(episodes),
+    )
+
+
+def evaluate_policy(policy: str, scene: str, backend: str, num_episodes: int, seed: int = 0, **env_kwargs) -> dict:
+    env = ThorPickupEnv(scene=scene, backend=backend, **env_kwargs)
+    rng = np.random.default_rng(seed)
+    episodes, returns = [], []
+    for k in range(num_episodes):
+        env.reset(seed=EVAL_SEED_OFFSET + k)
+        ep, ep_return = play(env, policy, rng)
+        episodes.append(ep)
+        returns.append(ep_return)
+    env.close()
+    return metrics(episodes, returns)
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--policies", nargs="+", default=["random", "oracle"], choices=["random", "oracle"])
+    p.add_argument("--scenes", nargs="+", default=list(SCENES))
+    p.add_argument("--episodes", type=int, default=100, help="evaluation episodes per scene (seeds 10**6 + k)")
+    p.add_argument("--backend", default="minithor", choices=["auto", "thor", "minithor"])
+    p.add_argument("--seed", type=int, default=0, help="seed of the random policy's actions")
+    p.add_argument("--runs-dir", default="runs")
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        p.error(f"--episodes must be >= 1, got {args.episodes}")
+    backend = resolve_backend(args.backend)
+    for policy in args.policies:
+        for scene in args.scenes:
+            t0 = time.time()
+            m = evaluate_policy(policy, scene, backend, args.episodes, args.seed)
+            m.update(global_step=0, scene=scene, backend=backend, seed=args.seed, exp_name=policy, final=True,
+                     eval_seconds=round(time.time() - t0, 1))  # fmt: skip
+            run_dir = os.path.join(args.runs_dir, f"{scene}__{policy}__{backend}__{args.seed}__{int(time.time())}")
+            os.makedirs(run_dir, exist_ok=True)
+            with open(os.path.join(run_dir, "eval.json"), "w") as f:
+                json.dump(m, f, indent=2)
+            nav = m["navigation_efficiency"]
+            print(f"{policy:6s} {scene}: success {m['success_rate']:.1f}% of {m['episodes']}, return "
+                  f"{m['avg_cumulative_reward']:.2f}, nav eff {math.nan if nav is None else nav:.1f}, "
+                  f"{m['eval_seconds']:.0f} s -> {run_dir}/eval.json")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

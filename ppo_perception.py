@@ -113,8 +113,8 @@ class Args:
     """where the boxes come from: yolo, or gt (the simulator's objects of the target types, ablation)"""
     perception_device: Optional[str] = None
     """the device of the perception models (default: the agent's)"""
-    precision: Literal["fp32", "bf16", "fp16"] = "fp32"
-    """perception autocast precision (bf16/fp16 on CUDA; bf16 also on CPU)"""
+    precision: Literal["auto", "fp32", "bf16", "fp16"] = "auto"
+    """perception precision (auto: bf16 on CUDA or a CPU with AMX, else fp32; fp16 on CUDA only)"""
     compile: bool = False
     """torch.compile SAM's image encoder and mask decoder"""
     conf: float = 0.25
@@ -462,11 +462,14 @@ if __name__ == "__main__":
             import wandb
         except ImportError:
             fail("--track needs Weights and Biases: pip install wandb")
+    perception_device = args.perception_device or ("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
+    # "auto" resolved on this machine (bf16 costs 2x on a CPU without AMX); recorded in perf/settings and eval.json
+    perception_precision = (hardware.resolve_precision("auto", perception_device) if args.precision == "auto"
+                            else args.precision)  # fmt: skip
     try:  # frozen (eval mode, no grad, not in the optimizer); a missing weights file stops here, before any env
         perception = Perception(args.targets, args.yolo_weights, args.sam_checkpoint, args.sam_type, args.masks,
-                                args.detections, args.perception_device or ("cuda" if torch.cuda.is_available()
-                                and args.cuda else "cpu"), args.conf, precision=args.precision, compile=args.compile,
-                                cache_bytes=args.perception_cache_mb * 2**20)
+                                args.detections, perception_device, args.conf, precision=perception_precision,
+                                compile=args.compile, cache_bytes=args.perception_cache_mb * 2**20)
     except (FileNotFoundError, ValueError, RuntimeError) as e:
         fail(str(e))
     args.batch_size = int(args.num_envs * args.num_steps)
@@ -515,7 +518,7 @@ if __name__ == "__main__":
     precision = hardware.resolve_precision(args.policy_precision, device)  # "auto" resolved here, on this machine
     speed_settings = dict(policy_input_size=args.policy_input_size, render_size=f"{args.width}x{args.height}",
                           threads=torch.get_num_threads(), policy_precision=precision, device=str(device),
-                          perception_precision=args.precision, perception_cache_mb=args.perception_cache_mb
+                          perception_precision=perception_precision, perception_cache_mb=args.perception_cache_mb
                           if perception.cache is not None else 0, cpu=hardware.describe())  # fmt: skip
     writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in speed_settings.items()), start_step)
     num_channels = perception.num_channels + 3 * (args.obs == "rgb+percept")

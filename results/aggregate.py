@@ -34,6 +34,8 @@ PAPER = {
                          navigation_efficiency=(61.7, 3.1), interaction_efficiency=(2.1, 0.3)),
 }  # fmt: skip
 CURVE_TAGS = ("charts/success_rate", "charts/episodic_return", "eval/success_rate")
+# results/reference_policies.py: chance and the ceiling on the agents' evaluation episodes (no training, no curves)
+REFERENCES = ("random", "oracle")
 COST_TAGS = ("charts/SPS", "perf/perception_ms", "perf/env_step_ms", "perf/peak_memory_mb")
 
 
@@ -86,6 +88,9 @@ def collect(runs_dir: str, data_dir: str) -> int:
     into data_dir/<run_name>/."""
     n = 0
     for eval_path in sorted(glob.glob(os.path.join(runs_dir, "*", "eval.json"))):
+        with open(eval_path) as f:
+            if json.load(f).get("final") is False:
+                continue  # a run still training: its eval.json is a periodic evaluation
         run_dir = os.path.dirname(eval_path)
         out = os.path.join(data_dir, os.path.basename(run_dir))
         os.makedirs(out, exist_ok=True)
@@ -97,6 +102,11 @@ def collect(runs_dir: str, data_dir: str) -> int:
                 for step, value in zip(*scalars.get(tag, ([], []))[:2]):
                     f.write(f"{tag},{step},{value:.6g}\n")
         cost = {tag: float(np.mean(scalars[tag][1][len(scalars[tag][1]) // 2 :])) for tag in COST_TAGS if tag in scalars}
+        if len(scalars.get("charts/SPS", [[]])[0]) > 2:  # charts/SPS is cumulative: a pause or a resume skews it
+            steps, _, walls = (np.asarray(x) for x in scalars["charts/SPS"])
+            order = np.argsort(steps)
+            rates = np.diff(steps[order]) / np.maximum(np.diff(walls[order]), 1e-9)
+            cost["charts/SPS"] = float(np.median(rates[1:]))  # per-iteration steady state, the first one left out
         walls = [w for tag in scalars for w in scalars[tag][2]]
         cost["wall_clock_s"] = float(max(walls) - min(walls)) if walls else math.nan
         with open(os.path.join(out, "cost.json"), "w") as f:
@@ -136,12 +146,15 @@ def per_seed(runs: list[dict], key: str) -> list[float]:
 
 def table_one(groups: dict) -> str:
     agents = [a for a in ("ppo_perception", "ppo_baseline") if a in groups]
-    head = ["Metric"] + [f"{a} (ours)" for a in agents] + [f"{a} (paper, AI2-THOR)" for a in PAPER]
+    refs = [a for a in REFERENCES if a in groups]
+    head = (["Metric"] + [f"{a} (ours)" for a in agents] + [f"{a} (paper, AI2-THOR)" for a in PAPER]
+            + [f"{a} (same episodes)" for a in refs])  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for key, label in METRICS:
         ours = [fmt(*mean_std(per_seed(groups[a], key))[:2]) for a in agents]
         paper = [fmt(*PAPER[a][key]) for a in PAPER]
-        lines.append("| " + " | ".join([label] + ours + paper) + " |")
+        ref = [fmt(*mean_std(per_seed(groups[a], key))[:2]) for a in refs]
+        lines.append("| " + " | ".join([label] + ours + paper + ref) + " |")
     seeds = {a: len({r["seed"] for r in groups[a]}) for a in agents}
     scenes = {a: sorted({r["scene"] for r in groups[a]}) for a in agents}
     lines.append("")
@@ -150,7 +163,7 @@ def table_one(groups: dict) -> str:
 
 
 def per_scene_table(groups: dict) -> str:
-    agents = sorted(groups)
+    agents = sorted(a for a in groups if a not in REFERENCES) + [a for a in REFERENCES if a in groups]
     scenes = sorted({r["scene"] for a in agents for r in groups[a]})
     lines = ["| Scene | " + " | ".join(agents) + " |", "|" + "---|" * (len(agents) + 1)]
     for scene in scenes:
@@ -180,7 +193,7 @@ def cost_table(groups: dict) -> str:
     head = ["Agent", "SPS", "perception ms/frame", "env step ms", "peak memory (MB)", "wall-clock per run (min)",
             "steps per run"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for a in sorted(groups):
+    for a in sorted(a for a in groups if a not in REFERENCES):
         def col(tag, digits=0):
             return fmt(*mean_std(r["cost"].get(tag, math.nan) for r in groups[a])[:2], digits=digits)
 
@@ -205,7 +218,9 @@ def read_curve(path: str, tag: str):
     return np.asarray(steps), np.asarray(values)
 
 
-def plot_curves(groups: dict, out_dir: str) -> list[str]:
+def plot_curves(groups: dict, out_dir: str, references: dict | None = None) -> list[str]:
+    """One PNG per curve tag: mean ± std over runs per agent; success-rate plots also draw each reference policy's
+    mean success (over its scenes) as a horizontal line."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -224,6 +239,10 @@ def plot_curves(groups: dict, out_dir: str) -> list[str]:
             mean, std = ys.mean(0), ys.std(0, ddof=1) if len(ys) > 1 else np.zeros(len(grid))
             ax.plot(grid, mean, label=f"{a} (n={len(ys)})")
             ax.fill_between(grid, mean - std, mean + std, alpha=0.2)
+        for (name, runs), style in zip((references or {}).items(), (":", "--")):
+            if tag.endswith("success_rate"):
+                ax.axhline(mean_std(r["success_rate"] for r in runs)[0], color="gray", linestyle=style,
+                           label=f"{name} ({len(runs)} scene evals)")  # fmt: skip
         ax.set_xlabel("environment steps")
         ax.set_ylabel(tag)
         what = "held-out evaluation" if tag.startswith("eval/") else "training episodes ended in each iteration"
@@ -243,8 +262,10 @@ def write_readme(runs: list[dict], out_dir: str, note: str = "") -> str:
     for r in runs:
         groups[r["exp_name"]].append(r)
     main_groups = {a: groups[a] for a in ("ppo_perception", "ppo_baseline") if a in groups}
+    learners = {a: g for a, g in groups.items() if a not in REFERENCES}
+    references = {a: groups[a] for a in REFERENCES if a in groups}
     backends = sorted({r["backend"] for r in runs})
-    plots = plot_curves(main_groups or groups, out_dir) if runs else []
+    plots = plot_curves(learners, out_dir, references) if runs else []
     text = [
         "# Results",
         "",

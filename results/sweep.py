@@ -54,7 +54,9 @@ def flag(argv: list[str], name: str, default=None):
 def existing_run(cmd: str, runs_dir: str = "runs"):
     """The newest runs/<scene>__<exp_name>__<backend>__<seed>__<time> directory of this command, or None."""
     argv = shlex.split(cmd)
-    script = next(a for a in argv if a.endswith(".py"))
+    script = next((a for a in argv if a.endswith(".py")), None)
+    if script is None:
+        return None  # not a training script's command: nothing to find
     exp_name = flag(argv, "--exp-name", os.path.basename(script)[: -len(".py")])
     scene, seed = flag(argv, "--scene", "FloorPlan1"), flag(argv, "--seed", "1")
     pattern = re.compile(rf"^{re.escape(scene)}__{re.escape(exp_name)}__(thor|minithor)__{re.escape(seed)}__\d+$")

@@ -34,7 +34,7 @@ def test_sweep_runs_and_logs(tmp_path):
     log = tmp_path / "log.txt"
     assert sweep.run_all(["true", "false"], workers=2, log_path=str(log)) == 1
     text = log.read_text()
-    assert "START true" in text and "END rc=1" in text and "END rc=0" in text
+    assert "START (new) true" in text and "END rc=1" in text and "END rc=0" in text
 
 
 def test_mean_std_and_format():
@@ -94,3 +94,22 @@ def test_compare_sps_runs_both_scripts(capsys):
     assert set(values) == {"baseline_sps", "perception_sps", "ratio"}
     x, y, r = (float(values[k]) for k in ("baseline_sps", "perception_sps", "ratio"))
     assert x > 0 and y > 0 and abs(r - y / x) < 5e-3  # the printed values are rounded
+
+
+def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(tmp_path):
+    """plan(): a run whose eval.json is final is skipped; one with only a periodic eval.json and a checkpoint goes
+    on from the checkpoint; one with no directory (or none of its seed/variant) starts anew."""
+    cmd = "python ppo_perception.py --seed 2 --scene FloorPlan3 --masks box --exp-name ppo_perception__masks_box"
+    done = tmp_path / "FloorPlan3__ppo_perception__masks_box__minithor__2__100"
+    done.mkdir()
+    (done / "eval.json").write_text(json.dumps(dict(final=True)))
+    assert sweep.plan(cmd, str(tmp_path)) == (None, "done")
+    newer = tmp_path / "FloorPlan3__ppo_perception__masks_box__minithor__2__200"  # a later, interrupted try
+    newer.mkdir()
+    (newer / "eval.json").write_text(json.dumps(dict(final=False)))
+    (newer / "checkpoint.pt").write_bytes(b"")
+    assert sweep.plan(cmd, str(tmp_path)) == (f"{cmd} --resume {newer / 'checkpoint.pt'}", "resume")
+    other_seed = cmd.replace("--seed 2", "--seed 3")
+    assert sweep.plan(other_seed, str(tmp_path)) == (other_seed, "new")
+    default_variant = "python ppo_perception.py --seed 2 --scene FloorPlan3"  # exp_name ppo_perception: not a prefix
+    assert sweep.plan(default_variant, str(tmp_path)) == (default_variant, "new")

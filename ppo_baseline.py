@@ -7,17 +7,25 @@ an episode (200) so advantages are refreshed often, and 1,000,000 steps give 976
 
 Where this goes further than CleanRL's ppo_atari.py: time-limit truncations are bootstrapped with V(final_obs)
 (see compute_gae), the reward is computed here from the env's step info (compute_reward), periodic evaluation on
-held-out episode seeds writes runs/<run_name>/eval.json, and checkpoints allow an exact-state resume.
+held-out episode seeds writes runs/<run_name>/eval.json, and runs/<run_name>/checkpoint.pt lets a run go on.
+
+What --resume restores: the model, the optimizer (Adam's moments and step counts), the counters (global_step,
+iteration, the evaluation schedule and early-stopping state) and the RNG states (python, numpy, torch, CUDA). The
+simulators' state is not saved: the episodes in progress are dropped and new ones start from new reset seeds, so a
+resumed run continues the same training, not step for step the run that was not interrupted. Checkpoints hold
+tensors and plain values only and are read with torch.load(weights_only=True): loading one runs no code.
 """
 import json
 import math
 import os
+import pickle
 import random
 import re
 import resource
 import signal
 import sys
 import time
+import warnings
 from dataclasses import asdict, dataclass
 from typing import Literal, Optional
 
@@ -386,6 +394,37 @@ def evaluate(agent, env, args, device, episodes, video_path=None):
     )
 
 
+def rng_states():
+    """The RNG states as tensors and plain lists (numpy's key array as an int64 tensor), so that
+    torch.load(weights_only=True) reads them back."""
+    version, internal, gauss_next = random.getstate()
+    name, keys, pos, has_gauss, cached_gaussian = np.random.get_state()
+    return dict(
+        python=[version, list(internal), gauss_next],
+        numpy=[name, torch.from_numpy(keys.astype(np.int64)), pos, has_gauss, cached_gaussian],
+        torch=torch.get_rng_state(),
+        cuda=torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None,
+    )
+
+
+def set_rng_states(rng, device):
+    """Undo rng_states(); the CUDA states only where this run is on CUDA."""
+    version, internal, gauss_next = rng["python"]
+    random.setstate((version, tuple(internal), gauss_next))
+    name, keys, pos, has_gauss, cached_gaussian = rng["numpy"]
+    np.random.set_state((name, np.asarray(keys, dtype=np.uint32), pos, has_gauss, cached_gaussian))
+    torch.set_rng_state(rng["torch"])
+    if rng["cuda"] is not None and device.type == "cuda":
+        torch.cuda.set_rng_state_all(rng["cuda"])
+
+
+CHECKPOINT_KEYS = ("model", "optimizer", "global_step", "iteration", "args", "run_name", "rng", "best_success",
+                   "evals_since_best", "next_eval_step")  # fmt: skip
+ZIP_MAGIC = b"PK\x03\x04"  # torch.save writes a zip archive
+# checkpoints written before the RNG states were stored as tensors and lists hold numpy's state as an ndarray
+LEGACY_NUMPY_GLOBALS = [np._core.multiarray._reconstruct, np.ndarray, np.dtype, np.dtypes.UInt32DType]
+
+
 def save_checkpoint(path, agent, optimizer, args, run_name, global_step, iteration, extra):
     """Everything needed to continue the run: weights, optimizer, counters, RNG states, args (nanoGPT-style)."""
     checkpoint = dict(
@@ -395,16 +434,41 @@ def save_checkpoint(path, agent, optimizer, args, run_name, global_step, iterati
         iteration=iteration,
         args=asdict(args),
         run_name=run_name,
-        rng=dict(
-            python=random.getstate(),
-            numpy=np.random.get_state(),
-            torch=torch.get_rng_state(),
-            cuda=torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None,
-        ),
+        script=os.path.basename(__file__),
+        rng=rng_states(),
         **extra,
     )
     torch.save(checkpoint, path + ".tmp")
     os.replace(path + ".tmp", path)  # never leave a half-written checkpoint behind
+
+
+def load_checkpoint(path):
+    """save_checkpoint()'s dict, read with weights_only=True; a ValueError of one line naming the file and what is
+    wrong when it is not one (corrupt, truncated, or a foreign file)."""
+    with open(path, "rb") as f:
+        if f.read(4) != ZIP_MAGIC:
+            raise ValueError(f"--resume {path}: not a checkpoint written by torch.save (corrupt, or another kind of "
+                             f"file)")  # fmt: skip
+    try:
+        with warnings.catch_warnings(), torch.serialization.safe_globals(LEGACY_NUMPY_GLOBALS):
+            warnings.simplefilter("ignore")  # the weights-only unpickler warns about some foreign pickles
+            checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:  # a whole archive, but of objects other than tensors and plain values
+        unsupported = re.search(r"Unsupported (global: GLOBAL \S+|operand \d+)", str(e))
+        raise ValueError(f"--resume {path}: holds objects other than tensors and plain values, which "
+                         f"torch.load(weights_only=True) refuses ({unsupported[0] if unsupported else 'pickle'})"
+                         ) from None  # fmt: skip
+    except Exception as e:  # the zip reader's RuntimeError, EOFError, ...
+        reason = str(e).split(".")[0] or "the file ends too early"
+        raise ValueError(f"--resume {path}: truncated or corrupt ({type(e).__name__}: {reason})") from None
+    script = os.path.basename(__file__)
+    missing = [key for key in CHECKPOINT_KEYS if not isinstance(checkpoint, dict) or key not in checkpoint]
+    if missing or not isinstance(checkpoint["args"], dict):
+        what = f"missing {', '.join(missing)}" if missing else "its args are not a dict"
+        raise ValueError(f"--resume {path}: not a checkpoint of {script} ({what})")
+    if checkpoint.get("script", script) != script:
+        raise ValueError(f"--resume {path}: written by {checkpoint['script']}, not {script}")
+    return checkpoint
 
 
 def fail(message, status=2):
@@ -418,7 +482,10 @@ if __name__ == "__main__":
     if args.resume is not None:
         if not os.path.isfile(args.resume):
             fail(f"--resume {args.resume}: no such checkpoint file")
-        checkpoint = torch.load(args.resume, map_location="cpu", weights_only=False)
+        try:
+            checkpoint = load_checkpoint(args.resume)
+        except ValueError as e:
+            fail(str(e))
         # the checkpoint's arguments are the defaults; flags given now (e.g. a larger --total-timesteps) override them
         saved = {k: v for k, v in checkpoint["args"].items() if k in Args.__dataclass_fields__}
         saved["targets"] = tuple(saved["targets"])
@@ -513,16 +580,15 @@ if __name__ == "__main__":
     next_eval_step = args.eval_interval if args.eval_interval else math.inf
     reset_seed = args.seed
     if checkpoint is not None:
-        agent.load_state_dict(checkpoint["model"])
-        optimizer.load_state_dict(checkpoint["optimizer"])
+        try:
+            agent.load_state_dict(checkpoint["model"])
+            optimizer.load_state_dict(checkpoint["optimizer"])
+        except (RuntimeError, ValueError, KeyError) as e:  # right keys, wrong shapes: another agent's checkpoint
+            fail(f"--resume {args.resume}: does not fit this agent ({' '.join(str(e).split())[:300]})")
         global_step, start_iteration = checkpoint["global_step"], checkpoint["iteration"] + 1
         best_success, evals_since_best = checkpoint["best_success"], checkpoint["evals_since_best"]
         next_eval_step = checkpoint["next_eval_step"] if args.eval_interval else math.inf
-        random.setstate(checkpoint["rng"]["python"])
-        np.random.set_state(checkpoint["rng"]["numpy"])
-        torch.set_rng_state(checkpoint["rng"]["torch"])
-        if checkpoint["rng"]["cuda"] is not None and device.type == "cuda":
-            torch.cuda.set_rng_state_all(checkpoint["rng"]["cuda"])
+        set_rng_states(checkpoint["rng"], device)
         # the simulators' state is not in the checkpoint: the episodes in progress are dropped and new ones
         # start from seeds that differ from the first run's
         reset_seed = args.seed + global_step

@@ -31,6 +31,8 @@ import hashlib
 import os
 import time
 import urllib.request
+import warnings
+import zipfile
 from collections import OrderedDict
 from functools import partial
 from pathlib import Path
@@ -61,6 +63,7 @@ DEFAULT_YOLO_WEIGHTS = str(WEIGHTS_DIR / "yolov5nu_minithor.pt")
 DEFAULT_SAM_CHECKPOINT = str(WEIGHTS_DIR / "sam_mini_minithor.pt")
 DEFAULT_SAM_TYPE = "mini"
 OFFICIAL_YOLO_URL = "https://github.com/ultralytics/assets/releases/download/v8.4.0/{name}"
+ZIP_MAGIC = b"PK\x03\x04"  # torch.save (and ultralytics) .pt files are zip archives
 
 # Official SAM checkpoints. Meta names each file with the first 6 hex digits of its MD5; Meta's README gives no
 # SHA-256, so the SHA-256 and sizes below are the values reported identically by several independent projects
@@ -119,7 +122,49 @@ def load_yolo(weights=DEFAULT_YOLO_WEIGHTS):
                 f"ultralytics asset): {hint} (--yolo-weights), or use the project's MiniThor weights "
                 f"{DEFAULT_YOLO_WEIGHTS}.")
     from ultralytics import YOLO
-    return YOLO(weights)
+    try:
+        return YOLO(weights)
+    except Exception as e:  # ultralytics' own errors span several lines: one naming the file instead
+        if weights.endswith((".yaml", ".yml")):
+            raise ValueError(f"YOLO model file '{weights}' does not build: {' '.join(str(e).split())[:200]}") from None
+        raise ValueError(f"YOLO weights '{weights}': {torch_file_problem(weights, 'an ultralytics YOLO model')}"
+                         ) from None  # fmt: skip
+
+
+def torch_file_problem(path, kind):
+    """What is wrong with a .pt file that did not load as `kind`, in a few words (for a one-line error)."""
+    with open(path, "rb") as f:
+        if f.read(4) != ZIP_MAGIC:
+            return "not a torch .pt file (empty, corrupt, or another kind of file)"
+    try:
+        zipfile.ZipFile(path).close()
+    except zipfile.BadZipFile:
+        return "a truncated or corrupt .pt file"
+    return f"not {kind} (a .pt file of something else)"
+
+
+def load_torch_file(path, kind):
+    """torch.load(path, weights_only=True) (tensors and plain values; loading runs no code), or a one-line
+    ValueError naming the file and what is wrong with it."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the weights-only unpickler warns about some foreign pickles
+            return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception:
+        raise ValueError(f"SAM checkpoint '{path}': {torch_file_problem(path, kind)}") from None
+
+
+def load_sam_state(sam, state, path, kind):
+    """sam.load_state_dict(state), or a one-line ValueError naming the file when the weights do not fit."""
+    if not isinstance(state, dict) or not all(torch.is_tensor(v) for v in state.values()):
+        raise ValueError(f"SAM checkpoint '{path}': not {kind} (not a dict of tensors)")
+    try:
+        sam.load_state_dict(state)
+    except RuntimeError:
+        missing, unexpected = sam.state_dict().keys() - state.keys(), state.keys() - sam.state_dict().keys()
+        what = (f"{len(missing)} missing and {len(unexpected)} unexpected weights" if missing or unexpected
+                else "weights of other shapes")  # fmt: skip
+        raise ValueError(f"SAM checkpoint '{path}': not {kind} ({what})") from None
 
 
 def file_digests(path, algorithms=("sha256",), chunk=1 << 20):
@@ -168,7 +213,10 @@ def build_sam_mini(checkpoint=None, **overrides):
     state = None
     cfg = dict(MINI_SAM_CONFIG)
     if checkpoint is not None:
-        ckpt = torch.load(checkpoint, map_location="cpu", weights_only=True)
+        ckpt = load_torch_file(checkpoint, "a mini SAM checkpoint")
+        if not (isinstance(ckpt, dict) and isinstance(ckpt.get("config"), dict) and "model" in ckpt):
+            raise ValueError(f"SAM checkpoint '{checkpoint}': not a mini SAM checkpoint (no config and model; "
+                             f"python -m perception.train_sam writes one)")  # fmt: skip
         cfg["box_logit_prior"] = 0.0  # checkpoints from before the prior have no such key
         cfg.update(ckpt["config"])
         state = ckpt["model"]
@@ -189,7 +237,7 @@ def build_sam_mini(checkpoint=None, **overrides):
         pixel_mean=[123.675, 116.28, 103.53], pixel_std=[58.395, 57.12, 57.375])
     sam.config = cfg
     if state is not None:
-        sam.load_state_dict(state)
+        load_sam_state(sam, state, checkpoint, "a mini SAM checkpoint")
     return sam.eval()
 
 
@@ -247,9 +295,13 @@ def build_sam(sam_type=DEFAULT_SAM_TYPE, checkpoint=DEFAULT_SAM_CHECKPOINT, img_
             raise FileNotFoundError(f"SAM checkpoint '{checkpoint}' not found; the official {sam_type} weights are "
                                     f"{SAM_CHECKPOINTS[sam_type][0]}.")
         checkpoint = download_sam_checkpoint(sam_type)
-    if img_size is None or img_size == 1024:
-        return sam_model_registry[sam_type](checkpoint).eval()
+    kind = f"a segment-anything {sam_type} checkpoint"
+    state = None if checkpoint is None else load_torch_file(checkpoint, kind)
     sam = sam_model_registry[sam_type](None)
+    if img_size is None or img_size == 1024:
+        if state is not None:
+            load_sam_state(sam, state, checkpoint, kind)
+        return sam.eval()
     enc = sam.image_encoder
     blocks = enc.blocks
     new = {"vit_b": (768, 12, 12, [2, 5, 8, 11]), "vit_l": (1024, 24, 16, [5, 11, 17, 23]),
@@ -263,9 +315,10 @@ def build_sam(sam_type=DEFAULT_SAM_TYPE, checkpoint=DEFAULT_SAM_CHECKPOINT, img_
     sam.prompt_encoder.image_embedding_size = (g, g)
     sam.prompt_encoder.input_image_size = (img_size, img_size)
     sam.prompt_encoder.mask_input_size = (4 * g, 4 * g)
-    if checkpoint is not None:
-        sam.load_state_dict(_resize_sam_state(torch.load(checkpoint, map_location="cpu", weights_only=True),
-                                              img_size))
+    if state is not None:
+        if not isinstance(state, dict) or "image_encoder.pos_embed" not in state:
+            raise ValueError(f"SAM checkpoint '{checkpoint}': not {kind} (no image_encoder.pos_embed)")
+        load_sam_state(sam, _resize_sam_state(state, img_size), checkpoint, kind)
     return sam.eval()
 
 

@@ -168,6 +168,52 @@ def test_missing_weights_errors(tmp_path):
         ys.Perception(masks="points", detections="gt")
 
 
+def bad_weights_file(kind, real, path):
+    """A weights file that must not load: random bytes, the first half of a real file, or a foreign torch file."""
+    if kind == "random bytes":
+        path.write_bytes(np.random.default_rng(0).bytes(4096))
+    elif kind == "truncated":
+        data = open(real, "rb").read()
+        path.write_bytes(data[: len(data) // 2])
+    else:
+        torch.save({"state_dict": torch.zeros(3)}, path)
+    return str(path)
+
+
+BAD_WEIGHTS = [("random bytes", "not a torch .pt file"), ("truncated", "truncated or corrupt"),
+               ("foreign", "not ")]  # fmt: skip
+
+
+@pytest.mark.parametrize("kind, words", BAD_WEIGHTS)
+def test_bad_yolo_weights_give_one_line_naming_the_file(kind, words, tmp_path):
+    path = bad_weights_file(kind, ys.DEFAULT_YOLO_WEIGHTS, tmp_path / "yolo.pt")
+    with pytest.raises(ValueError) as error:
+        ys.load_yolo(path)
+    message = str(error.value)
+    assert message.startswith(f"YOLO weights '{path}': ") and words in message and "\n" not in message, message
+    if kind == "foreign":
+        assert "not an ultralytics YOLO model" in message
+
+
+# vit_b reads the file before it builds its 90M parameters: a foreign dict would cost a build, the mini case checks it
+@pytest.mark.parametrize("sam_type, kind, words", [("mini", *bad) for bad in BAD_WEIGHTS]
+                         + [("vit_b", *bad) for bad in BAD_WEIGHTS[:2]])  # fmt: skip
+def test_bad_sam_checkpoints_give_one_line_naming_the_file(sam_type, kind, words, tmp_path):
+    path = bad_weights_file(kind, ys.DEFAULT_SAM_CHECKPOINT, tmp_path / "sam.pt")
+    with pytest.raises(ValueError) as error:
+        ys.build_sam(sam_type, path)
+    message = str(error.value)
+    assert message.startswith(f"SAM checkpoint '{path}': ") and words in message and "\n" not in message, message
+    if kind == "foreign":
+        assert "not a mini SAM checkpoint" in message
+
+
+def test_a_sam_checkpoint_of_another_shape_gives_one_line(sam, tmp_path):
+    torch.save(dict(config=dict(sam.config, encoder_depth=2), model=sam.state_dict()), tmp_path / "sam.pt")
+    with pytest.raises(ValueError, match=r"sam\.pt': not a mini SAM checkpoint \(0 missing and \d+ unexpected"):
+        ys.build_sam_mini(str(tmp_path / "sam.pt"))
+
+
 def test_class_mapping():
     assert ys.THOR_TO_COCO["Mug"] == ys.THOR_TO_COCO["Cup"] == "cup"
     assert ys.THOR_TO_COCO["ButterKnife"] == "knife" and ys.THOR_TO_COCO["CellPhone"] == "cell phone"

@@ -3,6 +3,7 @@ and subprocess smoke runs on MiniThor asserting what the run wrote (TensorBoard 
 import json
 import math
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -271,9 +272,10 @@ def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
     assert [v.name for v in videos] == ["eval_step128.mp4", "eval_step256.mp4"]
     assert all(v.stat().st_size > 1000 for v in videos)
     assert (run_dir / "ppo_baseline.cleanrl_model").exists()
-    checkpoint = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    checkpoint = torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=True)
     assert (checkpoint["global_step"], checkpoint["iteration"]) == (256, 2)
     assert set(checkpoint["rng"]) == {"python", "numpy", "torch", "cuda"}
+    assert float(checkpoint["optimizer"]["state"][0]["step"]) == 16  # 2 iterations x 4 epochs x 2 minibatches
     assert checkpoint["args"]["backend"] == "minithor" and checkpoint["run_name"] == run_dir.name
 
 
@@ -285,9 +287,11 @@ def test_resume_continues_the_same_run(smoke_run):
     assert [p.name for p in (cwd / "runs").iterdir()] == [run_dir.name]  # the same run directory
     steps = sorted(e.step for e in scalars(run_dir).Scalars("charts/SPS"))
     assert steps == [128, 256, 384, 512]  # continues from 256, no duplicated steps
-    checkpoint = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    checkpoint = torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=True)
     assert (checkpoint["global_step"], checkpoint["iteration"]) == (512, 4)
     assert checkpoint["args"]["seed"] == 3  # the saved arguments are kept
+    # Adam came back: its step counts go on from the first run's 16 (a fresh optimizer would be at 16 again)
+    assert all(float(state["step"]) == 32 for state in checkpoint["optimizer"]["state"].values())
     assert json.loads((run_dir / "eval.json").read_text())["global_step"] == 512
 
 
@@ -308,7 +312,7 @@ def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path):
     assert proc.returncode == 0, out[-3000:]
     assert "saved" in out and "--resume" in out
     (run_dir,) = (tmp_path / "runs").iterdir()
-    checkpoint = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    checkpoint = torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=True)
     assert checkpoint["global_step"] % 128 == 0 and 0 < checkpoint["global_step"] < 100000
 
 
@@ -322,6 +326,85 @@ def test_track_without_wandb_stops_with_one_line(tmp_path):
     result = run_script(["--track"], tmp_path, timeout=120)
     assert result.returncode == 2 and result.stderr.strip().endswith("pip install wandb"), result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+
+
+# ------------------------------------------------------------------------------------------------- checkpoints
+def save_small_checkpoint(ppo, path):
+    """save_checkpoint() of a Linear layer after one Adam step, with non-trivial RNG states (cached gaussians)."""
+    agent = torch.nn.Linear(2, 2)
+    optimizer = torch.optim.Adam(agent.parameters())
+    agent(torch.ones(1, 2)).sum().backward()
+    optimizer.step()
+    random.gauss(0, 1), np.random.randn()  # each caches a second gaussian, part of the state
+    ppo.save_checkpoint(str(path), agent, optimizer, ppo.Args(), "run", 256, 2,
+                        dict(best_success=50.0, evals_since_best=1, next_eval_step=math.inf))  # fmt: skip
+
+
+def draws():
+    return random.random(), random.gauss(0, 1), float(np.random.randn()), float(torch.rand(1))
+
+
+def test_checkpoint_reads_with_weights_only_and_restores_the_rng_states(ppo, tmp_path):
+    path = tmp_path / "checkpoint.pt"
+    save_small_checkpoint(ppo, path)
+    expected = draws()
+    torch.load(path, map_location="cpu", weights_only=True)  # tensors and plain values only
+    checkpoint = ppo.load_checkpoint(str(path))
+    assert float(checkpoint["optimizer"]["state"][0]["step"]) == 1 and checkpoint["next_eval_step"] == math.inf
+    ppo.set_rng_states(checkpoint["rng"], torch.device("cpu"))
+    assert draws() == expected
+
+
+def test_checkpoint_with_numpy_rng_state_of_older_runs_still_loads(ppo, tmp_path):
+    """Checkpoints written before the RNG states were stored as lists and tensors held numpy's state tuple."""
+    path = tmp_path / "checkpoint.pt"
+    save_small_checkpoint(ppo, path)
+    checkpoint = torch.load(path, weights_only=True)
+    checkpoint["rng"].update(python=random.getstate(), numpy=np.random.get_state())
+    del checkpoint["script"]
+    torch.save(checkpoint, path)
+    expected = draws()
+    ppo.set_rng_states(ppo.load_checkpoint(str(path))["rng"], torch.device("cpu"))
+    assert draws() == expected
+
+
+@pytest.mark.parametrize(
+    "kind, words",
+    [
+        ("random bytes", "not a checkpoint written by torch.save"),
+        ("truncated", "truncated or corrupt"),
+        ("foreign dict", "missing model, optimizer"),
+        ("pickled module", "holds objects other than tensors and plain values"),
+        ("another script's", "written by other.py"),
+    ],
+)
+def test_a_bad_checkpoint_is_refused_in_one_line_naming_the_file(ppo, kind, words, tmp_path):
+    path = tmp_path / "checkpoint.pt"
+    if kind == "random bytes":
+        path.write_bytes(np.random.default_rng(0).bytes(4096))
+    elif kind == "truncated":
+        save_small_checkpoint(ppo, path)
+        path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    elif kind == "foreign dict":
+        torch.save({"state_dict": torch.zeros(3)}, path)
+    elif kind == "pickled module":
+        torch.save(torch.nn.Linear(2, 2), path)  # a whole object: unpickling it would run its class's code
+    else:
+        save_small_checkpoint(ppo, path)
+        torch.save(dict(torch.load(path, weights_only=True), script="other.py"), path)
+    with pytest.raises(ValueError) as error:
+        ppo.load_checkpoint(str(path))
+    message = str(error.value)
+    assert message.startswith(f"--resume {path}: ") and words in message and "\n" not in message, message
+
+
+def test_a_corrupt_checkpoint_stops_the_script_with_one_line(tmp_path):
+    (tmp_path / "checkpoint.pt").write_bytes(np.random.default_rng(0).bytes(4096))
+    result = run_script(["--resume", "checkpoint.pt"], tmp_path, timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.strip() == ("ppo_baseline.py: error: --resume checkpoint.pt: not a checkpoint written by "
+                                     "torch.save (corrupt, or another kind of file)"), result.stderr  # fmt: skip
+    assert not (tmp_path / "runs").exists()
 
 
 # ------------------------------------------------------------------------------------- policy input size

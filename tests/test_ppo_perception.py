@@ -44,7 +44,7 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert [e.step for e in acc.Scalars("eval/success_rate")] == [128, 256]
     import torch
 
-    checkpoint = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    checkpoint = torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=True)
     # the frozen perception is not in the checkpoint, only its settings; the CNN reads its 3 channels
     assert not any(k.startswith(("yolo", "sam", "perception")) for k in checkpoint["model"])
     assert checkpoint["model"]["network.0.weight"].shape[1] == 3

@@ -19,7 +19,9 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "ppo_baseline.py"
 
 EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes",
-             "global_step", "scene", "backend", "seed", "exp_name"}  # fmt: skip
+             "global_step", "scene", "backend", "seed", "exp_name", "final", "eval_seconds",
+             # the speed settings (they change SPS, not the algorithm)
+             "policy_input_size", "render_size", "threads", "policy_precision", "device", "cpu"}  # fmt: skip
 TAGS = [
     # CleanRL's
     "charts/episodic_return", "charts/episodic_length", "charts/learning_rate", "charts/SPS", "losses/value_loss",

@@ -37,7 +37,7 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert all(e.value > 0 for e in acc.Scalars("perf/perception_ms"))
     assert all(0 <= e.value < 1 for e in acc.Scalars("perf/perception_reused"))
     metrics = json.loads((run_dir / "eval.json").read_text())
-    assert set(metrics) == EVAL_KEYS
+    assert set(metrics) == EVAL_KEYS | {"perception_precision", "perception_cache_mb"}
     assert (metrics["global_step"], metrics["exp_name"], metrics["episodes"]) == (256, "ppo_perception", 1)
     from results.aggregate import read_text  # the weights label the run carries into results/
     assert read_text(str(run_dir), "perception/weights").startswith("yolo yolov5nu_minithor.pt sha256:")

@@ -83,7 +83,8 @@ class Args:
 
     # Environment specific arguments
     scene: str = "FloorPlan1"
-    """the scene: FloorPlan1..FloorPlan4, or all (one of the four per episode); any iTHOR kitchen on --backend thor"""
+    """the scene: a MiniThor scene folder (envs/scenes/: FloorPlan1-4, and $MINITHOR_SCENES_DIR), or all (one of them
+    per episode); on --backend thor any iTHOR kitchen FloorPlan1..30"""
     backend: Literal["auto", "thor", "minithor"] = "auto"
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
     width: int = 128
@@ -223,8 +224,7 @@ def validate(args: Args) -> Optional[str]:
         return f"--target-kl must be > 0, got {args.target_kl}"
     try:
         check_targets(tuple(args.targets))
-        # "auto" may become thor, which knows more scenes: checked again once the backend is resolved
-        check_scene(args.scene, "minithor" if args.backend == "minithor" else "thor")
+        check_scene(args.scene, args.backend)  # "auto": either backend's scenes; checked again once resolved
     except ValueError as e:
         return str(e)
     if args.resume is not None and not os.path.isfile(args.resume):

@@ -5,13 +5,16 @@ import hashlib
 import json
 import math
 import os
+import re
 import time
 from collections import OrderedDict
 
 import cv2
 import numpy as np
 
-SCENES_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")
+SCENES_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")  # the bundled FloorPlan1-4
+SCENES_DIR_VARIABLE = "MINITHOR_SCENES_DIR"  # a folder of more scene folders (its names hide bundled ones)
+SCENE_FILES = ("layout.npy", "object-poses.json", "objects.json", "openable.json")  # what makes a scene folder
 AGENT_Y = 0.9009992  # agent position y in these kitchens (ALFRED init actions)
 CAMERA_HEIGHT = 0.675  # camera above the agent position, as in AI2-THOR
 NEAR, FAR = 0.1, 20.0  # AI2-THOR's cameraNearPlane / cameraFarPlane
@@ -81,8 +84,23 @@ BOX_NORMALS = np.array([[-1, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1]
 FACE_SHADE = np.array([0.75, 0.85, 0.5, 1.0, 0.65, 0.9])
 
 
+def scene_folders():
+    """{scene name: its folder} of every folder holding SCENE_FILES, in $MINITHOR_SCENES_DIR and then in SCENES_DIR."""
+    roots = [SCENES_DIR]
+    if os.environ.get(SCENES_DIR_VARIABLE):
+        roots.insert(0, os.environ[SCENES_DIR_VARIABLE])
+    folders = {}
+    for root in roots:
+        for name in sorted(os.listdir(root)) if os.path.isdir(root) else []:
+            folder = os.path.join(root, name)
+            if name not in folders and all(os.path.isfile(os.path.join(folder, f)) for f in SCENE_FILES):
+                folders[name] = folder
+    return folders
+
+
 def available_scenes():
-    return sorted(d for d in os.listdir(SCENES_DIR) if os.path.isfile(os.path.join(SCENES_DIR, d, "layout.npy")))
+    """The scene names, in natural order (FloorPlan2 before FloorPlan10)."""
+    return sorted(scene_folders(), key=lambda name: [int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name)])
 
 
 def object_id(object_type, x, y, z):
@@ -110,7 +128,7 @@ def _box_faces(centre, size, yaw=0.0):
 
 def _load_scene(name):
     """Scene data and its static geometry (floor, walls, counters, receptacles) as flat face arrays."""
-    folder = os.path.join(SCENES_DIR, name)
+    folder = scene_folders()[name]
     layout = np.load(os.path.join(folder, "layout.npy"))
     with open(os.path.join(folder, "openable.json")) as f:
         openable = json.load(f)
@@ -270,7 +288,7 @@ def _static_geometry(scene):
             y = r["position"][1] - 0.1
         corners, norms = _box_faces((x, y, z), size)
         add_box(corners, norms, rgb, k, "receptacle")
-        r["box"] = corners.reshape(-1, 3)
+        r["box"] = _box_corners((x, y, z), size)[0]  # its 8 corners (the faces repeat each corner 3 times)
 
     scene["faces"] = np.array(faces)
     scene["normals"] = np.array(normals)
@@ -312,7 +330,9 @@ def _seg_colour(object_id_):
 
 
 def _meta_template(oid, otype, name, pos, rot, corners, pickupable, receptacle):
+    """An object's metadata; corners: the 8 corners of its (oriented) box."""
     lo, hi = corners.min(0), corners.max(0)
+    aabb = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     return {
         "name": name, "position": _vec(*pos), "rotation": rot, "visible": False, "obstructed": False,
         "receptacle": receptacle, "toggleable": False, "isToggled": False, "breakable": False, "isBroken": False,
@@ -323,7 +343,7 @@ def _meta_template(oid, otype, name, pos, rot, corners, pickupable, receptacle):
         "isPickedUp": False, "moveable": pickupable, "mass": 0.2 if pickupable else 0.0, "salientMaterials": None,
         "receptacleObjectIds": [] if receptacle else None, "distance": 0.0, "objectType": otype, "objectId": oid,
         "parentReceptacles": None, "isMoving": False,
-        "axisAlignedBoundingBox": {"cornerPoints": corners.round(4).tolist(), "center": _vec(*((lo + hi) / 2)),
+        "axisAlignedBoundingBox": {"cornerPoints": aabb.round(4).tolist(), "center": _vec(*((lo + hi) / 2)),
                                    "size": _vec(*(hi - lo))},
         "objectOrientedBoundingBox": {"cornerPoints": corners.round(4).tolist()} if pickupable else None,
     }

@@ -23,7 +23,6 @@ import types as types_
 import gymnasium as gym
 import numpy as np
 
-SCENES = ("FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4")
 BACKENDS = ("auto", "thor", "minithor")
 ACTIONS = ("MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "PickupObject", "DropHandObject")
 DEFAULT_TARGETS = (
@@ -105,12 +104,24 @@ def resolve_backend(backend: str) -> str:
     return "minithor"
 
 
+def scene_list(backend: str) -> list[str]:
+    """The scenes that `scene="all"` draws from: MiniThor's scene folders (envs/scenes/ and $MINITHOR_SCENES_DIR,
+    see envs/minithor.py), on the thor backend those of them that are iTHOR kitchens (the bundled FloorPlan1-4)."""
+    from envs import minithor
+
+    scenes = minithor.available_scenes()
+    return [s for s in scenes if ITHOR_KITCHEN.match(s)] if backend == "thor" else scenes
+
+
 def check_scene(scene: str, backend: str) -> None:
-    """FloorPlan1-4 and 'all' everywhere; any iTHOR kitchen (FloorPlan1..30) on the thor backend."""
-    if scene == "all" or scene in SCENES or (backend == "thor" and ITHOR_KITCHEN.match(scene)):
+    """A scene of scene_list(backend) or 'all'; on the thor backend also any iTHOR kitchen (FloorPlan1..30); on
+    'auto' what either backend accepts (checked again once it is resolved)."""
+    backends = ("thor", "minithor") if backend == "auto" else (backend,)
+    if scene == "all" or any(scene in scene_list(b) or (b == "thor" and ITHOR_KITCHEN.match(scene)) for b in backends):
         return
     extra = "" if backend == "minithor" else " (or any iTHOR kitchen FloorPlan1..FloorPlan30 on --backend thor)"
-    raise ValueError(f"unknown scene {scene!r}; valid scenes: {', '.join(SCENES)}, all{extra}")
+    listed = scene_list("thor" if backend == "thor" else "minithor")
+    raise ValueError(f"unknown scene {scene!r}; valid scenes: {', '.join(listed)}, all{extra}")
 
 
 def check_targets(targets) -> None:
@@ -232,6 +243,7 @@ class ThorPickupEnv(gym.Env):
             raise ValueError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
         self.scene, self.backend, self.width, self.height = scene, backend, width, height
         self.max_episode_steps, self.targets, self.with_gt = max_episode_steps, tuple(targets), ground_truth
+        self.scenes = scene_list(backend) if scene == "all" else [scene]  # what reset() draws from
         self.timeout_s, self.max_restarts, self.restarts = timeout_s, max_restarts, 0
         self.grid_size = THOR_SETTINGS["gridSize"]
         self.observation_space = gym.spaces.Dict(
@@ -278,7 +290,7 @@ class ThorPickupEnv(gym.Env):
 
     def _new_episode(self):
         rng = self.np_random
-        scene = SCENES[rng.integers(len(SCENES))] if self.scene == "all" else self.scene
+        scene = self.scenes[rng.integers(len(self.scenes))] if self.scene == "all" else self.scene
         if self.controller is None:
             self._start(scene)
         else:  # a reset clears what the last episode moved or held

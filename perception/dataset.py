@@ -62,8 +62,9 @@ class Args:
     """frames in total (train + val)"""
     val_fraction: float = 0.2
     """share of frames written to the val split; val frames come from their own episodes (seed offset)"""
-    scenes: str = "FloorPlan1,FloorPlan2,FloorPlan3,FloorPlan4"
-    """comma-separated scenes, visited in turn"""
+    scenes: str = "all"
+    """comma-separated scenes, visited in turn; all: every scene of the backend (envs.thor.scene_list: MiniThor's
+    scene folders, envs/scenes/ and $MINITHOR_SCENES_DIR)"""
     backend: str = "minithor"
     """env backend: minithor | thor | auto"""
     size: int = 128
@@ -79,14 +80,15 @@ class Args:
 
 
 def collect(args):
-    from envs.thor import ThorPickupEnv
-    scenes = args.scenes.split(",")
+    from envs.thor import ThorPickupEnv, resolve_backend, scene_list
+    backend = resolve_backend(args.backend)
+    scenes = scene_list(backend) if args.scenes == "all" else args.scenes.split(",")
     n_val = int(round(args.frames * args.val_fraction))
     rng = np.random.default_rng(args.seed)
     counts = dict(train=0, val=0)
     boxes = 0
     for split, n, seed0 in (("train", args.frames - n_val, args.seed), ("val", n_val, args.seed + 10_000)):
-        envs = {s: ThorPickupEnv(scene=s, backend=args.backend, width=args.size, height=args.size,
+        envs = {s: ThorPickupEnv(scene=s, backend=backend, width=args.size, height=args.size,
                                  max_episode_steps=args.episode_steps, ground_truth=True) for s in scenes}
         episode = 0
         while counts[split] < n:

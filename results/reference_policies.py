@@ -1,6 +1,6 @@
 """Chance and the ceiling on exactly the agents' evaluation episodes: a uniformly random policy and the oracle.
 
-    python -m results.reference_policies                                   # both, FloorPlan1-4, 100 episodes each
+    python -m results.reference_policies                                   # both, every scene, 100 episodes each
     python -m results.reference_policies --policies oracle --scenes FloorPlan2 --episodes 20
 
 Episodes are the ones every agent's final evaluation plays: ThorPickupEnv(scene, width=128, height=128,
@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from envs.oracle import oracle_actions
-from envs.thor import ACTIONS, SCENES, ThorPickupEnv, resolve_backend
+from envs.thor import ACTIONS, ThorPickupEnv, resolve_backend, scene_list
 
 EVAL_SEED_OFFSET = 10**6  # as in ppo_baseline.py / ppo_perception.py
 ALPHA, BETA, GAMMA_C = 1.0, 10.0, 0.01  # the scripts' default reward weights
@@ -73,7 +73,7 @@ def evaluate_policy(policy: str, scene: str, backend: str, num_episodes: int, se
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policies", nargs="+", default=["random", "oracle"], choices=["random", "oracle"])
-    p.add_argument("--scenes", nargs="+", default=list(SCENES))
+    p.add_argument("--scenes", nargs="+", help="default: every scene of the backend (envs.thor.scene_list)")
     p.add_argument("--episodes", type=int, default=100, help="evaluation episodes per scene (seeds 10**6 + k)")
     p.add_argument("--backend", default="minithor", choices=["auto", "thor", "minithor"])
     p.add_argument("--seed", type=int, default=0, help="seed of the random policy's actions")
@@ -83,7 +83,7 @@ def main(argv=None) -> None:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     backend = resolve_backend(args.backend)
     for policy in args.policies:
-        for scene in args.scenes:
+        for scene in args.scenes or scene_list(backend):
             t0 = time.time()
             m = evaluate_policy(policy, scene, backend, args.episodes, args.seed)
             m.update(global_step=0, scene=scene, backend=backend, seed=args.seed, exp_name=policy, final=True,

@@ -23,6 +23,8 @@ import subprocess
 import sys
 import time
 
+from envs.thor import scene_list
+
 
 def sweep_commands(agents, scenes, seeds, ablations=(), extra="", python=sys.executable, only_ablations=False):
     """One command per (agent, ablation, scene, seed); ablations only apply to ppo_perception (with only_ablations,
@@ -105,7 +107,8 @@ def run_all(commands: list[str], workers: int, log_path: str) -> int:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--agents", nargs="+", default=["ppo_baseline", "ppo_perception"])
-    p.add_argument("--scenes", nargs="+", default=["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"])
+    p.add_argument("--scenes", nargs="+", help="default: every MiniThor scene (envs.thor.scene_list: envs/scenes/ "
+                   "and $MINITHOR_SCENES_DIR)")  # fmt: skip
     p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     p.add_argument("--ablations", nargs="*", default=[], help='perception variants, e.g. "--masks box" "--masks gt"')
     p.add_argument("--only-ablations", action="store_true", help="leave out ppo_perception's default variant")
@@ -119,7 +122,8 @@ def main(argv=None) -> int:
     unknown = [a for a in args.agents if a not in ("ppo_baseline", "ppo_perception")]
     if unknown:
         p.error(f"unknown agent(s) {unknown}; valid: ppo_baseline, ppo_perception")
-    commands = sweep_commands(args.agents, args.scenes, args.seeds, args.ablations, args.extra,
+    scenes = args.scenes or scene_list("minithor")
+    commands = sweep_commands(args.agents, scenes, args.seeds, args.ablations, args.extra,
                               only_ablations=args.only_ablations)
     if args.print_commands:
         print("\n".join(commands))

@@ -26,6 +26,20 @@ def test_scenes_are_found_from_the_data_folder():
         Controller(scene="FloorPlan999")
 
 
+def test_bounding_boxes_have_the_8_corners_of_ai2thor(c):
+    """AI2-THOR's cornerPoints are a box's 8 corners; the axis-aligned box's span its min and max on each axis."""
+    for o in c.last_event.metadata["objects"]:
+        aabb = np.array(o["axisAlignedBoundingBox"]["cornerPoints"])
+        assert aabb.shape == (8, 3), (o["objectId"], aabb.shape)
+        lo, hi = aabb.min(0), aabb.max(0)
+        assert {tuple(p) for p in aabb} == {(x, y, z) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                                            for z in (lo[2], hi[2])}  # fmt: skip
+        size = o["axisAlignedBoundingBox"]["size"]
+        np.testing.assert_allclose(hi - lo, [size["x"], size["y"], size["z"]], atol=1e-3)
+        if o["pickupable"]:
+            assert len(o["objectOrientedBoundingBox"]["cornerPoints"]) == 8
+
+
 def test_unknown_action_raises(c):
     with pytest.raises(ValueError):
         c.step(action="Fly")

@@ -2,6 +2,7 @@
 
 import math
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -265,7 +266,7 @@ def test_minithor_episodes_are_solvable_and_delta_d_adds_up():
     """The oracle (envs/oracle.py: walk to a pose where the target is the nearest visible object, clearing nearer
     objects where it must) succeeds in most episodes; delta_d sums to d(0) - d(T)."""
     successes, episodes = 0, 0
-    for scene in thor.SCENES:
+    for scene in thor.scene_list("minithor"):
         env = ThorPickupEnv(scene=scene, backend="minithor")
         for seed in range(4):
             env.reset(seed=seed)
@@ -282,6 +283,40 @@ def test_minithor_episodes_are_solvable_and_delta_d_adds_up():
                 ep = info["episode"]
                 assert 0 <= ep["navigation_efficiency"] <= 100 and ep["interaction_attempts"] >= 1
     assert successes / episodes >= 0.75, f"{successes}/{episodes}"
+
+
+@pytest.fixture
+def user_scene(tmp_path, monkeypatch):
+    """FloorPlan1's data copied as FloorPlan901 into a folder that MINITHOR_SCENES_DIR names."""
+    import shutil
+
+    shutil.copytree(Path(thor.__file__).parent / "scenes" / "FloorPlan1", tmp_path / "FloorPlan901")
+    monkeypatch.setenv("MINITHOR_SCENES_DIR", str(tmp_path))
+    return "FloorPlan901"
+
+
+def test_a_scene_folder_from_minithor_scenes_dir_is_a_scene(user_scene, ppo):
+    assert thor.scene_list("minithor")[-1] == user_scene and user_scene not in thor.scene_list("thor")
+    thor.check_scene(user_scene, "minithor")
+    thor.check_scene(user_scene, "auto")  # the default backend: minithor may run it
+    with pytest.raises(ValueError, match="valid scenes: FloorPlan1, FloorPlan2, FloorPlan3, FloorPlan4, all"):
+        thor.check_scene(user_scene, "thor")  # not an iTHOR kitchen
+    env = ThorPickupEnv(scene=user_scene, backend="minithor", width=32, height=32)
+    obs, info = env.reset(seed=0)
+    assert info["scene"] == user_scene and env.observation_space.contains(obs)
+    obs, _, _, _, info = env.step(A["RotateLeft"])
+    assert env.observation_space.contains(obs) and info["scene"] == user_scene
+    env.close()
+    for backend in ("auto", "minithor"):
+        assert ppo.validate(ppo.Args(scene=user_scene, backend=backend)) is None
+    assert "valid scenes" in ppo.validate(ppo.Args(scene="FloorPlan902", backend="minithor"))
+
+
+def test_a_folder_without_the_four_files_is_not_a_scene(tmp_path, monkeypatch):
+    (tmp_path / "FloorPlan902").mkdir()
+    (tmp_path / "FloorPlan902" / "layout.npy").write_bytes(b"")
+    monkeypatch.setenv("MINITHOR_SCENES_DIR", str(tmp_path))
+    assert thor.scene_list("minithor") == ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
 
 
 def test_ground_truth_survives_gymnasium_vector_envs():

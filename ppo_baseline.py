@@ -359,7 +359,8 @@ def evaluate(agent, env, args, device, episodes, video_path=None):
         if video_path is not None and k == 0:
             import cv2
 
-            video = cv2.VideoWriter(video_path, cv2.VideoWriter_fourcc(*"mp4v"), 10, (args.width, args.height))
+            video = cv2.VideoWriter(video_path, cv2.VideoWriter_fourcc(*"mp4v"), env.metadata["render_fps"],
+                                    (args.width, args.height))  # fmt: skip
         ep_return, done = 0.0, False
         while not done:
             if video is not None:

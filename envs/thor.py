@@ -216,10 +216,13 @@ class ThorPickupEnv(gym.Env):
 
     obs = {"rgb": (H, W, 3) uint8, "target": index into `targets`}. The step reward is 0.0: the scripts compute
     `alpha * delta_d + beta * success - gamma_c * collision` from info. Terminated on success, truncated at
-    `max_episode_steps` (or when the simulator had to be restarted).
+    `max_episode_steps` (or when the simulator had to be restarted). render_mode "rgb_array": render() returns the
+    frame (it is also the observation's "rgb"); None: render() returns None. Registered with gymnasium as
+    "ThorPickup-v0" (envs/__init__.py).
     """
 
-    metadata = {"render_modes": ["rgb_array"]}
+    # render_fps: the frame rate of the evaluation videos (the simulators have no clock of their own)
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -232,6 +235,7 @@ class ThorPickupEnv(gym.Env):
         ground_truth: bool = False,
         timeout_s: float = 60.0,
         max_restarts: int = 10,
+        render_mode: str | None = None,
     ):
         if backend not in ("thor", "minithor"):
             raise ValueError(f"backend must be resolved first (thor or minithor), got {backend!r}; see resolve_backend")
@@ -241,6 +245,8 @@ class ThorPickupEnv(gym.Env):
             raise ValueError(f"frame size {width}x{height} is too small; use at least 16x16 (e.g. 128x128)")
         if max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.scene, self.backend, self.width, self.height = scene, backend, width, height
         self.max_episode_steps, self.targets, self.with_gt = max_episode_steps, tuple(targets), ground_truth
         self.scenes = scene_list(backend) if scene == "all" else [scene]  # what reset() draws from
@@ -250,7 +256,7 @@ class ThorPickupEnv(gym.Env):
             rgb=gym.spaces.Box(0, 255, (height, width, 3), np.uint8), target=gym.spaces.Discrete(len(self.targets))
         )
         self.action_space = gym.spaces.Discrete(len(ACTIONS))
-        self.render_mode = "rgb_array"
+        self.render_mode = render_mode
         self.controller = None
         self.event = None
 
@@ -425,7 +431,9 @@ class ThorPickupEnv(gym.Env):
         )
 
     def render(self):
-        return None if self.event is None else self.event.frame
+        if self.render_mode != "rgb_array" or self.event is None:
+            return None
+        return self.event.frame.copy()
 
     def close(self):
         if self.controller is not None:

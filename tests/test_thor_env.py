@@ -319,6 +319,39 @@ def test_a_folder_without_the_four_files_is_not_a_scene(tmp_path, monkeypatch):
     assert thor.scene_list("minithor") == ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
 
 
+def test_gymnasium_make_and_its_env_checker_pass_without_warnings():
+    import warnings
+
+    import gymnasium
+    from gymnasium.utils.env_checker import check_env
+
+    import envs  # noqa: F401  (registers ThorPickup-v0)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gymnasium.make("ThorPickup-v0", scene="FloorPlan2", backend="minithor", width=32, height=32)
+        obs, info = env.reset(seed=0)
+        env.step(env.action_space.sample())  # through gymnasium's passive checker
+        check_env(env.unwrapped)  # also makes it again in each render mode, from its spec
+    assert isinstance(env.unwrapped, ThorPickupEnv) and info["scene"] == "FloorPlan2" and env.render() is None
+    env.close()
+    env = gymnasium.make("ThorPickup-v0", backend="minithor", width=32, height=32, render_mode="rgb_array")
+    obs, _ = env.reset(seed=0)
+    assert np.array_equal(env.render(), obs["rgb"])
+    env.close()
+
+
+def test_import_envs_loads_no_simulator():
+    """`import envs` registers the env by name: the simulators, OpenCV and torch load only when an env is made."""
+    import subprocess
+    import sys
+
+    code = "import envs, sys; print(sorted(m for m in sys.modules if m.startswith(('envs.', 'cv2', 'torch', 'ai2thor'))))"
+    out = subprocess.run([sys.executable, "-c", code], cwd=Path(thor.__file__).parents[1], capture_output=True,
+                         text=True, timeout=60)  # fmt: skip
+    assert out.returncode == 0 and out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
 def test_ground_truth_survives_gymnasium_vector_envs():
     """Frames see different numbers of objects; the vector env must keep each env's gt whole, not stack it."""
     import gymnasium as gym

@@ -38,6 +38,7 @@ import torch.optim as optim
 import tyro
 from torch.distributions.categorical import Categorical
 from torch.utils.tensorboard import SummaryWriter
+from tqdm import tqdm
 
 from envs import hardware  # isort:skip
 from envs.thor import (  # isort:skip
@@ -688,6 +689,9 @@ if __name__ == "__main__":
     ep_return = np.zeros(args.num_envs)
     ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
     iteration, last_eval_step, stopped_early = start_iteration - 1, -1, False
+    # environment steps with an ETA, on a terminal only (quiet in logs and CI, where the print lines below are enough)
+    progress = tqdm(total=args.num_iterations * args.batch_size, initial=global_step, unit="step",
+                    disable=not sys.stderr.isatty())  # fmt: skip
 
     for iteration in range(start_iteration, args.num_iterations + 1):
         # Annealing the rate if instructed to do so.
@@ -699,6 +703,7 @@ if __name__ == "__main__":
         env_time, forward_time, perception_time, perceived, reused, finished = 0.0, 0.0, 0.0, 0, 0, []
         for step in range(0, args.num_steps):
             global_step += args.num_envs
+            progress.update(args.num_envs)
             obs_percept[step] = next_percept
             obs_target[step] = next_target
 
@@ -868,6 +873,7 @@ if __name__ == "__main__":
         if stopped_early:
             break
 
+    progress.close()
     if not stop_signal:
         if eval_env is not None and (last_eval_step != global_step or args.final_eval_episodes != args.eval_episodes):
             run_eval(args.final_eval_episodes, final=True)

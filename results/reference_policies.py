@@ -16,9 +16,11 @@ import argparse
 import json
 import math
 import os
+import sys
 import time
 
 import numpy as np
+from tqdm import tqdm
 
 from envs.oracle import oracle_actions
 from envs.thor import ACTIONS, ThorPickupEnv, resolve_backend, scene_list
@@ -61,7 +63,8 @@ def evaluate_policy(policy: str, scene: str, backend: str, num_episodes: int, se
     env = ThorPickupEnv(scene=scene, backend=backend, **env_kwargs)
     rng = np.random.default_rng(seed)
     episodes, returns = [], []
-    for k in range(num_episodes):
+    for k in tqdm(range(num_episodes), desc=f"{policy} {scene}", unit="episode", leave=False,
+                  disable=not sys.stderr.isatty()):  # fmt: skip
         env.reset(seed=EVAL_SEED_OFFSET + k)
         ep, ep_return = play(env, policy, rng)
         episodes.append(ep)

@@ -557,7 +557,7 @@ if __name__ == "__main__":
             [make_env(args.scene, args.backend, args.seed, i, **env_kwargs) for i in range(args.num_envs)],
             autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
         )
-        eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, **env_kwargs) if args.eval_episodes else None
+        eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, **env_kwargs)
     except ValueError as e:
         fail(str(e))
     assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
@@ -792,7 +792,7 @@ if __name__ == "__main__":
             peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
         writer.add_scalar("perf/peak_memory_mb", peak_mb, global_step)
 
-        if eval_env is not None and global_step >= next_eval_step:
+        if global_step >= next_eval_step:
             while next_eval_step <= global_step:
                 next_eval_step += args.eval_interval
             run_eval(args.eval_episodes)
@@ -811,7 +811,7 @@ if __name__ == "__main__":
 
     progress.close()
     if not stop_signal:
-        if eval_env is not None and (last_eval_step != global_step or args.final_eval_episodes != args.eval_episodes):
+        if last_eval_step != global_step or args.final_eval_episodes != args.eval_episodes:
             run_eval(args.final_eval_episodes, final=True)
         checkpoint_now(iteration)
         if args.save_model:
@@ -820,6 +820,5 @@ if __name__ == "__main__":
             print(f"model saved to {model_path}")
 
     envs.close()
-    if eval_env is not None:
-        eval_env.close()
+    eval_env.close()
     writer.close()

@@ -265,7 +265,6 @@ class ThorPickupEnv(gym.Env):
         self.controller = start_controller(
             self.backend, scene, self.width, self.height, self.with_gt, self.timeout_s
         )
-        self.loaded_scene = scene
 
     def _restart(self, error: Exception):
         self.restarts += 1
@@ -295,21 +294,34 @@ class ThorPickupEnv(gym.Env):
                 self._restart(e)
 
     def _new_episode(self):
+        """Load the scene, re-place its objects, then sample the target and the start pose (AllenAct's task-sampler
+        split: sampling here, stepping in step())."""
         rng = self.np_random
         scene = self.scenes[rng.integers(len(self.scenes))] if self.scene == "all" else self.scene
         if self.controller is None:
             self._start(scene)
         else:  # a reset clears what the last episode moved or held
             self.event = self.controller.reset(scene=scene)
-            self.loaded_scene = scene
         # THOR's InitialRandomSpawn re-places objects (and changes their objectIds): read ids only after it.
         self._step(action="InitialRandomSpawn", randomSeed=int(rng.integers(2**31 - 1)), forceVisible=True,
                    numPlacementAttempts=5, placeStationary=True)  # fmt: skip
         reachable = self._step(action="GetReachablePositions").metadata["actionReturn"]
         self.cells = {grid_cell(p, self.grid_size) for p in reachable}
-        agent_y = reachable[0]["y"]
+        self.target_type, self.steps_to_goal = self._sample_target(scene, rng)
+        self._sample_start_pose(rng, agent_y=reachable[0]["y"])
+        self.scene_name = scene
+        self.steps = 0
+        self.distance_m = self._distance_m()
+        self.optimal_path_length = self.distance_m
+        self.path_length = 0.0
+        self.attempts = 0
+        self.collisions = 0
+        self.success = False
+        return self._obs(), self._info()
 
-        # The target: a type present in the scene out of `targets`, with at least one pose it can be picked from.
+    def _sample_target(self, scene: str, rng) -> tuple[str, dict]:
+        """A target type present in the scene out of `targets` with at least one pose it can be picked from, and
+        steps_to_goal: {reachable cell: grid steps to the nearest such pose} (cells that cannot reach one left out)."""
         by_type = collections.defaultdict(list)
         for o in self.event.metadata["objects"]:
             if o["pickupable"] and o["objectType"] in self.targets:
@@ -322,37 +334,27 @@ class ThorPickupEnv(gym.Env):
                 poses = self._step(action="GetInteractablePoses", objectId=o["objectId"], horizons=list(HORIZONS),
                                    standings=[True]).metadata["actionReturn"] or []  # fmt: skip
                 goals |= {grid_cell(p, self.grid_size) for p in poses}
-            self.dist = geodesic_distances(self.cells, goals)
-            if self.dist:
-                break
-        else:
-            raise ValueError(
-                f"{scene}: none of the target types {self.targets} is present and reachable; present pickupable "
-                f"types: {sorted({o['objectType'] for o in self.event.metadata['objects'] if o['pickupable']})}"
-            )
-        self.target_type = target_type
+            steps_to_goal = geodesic_distances(self.cells, goals)
+            if steps_to_goal:
+                return target_type, steps_to_goal
+        raise ValueError(
+            f"{scene}: none of the target types {self.targets} is present and reachable; present pickupable "
+            f"types: {sorted({o['objectType'] for o in self.event.metadata['objects'] if o['pickupable']})}"
+        )
 
-        # A random reachable start pose from which the target can be reached.
-        start_cells = sorted(self.dist)
+    def _sample_start_pose(self, rng, agent_y: float) -> None:
+        """Teleport the agent to a random cell from which the target can be reached, a random heading, horizon 0."""
+        start_cells = sorted(self.steps_to_goal)
         x, z = start_cells[rng.integers(len(start_cells))]
         self._step(action="TeleportFull", x=x * self.grid_size, y=agent_y, z=z * self.grid_size,
                    rotation=dict(x=0, y=90 * int(rng.integers(4)), z=0), horizon=START_HORIZON, standing=True)  # fmt: skip
         if not self.event.metadata["lastActionSuccess"]:
             raise RuntimeError(f"TeleportFull to a reachable cell failed: {self.event.metadata['errorMessage']}")
-        self.scene_name = scene
-        self.steps = 0
-        self.d = self._distance()
-        self.optimal_path_length = self.d
-        self.path_length = 0.0
-        self.attempts = 0
-        self.collisions = 0
-        self.success = False
-        return self._obs(), self._info()
 
-    def _distance(self) -> float:
+    def _distance_m(self) -> float:
         """Geodesic distance (metres) from the agent to the nearest pose from which the target can be picked."""
         cell = grid_cell(self.event.metadata["agent"]["position"], self.grid_size)
-        return self.dist.get(cell, max(self.dist.values()) + 1) * self.grid_size
+        return self.steps_to_goal.get(cell, max(self.steps_to_goal.values()) + 1) * self.grid_size
 
     def step(self, action):
         name = ACTIONS[int(action)]
@@ -369,8 +371,8 @@ class ThorPickupEnv(gym.Env):
         self.attempts += name == "PickupObject"
         held = self.event.metadata["inventoryObjects"]
         self.success = any(o["objectType"] == self.target_type for o in held)
-        d = self._distance()
-        delta_d, self.d = self.d - d, d
+        distance_m = self._distance_m()
+        delta_d, self.distance_m = self.distance_m - distance_m, distance_m
         terminated = self.success
         truncated = not terminated and self.steps >= self.max_episode_steps
         info = self._info(delta_d=delta_d, collision=collision)

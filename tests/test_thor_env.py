@@ -101,7 +101,7 @@ def test_hand_checked_episode(corridor):
     env = ThorPickupEnv(backend="minithor", targets=("Apple", "Mug"), width=16, height=16)
     obs, info = env.reset(seed=0)
     # Only the Apple has a pose it can be picked from, so it is the target whatever the seed.
-    assert info["target_type"] == "Apple" and obs["target"] == 0 and env.d == 0.75
+    assert info["target_type"] == "Apple" and obs["target"] == 0 and env.distance_m == 0.75
     steps = run(env, ["RotateLeft", "MoveAhead", "RotateRight", "MoveAhead", "PickupObject", "PickupObject",
                       "DropHandObject", "MoveAhead", "MoveAhead", "LookUp", "LookUp", "MoveAhead", "PickupObject"])  # fmt: skip
     delta_d = [s[4]["delta_d"] for s in steps]
@@ -245,7 +245,7 @@ def test_minithor_episode_contract():
     obs, info = env.reset(seed=3)
     assert env.observation_space.contains(obs)
     assert info["target_type"] in thor.DEFAULT_TARGETS and info["scene"] == "FloorPlan2"
-    assert env.d > 0 or env.d == 0  # a finite geodesic distance
+    assert env.distance_m > 0 or env.distance_m == 0  # a finite geodesic distance
     gt = info["gt"]
     assert gt["masks"].shape[1:] == (128, 128) and len(gt["types"]) == len(gt["boxes"]) == len(gt["masks"])
     for box, mask in zip(gt["boxes"], gt["masks"]):
@@ -270,13 +270,13 @@ def test_minithor_episodes_are_solvable_and_delta_d_adds_up():
         env = ThorPickupEnv(scene=scene, backend="minithor")
         for seed in range(4):
             env.reset(seed=seed)
-            d0, total, info = env.d, 0.0, {}
+            d0, total, info = env.distance_m, 0.0, {}
             for action in oracle_actions(env):
                 *_, terminated, truncated, info = env.step(action)
                 total += info["delta_d"]
                 if terminated or truncated:
                     break
-            assert total == pytest.approx(d0 - env.d)
+            assert total == pytest.approx(d0 - env.distance_m)
             successes += info.get("success", False)
             episodes += 1
             if info.get("success"):
@@ -350,6 +350,36 @@ def test_import_envs_loads_no_simulator():
     out = subprocess.run([sys.executable, "-c", code], cwd=Path(thor.__file__).parents[1], capture_output=True,
                          text=True, timeout=60)  # fmt: skip
     assert out.returncode == 0 and out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+# (scene, seed) -> target type, start x, z, heading, geodesic distance (m) at 32x32, recorded before reset()'s
+# sampling was split into _sample_target and _sample_start_pose: the same draws in the same order, the same episodes
+EPISODES = {
+    ('FloorPlan1', 0): ('Mug', 1.0, -1.75, 0, 1.0),
+    ('FloorPlan1', 1): ('Plate', 1.5, -2.0, 270, 0.0),
+    ('FloorPlan1', 2): ('Egg', 1.0, -1.5, 90, 1.25),
+    ('FloorPlan1', 3): ('Spatula', 0.25, 1.25, 180, 1.0),
+    ('FloorPlan1', 4): ('Pot', 1.5, -1.0, 270, 2.25),
+    ('FloorPlan1', 5): ('Knife', -0.5, 1.5, 90, 0.25),
+    ('FloorPlan2', 0): ('Bread', -0.25, 3.0, 0, 1.0),
+    ('FloorPlan2', 1): ('Plate', 0.75, 0.0, 270, 1.75),
+    ('FloorPlan2', 2): ('Egg', 0.0, -0.75, 90, 0.0),
+    ('FloorPlan2', 3): ('Spatula', -0.75, 3.25, 180, 3.5),
+    ('FloorPlan2', 4): ('Apple', 0.75, 1.0, 270, 0.0),
+    ('FloorPlan2', 5): ('Knife', -1.0, 3.25, 90, 4.0),
+}
+
+
+@pytest.mark.parametrize("scene", ["FloorPlan1", "FloorPlan2"])
+def test_the_episodes_of_seeds_0_to_5_are_unchanged(scene):
+    env = ThorPickupEnv(scene=scene, backend="minithor", width=32, height=32)
+    for seed in range(6):
+        _, info = env.reset(seed=seed)
+        agent = env.event.metadata["agent"]
+        got = (info["target_type"], round(agent["position"]["x"], 2), round(agent["position"]["z"], 2),
+               int(agent["rotation"]["y"]), env.distance_m)  # fmt: skip
+        assert got == EPISODES[scene, seed], (scene, seed)
+    env.close()
 
 
 def test_ground_truth_survives_gymnasium_vector_envs():

@@ -50,7 +50,7 @@ from envs.thor import (  # isort:skip
     make_env,
     resolve_backend,
 )
-from perception.yolo_sam import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS, Perception  # isort:skip
+from perception.yolo_sam import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS, Perception, overlay  # isort:skip
 
 EVAL_SEED_OFFSET = 10**6  # evaluation episodes use reset seeds 10**6 + k; training resets use seed + env index
 
@@ -264,14 +264,16 @@ def step_info(infos, done):
 def perceive(perception, frames, target, gt, size, with_rgb):
     """The CNN's input: the encoding (computed at the frame's size) area-resized to size x size, with the RGB frame
     as 3 more channels when with_rgb, as uint8 (B, C, size, size) = round(255 x value): a quarter of float32's
-    storage, plenty for 0/1 masks and a confidence, and the policy reads the same values in rollout and update."""
+    storage, plenty for 0/1 masks and a confidence, and the policy reads the same values in rollout and update.
+    Returns (that, the per-frame detections it was made of, for overlay())."""
     frames = np.asarray(frames)
-    x = perception.encode(frames, np.asarray(target), gt).float() * 255.0
+    x, dets = perception.encode(frames, np.asarray(target), gt, return_detections=True)
+    x = x.float() * 255.0
     if with_rgb:
         x = torch.cat([x, torch.as_tensor(frames, device=x.device).permute(0, 3, 1, 2).float()], dim=1)
     if tuple(x.shape[-2:]) != (size, size):
         x = F.interpolate(x, size=(size, size), mode="area")
-    return x.round_().to(torch.uint8)
+    return x.round_().to(torch.uint8), dets
 
 
 def compute_gae(rewards, values, terminations, truncations, final_values, next_value, gamma, gae_lambda):
@@ -396,8 +398,8 @@ def evaluate(agent, perception, env, args, device, episodes, video_path=None):
         while not done:
             if video is not None:
                 video.write(obs["rgb"][:, :, ::-1])  # opencv wants BGR
-            percept = perceive(perception, obs["rgb"][None], [obs["target"]], [info["gt"]] if "gt" in info else None,
-                               args.policy_input_size, args.obs == "rgb+percept")  # fmt: skip
+            percept, _ = perceive(perception, obs["rgb"][None], [obs["target"]], [info["gt"]] if "gt" in info else None,
+                                  args.policy_input_size, args.obs == "rgb+percept")  # fmt: skip
             target = torch.as_tensor([obs["target"]], device=device)
             with torch.no_grad():
                 logits = agent.actor(agent.hidden(percept.to(device), target)).cpu()
@@ -684,7 +686,8 @@ if __name__ == "__main__":
     start_time = time.time()
     next_obs, infos = envs.reset(seed=reset_seed)
     view = dict(size=args.policy_input_size, with_rgb=args.obs == "rgb+percept")  # perceive()'s output shape
-    next_percept = perceive(perception, next_obs["rgb"], next_obs["target"], infos.get("gt"), **view).to(device)
+    next_percept, next_dets = perceive(perception, next_obs["rgb"], next_obs["target"], infos.get("gt"), **view)
+    next_percept = next_percept.to(device)  # next_dets[i]: the detections env i's encoding was made of
     next_target = torch.as_tensor(next_obs["target"], device=device)
     ep_return = np.zeros(args.num_envs)
     ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
@@ -737,7 +740,7 @@ if __name__ == "__main__":
                 final_target = torch.as_tensor([infos["final_obs"][i]["target"] for i in cut], device=device)
                 final_gt = infos["final_info"]["gt"][cut] if "gt" in infos["final_info"] else None  # the step's gt
                 final_percept = perceive(perception, np.stack([o["rgb"] for o in infos["final_obs"][cut]]),
-                                         final_target.cpu(), final_gt, **view).to(device)
+                                         final_target.cpu(), final_gt, **view)[0].to(device)
                 with torch.no_grad():
                     final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
                         final_percept, final_target
@@ -746,8 +749,11 @@ if __name__ == "__main__":
             fresh = np.nonzero(done | (next_obs["target"] != last_obs["target"]) | ~np.array(
                 [np.array_equal(a, b) for a, b in zip(next_obs["rgb"], last_obs["rgb"])]))[0]  # fmt: skip
             if len(fresh):
-                next_percept[torch.as_tensor(fresh, device=device)] = perceive(perception, next_obs["rgb"][fresh],
-                    next_obs["target"][fresh], infos["gt"][fresh] if "gt" in infos else None, **view).to(device)  # fmt: skip
+                percept, dets = perceive(perception, next_obs["rgb"][fresh], next_obs["target"][fresh],
+                                         infos["gt"][fresh] if "gt" in infos else None, **view)  # fmt: skip
+                next_percept[torch.as_tensor(fresh, device=device)] = percept.to(device)
+                for i, det in zip(fresh, dets):
+                    next_dets[i] = det
             perception_time += time.perf_counter() - t0
             perceived, reused = perceived + len(fresh) + len(cut), reused + args.num_envs - len(fresh)
 
@@ -777,10 +783,8 @@ if __name__ == "__main__":
             writer.add_scalar("charts/collisions", np.mean([ep["collisions"] for ep in finished]), global_step)
         if iteration == start_iteration or (args.image_interval and iteration % args.image_interval == 0):
             writer.add_image("images/first_person", next_obs["rgb"][0], global_step, dataformats="HWC")
-            perceive(perception, next_obs["rgb"][:1], next_obs["target"][:1],
-                     infos["gt"][:1] if "gt" in infos else None, **view)  # overlay() draws the last encode()
-            writer.add_image("perception/overlay", perception.overlay(next_obs["rgb"][0]), global_step,
-                             dataformats="HWC")  # fmt: skip
+            writer.add_image("perception/overlay", overlay(next_obs["rgb"][0], next_dets[0], next_obs["target"][0]),
+                             global_step, dataformats="HWC")  # fmt: skip
 
         # bootstrap value if not done
         with torch.no_grad():

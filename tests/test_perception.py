@@ -8,6 +8,7 @@ import torch
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
+from perception import benchmark  # noqa: E402
 from perception import yolo_sam as ys  # noqa: E402
 from perception.dataset import load_masks, write_data_yaml, write_sample, yolo_label_lines  # noqa: E402
 
@@ -110,14 +111,15 @@ def test_encoding_layout_from_ground_truth():
     p = ys.Perception(targets=("Mug", "Apple"), masks="gt", detections="gt")
     assert p.num_channels == 3
     frames = np.zeros((2, 8, 8, 3), np.uint8)
-    enc = p.encode(frames, np.array([0, 1]), [g, g])
+    enc, dets = p.encode(frames, np.array([0, 1]), [g, g], return_detections=True)
     assert enc.shape == (2, 3, 8, 8) and enc.dtype == torch.float32
+    assert torch.equal(p.encode(frames, np.array([0, 1]), [g, g]), enc)
     mug, apple = g["masks"][0].astype(np.float32), g["masks"][1].astype(np.float32)
     np.testing.assert_array_equal(enc[0, 0].numpy(), mug)  # target = Mug
     np.testing.assert_array_equal(enc[0, 1].numpy(), np.maximum(mug, apple))  # CounterTop is not a known type
     np.testing.assert_array_equal(enc[0, 2].numpy(), mug)  # ground-truth confidence is 1
     np.testing.assert_array_equal(enc[1, 0].numpy(), apple)  # target = Apple
-    assert p.overlay(frames[0], index=1).shape == (16, 16, 3)
+    assert ys.overlay(frames[1], dets[1], 1).shape == (16, 16, 3)
 
 
 def test_encoding_confidence_and_box_masks():
@@ -145,10 +147,10 @@ def test_perception_with_tiny_yolo_and_sam_runs(sam):
     p = ys.Perception(yolo_weights="yolov5nu.yaml", sam_checkpoint=None, conf=0.0)
     p.sam = sam
     frames, _ = random_frames_and_boxes(B=3)
-    enc = p.encode(frames, np.array([0, 3, 5]))
+    enc, dets = p.encode(frames, np.array([0, 3, 5]), return_detections=True)
     assert enc.shape == (3, 3, 128, 128)
     assert ((enc >= 0) & (enc <= 1)).all()
-    assert p.overlay(frames[0]).shape == (256, 256, 3)
+    assert ys.overlay(frames[0], dets[0], 0).shape == (256, 256, 3)
 
 
 def test_missing_weights_errors(tmp_path):
@@ -323,11 +325,12 @@ def test_batched_encode_equals_per_image_reference(default_perception):
     frame by frame and box by box, through the packages' public APIs (the benchmark's reference)."""
     p = default_perception
     frames, targets = minithor_frames()
-    batched = p.encode(frames, targets).numpy()
-    boxes = [d["boxes"] for d in p.last["dets"]]
-    reference = ys.encode_per_image_reference(p, frames, targets).numpy()
+    batched, dets = p.encode(frames, targets, return_detections=True)
+    batched, boxes = batched.numpy(), [d["boxes"] for d in dets]
+    reference, reference_dets = benchmark.encode_per_image_reference(p, frames, targets, return_detections=True)
+    reference = reference.numpy()
     assert sum(len(b) for b in boxes) >= 5 and batched[:, 1].any()  # real detections and masks, not empty frames
-    for b, d in zip(boxes, p.last["dets"]):
+    for b, d in zip(boxes, reference_dets):
         np.testing.assert_allclose(b, d["boxes"], atol=1e-3)
     np.testing.assert_allclose(batched[:, 2], reference[:, 2], atol=1e-4)  # confidences under the target mask
     # masks: pixels whose SAM logit is within float rounding of the threshold may flip; no more than that
@@ -351,15 +354,14 @@ def test_predict_keeps_torch_threads(default_perception):
 def test_bf16_on_cpu_casts_backbones_and_agrees_with_fp32(default_perception):
     frames, targets = minithor_frames()
     p16 = ys.Perception(precision="bf16")
-    enc16 = p16.encode(frames, targets)
+    enc16, dets16 = p16.encode(frames, targets, return_detections=True)
     assert enc16.dtype == torch.float32 and enc16.shape == (8, 3, 128, 128)
     assert p16._yolo_net.model[0].conv.weight.dtype == torch.bfloat16
     assert p16.sam.image_encoder.patch_embed.proj.weight.dtype == torch.bfloat16
     assert p16.sam.mask_decoder.iou_token.weight.dtype == torch.float32  # the decoder stays fp32 on CPU
-    default_perception.encode(frames, targets)
-    ref = default_perception.last["dets"]
+    _, ref = default_perception.encode(frames, targets, return_detections=True)
     matched = total = 0
-    for a, b in zip(p16.last["dets"], ref):  # bf16 boxes land on the fp32 ones (same class, IoU > 0.8)
+    for a, b in zip(dets16, ref):  # bf16 boxes land on the fp32 ones (same class, IoU > 0.8)
         total += len(b["boxes"])
         if len(a["boxes"]) and len(b["boxes"]):
             iou = ys.box_iou(b["boxes"], a["boxes"]) * (np.array(b["labels"])[:, None] == np.array(a["labels"]))
@@ -368,7 +370,7 @@ def test_bf16_on_cpu_casts_backbones_and_agrees_with_fp32(default_perception):
 
 
 def test_benchmark_reports_all_modes():
-    res = ys.benchmark(num_envs=2, repeats=1, precision="bf16")
+    res = benchmark.benchmark(num_envs=2, repeats=1, precision="bf16")
     assert set(res) == {"batched", "per_image", "per_image_fp32", "reference"}
     assert all(r["ms"] > 0 for r in res.values())
     assert res["batched"]["boxes"] == res["reference"]["boxes"] == res["per_image_fp32"]["boxes"]

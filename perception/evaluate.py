@@ -18,8 +18,18 @@ import torch
 import tyro
 
 from perception.dataset import load_masks
-from perception.yolo_sam import (CLASSES, DEFAULT_SAM_CHECKPOINT, DEFAULT_SAM_TYPE, DEFAULT_YOLO_WEIGHTS, THOR_TO_COCO,
-                                 Perception, box_iou, box_masks, boxes_from_masks, sam_predict_batched)
+from perception.yolo_sam import (
+    CLASSES,
+    DEFAULT_SAM_CHECKPOINT,
+    DEFAULT_SAM_TYPE,
+    DEFAULT_YOLO_WEIGHTS,
+    THOR_TO_COCO,
+    Perception,
+    box_iou,
+    box_masks,
+    boxes_from_masks,
+    sam_predict_batched,
+)
 
 
 @dataclass

@@ -1,5 +1,7 @@
 import sys
-from results.sweep import sweep_commands, run_all
+
+from results.sweep import run_all, sweep_commands
+
 extra = ("--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --eval-episodes 20 "
          "--final-eval-episodes 100")
 py = "python"

@@ -5,6 +5,7 @@ import os
 import numpy as np
 import pytest
 import torch
+from segment_anything import SamPredictor
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
@@ -37,7 +38,7 @@ def test_batched_sam_equals_per_image_predictor(sam, multimask, box_prompt):
     sam.config.update(box_mask_prompt=box_prompt, box_logit_prior=1.0 if box_prompt else 0.0)
     frames, boxes = random_frames_and_boxes()
     out = ys.sam_predict_batched(sam, frames, boxes, multimask_output=multimask)
-    predictor = ys.SamPredictor(sam)
+    predictor = SamPredictor(sam)
     for b in range(len(frames)):
         logits, iou, low_res = out[b]
         assert logits.shape == (len(boxes[b]), 3 if multimask else 1, 128, 128)
@@ -61,7 +62,7 @@ def test_batched_sam_resizes_like_predictor_for_other_frame_sizes(sam):
     sam.config.update(box_mask_prompt=True, box_logit_prior=1.0)
     frames, boxes = random_frames_and_boxes(B=2, size=96, seed=1)
     out = ys.sam_predict_batched(sam, frames, boxes)
-    predictor = ys.SamPredictor(sam)
+    predictor = SamPredictor(sam)
     predictor.set_image(frames[0])
     model_boxes = predictor.transform.apply_boxes_torch(torch.as_tensor(boxes[0]), (96, 96))
     ref, _, _ = predictor.predict_torch(None, None, model_boxes, ys.box_mask_prompt(sam, model_boxes),

@@ -190,8 +190,9 @@ def test_baseline_agent_shapes():
     import ppo_baseline
 
     envs = gym.vector.SyncVectorEnv([lambda: DummyThorEnv()] * 2)
-    agent = ppo_baseline.Agent(envs)
-    rgb = torch.randint(0, 256, (5, 128, 128, 3), dtype=torch.uint8)
+    agent = ppo_baseline.Agent(envs, 64)
+    frames = torch.randint(0, 256, (5, 128, 128, 3), dtype=torch.uint8).numpy()
+    rgb = ppo_baseline.policy_view(frames, 64, "cpu")  # the 128x128 render at the CNN's 64x64 input
     target = torch.tensor([0, 1, 2, 0, 1])
     action, logprob, entropy, value = agent.get_action_and_value(rgb, target)
     assert action.shape == logprob.shape == entropy.shape == (5,) and value.shape == (5, 1)

@@ -15,6 +15,7 @@ simulators' state is not saved: the episodes in progress are dropped and new one
 resumed run continues the same training, not step for step the run that was not interrupted. Checkpoints hold
 tensors and plain values only and are read with torch.load(weights_only=True): loading one runs no code.
 """
+
 import json
 import math
 import os
@@ -191,8 +192,10 @@ def validate(args: Args) -> Optional[str]:
         return f"--threads must be >= 0 (0: torch's default), got {args.threads}"
     batch = args.num_envs * args.num_steps
     if batch % args.minibatch_size:
-        return (f"the batch num_envs * num_steps = {args.num_envs} * {args.num_steps} = {batch} does not split into "
-                f"minibatches of {args.minibatch_size}")  # fmt: skip
+        return (
+            f"the batch num_envs * num_steps = {args.num_envs} * {args.num_steps} = {batch} does not split into "
+            f"minibatches of {args.minibatch_size}"
+        )
     if args.total_timesteps < batch:
         return f"--total-timesteps {args.total_timesteps} is less than one batch ({batch} = num_envs * num_steps)"
     if args.target_kl is not None and not args.target_kl > 0:
@@ -258,8 +261,9 @@ def compute_gae(rewards, values, terminations, truncations, final_values, next_v
     return advantages, returns
 
 
-def ppo_loss(newlogprob, oldlogprob, advantages, newvalue, oldvalue, returns, entropy, clip_coef, clip_vloss=True,
-             norm_adv=True):  # fmt: skip
+def ppo_loss(
+    newlogprob, oldlogprob, advantages, newvalue, oldvalue, returns, entropy, clip_coef, clip_vloss=True, norm_adv=True
+):
     """Clipped surrogate, (clipped) value loss, entropy and the diagnostics, as in CleanRL's update loop.
 
     Returns pg_loss, v_loss, entropy_loss, old_approx_kl, approx_kl, clipfrac; the loss to minimise is
@@ -360,8 +364,9 @@ def evaluate(agent, env, args, device, episodes, video_path=None):
         if video_path is not None and k == 0:
             import cv2
 
-            video = cv2.VideoWriter(video_path, cv2.VideoWriter_fourcc(*"mp4v"), env.metadata["render_fps"],
-                                    (args.width, args.height))  # fmt: skip
+            video = cv2.VideoWriter(
+                video_path, cv2.VideoWriter_fourcc(*"mp4v"), env.metadata["render_fps"], (args.width, args.height)
+            )
         ep_return, done = 0.0, False
         while not done:
             if video is not None:
@@ -449,17 +454,19 @@ def load_checkpoint(path):
     wrong when it is not one (corrupt, truncated, or a foreign file)."""
     with open(path, "rb") as f:
         if f.read(4) != ZIP_MAGIC:
-            raise ValueError(f"--resume {path}: not a checkpoint written by torch.save (corrupt, or another kind of "
-                             f"file)")  # fmt: skip
+            raise ValueError(
+                f"--resume {path}: not a checkpoint written by torch.save (corrupt, or another kind of file)"
+            )
     try:
         with warnings.catch_warnings(), torch.serialization.safe_globals(LEGACY_NUMPY_GLOBALS):
             warnings.simplefilter("ignore")  # the weights-only unpickler warns about some foreign pickles
             checkpoint = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:  # a whole archive, but of objects other than tensors and plain values
         unsupported = re.search(r"Unsupported (global: GLOBAL \S+|operand \d+)", str(e))
-        raise ValueError(f"--resume {path}: holds objects other than tensors and plain values, which "
-                         f"torch.load(weights_only=True) refuses ({unsupported[0] if unsupported else 'pickle'})"
-                         ) from None  # fmt: skip
+        raise ValueError(
+            f"--resume {path}: holds objects other than tensors and plain values, which "
+            f"torch.load(weights_only=True) refuses ({unsupported[0] if unsupported else 'pickle'})"
+        ) from None
     except Exception as e:  # the zip reader's RuntimeError, EOFError, ...
         reason = str(e).split(".")[0] or "the file ends too early"
         raise ValueError(f"--resume {path}: truncated or corrupt ({type(e).__name__}: {reason})") from None
@@ -543,15 +550,21 @@ if __name__ == "__main__":
     if args.threads:
         torch.set_num_threads(args.threads)
     precision = hardware.resolve_precision(args.policy_precision, device)  # "auto" resolved here, on this machine
-    speed_settings = dict(policy_input_size=args.policy_input_size, render_size=f"{args.width}x{args.height}",
-                          threads=torch.get_num_threads(), policy_precision=precision, device=str(device),
-                          cpu=hardware.describe())  # fmt: skip
+    speed_settings = dict(
+        policy_input_size=args.policy_input_size,
+        render_size=f"{args.width}x{args.height}",
+        threads=torch.get_num_threads(),
+        policy_precision=precision,
+        device=str(device),
+        cpu=hardware.describe(),
+    )
     writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in speed_settings.items()), start_step)
 
     # env setup. SAME_STEP autoreset: a finished env is reset inside step() and infos["final_obs"] holds the
     # observation the episode ended on, which the truncation bootstrap needs.
-    env_kwargs = dict(width=args.width, height=args.height, max_episode_steps=args.max_episode_steps,
-                      targets=args.targets)  # fmt: skip
+    env_kwargs = dict(
+        width=args.width, height=args.height, max_episode_steps=args.max_episode_steps, targets=args.targets
+    )
     try:
         envs = gym.vector.SyncVectorEnv(
             [make_env(args.scene, args.backend, args.seed, i, **env_kwargs) for i in range(args.num_envs)],
@@ -607,9 +620,16 @@ if __name__ == "__main__":
     signal.signal(signal.SIGTERM, on_signal)
 
     def checkpoint_now(iteration):
-        save_checkpoint(f"{run_dir}/checkpoint.pt", agent, optimizer, args, run_name, global_step, iteration,
-                        dict(best_success=best_success, evals_since_best=evals_since_best,
-                             next_eval_step=next_eval_step))  # fmt: skip
+        save_checkpoint(
+            f"{run_dir}/checkpoint.pt",
+            agent,
+            optimizer,
+            args,
+            run_name,
+            global_step,
+            iteration,
+            dict(best_success=best_success, evals_since_best=evals_since_best, next_eval_step=next_eval_step),
+        )
 
     def run_eval(episodes, final=False):
         global best_success, evals_since_best
@@ -621,16 +641,25 @@ if __name__ == "__main__":
         t_eval = time.perf_counter()
         metrics = evaluate(agent, eval_env, args, device, episodes, video_path)
         agent.train()
-        metrics.update(global_step=global_step, scene=args.scene, backend=args.backend, seed=args.seed,
-                       exp_name=args.exp_name, final=final, eval_seconds=round(time.perf_counter() - t_eval, 1),
-                       **speed_settings)  # fmt: skip
+        metrics.update(
+            global_step=global_step,
+            scene=args.scene,
+            backend=args.backend,
+            seed=args.seed,
+            exp_name=args.exp_name,
+            final=final,
+            eval_seconds=round(time.perf_counter() - t_eval, 1),
+            **speed_settings,
+        )
         with open(f"{run_dir}/eval.json", "w") as f:
             json.dump(metrics, f, indent=2)
         for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
             value = metrics[key]
             writer.add_scalar(f"eval/{key}", math.nan if value is None else value, global_step)
-        print(f"eval global_step={global_step}, success_rate={metrics['success_rate']:.1f}%, "
-              f"avg_cumulative_reward={metrics['avg_cumulative_reward']:.2f}")  # fmt: skip
+        print(
+            f"eval global_step={global_step}, success_rate={metrics['success_rate']:.1f}%, "
+            f"avg_cumulative_reward={metrics['avg_cumulative_reward']:.2f}"
+        )
         if metrics["success_rate"] > best_success:
             best_success, evals_since_best = metrics["success_rate"], 0
         else:
@@ -645,8 +674,9 @@ if __name__ == "__main__":
     ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
     iteration, last_eval_step, stopped_early = start_iteration - 1, -1, False
     # environment steps with an ETA, on a terminal only (quiet in logs and CI, where the print lines below are enough)
-    progress = tqdm(total=args.num_iterations * args.batch_size, initial=global_step, unit="step",
-                    disable=not sys.stderr.isatty())  # fmt: skip
+    progress = tqdm(
+        total=args.num_iterations * args.batch_size, initial=global_step, unit="step", disable=not sys.stderr.isatty()
+    )
 
     for iteration in range(start_iteration, args.num_iterations + 1):
         # Annealing the rate if instructed to do so.
@@ -688,8 +718,9 @@ if __name__ == "__main__":
             final_values[step] = 0.0
             cut = np.nonzero(truncated & ~terminated)[0]
             if len(cut):
-                final_rgb = policy_view(np.stack([infos["final_obs"][i]["rgb"] for i in cut]), args.policy_input_size,
-                                        device)  # fmt: skip
+                final_rgb = policy_view(
+                    np.stack([infos["final_obs"][i]["rgb"] for i in cut]), args.policy_input_size, device
+                )
                 final_target = torch.as_tensor([infos["final_obs"][i]["target"] for i in cut], device=device)
                 with torch.no_grad():
                     final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
@@ -697,8 +728,9 @@ if __name__ == "__main__":
                     ).flatten()
 
             ep_return += reward
-            ep_terms += np.stack([args.alpha * info["delta_d"], args.beta * info["success"],
-                                  -args.gamma_c * info["collision"]], axis=1)  # fmt: skip
+            ep_terms += np.stack(
+                [args.alpha * info["delta_d"], args.beta * info["success"], -args.gamma_c * info["collision"]], axis=1
+            )
             for i in np.nonzero(done)[0]:
                 ep = episodes[i]
                 print(f"global_step={global_step}, episodic_return={ep_return[i]:.2f}, success={ep['success']}")
@@ -714,11 +746,14 @@ if __name__ == "__main__":
         if finished:
             successes = [ep for ep in finished if ep["success"]]
             writer.add_scalar("charts/success_rate", 100.0 * len(successes) / len(finished), global_step)
-            writer.add_scalar("charts/navigation_efficiency",
-                              np.mean([ep["navigation_efficiency"] for ep in successes]) if successes else math.nan,
-                              global_step)  # fmt: skip
-            writer.add_scalar("charts/interaction_attempts",
-                              np.mean([ep["interaction_attempts"] for ep in finished]), global_step)  # fmt: skip
+            writer.add_scalar(
+                "charts/navigation_efficiency",
+                np.mean([ep["navigation_efficiency"] for ep in successes]) if successes else math.nan,
+                global_step,
+            )
+            writer.add_scalar(
+                "charts/interaction_attempts", np.mean([ep["interaction_attempts"] for ep in finished]), global_step
+            )
             writer.add_scalar("charts/collisions", np.mean([ep["collisions"] for ep in finished]), global_step)
         if iteration == start_iteration or (args.image_interval and iteration % args.image_interval == 0):
             writer.add_image("images/first_person", next_obs["rgb"][0], global_step, dataformats="HWC")
@@ -726,8 +761,9 @@ if __name__ == "__main__":
         # bootstrap value if not done
         with torch.no_grad():
             next_value = agent.get_value(next_rgb, next_target).reshape(1, -1)
-            advantages, returns = compute_gae(rewards, values, terminations, truncations, final_values, next_value,
-                                              args.gamma, args.gae_lambda)  # fmt: skip
+            advantages, returns = compute_gae(
+                rewards, values, terminations, truncations, final_values, next_value, args.gamma, args.gae_lambda
+            )
 
         # flatten the batch
         b_rgb = obs_rgb.reshape((-1,) + rgb_shape)
@@ -752,9 +788,17 @@ if __name__ == "__main__":
                     b_rgb[mb_inds], b_target[mb_inds], b_actions.long()[mb_inds]
                 )
                 pg_loss, v_loss, entropy_loss, old_approx_kl, approx_kl, clipfrac = ppo_loss(
-                    newlogprob, b_logprobs[mb_inds], b_advantages[mb_inds], newvalue, b_values[mb_inds],
-                    b_returns[mb_inds], entropy, args.clip_coef, args.clip_vloss, args.norm_adv,
-                )  # fmt: skip
+                    newlogprob,
+                    b_logprobs[mb_inds],
+                    b_advantages[mb_inds],
+                    newvalue,
+                    b_values[mb_inds],
+                    b_returns[mb_inds],
+                    entropy,
+                    args.clip_coef,
+                    args.clip_vloss,
+                    args.norm_adv,
+                )
                 clipfracs += [clipfrac.item()]
                 loss = pg_loss - args.ent_coef * entropy_loss + v_loss * args.vf_coef
 
@@ -803,8 +847,10 @@ if __name__ == "__main__":
         if stop_signal or stopped_early or (args.checkpoint_interval and iteration % args.checkpoint_interval == 0):
             checkpoint_now(iteration)
         if stop_signal:
-            print(f"got signal {stop_signal[0]}: saved {run_dir}/checkpoint.pt at global_step={global_step}; "
-                  f"continue with --resume {run_dir}/checkpoint.pt")  # fmt: skip
+            print(
+                f"got signal {stop_signal[0]}: saved {run_dir}/checkpoint.pt at global_step={global_step}; "
+                f"continue with --resume {run_dir}/checkpoint.pt"
+            )
             break
         if stopped_early:
             break

@@ -15,6 +15,7 @@ simulators' state is not saved: the episodes in progress are dropped and new one
 resumed run continues the same training, not step for step the run that was not interrupted. Checkpoints hold
 tensors and plain values only and are read with torch.load(weights_only=True): loading one runs no code.
 """
+
 import json
 import math
 import os
@@ -217,8 +218,10 @@ def validate(args: Args) -> Optional[str]:
         return f"--threads and --perception-cache-mb must be >= 0, got {args.threads} and {args.perception_cache_mb}"
     batch = args.num_envs * args.num_steps
     if batch % args.minibatch_size:
-        return (f"the batch num_envs * num_steps = {args.num_envs} * {args.num_steps} = {batch} does not split into "
-                f"minibatches of {args.minibatch_size}")  # fmt: skip
+        return (
+            f"the batch num_envs * num_steps = {args.num_envs} * {args.num_steps} = {batch} does not split into "
+            f"minibatches of {args.minibatch_size}"
+        )
     if args.total_timesteps < batch:
         return f"--total-timesteps {args.total_timesteps} is less than one batch ({batch} = num_envs * num_steps)"
     if args.target_kl is not None and not args.target_kl > 0:
@@ -299,8 +302,9 @@ def compute_gae(rewards, values, terminations, truncations, final_values, next_v
     return advantages, returns
 
 
-def ppo_loss(newlogprob, oldlogprob, advantages, newvalue, oldvalue, returns, entropy, clip_coef, clip_vloss=True,
-             norm_adv=True):  # fmt: skip
+def ppo_loss(
+    newlogprob, oldlogprob, advantages, newvalue, oldvalue, returns, entropy, clip_coef, clip_vloss=True, norm_adv=True
+):
     """Clipped surrogate, (clipped) value loss, entropy and the diagnostics, as in CleanRL's update loop.
 
     Returns pg_loss, v_loss, entropy_loss, old_approx_kl, approx_kl, clipfrac; the loss to minimise is
@@ -392,14 +396,21 @@ def evaluate(agent, perception, env, args, device, episodes, video_path=None):
         if video_path is not None and k == 0:
             import cv2
 
-            video = cv2.VideoWriter(video_path, cv2.VideoWriter_fourcc(*"mp4v"), env.metadata["render_fps"],
-                                    (args.width, args.height))  # fmt: skip
+            video = cv2.VideoWriter(
+                video_path, cv2.VideoWriter_fourcc(*"mp4v"), env.metadata["render_fps"], (args.width, args.height)
+            )
         ep_return, done = 0.0, False
         while not done:
             if video is not None:
                 video.write(obs["rgb"][:, :, ::-1])  # opencv wants BGR
-            percept, _ = perceive(perception, obs["rgb"][None], [obs["target"]], [info["gt"]] if "gt" in info else None,
-                                  args.policy_input_size, args.obs == "rgb+percept")  # fmt: skip
+            percept, _ = perceive(
+                perception,
+                obs["rgb"][None],
+                [obs["target"]],
+                [info["gt"]] if "gt" in info else None,
+                args.policy_input_size,
+                args.obs == "rgb+percept",
+            )
             target = torch.as_tensor([obs["target"]], device=device)
             with torch.no_grad():
                 logits = agent.actor(agent.hidden(percept.to(device), target)).cpu()
@@ -482,17 +493,19 @@ def load_checkpoint(path):
     wrong when it is not one (corrupt, truncated, or a foreign file)."""
     with open(path, "rb") as f:
         if f.read(4) != ZIP_MAGIC:
-            raise ValueError(f"--resume {path}: not a checkpoint written by torch.save (corrupt, or another kind of "
-                             f"file)")  # fmt: skip
+            raise ValueError(
+                f"--resume {path}: not a checkpoint written by torch.save (corrupt, or another kind of file)"
+            )
     try:
         with warnings.catch_warnings(), torch.serialization.safe_globals(LEGACY_NUMPY_GLOBALS):
             warnings.simplefilter("ignore")  # the weights-only unpickler warns about some foreign pickles
             checkpoint = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:  # a whole archive, but of objects other than tensors and plain values
         unsupported = re.search(r"Unsupported (global: GLOBAL \S+|operand \d+)", str(e))
-        raise ValueError(f"--resume {path}: holds objects other than tensors and plain values, which "
-                         f"torch.load(weights_only=True) refuses ({unsupported[0] if unsupported else 'pickle'})"
-                         ) from None  # fmt: skip
+        raise ValueError(
+            f"--resume {path}: holds objects other than tensors and plain values, which "
+            f"torch.load(weights_only=True) refuses ({unsupported[0] if unsupported else 'pickle'})"
+        ) from None
     except Exception as e:  # the zip reader's RuntimeError, EOFError, ...
         reason = str(e).split(".")[0] or "the file ends too early"
         raise ValueError(f"--resume {path}: truncated or corrupt ({type(e).__name__}: {reason})") from None
@@ -535,12 +548,23 @@ if __name__ == "__main__":
             fail("--track needs Weights and Biases: pip install wandb")
     perception_device = args.perception_device or ("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
     # "auto" resolved on this machine (bf16 costs 2x on a CPU without AMX); recorded in perf/settings and eval.json
-    perception_precision = (hardware.resolve_precision("auto", perception_device) if args.precision == "auto"
-                            else args.precision)  # fmt: skip
+    perception_precision = (
+        hardware.resolve_precision("auto", perception_device) if args.precision == "auto" else args.precision
+    )
     try:  # frozen (eval mode, no grad, not in the optimizer); a missing weights file stops here, before any env
-        perception = Perception(args.targets, args.yolo_weights, args.sam_checkpoint, args.sam_type, args.masks,
-                                args.detections, perception_device, args.conf, precision=perception_precision,
-                                compile=args.compile, cache_bytes=args.perception_cache_mb * 2**20)
+        perception = Perception(
+            args.targets,
+            args.yolo_weights,
+            args.sam_checkpoint,
+            args.sam_type,
+            args.masks,
+            args.detections,
+            perception_device,
+            args.conf,
+            precision=perception_precision,
+            compile=args.compile,
+            cache_bytes=args.perception_cache_mb * 2**20,
+        )
     except (FileNotFoundError, ValueError, RuntimeError) as e:
         fail(str(e))
     args.batch_size = int(args.num_envs * args.num_steps)
@@ -587,17 +611,28 @@ if __name__ == "__main__":
     if args.threads:
         torch.set_num_threads(args.threads)
     precision = hardware.resolve_precision(args.policy_precision, device)  # "auto" resolved here, on this machine
-    speed_settings = dict(policy_input_size=args.policy_input_size, render_size=f"{args.width}x{args.height}",
-                          threads=torch.get_num_threads(), policy_precision=precision, device=str(device),
-                          perception_precision=perception_precision, perception_cache_mb=args.perception_cache_mb
-                          if perception.cache is not None else 0, cpu=hardware.describe())  # fmt: skip
+    speed_settings = dict(
+        policy_input_size=args.policy_input_size,
+        render_size=f"{args.width}x{args.height}",
+        threads=torch.get_num_threads(),
+        policy_precision=precision,
+        device=str(device),
+        perception_precision=perception_precision,
+        perception_cache_mb=args.perception_cache_mb if perception.cache is not None else 0,
+        cpu=hardware.describe(),
+    )
     writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in speed_settings.items()), start_step)
     num_channels = perception.num_channels + 3 * (args.obs == "rgb+percept")
 
     # env setup. SAME_STEP autoreset: a finished env is reset inside step() and infos["final_obs"] holds the
     # observation the episode ended on, which the truncation bootstrap needs.
-    env_kwargs = dict(width=args.width, height=args.height, max_episode_steps=args.max_episode_steps,
-                      targets=args.targets, ground_truth="gt" in (args.masks, args.detections))  # fmt: skip
+    env_kwargs = dict(
+        width=args.width,
+        height=args.height,
+        max_episode_steps=args.max_episode_steps,
+        targets=args.targets,
+        ground_truth="gt" in (args.masks, args.detections),
+    )
     try:
         envs = gym.vector.SyncVectorEnv(
             [make_env(args.scene, args.backend, args.seed, i, **env_kwargs) for i in range(args.num_envs)],
@@ -612,8 +647,11 @@ if __name__ == "__main__":
     optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
 
     # ALGO Logic: Storage setup
-    obs_percept = torch.zeros((args.num_steps, args.num_envs, num_channels, args.policy_input_size,
-                               args.policy_input_size), dtype=torch.uint8, device=device)  # uint8: see perceive()
+    obs_percept = torch.zeros(
+        (args.num_steps, args.num_envs, num_channels, args.policy_input_size, args.policy_input_size),
+        dtype=torch.uint8,
+        device=device,
+    )  # uint8: see perceive()
     obs_target = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)
     actions = torch.zeros((args.num_steps, args.num_envs) + envs.single_action_space.shape).to(device)
     logprobs = torch.zeros((args.num_steps, args.num_envs)).to(device)
@@ -653,9 +691,16 @@ if __name__ == "__main__":
     signal.signal(signal.SIGTERM, on_signal)
 
     def checkpoint_now(iteration):
-        save_checkpoint(f"{run_dir}/checkpoint.pt", agent, optimizer, args, run_name, global_step, iteration,
-                        dict(best_success=best_success, evals_since_best=evals_since_best,
-                             next_eval_step=next_eval_step))  # fmt: skip
+        save_checkpoint(
+            f"{run_dir}/checkpoint.pt",
+            agent,
+            optimizer,
+            args,
+            run_name,
+            global_step,
+            iteration,
+            dict(best_success=best_success, evals_since_best=evals_since_best, next_eval_step=next_eval_step),
+        )
 
     def run_eval(episodes, final=False):
         global best_success, evals_since_best
@@ -667,16 +712,25 @@ if __name__ == "__main__":
         t_eval = time.perf_counter()
         metrics = evaluate(agent, perception, eval_env, args, device, episodes, video_path)
         agent.train()
-        metrics.update(global_step=global_step, scene=args.scene, backend=args.backend, seed=args.seed,
-                       exp_name=args.exp_name, final=final, eval_seconds=round(time.perf_counter() - t_eval, 1),
-                       **speed_settings)  # fmt: skip
+        metrics.update(
+            global_step=global_step,
+            scene=args.scene,
+            backend=args.backend,
+            seed=args.seed,
+            exp_name=args.exp_name,
+            final=final,
+            eval_seconds=round(time.perf_counter() - t_eval, 1),
+            **speed_settings,
+        )
         with open(f"{run_dir}/eval.json", "w") as f:
             json.dump(metrics, f, indent=2)
         for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
             value = metrics[key]
             writer.add_scalar(f"eval/{key}", math.nan if value is None else value, global_step)
-        print(f"eval global_step={global_step}, success_rate={metrics['success_rate']:.1f}%, "
-              f"avg_cumulative_reward={metrics['avg_cumulative_reward']:.2f}")  # fmt: skip
+        print(
+            f"eval global_step={global_step}, success_rate={metrics['success_rate']:.1f}%, "
+            f"avg_cumulative_reward={metrics['avg_cumulative_reward']:.2f}"
+        )
         if metrics["success_rate"] > best_success:
             best_success, evals_since_best = metrics["success_rate"], 0
         else:
@@ -693,8 +747,9 @@ if __name__ == "__main__":
     ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
     iteration, last_eval_step, stopped_early = start_iteration - 1, -1, False
     # environment steps with an ETA, on a terminal only (quiet in logs and CI, where the print lines below are enough)
-    progress = tqdm(total=args.num_iterations * args.batch_size, initial=global_step, unit="step",
-                    disable=not sys.stderr.isatty())  # fmt: skip
+    progress = tqdm(
+        total=args.num_iterations * args.batch_size, initial=global_step, unit="step", disable=not sys.stderr.isatty()
+    )
 
     for iteration in range(start_iteration, args.num_iterations + 1):
         # Annealing the rate if instructed to do so.
@@ -739,18 +794,31 @@ if __name__ == "__main__":
             if len(cut):
                 final_target = torch.as_tensor([infos["final_obs"][i]["target"] for i in cut], device=device)
                 final_gt = infos["final_info"]["gt"][cut] if "gt" in infos["final_info"] else None  # the step's gt
-                final_percept = perceive(perception, np.stack([o["rgb"] for o in infos["final_obs"][cut]]),
-                                         final_target.cpu(), final_gt, **view)[0].to(device)
+                final_percept = perceive(
+                    perception,
+                    np.stack([o["rgb"] for o in infos["final_obs"][cut]]),
+                    final_target.cpu(),
+                    final_gt,
+                    **view,
+                )[0].to(device)
                 with torch.no_grad():
                     final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
                         final_percept, final_target
                     ).flatten()
             # one batched call for the envs whose frame changed (a failed action leaves it, and its encoding, as it was)
-            fresh = np.nonzero(done | (next_obs["target"] != last_obs["target"]) | ~np.array(
-                [np.array_equal(a, b) for a, b in zip(next_obs["rgb"], last_obs["rgb"])]))[0]  # fmt: skip
+            fresh = np.nonzero(
+                done
+                | (next_obs["target"] != last_obs["target"])
+                | ~np.array([np.array_equal(a, b) for a, b in zip(next_obs["rgb"], last_obs["rgb"])])
+            )[0]
             if len(fresh):
-                percept, dets = perceive(perception, next_obs["rgb"][fresh], next_obs["target"][fresh],
-                                         infos["gt"][fresh] if "gt" in infos else None, **view)  # fmt: skip
+                percept, dets = perceive(
+                    perception,
+                    next_obs["rgb"][fresh],
+                    next_obs["target"][fresh],
+                    infos["gt"][fresh] if "gt" in infos else None,
+                    **view,
+                )
                 next_percept[torch.as_tensor(fresh, device=device)] = percept.to(device)
                 for i, det in zip(fresh, dets):
                     next_dets[i] = det
@@ -758,8 +826,9 @@ if __name__ == "__main__":
             perceived, reused = perceived + len(fresh) + len(cut), reused + args.num_envs - len(fresh)
 
             ep_return += reward
-            ep_terms += np.stack([args.alpha * info["delta_d"], args.beta * info["success"],
-                                  -args.gamma_c * info["collision"]], axis=1)  # fmt: skip
+            ep_terms += np.stack(
+                [args.alpha * info["delta_d"], args.beta * info["success"], -args.gamma_c * info["collision"]], axis=1
+            )
             for i in np.nonzero(done)[0]:
                 ep = episodes[i]
                 print(f"global_step={global_step}, episodic_return={ep_return[i]:.2f}, success={ep['success']}")
@@ -775,22 +844,30 @@ if __name__ == "__main__":
         if finished:
             successes = [ep for ep in finished if ep["success"]]
             writer.add_scalar("charts/success_rate", 100.0 * len(successes) / len(finished), global_step)
-            writer.add_scalar("charts/navigation_efficiency",
-                              np.mean([ep["navigation_efficiency"] for ep in successes]) if successes else math.nan,
-                              global_step)  # fmt: skip
-            writer.add_scalar("charts/interaction_attempts",
-                              np.mean([ep["interaction_attempts"] for ep in finished]), global_step)  # fmt: skip
+            writer.add_scalar(
+                "charts/navigation_efficiency",
+                np.mean([ep["navigation_efficiency"] for ep in successes]) if successes else math.nan,
+                global_step,
+            )
+            writer.add_scalar(
+                "charts/interaction_attempts", np.mean([ep["interaction_attempts"] for ep in finished]), global_step
+            )
             writer.add_scalar("charts/collisions", np.mean([ep["collisions"] for ep in finished]), global_step)
         if iteration == start_iteration or (args.image_interval and iteration % args.image_interval == 0):
             writer.add_image("images/first_person", next_obs["rgb"][0], global_step, dataformats="HWC")
-            writer.add_image("perception/overlay", overlay(next_obs["rgb"][0], next_dets[0], next_obs["target"][0]),
-                             global_step, dataformats="HWC")  # fmt: skip
+            writer.add_image(
+                "perception/overlay",
+                overlay(next_obs["rgb"][0], next_dets[0], next_obs["target"][0]),
+                global_step,
+                dataformats="HWC",
+            )
 
         # bootstrap value if not done
         with torch.no_grad():
             next_value = agent.get_value(next_percept, next_target).reshape(1, -1)
-            advantages, returns = compute_gae(rewards, values, terminations, truncations, final_values, next_value,
-                                              args.gamma, args.gae_lambda)  # fmt: skip
+            advantages, returns = compute_gae(
+                rewards, values, terminations, truncations, final_values, next_value, args.gamma, args.gae_lambda
+            )
 
         # flatten the batch
         b_percept = obs_percept.reshape((-1,) + obs_percept.shape[2:])
@@ -815,9 +892,17 @@ if __name__ == "__main__":
                     b_percept[mb_inds], b_target[mb_inds], b_actions.long()[mb_inds]
                 )
                 pg_loss, v_loss, entropy_loss, old_approx_kl, approx_kl, clipfrac = ppo_loss(
-                    newlogprob, b_logprobs[mb_inds], b_advantages[mb_inds], newvalue, b_values[mb_inds],
-                    b_returns[mb_inds], entropy, args.clip_coef, args.clip_vloss, args.norm_adv,
-                )  # fmt: skip
+                    newlogprob,
+                    b_logprobs[mb_inds],
+                    b_advantages[mb_inds],
+                    newvalue,
+                    b_values[mb_inds],
+                    b_returns[mb_inds],
+                    entropy,
+                    args.clip_coef,
+                    args.clip_vloss,
+                    args.norm_adv,
+                )
                 clipfracs += [clipfrac.item()]
                 loss = pg_loss - args.ent_coef * entropy_loss + v_loss * args.vf_coef
 
@@ -871,8 +956,10 @@ if __name__ == "__main__":
         if stop_signal or stopped_early or (args.checkpoint_interval and iteration % args.checkpoint_interval == 0):
             checkpoint_now(iteration)
         if stop_signal:
-            print(f"got signal {stop_signal[0]}: saved {run_dir}/checkpoint.pt at global_step={global_step}; "
-                  f"continue with --resume {run_dir}/checkpoint.pt")  # fmt: skip
+            print(
+                f"got signal {stop_signal[0]}: saved {run_dir}/checkpoint.pt at global_step={global_step}; "
+                f"continue with --resume {run_dir}/checkpoint.pt"
+            )
             break
         if stopped_early:
             break

@@ -138,8 +138,14 @@ def _load_scene(name):
     receptacles = []
     for rid in sorted(openable):
         parts = rid.split("|")
-        receptacles.append(dict(objectId=rid, objectType=parts[4] if len(parts) > 4 else parts[0],
-                                position=np.array([float(p) for p in parts[1:4]]), reach=openable[rid]))
+        receptacles.append(
+            dict(
+                objectId=rid,
+                objectType=parts[4] if len(parts) > 4 else parts[0],
+                position=np.array([float(p) for p in parts[1:4]]),
+                reach=openable[rid],
+            )
+        )
     poses = np.array([[p["position"][k] for k in "xyz"] for s in samples for p in s["object_poses"]])
     points = np.concatenate([layout, poses[:, [0, 2]], [r["position"][[0, 2]] for r in receptacles]])
     lo, hi = points.min(0) - 0.3, points.max(0) + 0.3
@@ -167,7 +173,7 @@ def _counter_tops(scene, poses):
         if r["objectType"] not in ("Fridge", "GarbageCan", "Shelf") and y < 1.45 and key not in scene["cells"]:
             bottoms.setdefault(key, [])
     # close one-cell gaps between counter cells so counters run along the walls
-    for (i, j) in list(bottoms):
+    for i, j in list(bottoms):
         for di, dj in ((1, 0), (0, 1)):
             gap, far = (i + di, j + dj), (i + 2 * di, j + 2 * dj)
             if far in bottoms and gap not in bottoms and gap not in scene["cells"]:
@@ -181,8 +187,9 @@ def _counter_tops(scene, poses):
             vals, counts = np.unique(values, return_counts=True)
             tops[key] = float(vals[counts >= min(counts.max(), max(2, counts.max() / 4))].max()) - 0.005
     for key in bottoms:  # cells without objects take their nearest neighbour's height (0.9 m default)
-        if key not in tops and not any(abs(key[0] * CELL - f[0]) < 0.45 and abs(key[1] * CELL - f[2]) < 0.45
-                                       for f in fridges):
+        if key not in tops and not any(
+            abs(key[0] * CELL - f[0]) < 0.45 and abs(key[1] * CELL - f[2]) < 0.45 for f in fridges
+        ):
             known = [(abs(k[0] - key[0]) + abs(k[1] - key[1]), t) for k, t in tops.items()]
             near = [t for d, t in known if d <= 2]
             tops[key] = min(near) if near else 0.9
@@ -231,15 +238,31 @@ def _static_geometry(scene):
     (x0, z0), (x1, z1) = scene["lo"], scene["hi"]
     shell = [  # the room seen from inside: floor, ceiling, four walls
         ([[x0, 0, z0], [x1, 0, z0], [x1, 0, z1], [x0, 0, z1]], [0, 1, 0], FLOOR_RGB, "Floor"),
-        ([[x0, WALL_HEIGHT, z0], [x0, WALL_HEIGHT, z1], [x1, WALL_HEIGHT, z1], [x1, WALL_HEIGHT, z0]], [0, -1, 0],
-         CEILING_RGB, "Ceiling"),
+        (
+            [[x0, WALL_HEIGHT, z0], [x0, WALL_HEIGHT, z1], [x1, WALL_HEIGHT, z1], [x1, WALL_HEIGHT, z0]],
+            [0, -1, 0],
+            CEILING_RGB,
+            "Ceiling",
+        ),
         ([[x0, 0, z0], [x0, WALL_HEIGHT, z0], [x1, WALL_HEIGHT, z0], [x1, 0, z0]], [0, 0, 1], WALL_RGB, "Wall"),
-        ([[x0, 0, z1], [x1, 0, z1], [x1, WALL_HEIGHT, z1], [x0, WALL_HEIGHT, z1]], [0, 0, -1],
-         np.array(WALL_RGB) * 0.9, "Wall"),
-        ([[x0, 0, z0], [x0, 0, z1], [x0, WALL_HEIGHT, z1], [x0, WALL_HEIGHT, z0]], [1, 0, 0],
-         np.array(WALL_RGB) * 0.8, "Wall"),
-        ([[x1, 0, z0], [x1, WALL_HEIGHT, z0], [x1, WALL_HEIGHT, z1], [x1, 0, z1]], [-1, 0, 0],
-         np.array(WALL_RGB) * 0.95, "Wall"),
+        (
+            [[x0, 0, z1], [x1, 0, z1], [x1, WALL_HEIGHT, z1], [x0, WALL_HEIGHT, z1]],
+            [0, 0, -1],
+            np.array(WALL_RGB) * 0.9,
+            "Wall",
+        ),
+        (
+            [[x0, 0, z0], [x0, 0, z1], [x0, WALL_HEIGHT, z1], [x0, WALL_HEIGHT, z0]],
+            [1, 0, 0],
+            np.array(WALL_RGB) * 0.8,
+            "Wall",
+        ),
+        (
+            [[x1, 0, z0], [x1, WALL_HEIGHT, z0], [x1, WALL_HEIGHT, z1], [x1, 0, z1]],
+            [-1, 0, 0],
+            np.array(WALL_RGB) * 0.95,
+            "Wall",
+        ),
     ]
     for quad, normal, rgb, name in shell:
         add_box(np.array([quad], float), np.array([normal], float), rgb, structure[name], "shell", keep=[0])
@@ -250,8 +273,9 @@ def _static_geometry(scene):
     for (i, j), top in tops.items():
         x, z = i * CELL, j * CELL
         # a counter cell belongs to the nearest counter-top receptacle (for its mask), else it is structure
-        best = min(surfaces, key=lambda kr: (kr[1]["position"][0] - x) ** 2 + (kr[1]["position"][2] - z) ** 2,
-                   default=None)
+        best = min(
+            surfaces, key=lambda kr: (kr[1]["position"][0] - x) ** 2 + (kr[1]["position"][2] - z) ** 2, default=None
+        )
         inst = structure["Counter"]
         if best is not None and math.dist(best[1]["position"][[0, 2]], (x, z)) < 1.5:
             inst = best[0]
@@ -278,7 +302,7 @@ def _static_geometry(scene):
             # a door/drawer panel on the counter face that looks at its agent pose
             axis = _front_axis(r)
             if key in tops:
-                edge = (np.array(key) * CELL + axis * CELL / 2)
+                edge = np.array(key) * CELL + axis * CELL / 2
                 x, z = np.where(axis != 0, edge + axis * 0.02, (x, z))
             y = min(y, tops.get(key, 0.9) - size[1] / 2 - 0.02)
             if axis[0] != 0:
@@ -314,8 +338,15 @@ def _spawn(scene, sample_index):
             name = f"{otype}_{hashlib.md5(oid.encode()).hexdigest()[:8]}"
         seen_ids.add(oid)
         seen_names.add(name)
-        objects.append(dict(objectId=oid, objectType=otype, name=name, position=np.array([p["x"], p["y"], p["z"]]),
-                            rotation=_vec(r["x"], r["y"], r["z"])))
+        objects.append(
+            dict(
+                objectId=oid,
+                objectType=otype,
+                name=name,
+                position=np.array([p["x"], p["y"], p["z"]]),
+                rotation=_vec(r["x"], r["y"], r["z"]),
+            )
+        )
     return objects
 
 
@@ -334,17 +365,48 @@ def _meta_template(oid, otype, name, pos, rot, corners, pickupable, receptacle):
     lo, hi = corners.min(0), corners.max(0)
     aabb = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     return {
-        "name": name, "position": _vec(*pos), "rotation": rot, "visible": False, "obstructed": False,
-        "receptacle": receptacle, "toggleable": False, "isToggled": False, "breakable": False, "isBroken": False,
-        "canFillWithLiquid": False, "fillLiquid": None, "isFilledWithLiquid": False, "dirtyable": False,
-        "isDirty": False, "canBeUsedUp": False, "isUsedUp": False, "cookable": False, "isCooked": False,
-        "ObjectTemperature": "RoomTemp", "isHeatSource": False, "isColdSource": False, "sliceable": False,
-        "isSliced": False, "openable": otype in OPENABLE, "isOpen": False, "pickupable": pickupable,
-        "isPickedUp": False, "moveable": pickupable, "mass": 0.2 if pickupable else 0.0, "salientMaterials": None,
-        "receptacleObjectIds": [] if receptacle else None, "distance": 0.0, "objectType": otype, "objectId": oid,
-        "parentReceptacles": None, "isMoving": False,
-        "axisAlignedBoundingBox": {"cornerPoints": aabb.round(4).tolist(), "center": _vec(*((lo + hi) / 2)),
-                                   "size": _vec(*(hi - lo))},
+        "name": name,
+        "position": _vec(*pos),
+        "rotation": rot,
+        "visible": False,
+        "obstructed": False,
+        "receptacle": receptacle,
+        "toggleable": False,
+        "isToggled": False,
+        "breakable": False,
+        "isBroken": False,
+        "canFillWithLiquid": False,
+        "fillLiquid": None,
+        "isFilledWithLiquid": False,
+        "dirtyable": False,
+        "isDirty": False,
+        "canBeUsedUp": False,
+        "isUsedUp": False,
+        "cookable": False,
+        "isCooked": False,
+        "ObjectTemperature": "RoomTemp",
+        "isHeatSource": False,
+        "isColdSource": False,
+        "sliceable": False,
+        "isSliced": False,
+        "openable": otype in OPENABLE,
+        "isOpen": False,
+        "pickupable": pickupable,
+        "isPickedUp": False,
+        "moveable": pickupable,
+        "mass": 0.2 if pickupable else 0.0,
+        "salientMaterials": None,
+        "receptacleObjectIds": [] if receptacle else None,
+        "distance": 0.0,
+        "objectType": otype,
+        "objectId": oid,
+        "parentReceptacles": None,
+        "isMoving": False,
+        "axisAlignedBoundingBox": {
+            "cornerPoints": aabb.round(4).tolist(),
+            "center": _vec(*((lo + hi) / 2)),
+            "size": _vec(*(hi - lo)),
+        },
         "objectOrientedBoundingBox": {"cornerPoints": corners.round(4).tolist()} if pickupable else None,
     }
 
@@ -352,9 +414,13 @@ def _meta_template(oid, otype, name, pos, rot, corners, pickupable, receptacle):
 def _camera(position, yaw, horizon):
     """Camera centre and rows (right, up, forward) of its rotation, Unity axes (x right, y up, z forward)."""
     y, h = math.radians(yaw), math.radians(horizon)
-    rot = np.array([[math.cos(y), 0.0, -math.sin(y)],
-                    [math.sin(y) * math.sin(h), math.cos(h), math.cos(y) * math.sin(h)],
-                    [math.sin(y) * math.cos(h), -math.sin(h), math.cos(y) * math.cos(h)]])
+    rot = np.array(
+        [
+            [math.cos(y), 0.0, -math.sin(y)],
+            [math.sin(y) * math.sin(h), math.cos(h), math.cos(y) * math.sin(h)],
+            [math.sin(y) * math.cos(h), -math.sin(h), math.cos(y) * math.cos(h)],
+        ]
+    )
     return np.array([position[0], position[1] + CAMERA_HEIGHT, position[2]]), rot
 
 
@@ -419,13 +485,32 @@ class Event:
 class Controller:
     """The ai2thor.controller.Controller subset MiniThor supports (README.md lists it)."""
 
-    def __init__(self, scene="FloorPlan1", gridSize=0.25, rotateStepDegrees=90, visibilityDistance=1.5, width=128,
-                 height=128, fieldOfView=90, renderInstanceSegmentation=False, renderDepthImage=False, **ignored):
+    def __init__(
+        self,
+        scene="FloorPlan1",
+        gridSize=0.25,
+        rotateStepDegrees=90,
+        visibilityDistance=1.5,
+        width=128,
+        height=128,
+        fieldOfView=90,
+        renderInstanceSegmentation=False,
+        renderDepthImage=False,
+        **ignored,
+    ):
         self.scene = None
         self.last_event = None
-        self.reset(scene=scene, gridSize=gridSize, rotateStepDegrees=rotateStepDegrees,
-                   visibilityDistance=visibilityDistance, width=width, height=height, fieldOfView=fieldOfView,
-                   renderInstanceSegmentation=renderInstanceSegmentation, renderDepthImage=renderDepthImage)
+        self.reset(
+            scene=scene,
+            gridSize=gridSize,
+            rotateStepDegrees=rotateStepDegrees,
+            visibilityDistance=visibilityDistance,
+            width=width,
+            height=height,
+            fieldOfView=fieldOfView,
+            renderInstanceSegmentation=renderInstanceSegmentation,
+            renderDepthImage=renderDepthImage,
+        )
 
     # SETUP
     def reset(self, scene=None, **settings):
@@ -434,8 +519,16 @@ class Controller:
         valid = available_scenes()
         if scene not in valid:
             raise ValueError(f"Unknown scene {scene!r}; valid scenes: {', '.join(valid)}")
-        for key in ("gridSize", "rotateStepDegrees", "visibilityDistance", "width", "height", "fieldOfView",
-                    "renderInstanceSegmentation", "renderDepthImage"):
+        for key in (
+            "gridSize",
+            "rotateStepDegrees",
+            "visibilityDistance",
+            "width",
+            "height",
+            "fieldOfView",
+            "renderInstanceSegmentation",
+            "renderDepthImage",
+        ):
             if key in settings:
                 setattr(self, key, settings[key])
         self.width, self.height = int(self.width), int(self.height)
@@ -475,9 +568,18 @@ class Controller:
         self._templates = []
         for r in recs:
             box = r.get("box", _box_corners(r["position"], (0.5, 0.5, 0.5))[0])
-            self._templates.append(_meta_template(r["objectId"], r["objectType"], f"{r['objectType']}_"
-                                                  f"{hashlib.md5(r['objectId'].encode()).hexdigest()[:8]}",
-                                                  r["position"], _vec(0, 0, 0), box, False, True))
+            self._templates.append(
+                _meta_template(
+                    r["objectId"],
+                    r["objectType"],
+                    f"{r['objectType']}_{hashlib.md5(r['objectId'].encode()).hexdigest()[:8]}",
+                    r["position"],
+                    _vec(0, 0, 0),
+                    box,
+                    False,
+                    True,
+                )
+            )
         for o in self._objects:
             self._templates.append(self._object_template(o))
         self._update_object_geometry()
@@ -492,8 +594,9 @@ class Controller:
         colours = [_seg_colour(oid) for oid in self._ids] + [(0, 0, 0)]
         struct_colour = {idx: _seg_colour(name) for name, idx in struct.items()}
         seg_static = [struct_colour[i] if i >= self._n_rec else colours[i] for i in scene["inst"]]
-        self._face_seg = np.concatenate([[[0, 0, 0]], seg_static, np.repeat(colours[self._n_rec:n], 6, 0)],
-                                        axis=0).astype(np.uint8)
+        self._face_seg = np.concatenate(
+            [[[0, 0, 0]], seg_static, np.repeat(colours[self._n_rec : n], 6, 0)], axis=0
+        ).astype(np.uint8)
         self.object_id_to_color = {oid: colours[i] for i, oid in enumerate(self._ids)}
         self.object_id_to_color.update({name: struct_colour[idx] for name, idx in struct.items()})
         self.color_to_object_id = {c: oid for oid, c in self.object_id_to_color.items()}
@@ -502,8 +605,16 @@ class Controller:
     def _object_template(self, o):
         faces, _ = _object_box(o)
         corners = np.unique(faces.reshape(-1, 3).round(6), axis=0)
-        return _meta_template(o["objectId"], o["objectType"], o["name"], o["position"], o["rotation"], corners,
-                              True, o["objectType"] in ("Bowl", "Plate", "Pot", "Pan", "Mug", "Cup"))
+        return _meta_template(
+            o["objectId"],
+            o["objectType"],
+            o["name"],
+            o["position"],
+            o["rotation"],
+            corners,
+            True,
+            o["objectType"] in ("Bowl", "Plate", "Pot", "Pan", "Mug", "Cup"),
+        )
 
     def _update_object_geometry(self):
         boxes = [_object_box(o) for o in self._objects]
@@ -542,7 +653,11 @@ class Controller:
         a = math.radians(self._yaw + angle)
         x, z = self._position[0] + mag * math.sin(a), self._position[2] + mag * math.cos(a)
         if not self._reachable(x, z):
-            return False, f"Collided with something while moving to ({x:.2f}, {z:.2f}): position is not reachable.", None
+            return (
+                False,
+                f"Collided with something while moving to ({x:.2f}, {z:.2f}): position is not reachable.",
+                None,
+            )
         self._position = np.array([round(x / CELL) * CELL, AGENT_Y, round(z / CELL) * CELL])
         return True, "", None
 
@@ -612,8 +727,9 @@ class Controller:
         self._set_objects(int(randomSeed) % len(self.scene["samples"]))
         return True, "", None
 
-    def _do_GetInteractablePoses(self, objectId=None, positions=None, rotations=None, horizons=None,
-                                 standings=None, **_):
+    def _do_GetInteractablePoses(
+        self, objectId=None, positions=None, rotations=None, horizons=None, standings=None, **_
+    ):
         """Agent poses (reachable cell, heading, horizon) from which objectId is visible and within reach: each
         candidate within visibilityDistance and facing the object is rendered, so occlusion counts."""
         if objectId not in self._ids:
@@ -646,11 +762,23 @@ class Controller:
                     if math.radians(off) > half_fov:
                         continue
                     for horizon in horizons:
-                        self._position, self._yaw, self._horizon = np.array([x, AGENT_Y, z]), float(rotation), float(horizon)
+                        self._position, self._yaw, self._horizon = (
+                            np.array([x, AGENT_Y, z]),
+                            float(rotation),
+                            float(horizon),
+                        )
                         buf = self._render()[0]
                         if (np.take(self._face_inst, buf) == k).any():
-                            poses.append(dict(x=float(x), y=AGENT_Y, z=float(z), rotation=float(rotation),
-                                              standing=True, horizon=float(horizon)))
+                            poses.append(
+                                dict(
+                                    x=float(x),
+                                    y=AGENT_Y,
+                                    z=float(z),
+                                    rotation=float(rotation),
+                                    standing=True,
+                                    horizon=float(horizon),
+                                )
+                            )
         finally:
             self._position, self._yaw, self._horizon = saved
         return poses
@@ -692,8 +820,7 @@ class Controller:
     # RENDERING
     def _static(self):
         """Id buffer (int16) and per-face inverse-depth planes of the static scene for this pose (cached)."""
-        key = (round(self._position[0], 3), round(self._position[2], 3), round(self._yaw, 2),
-               round(self._horizon, 2))
+        key = (round(self._position[0], 3), round(self._position[2], 3), round(self._yaw, 2), round(self._horizon, 2))
         hit = self._cache.get(key)
         if hit is not None:
             self._cache.move_to_end(key)
@@ -728,7 +855,7 @@ class Controller:
         x, y, z = qm[..., 0] * self._f, qm[..., 1] * self._f, qm[..., 2]
         hw, hh = self.width / 2 * z, self.height / 2 * z
         # frustum cull: all corners outside one side plane (or behind the near plane)
-        out = ((x < -hw).all(1) | (x > hw).all(1) | (y < -hh).all(1) | (y > hh).all(1) | (z < NEAR).all(1))
+        out = (x < -hw).all(1) | (x > hw).all(1) | (y < -hh).all(1) | (y > hh).all(1) | (z < NEAR).all(1)
         ahead = ~out & (z >= NEAR).all(1)
         qa = qm[ahead]
         u = self.width / 2 + self._f * qa[..., 0] / qa[..., 2]
@@ -753,8 +880,11 @@ class Controller:
     def _inv_depth(self, ids, planes, x0=0, y0=0):
         """1/depth per pixel from each face's plane (linear in the normalised pixel coordinates)."""
         h, w = ids.shape
-        return (np.take(planes[:, 0], ids) * self._xn[x0:x0 + w] + np.take(planes[:, 1], ids) * self._yn[y0:y0 + h]
-                + np.take(planes[:, 2], ids))
+        return (
+            np.take(planes[:, 0], ids) * self._xn[x0 : x0 + w]
+            + np.take(planes[:, 1], ids) * self._yn[y0 : y0 + h]
+            + np.take(planes[:, 2], ids)
+        )
 
     def _draw_ztest(self, buf, polys, planes):
         """Draw polygons into buf where they are nearer than what it holds, over their bounding patch."""
@@ -772,8 +902,9 @@ class Controller:
         ids, old = patch[rows, cols], cur[rows, cols]
         xn, yn = self._xn[cols + x0], self._yn[rows + y0, 0]
         p0, p1, p2 = planes[:, 0], planes[:, 1], planes[:, 2]
-        nearer = (np.take(p0, ids) - np.take(p0, old)) * xn + (np.take(p1, ids) - np.take(p1, old)) * yn \
-            + (np.take(p2, ids) - np.take(p2, old)) > 0
+        nearer = (np.take(p0, ids) - np.take(p0, old)) * xn + (np.take(p1, ids) - np.take(p1, old)) * yn + (
+            np.take(p2, ids) - np.take(p2, old)
+        ) > 0
         cur[rows[nearer], cols[nearer]] = ids[nearer]
 
     def _render(self):
@@ -784,8 +915,11 @@ class Controller:
         # cull whole objects outside the view cone first (0.3 m covers the largest object's half diagonal)
         c = (self._obj_centres - cam) @ rot.T
         r = 0.3 * self._f
-        keep = ((c[:, 2] > -0.3) & (np.abs(c[:, 0] * self._f) < c[:, 2] * self.width / 2 + r)
-                & (np.abs(c[:, 1] * self._f) < c[:, 2] * self.height / 2 + r + 0.3 * self._f))
+        keep = (
+            (c[:, 2] > -0.3)
+            & (np.abs(c[:, 0] * self._f) < c[:, 2] * self.width / 2 + r)
+            & (np.abs(c[:, 1] * self._f) < c[:, 2] * self.height / 2 + r + 0.3 * self._f)
+        )
         if self._held is not None:
             keep[self._held - self._n_rec] = False
         kept = np.flatnonzero(keep)
@@ -815,8 +949,10 @@ class Controller:
             inv = self._inv_depth(buf, planes)
             depth = np.where(inv > 0, 1.0 / np.maximum(inv, 1e-6), FAR).astype(np.float32)
         seg = np.take(self._face_seg, buf, axis=0) if self.renderInstanceSegmentation else None
-        objects = [dict(t, visible=v, distance=d)
-                   for t, v, d in zip(self._templates, self._visible.tolist(), self._distance.round(4).tolist())]
+        objects = [
+            dict(t, visible=v, distance=d)
+            for t, v, d in zip(self._templates, self._visible.tolist(), self._distance.round(4).tolist())
+        ]
         if self._held is not None:
             objects[self._held]["visible"] = False
         return self._finish(action, success, error, action_return, objects, buf, depth, seg, inst, counts, cam)
@@ -826,34 +962,67 @@ class Controller:
         (x0, z0), (x1, z1) = self.scene["lo"], self.scene["hi"]
         bounds = np.array([[x, y, z] for x in (x0, x1) for y in (0.0, WALL_HEIGHT) for z in (z0, z1)])
         return {
-            "isSceneAtRest": True, "fov": float(self.fieldOfView), "cameraOrthSize": 0.0, "thirdPartyCameras": [],
-            "collided": False, "collidedObjects": [], "sceneName": self.scene["name"], "errorCode": None,
-            "screenWidth": self.width, "screenHeight": self.height, "agentId": 0, "colors": None,
-            "colorBounds": None, "flatSurfacesOnGrid": [], "distances": [], "normals": [], "isOpenableGrid": [],
-            "segmentedObjectIds": [], "objectIdsInBox": [], "actionIntReturn": 0, "actionFloatReturn": 0.0,
-            "actionStringsReturn": [], "actionFloatsReturn": [], "actionVector3sReturn": [], "visibleRange": None,
+            "isSceneAtRest": True,
+            "fov": float(self.fieldOfView),
+            "cameraOrthSize": 0.0,
+            "thirdPartyCameras": [],
+            "collided": False,
+            "collidedObjects": [],
+            "sceneName": self.scene["name"],
+            "errorCode": None,
+            "screenWidth": self.width,
+            "screenHeight": self.height,
+            "agentId": 0,
+            "colors": None,
+            "colorBounds": None,
+            "flatSurfacesOnGrid": [],
+            "distances": [],
+            "normals": [],
+            "isOpenableGrid": [],
+            "segmentedObjectIds": [],
+            "objectIdsInBox": [],
+            "actionIntReturn": 0,
+            "actionFloatReturn": 0.0,
+            "actionStringsReturn": [],
+            "actionFloatsReturn": [],
+            "actionVector3sReturn": [],
+            "visibleRange": None,
             "currentTime": 0.0,
-            "sceneBounds": {"cornerPoints": bounds.tolist(), "center": _vec(*bounds.mean(0)),
-                            "size": _vec(*(bounds.max(0) - bounds.min(0)))},
+            "sceneBounds": {
+                "cornerPoints": bounds.tolist(),
+                "center": _vec(*bounds.mean(0)),
+                "size": _vec(*(bounds.max(0) - bounds.min(0))),
+            },
         }
 
     def _finish(self, action, success, error, action_return, objects, buf, depth, seg, inst, counts, cam):
         held = self._templates[self._held] if self._held is not None else None
         metadata = dict(self._constant)
-        metadata.update({
-            "objects": objects,
-            "agent": {"name": "agent", "position": _vec(*self._position), "rotation": _vec(0.0, self._yaw, 0.0),
-                      "cameraHorizon": float(self._horizon), "isStanding": self._standing,
-                      "inHighFrictionArea": False},
-            "heldObjectPose": {"position": held["position"] if held else _vec(0, 0, 0),
-                               "rotation": held["rotation"] if held else _vec(0, 0, 0),
-                               "localPosition": _vec(0, -0.25, 0.5) if held else _vec(0, 0, 0),
-                               "localRotation": _vec(0, 0, 0)},
-            "cameraPosition": _vec(*cam),
-            "inventoryObjects": [{"objectId": held["objectId"], "objectType": held["objectType"]}] if held else [],
-            "lastAction": action, "errorMessage": error, "lastActionSuccess": bool(success),
-            "actionReturn": action_return,
-        })
+        metadata.update(
+            {
+                "objects": objects,
+                "agent": {
+                    "name": "agent",
+                    "position": _vec(*self._position),
+                    "rotation": _vec(0.0, self._yaw, 0.0),
+                    "cameraHorizon": float(self._horizon),
+                    "isStanding": self._standing,
+                    "inHighFrictionArea": False,
+                },
+                "heldObjectPose": {
+                    "position": held["position"] if held else _vec(0, 0, 0),
+                    "rotation": held["rotation"] if held else _vec(0, 0, 0),
+                    "localPosition": _vec(0, -0.25, 0.5) if held else _vec(0, 0, 0),
+                    "localRotation": _vec(0, 0, 0),
+                },
+                "cameraPosition": _vec(*cam),
+                "inventoryObjects": [{"objectId": held["objectId"], "objectType": held["objectType"]}] if held else [],
+                "lastAction": action,
+                "errorMessage": error,
+                "lastActionSuccess": bool(success),
+                "actionReturn": action_return,
+            }
+        )
         frame = np.take(self._face_rgb, buf, axis=0)
         masks = inst if self.renderInstanceSegmentation else None
         self.last_event = Event(metadata, frame, depth, seg, masks, self._ids, counts)
@@ -874,11 +1043,21 @@ def top_down_map(controller, scale=80):
     half = CELL / 2
     for (i, j), top in scene["tops"].items():
         shade = int(120 + 80 * min(top, 1.4) / 1.4)
-        cv2.rectangle(img, px(i * CELL - half, j * CELL + half), px(i * CELL + half, j * CELL - half),
-                      (shade, shade - 10, shade - 25), -1)
+        cv2.rectangle(
+            img,
+            px(i * CELL - half, j * CELL + half),
+            px(i * CELL + half, j * CELL - half),
+            (shade, shade - 10, shade - 25),
+            -1,
+        )
     for i, j in scene["cells"]:
-        cv2.rectangle(img, px(i * CELL - half + 0.02, j * CELL + half - 0.02),
-                      px(i * CELL + half - 0.02, j * CELL - half + 0.02), (170, 170, 170), -1)
+        cv2.rectangle(
+            img,
+            px(i * CELL - half + 0.02, j * CELL + half - 0.02),
+            px(i * CELL + half - 0.02, j * CELL - half + 0.02),
+            (170, 170, 170),
+            -1,
+        )
     for r in scene["receptacles"]:
         if "box" in r:
             lo, hi = r["box"].min(0), r["box"].max(0)
@@ -936,8 +1115,10 @@ def benchmark(steps=10000, size=128, seed=0):
             for horizon in (-30, 0, 30, 60):
                 c.step(action="TeleportFull", x=x, y=AGENT_Y, z=z, rotation=yaw, horizon=horizon)
     warm = run(steps)
-    print(f"{steps} random steps at {size}x{size}, RGB + instance segmentation, one thread: "
-          f"{cold:.0f} steps/s from a cold start, {warm:.0f} steps/s with the static-scene cache filled")
+    print(
+        f"{steps} random steps at {size}x{size}, RGB + instance segmentation, one thread: "
+        f"{cold:.0f} steps/s from a cold start, {warm:.0f} steps/s with the static-scene cache filled"
+    )
     print(f"steps_per_s={warm:.0f}")
 
 

@@ -30,19 +30,32 @@ def goal_poses(env, require_nearest: bool = True) -> set:
     for obj in meta["objects"]:
         if obj["objectType"] != env.target_type or obj["isPickedUp"]:
             continue
-        event = controller.step(action="GetInteractablePoses", objectId=obj["objectId"], horizons=list(HORIZONS),
-                                standings=[True])  # fmt: skip
+        event = controller.step(
+            action="GetInteractablePoses", objectId=obj["objectId"], horizons=list(HORIZONS), standings=[True]
+        )
         for p in event.metadata["actionReturn"] or []:
             if not require_nearest:
                 goals.add(pose_key(p, grid))
                 continue
-            seen = controller.step(action="TeleportFull", x=p["x"], y=p["y"], z=p["z"], horizon=p["horizon"],
-                                   rotation=dict(x=0, y=p["rotation"], z=0), standing=True).metadata["objects"]
+            seen = controller.step(
+                action="TeleportFull",
+                x=p["x"],
+                y=p["y"],
+                z=p["z"],
+                horizon=p["horizon"],
+                rotation=dict(x=0, y=p["rotation"], z=0),
+                standing=True,
+            ).metadata["objects"]
             visible = [o for o in seen if o["visible"] and o["pickupable"] and not o["isPickedUp"]]
             if visible and min(visible, key=lambda o: o["distance"])["objectType"] == env.target_type:
                 goals.add(pose_key(p, grid))
-    back = controller.step(action="TeleportFull", **agent["position"], rotation=agent["rotation"],
-                           horizon=agent["cameraHorizon"], standing=True)  # fmt: skip
+    back = controller.step(
+        action="TeleportFull",
+        **agent["position"],
+        rotation=agent["rotation"],
+        horizon=agent["cameraHorizon"],
+        standing=True,
+    )
     env.event = back  # the env reads its next action's preconditions from this event: the agent where it was
     return goals
 
@@ -77,8 +90,9 @@ def plan_pickup(env) -> tuple[list[str], bool]:
     """(actions ending in PickupObject, whether that pickup takes the target); ([], False) when the target is out
     of reach from everywhere."""
     agent = env.event.metadata["agent"]
-    start = pose_key(dict(agent["position"], rotation=agent["rotation"]["y"], horizon=agent["cameraHorizon"]),
-                     env.grid_size)  # fmt: skip
+    start = pose_key(
+        dict(agent["position"], rotation=agent["rotation"]["y"], horizon=agent["cameraHorizon"]), env.grid_size
+    )
     for require_nearest in (True, False):
         plan = shortest_plan(env.cells, start, goal_poses(env, require_nearest))
         if plan is not None:

@@ -135,9 +135,13 @@ def check_targets(targets) -> None:
 def start_controller(backend: str, scene: str, width: int, height: int, ground_truth: bool, timeout_s: float):
     """Start the simulator with the paper's settings. Both backends take the same arguments."""
     settings = dict(
-        scene=scene, width=width, height=height, renderInstanceSegmentation=ground_truth, renderDepthImage=False,
+        scene=scene,
+        width=width,
+        height=height,
+        renderInstanceSegmentation=ground_truth,
+        renderDepthImage=False,
         **THOR_SETTINGS,
-    )  # fmt: skip
+    )
     if backend == "minithor":
         from envs import minithor
 
@@ -201,11 +205,13 @@ def ground_truth(event, objects_by_id: dict) -> types_.MappingProxyType:
     h, w = event.frame.shape[:2]
     # A read-only mapping, not a dict: gymnasium's vector envs would try to stack its per-frame-sized arrays
     # across envs (and fail); other objects they keep whole, one per env, in an object array.
-    return types_.MappingProxyType(dict(
-        types=types,
-        boxes=np.asarray(boxes, dtype=np.float32).reshape(-1, 4),
-        masks=np.asarray(masks, dtype=bool).reshape(-1, h, w),
-    ))  # fmt: skip
+    return types_.MappingProxyType(
+        dict(
+            types=types,
+            boxes=np.asarray(boxes, dtype=np.float32).reshape(-1, 4),
+            masks=np.asarray(masks, dtype=bool).reshape(-1, h, w),
+        )
+    )
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -262,14 +268,14 @@ class ThorPickupEnv(gym.Env):
 
     # -- simulator calls, all through one place so that a crash or a time-out can be survived ---------------------
     def _start(self, scene: str):
-        self.controller = start_controller(
-            self.backend, scene, self.width, self.height, self.with_gt, self.timeout_s
-        )
+        self.controller = start_controller(self.backend, scene, self.width, self.height, self.with_gt, self.timeout_s)
 
     def _restart(self, error: Exception):
         self.restarts += 1
-        print(f"ThorPickupEnv: simulator failed ({type(error).__name__}: {error}); restart {self.restarts}",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"ThorPickupEnv: simulator failed ({type(error).__name__}: {error}); restart {self.restarts}",
+            file=sys.stderr,
+        )
         if self.restarts > self.max_restarts:
             raise RuntimeError(f"the simulator failed {self.restarts} times; giving up") from error
         try:
@@ -303,8 +309,13 @@ class ThorPickupEnv(gym.Env):
         else:  # a reset clears what the last episode moved or held
             self.event = self.controller.reset(scene=scene)
         # THOR's InitialRandomSpawn re-places objects (and changes their objectIds): read ids only after it.
-        self._step(action="InitialRandomSpawn", randomSeed=int(rng.integers(2**31 - 1)), forceVisible=True,
-                   numPlacementAttempts=5, placeStationary=True)  # fmt: skip
+        self._step(
+            action="InitialRandomSpawn",
+            randomSeed=int(rng.integers(2**31 - 1)),
+            forceVisible=True,
+            numPlacementAttempts=5,
+            placeStationary=True,
+        )
         reachable = self._step(action="GetReachablePositions").metadata["actionReturn"]
         self.cells = {grid_cell(p, self.grid_size) for p in reachable}
         self.target_type, self.steps_to_goal = self._sample_target(scene, rng)
@@ -331,8 +342,12 @@ class ThorPickupEnv(gym.Env):
         for target_type in candidates:
             goals = set()
             for o in by_type[target_type]:
-                poses = self._step(action="GetInteractablePoses", objectId=o["objectId"], horizons=list(HORIZONS),
-                                   standings=[True]).metadata["actionReturn"] or []  # fmt: skip
+                poses = (
+                    self._step(
+                        action="GetInteractablePoses", objectId=o["objectId"], horizons=list(HORIZONS), standings=[True]
+                    ).metadata["actionReturn"]
+                    or []
+                )
                 goals |= {grid_cell(p, self.grid_size) for p in poses}
             steps_to_goal = geodesic_distances(self.cells, goals)
             if steps_to_goal:
@@ -346,8 +361,15 @@ class ThorPickupEnv(gym.Env):
         """Teleport the agent to a random cell from which the target can be reached, a random heading, horizon 0."""
         start_cells = sorted(self.steps_to_goal)
         x, z = start_cells[rng.integers(len(start_cells))]
-        self._step(action="TeleportFull", x=x * self.grid_size, y=agent_y, z=z * self.grid_size,
-                   rotation=dict(x=0, y=90 * int(rng.integers(4)), z=0), horizon=START_HORIZON, standing=True)  # fmt: skip
+        self._step(
+            action="TeleportFull",
+            x=x * self.grid_size,
+            y=agent_y,
+            z=z * self.grid_size,
+            rotation=dict(x=0, y=90 * int(rng.integers(4)), z=0),
+            horizon=START_HORIZON,
+            standing=True,
+        )
         if not self.event.metadata["lastActionSuccess"]:
             raise RuntimeError(f"TeleportFull to a reachable cell failed: {self.event.metadata['errorMessage']}")
 
@@ -409,9 +431,13 @@ class ThorPickupEnv(gym.Env):
 
     def _info(self, delta_d: float = 0.0, collision: bool = False) -> dict:
         info = dict(
-            delta_d=float(delta_d), success=bool(self.success), collision=bool(collision),
-            target_type=self.target_type, scene=self.scene_name, backend=self.backend,
-        )  # fmt: skip
+            delta_d=float(delta_d),
+            success=bool(self.success),
+            collision=bool(collision),
+            target_type=self.target_type,
+            scene=self.scene_name,
+            backend=self.backend,
+        )
         if self.with_gt:
             objects = {o["objectId"]: o for o in self.event.metadata["objects"]}
             info["gt"] = ground_truth(self.event, objects)

@@ -51,8 +51,7 @@ def encode_per_image_reference(p, frames, target_idx, return_detections=False):
             if uses_box_mask_prompt(p.sam):
                 model_box = torch.as_tensor(predictor.transform.apply_boxes(box[None], (H, W)))
                 mask_input = box_mask_prompt(p.sam, model_box)[0].cpu().numpy()
-            logits, _, _ = predictor.predict(box=box, mask_input=mask_input, multimask_output=False,
-                                             return_logits=True)
+            logits, _, _ = predictor.predict(box=box, mask_input=mask_input, multimask_output=False, return_logits=True)
             logits = add_box_logit_prior(p.sam, torch.as_tensor(logits)[None], box[None], H, W)[0]
             d["masks"][i] = (logits[0] > p.sam.mask_threshold).numpy()
         dets.append(d)
@@ -60,15 +59,24 @@ def encode_per_image_reference(p, frames, target_idx, return_detections=False):
     return (enc, dets) if return_detections else enc
 
 
-def benchmark(num_envs=8, size=128, repeats=20, yolo_weights=DEFAULT_YOLO_WEIGHTS,
-              sam_checkpoint=DEFAULT_SAM_CHECKPOINT, sam_type=DEFAULT_SAM_TYPE, device="cpu", precision="fp32",
-              reference=True):
+def benchmark(
+    num_envs=8,
+    size=128,
+    repeats=20,
+    yolo_weights=DEFAULT_YOLO_WEIGHTS,
+    sam_checkpoint=DEFAULT_SAM_CHECKPOINT,
+    sam_type=DEFAULT_SAM_TYPE,
+    device="cpu",
+    precision="fp32",
+    reference=True,
+):
     """Batched vs per-image perception on `num_envs` frames (MiniThor frames when the env is there, else noise):
     batched = one `Perception.encode` of all frames; per_image = the same `encode` one frame at a time (B = 1), both
     at `precision`; reference = `encode_per_image_reference` (the packages' per-image APIs, fp32)."""
     frames = None
     try:
         from envs.thor import ThorPickupEnv
+
         env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", width=size, height=size)
         frames, targets = [], []
         obs, _ = env.reset(seed=0)
@@ -83,12 +91,16 @@ def benchmark(num_envs=8, size=128, repeats=20, yolo_weights=DEFAULT_YOLO_WEIGHT
         rng = np.random.default_rng(0)
         frames = rng.integers(0, 256, (num_envs, size, size, 3), dtype=np.uint8)
         targets, source = np.zeros(num_envs, np.int64), f"random noise ({type(e).__name__}: no MiniThor)"
-    p = Perception(yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, sam_type=sam_type, device=device,
-                   precision=precision)
+    p = Perception(
+        yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, sam_type=sam_type, device=device, precision=precision
+    )
     # fp32 models for the public per-image APIs, and for per-image at fp32 when `precision` is not: bf16 only pays off
     # batched, so batched bf16 is compared with the faster of the two per-image runs
-    p32 = p if precision == "fp32" else Perception(yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint,
-                                                   sam_type=sam_type, device=device)
+    p32 = (
+        p
+        if precision == "fp32"
+        else Perception(yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, sam_type=sam_type, device=device)
+    )
     stages = ("detect_ms", "sam_encoder_ms", "sam_decoder_ms", "encode_ms")
 
     def sync():
@@ -113,8 +125,10 @@ def benchmark(num_envs=8, size=128, repeats=20, yolo_weights=DEFAULT_YOLO_WEIGHT
         return (time.perf_counter() - t) * 1000, st, boxes
 
     whole, singles = [slice(0, num_envs)], [slice(b, b + 1) for b in range(num_envs)]
-    modes = {"batched": (p, whole),  # one encode on B = num_envs frames
-             "per_image": (p, singles)}  # the same encode on B = 1, frame by frame
+    modes = {
+        "batched": (p, whole),  # one encode on B = num_envs frames
+        "per_image": (p, singles),
+    }  # the same encode on B = 1, frame by frame
     if p32 is not p:
         modes["per_image_fp32"] = (p32, singles)
     if reference:  # YOLO.predict + SamPredictor, frame by frame and box by box
@@ -131,28 +145,34 @@ def benchmark(num_envs=8, size=128, repeats=20, yolo_weights=DEFAULT_YOLO_WEIGHT
         order = np.argsort([r[0] for r in runs[name]])
         ms, st, boxes = runs[name][order[len(order) // 2]]  # the median repetition
         res[name] = dict(ms=ms, boxes=boxes, **st)
-    print(f"frames: {num_envs} x {size}x{size} ({source}), device {device}, threads {torch.get_num_threads()}, "
-          f"sam {sam_type} ({Path(sam_checkpoint).name if sam_checkpoint else 'random init'}), yolo "
-          f"{Path(str(yolo_weights)).name}, conf {p.conf}, boxes {res['batched']['boxes']}, median of {repeats}")
+    print(
+        f"frames: {num_envs} x {size}x{size} ({source}), device {device}, threads {torch.get_num_threads()}, "
+        f"sam {sam_type} ({Path(sam_checkpoint).name if sam_checkpoint else 'random init'}), yolo "
+        f"{Path(str(yolo_weights)).name}, conf {p.conf}, boxes {res['batched']['boxes']}, median of {repeats}"
+    )
     for name in [m for m in modes if m != "reference"]:
         r = res[name]
-        print(f"  {name:9s}: total {r['ms']:6.1f} ms = detect {r['detect_ms']:5.1f} + sam encoder "
-              f"{r['sam_encoder_ms']:5.1f} + sam decoder {r['sam_decoder_ms']:5.1f} + encoding {r['encode_ms']:4.1f} "
-              f"(+ rest {r['ms'] - sum(r[k] for k in stages):4.1f})")
+        print(
+            f"  {name:9s}: total {r['ms']:6.1f} ms = detect {r['detect_ms']:5.1f} + sam encoder "
+            f"{r['sam_encoder_ms']:5.1f} + sam decoder {r['sam_decoder_ms']:5.1f} + encoding {r['encode_ms']:4.1f} "
+            f"(+ rest {r['ms'] - sum(r[k] for k in stages):4.1f})"
+        )
     best = min(res["per_image"]["ms"], res.get("per_image_fp32", res["per_image"])["ms"])  # the faster per-image
-    line = (f"batched_ms={res['batched']['ms']:.1f} per_image_ms={best:.1f} "
-            f"speedup={best / res['batched']['ms']:.2f}")
+    line = f"batched_ms={res['batched']['ms']:.1f} per_image_ms={best:.1f} speedup={best / res['batched']['ms']:.2f}"
     if reference:
-        print(f"  reference: total {res['reference']['ms']:6.1f} ms (YOLO.predict + SamPredictor per frame and box, "
-              f"fp32; boxes {res['reference']['boxes']})")
-        line += (f" reference_ms={res['reference']['ms']:.1f} "
-                 f"speedup_vs_reference={res['reference']['ms'] / res['batched']['ms']:.2f}")
+        print(
+            f"  reference: total {res['reference']['ms']:6.1f} ms (YOLO.predict + SamPredictor per frame and box, "
+            f"fp32; boxes {res['reference']['boxes']})"
+        )
+        line += (
+            f" reference_ms={res['reference']['ms']:.1f} "
+            f"speedup_vs_reference={res['reference']['ms'] / res['batched']['ms']:.2f}"
+        )
     print(line)
     return res
 
 
-def benchmark_sam_throughput(sam_type="vit_b", batch=32, repeats=5, device="cuda", precision="bf16",
-                             boxes_per_image=1):
+def benchmark_sam_throughput(sam_type="vit_b", batch=32, repeats=5, device="cuda", precision="bf16", boxes_per_image=1):
     """Batched SAM images/s (random init; encoder + decoder, one box per image), for the GPU report."""
     sam = build_sam(sam_type, None).to(device).eval()
     s = sam.image_encoder.img_size

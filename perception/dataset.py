@@ -18,8 +18,10 @@ def yolo_label_lines(types, masks, classes=CLASSES, min_pixels=4):
     for t, m, (x1, y1, x2, y2) in zip(types, masks, boxes_from_masks(masks)):
         if t not in classes or m.sum() < min_pixels:
             continue
-        lines.append(f"{classes.index(t)} {(x1 + x2) / 2 / W:.6f} {(y1 + y2) / 2 / H:.6f} "
-                     f"{(x2 - x1) / W:.6f} {(y2 - y1) / H:.6f}")
+        lines.append(
+            f"{classes.index(t)} {(x1 + x2) / 2 / W:.6f} {(y1 + y2) / 2 / H:.6f} "
+            f"{(x2 - x1) / W:.6f} {(y2 - y1) / H:.6f}"
+        )
     return lines
 
 
@@ -27,6 +29,7 @@ def write_sample(root, split, name, frame, gt, classes=CLASSES, min_pixels=4):
     """images/<split>/<name>.png (RGB), labels/<split>/<name>.txt, masks/<split>/<name>.npz (masks of the kept
     objects, their class ids) under root."""
     import cv2
+
     root = Path(root)
     for sub in ("images", "labels", "masks"):
         (root / sub / split).mkdir(parents=True, exist_ok=True)
@@ -35,9 +38,12 @@ def write_sample(root, split, name, frame, gt, classes=CLASSES, min_pixels=4):
     (root / "labels" / split / f"{name}.txt").write_text("".join(line + "\n" for line in lines))
     keep = [i for i, t in enumerate(gt["types"]) if t in classes and np.asarray(gt["masks"][i]).sum() >= min_pixels]
     masks = np.asarray(gt["masks"], bool)[keep] if keep else np.zeros((0,) + frame.shape[:2], bool)
-    np.savez_compressed(root / "masks" / split / f"{name}.npz", masks=np.packbits(masks, axis=-1),
-                        cls=np.array([classes.index(gt["types"][i]) for i in keep], np.int64),
-                        shape=np.array(masks.shape))
+    np.savez_compressed(
+        root / "masks" / split / f"{name}.npz",
+        masks=np.packbits(masks, axis=-1),
+        cls=np.array([classes.index(gt["types"][i]) for i in keep], np.int64),
+        shape=np.array(masks.shape),
+    )
     return lines
 
 
@@ -81,6 +87,7 @@ class Args:
 
 def collect(args):
     from envs.thor import ThorPickupEnv, resolve_backend, scene_list
+
     backend = resolve_backend(args.backend)
     scenes = scene_list(backend) if args.scenes == "all" else args.scenes.split(",")
     n_val = int(round(args.frames * args.val_fraction))
@@ -88,8 +95,17 @@ def collect(args):
     counts = dict(train=0, val=0)
     boxes = 0
     for split, n, seed0 in (("train", args.frames - n_val, args.seed), ("val", n_val, args.seed + 10_000)):
-        envs = {s: ThorPickupEnv(scene=s, backend=backend, width=args.size, height=args.size,
-                                 max_episode_steps=args.episode_steps, ground_truth=True) for s in scenes}
+        envs = {
+            s: ThorPickupEnv(
+                scene=s,
+                backend=backend,
+                width=args.size,
+                height=args.size,
+                max_episode_steps=args.episode_steps,
+                ground_truth=True,
+            )
+            for s in scenes
+        }
         episode = 0
         while counts[split] < n:
             scene = scenes[episode % len(scenes)]

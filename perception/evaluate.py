@@ -9,6 +9,7 @@
   the IoU of the filled boxes themselves.
 Both go through the same code as RL (detect, sam_predict_batched), so `--precision bf16` measures what bf16 costs.
 """
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,8 +64,10 @@ def load_split(root, split):
         masks.append(m)
         classes.append(np.asarray(c, np.int64))
     if not frames:
-        raise FileNotFoundError(f"no images under {Path(root) / 'images' / split}: write the dataset first with "
-                                f"python -m perception.dataset --out {root}")
+        raise FileNotFoundError(
+            f"no images under {Path(root) / 'images' / split}: write the dataset first with "
+            f"python -m perception.dataset --out {root}"
+        )
     return np.stack(frames), masks, classes
 
 
@@ -90,12 +93,12 @@ def match_at_iou(pred_boxes, pred_cls, gt_boxes, gt_cls, threshold=0.5):
 def map50(tp, conf, pred_cls, target_cls):
     """Mean over the classes present in the ground truth of ultralytics' AP at IoU 0.5."""
     from ultralytics.utils.metrics import ap_per_class
+
     if not len(target_cls):
         return float("nan")
     if not len(tp):
         return 0.0
-    ap = ap_per_class(np.asarray(tp, bool)[:, None], np.asarray(conf), np.asarray(pred_cls),
-                      np.asarray(target_cls))[5]
+    ap = ap_per_class(np.asarray(tp, bool)[:, None], np.asarray(conf), np.asarray(pred_cls), np.asarray(target_cls))[5]
     return float(ap[:, 0].sum() / len(np.unique(target_cls)))  # classes never predicted count as AP 0
 
 
@@ -130,8 +133,9 @@ def evaluate(p, frames, masks, classes, batch=8):
             pc = np.array([names[lab] for lab in d["labels"]], np.int64)
             # dataset ids index CLASSES; with the COCO detector a THOR type goes through THOR_TO_COCO, and types
             # COCO lacks get -1 (never predicted: AP 0)
-            gc_det = np.array([names.get(CLASSES[c], names.get(THOR_TO_COCO.get(CLASSES[c]), -1)) for c in gc],
-                              np.int64)
+            gc_det = np.array(
+                [names.get(CLASSES[c], names.get(THOR_TO_COCO.get(CLASSES[c]), -1)) for c in gc], np.int64
+            )
             tp.append(match_at_iou(d["boxes"], pc, gb, gc_det))
             conf.append(d["scores"])
             pred_cls.append(pc)
@@ -139,18 +143,31 @@ def evaluate(p, frames, masks, classes, batch=8):
     with p._autocast():
         miou, box_miou, n = mask_iou(p.sam, frames, masks, batch)
     cat = np.concatenate
-    return dict(map50=map50(cat(tp), cat(conf), cat(pred_cls), cat(target_cls)), mask_iou=miou, box_iou=box_miou,
-                frames=len(frames), boxes=n)
+    return dict(
+        map50=map50(cat(tp), cat(conf), cat(pred_cls), cat(target_cls)),
+        mask_iou=miou,
+        box_iou=box_miou,
+        frames=len(frames),
+        boxes=n,
+    )
 
 
 if __name__ == "__main__":
     args = tyro.cli(Args)
     torch.set_num_threads(args.threads)
     frames, masks, classes = load_split(args.data, args.split)
-    p = Perception(yolo_weights=args.yolo_weights, sam_checkpoint=args.sam_checkpoint, sam_type=args.sam_type,
-                   device=args.device, precision=args.precision, conf=0.001)
+    p = Perception(
+        yolo_weights=args.yolo_weights,
+        sam_checkpoint=args.sam_checkpoint,
+        sam_type=args.sam_type,
+        device=args.device,
+        precision=args.precision,
+        conf=0.001,
+    )
     r = evaluate(p, frames, masks, classes, args.batch)
-    print(f"{args.data} {args.split}: {r['frames']} frames, {r['boxes']} objects; precision {args.precision}, "
-          f"device {args.device}; yolo {Path(args.yolo_weights).name}, sam {args.sam_type} "
-          f"({Path(args.sam_checkpoint).name})")
+    print(
+        f"{args.data} {args.split}: {r['frames']} frames, {r['boxes']} objects; precision {args.precision}, "
+        f"device {args.device}; yolo {Path(args.yolo_weights).name}, sam {args.sam_type} "
+        f"({Path(args.sam_checkpoint).name})"
+    )
     print(f"map50={r['map50']:.3f} mask_iou={r['mask_iou']:.3f} box_iou={r['box_iou']:.3f}")

@@ -58,8 +58,10 @@ if __name__ == "__main__":
     frames, masks, _ = load_split(args.data, "train")
     val_frames, val_masks, _ = load_split(args.val_data or args.data, "val")
     with_objects = [i for i in range(len(frames)) if len(masks[i])]
-    print(f"train {len(frames)} frames ({len(with_objects)} with objects, {sum(map(len, masks))} masks), "
-          f"val {len(val_frames)} frames")
+    print(
+        f"train {len(frames)} frames ({len(with_objects)} with objects, {sum(map(len, masks))} masks), "
+        f"val {len(val_frames)} frames"
+    )
     sam = build_sam_mini(args.init or None).float().train()
     if sam.config["box_logit_prior"] != args.box_logit_prior or not args.init:
         sam.config["box_logit_prior"] = args.box_logit_prior
@@ -111,9 +113,19 @@ if __name__ == "__main__":
             print(f"step {step} {time.time() - start:.0f}s loss {loss.item():.3f} batch IoU {iou.mean().item():.3f}")
     sam.eval()
     miou, box_miou, n = mask_iou(sam, val_frames, val_masks)
-    print(f"val mask IoU (SAM, gt box prompts) = {miou:.3f}; filled-box IoU = {box_miou:.3f}; {n} objects; "
-          f"{step} steps")
+    print(
+        f"val mask IoU (SAM, gt box prompts) = {miou:.3f}; filled-box IoU = {box_miou:.3f}; {n} objects; {step} steps"
+    )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    torch.save(dict(config=sam.config, model={k: v.half() for k, v in sam.state_dict().items()},
-                    val_mask_iou=miou, val_box_iou=box_miou, steps=step, init=args.init), args.out)
+    torch.save(
+        dict(
+            config=sam.config,
+            model={k: v.half() for k, v in sam.state_dict().items()},
+            val_mask_iou=miou,
+            val_box_iou=box_miou,
+            steps=step,
+            init=args.init,
+        ),
+        args.out,
+    )
     print(f"{args.out}: {Path(args.out).stat().st_size / 2**20:.1f} MiB")

@@ -52,12 +52,24 @@ def offline_ultralytics(config_dir="runs/perception/ultralytics_config"):
     font = config_dir / "Ultralytics" / "Arial.ttf"
     if not font.exists():
         import matplotlib
+
         shutil.copy(Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf", font)
     os.environ.setdefault("YOLO_CONFIG_DIR", str(config_dir))
     os.environ["YOLO_OFFLINE"] = "1"
     from ultralytics.utils import SETTINGS
-    SETTINGS.update(dict(sync=False, tensorboard=False, wandb=False, clearml=False, comet=False, dvc=False,
-                         mlflow=False, raytune=False))
+
+    SETTINGS.update(
+        dict(
+            sync=False,
+            tensorboard=False,
+            wandb=False,
+            clearml=False,
+            comet=False,
+            dvc=False,
+            mlflow=False,
+            raytune=False,
+        )
+    )
 
 
 if __name__ == "__main__":
@@ -66,16 +78,44 @@ if __name__ == "__main__":
     from ultralytics import YOLO
 
     model = YOLO(args.model)
-    model.train(data=args.data, epochs=args.epochs, imgsz=args.imgsz, batch=args.batch, workers=args.workers,
-                device=args.device, seed=args.seed, optimizer=args.optimizer, lr0=args.lr0, warmup_epochs=1,
-                scale=args.scale, close_mosaic=args.close_mosaic, project=str(Path(args.project).resolve()), name=args.name,
-                exist_ok=True, pretrained=args.model.endswith(".pt"), amp=False, plots=False, verbose=False,
-                **(dict(time=args.time) if args.time > 0 else {}))
+    model.train(
+        data=args.data,
+        epochs=args.epochs,
+        imgsz=args.imgsz,
+        batch=args.batch,
+        workers=args.workers,
+        device=args.device,
+        seed=args.seed,
+        optimizer=args.optimizer,
+        lr0=args.lr0,
+        warmup_epochs=1,
+        scale=args.scale,
+        close_mosaic=args.close_mosaic,
+        project=str(Path(args.project).resolve()),
+        name=args.name,
+        exist_ok=True,
+        pretrained=args.model.endswith(".pt"),
+        amp=False,
+        plots=False,
+        verbose=False,
+        **(dict(time=args.time) if args.time > 0 else {}),
+    )
     best = Path(model.trainer.best)
-    metrics = YOLO(str(best)).val(data=args.data, imgsz=args.imgsz, batch=args.batch, device=args.device,
-                                  workers=args.workers, plots=False, project=str(Path(args.project).resolve()),
-                                  name=args.name + "_val", exist_ok=True, verbose=False)
+    metrics = YOLO(str(best)).val(
+        data=args.data,
+        imgsz=args.imgsz,
+        batch=args.batch,
+        device=args.device,
+        workers=args.workers,
+        plots=False,
+        project=str(Path(args.project).resolve()),
+        name=args.name + "_val",
+        exist_ok=True,
+        verbose=False,
+    )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     shutil.copy(best, args.out)
-    print(f"{args.out}: {Path(args.out).stat().st_size / 2**20:.1f} MiB, val mAP50={metrics.box.map50:.3f} "
-          f"mAP50-95={metrics.box.map:.3f}")
+    print(
+        f"{args.out}: {Path(args.out).stat().st_size / 2**20:.1f} MiB, val mAP50={metrics.box.map50:.3f} "
+        f"mAP50-95={metrics.box.map:.3f}"
+    )

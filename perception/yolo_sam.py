@@ -44,16 +44,49 @@ from segment_anything.modeling import ImageEncoderViT, MaskDecoder, PromptEncode
 from segment_anything.utils.transforms import ResizeLongestSide
 
 # the project's object types (envs.thor.DEFAULT_TARGETS); the MiniThor detector's class list, in this order
-CLASSES = ("Mug", "Apple", "Knife", "Bread", "Book", "Fork", "CellPhone", "Pot", "Cup", "Egg", "Tomato", "Potato",
-           "Spatula", "Spoon", "ButterKnife", "Kettle", "Plate", "Bowl", "Pan")
+CLASSES = (
+    "Mug",
+    "Apple",
+    "Knife",
+    "Bread",
+    "Book",
+    "Fork",
+    "CellPhone",
+    "Pot",
+    "Cup",
+    "Egg",
+    "Tomato",
+    "Potato",
+    "Spatula",
+    "Spoon",
+    "ButterKnife",
+    "Kettle",
+    "Plate",
+    "Bowl",
+    "Pan",
+)
 NUM_CHANNELS = 3
 
 # THOR objectType -> COCO class name of the official detector (only the types COCO has)
 THOR_TO_COCO = {
-    "Apple": "apple", "Mug": "cup", "Cup": "cup", "Knife": "knife", "ButterKnife": "knife", "Fork": "fork",
-    "Spoon": "spoon", "Bowl": "bowl", "Bottle": "bottle", "WineBottle": "bottle", "CellPhone": "cell phone",
-    "Book": "book", "Vase": "vase", "HousePlant": "potted plant", "Microwave": "microwave", "Toaster": "toaster",
-    "Sink": "sink", "Fridge": "refrigerator",
+    "Apple": "apple",
+    "Mug": "cup",
+    "Cup": "cup",
+    "Knife": "knife",
+    "ButterKnife": "knife",
+    "Fork": "fork",
+    "Spoon": "spoon",
+    "Bowl": "bowl",
+    "Bottle": "bottle",
+    "WineBottle": "bottle",
+    "CellPhone": "cell phone",
+    "Book": "book",
+    "Vase": "vase",
+    "HousePlant": "potted plant",
+    "Microwave": "microwave",
+    "Toaster": "toaster",
+    "Sink": "sink",
+    "Fridge": "refrigerator",
 }
 THOR_WITHOUT_COCO = ("Bread", "Tomato", "Potato", "Lettuce", "Egg", "Pan", "Pot")
 
@@ -68,12 +101,21 @@ ZIP_MAGIC = b"PK\x03\x04"  # torch.save (and ultralytics) .pt files are zip arch
 # SHA-256, so the SHA-256 and sizes below are the values reported identically by several independent projects
 # (e.g. micro-sam's _CHECKSUMS); both the SHA-256 and the MD5 prefix are checked.
 SAM_CHECKPOINTS = {
-    "vit_b": ("https://dl.fbaipublicfiles.com/segment_anything/sam_vit_b_01ec64.pth",
-              "ec2df62732614e57411cdcf32a23ffdf28910380d03139ee0f4fcbe91eb8c912", 375042383),
-    "vit_l": ("https://dl.fbaipublicfiles.com/segment_anything/sam_vit_l_0b3195.pth",
-              "3adcc4315b642a4d2101128f611684e8734c41232a17c648ed1693702a49a622", 1249524607),
-    "vit_h": ("https://dl.fbaipublicfiles.com/segment_anything/sam_vit_h_4b8939.pth",
-              "a7bf3b02f3ebf1267aba913ff637d9a2d5c33d3173bb679e46d9f338c26f262e", 2564550879),
+    "vit_b": (
+        "https://dl.fbaipublicfiles.com/segment_anything/sam_vit_b_01ec64.pth",
+        "ec2df62732614e57411cdcf32a23ffdf28910380d03139ee0f4fcbe91eb8c912",
+        375042383,
+    ),
+    "vit_l": (
+        "https://dl.fbaipublicfiles.com/segment_anything/sam_vit_l_0b3195.pth",
+        "3adcc4315b642a4d2101128f611684e8734c41232a17c648ed1693702a49a622",
+        1249524607,
+    ),
+    "vit_h": (
+        "https://dl.fbaipublicfiles.com/segment_anything/sam_vit_h_4b8939.pth",
+        "a7bf3b02f3ebf1267aba913ff637d9a2d5c33d3173bb679e46d9f338c26f262e",
+        2564550879,
+    ),
 }
 SAM_CACHE = Path(os.environ.get("SAM_CACHE", Path.home() / ".cache" / "segment_anything"))
 
@@ -87,9 +129,19 @@ SAM_CACHE = Path(os.environ.get("SAM_CACHE", Path.home() / ".cache" / "segment_a
 # box_logit_prior: the mask logits at the frame's resolution get + prior inside the box and - prior outside, so the
 # decoder predicts a correction of the filled box (trained from a zero output layer, it starts at the box): an 8x8
 # token grid cannot draw the edges of objects a few pixels wide, the box can; 0 (older checkpoints) = off
-MINI_SAM_CONFIG = dict(img_size=128, patch_size=16, encoder_embed_dim=128, encoder_depth=4, encoder_num_heads=4,
-                       prompt_embed_dim=64, decoder_mlp_dim=256, decoder_num_heads=4, use_rel_pos=True,
-                       box_mask_prompt=True, box_logit_prior=4.0)
+MINI_SAM_CONFIG = dict(
+    img_size=128,
+    patch_size=16,
+    encoder_embed_dim=128,
+    encoder_depth=4,
+    encoder_num_heads=4,
+    prompt_embed_dim=64,
+    decoder_mlp_dim=256,
+    decoder_num_heads=4,
+    use_rel_pos=True,
+    box_mask_prompt=True,
+    box_logit_prior=4.0,
+)
 
 
 def is_online(timeout=2.0):
@@ -110,24 +162,31 @@ def load_yolo(weights=DEFAULT_YOLO_WEIGHTS):
     if not (Path(weights).exists() or weights.endswith((".yaml", ".yml"))):
         from ultralytics.utils import SETTINGS
         from ultralytics.utils.downloads import GITHUB_ASSETS_NAMES
+
         name = Path(weights).name
         if (Path(SETTINGS["weights_dir"]) / name).exists():
             weights = str(Path(SETTINGS["weights_dir"]) / name)
         elif not (name in GITHUB_ASSETS_NAMES and Path(weights).name == weights and is_online()):
-            hint = (f"download {OFFICIAL_YOLO_URL.format(name=name)} and pass its path"
-                    if name in GITHUB_ASSETS_NAMES else "pass the path of an existing ultralytics .pt file")
+            hint = (
+                f"download {OFFICIAL_YOLO_URL.format(name=name)} and pass its path"
+                if name in GITHUB_ASSETS_NAMES
+                else "pass the path of an existing ultralytics .pt file"
+            )
             raise FileNotFoundError(
                 f"YOLO weights '{weights}' not found and cannot be downloaded here (offline or not an official "
                 f"ultralytics asset): {hint} (--yolo-weights), or use the project's MiniThor weights "
-                f"{DEFAULT_YOLO_WEIGHTS}.")
+                f"{DEFAULT_YOLO_WEIGHTS}."
+            )
     from ultralytics import YOLO
+
     try:
         return YOLO(weights)
     except Exception as e:  # ultralytics' own errors span several lines: one naming the file instead
         if weights.endswith((".yaml", ".yml")):
             raise ValueError(f"YOLO model file '{weights}' does not build: {' '.join(str(e).split())[:200]}") from None
-        raise ValueError(f"YOLO weights '{weights}': {torch_file_problem(weights, 'an ultralytics YOLO model')}"
-                         ) from None  # fmt: skip
+        raise ValueError(
+            f"YOLO weights '{weights}': {torch_file_problem(weights, 'an ultralytics YOLO model')}"
+        ) from None
 
 
 def torch_file_problem(path, kind):
@@ -161,8 +220,11 @@ def load_sam_state(sam, state, path, kind):
         sam.load_state_dict(state)
     except RuntimeError:
         missing, unexpected = sam.state_dict().keys() - state.keys(), state.keys() - sam.state_dict().keys()
-        what = (f"{len(missing)} missing and {len(unexpected)} unexpected weights" if missing or unexpected
-                else "weights of other shapes")  # fmt: skip
+        what = (
+            f"{len(missing)} missing and {len(unexpected)} unexpected weights"
+            if missing or unexpected
+            else "weights of other shapes"
+        )
         raise ValueError(f"SAM checkpoint '{path}': not {kind} ({what})") from None
 
 
@@ -179,11 +241,18 @@ def file_digests(path, algorithms=("sha256",), chunk=1 << 20):
 def describe_weights(yolo_weights, sam_type, sam_checkpoint):
     """One line naming the weights in use by file name and SHA-256 prefix (a result's label: a file name alone does
     not say which version of the file ran), e.g. "yolo yolov5nu_minithor.pt sha256:1a2b3c4d5e6f; sam mini ..."."""
+
     def one(path):
-        return f"{Path(path).name} sha256:{file_digests(path)[0][:12]}" if path and os.path.isfile(path) else \
-            f"{path or 'random init'}"
-    parts = [f"yolo {one(yolo_weights)}" if yolo_weights else "yolo none (gt detections)",
-             f"sam {sam_type} {one(sam_checkpoint)}" if sam_type else "sam none (box or gt masks)"]
+        return (
+            f"{Path(path).name} sha256:{file_digests(path)[0][:12]}"
+            if path and os.path.isfile(path)
+            else f"{path or 'random init'}"
+        )
+
+    parts = [
+        f"yolo {one(yolo_weights)}" if yolo_weights else "yolo none (gt detections)",
+        f"sam {sam_type} {one(sam_checkpoint)}" if sam_type else "sam none (box or gt masks)",
+    ]
     return "; ".join(parts)
 
 
@@ -214,8 +283,10 @@ def build_sam_mini(checkpoint=None, **overrides):
     if checkpoint is not None:
         ckpt = load_torch_file(checkpoint, "a mini SAM checkpoint")
         if not (isinstance(ckpt, dict) and isinstance(ckpt.get("config"), dict) and "model" in ckpt):
-            raise ValueError(f"SAM checkpoint '{checkpoint}': not a mini SAM checkpoint (no config and model; "
-                             f"python -m perception.train_sam writes one)")  # fmt: skip
+            raise ValueError(
+                f"SAM checkpoint '{checkpoint}': not a mini SAM checkpoint (no config and model; "
+                f"python -m perception.train_sam writes one)"
+            )
         cfg["box_logit_prior"] = 0.0  # checkpoints from before the prior have no such key
         cfg.update(ckpt["config"])
         state = ckpt["model"]
@@ -223,17 +294,33 @@ def build_sam_mini(checkpoint=None, **overrides):
     s, p, d = cfg["img_size"], cfg["patch_size"], cfg["prompt_embed_dim"]
     sam = Sam(
         image_encoder=ImageEncoderViT(
-            img_size=s, patch_size=p, embed_dim=cfg["encoder_embed_dim"], depth=cfg["encoder_depth"],
-            num_heads=cfg["encoder_num_heads"], mlp_ratio=4, norm_layer=partial(torch.nn.LayerNorm, eps=1e-6),
-            qkv_bias=True, use_rel_pos=cfg["use_rel_pos"], window_size=0, out_chans=d),
-        prompt_encoder=PromptEncoder(embed_dim=d, image_embedding_size=(s // p, s // p), input_image_size=(s, s),
-                                     mask_in_chans=16),
+            img_size=s,
+            patch_size=p,
+            embed_dim=cfg["encoder_embed_dim"],
+            depth=cfg["encoder_depth"],
+            num_heads=cfg["encoder_num_heads"],
+            mlp_ratio=4,
+            norm_layer=partial(torch.nn.LayerNorm, eps=1e-6),
+            qkv_bias=True,
+            use_rel_pos=cfg["use_rel_pos"],
+            window_size=0,
+            out_chans=d,
+        ),
+        prompt_encoder=PromptEncoder(
+            embed_dim=d, image_embedding_size=(s // p, s // p), input_image_size=(s, s), mask_in_chans=16
+        ),
         mask_decoder=MaskDecoder(
             num_multimask_outputs=3,
-            transformer=TwoWayTransformer(depth=2, embedding_dim=d, mlp_dim=cfg["decoder_mlp_dim"],
-                                          num_heads=cfg["decoder_num_heads"]),
-            transformer_dim=d, iou_head_depth=3, iou_head_hidden_dim=d),
-        pixel_mean=[123.675, 116.28, 103.53], pixel_std=[58.395, 57.12, 57.375])
+            transformer=TwoWayTransformer(
+                depth=2, embedding_dim=d, mlp_dim=cfg["decoder_mlp_dim"], num_heads=cfg["decoder_num_heads"]
+            ),
+            transformer_dim=d,
+            iou_head_depth=3,
+            iou_head_hidden_dim=d,
+        ),
+        pixel_mean=[123.675, 116.28, 103.53],
+        pixel_std=[58.395, 57.12, 57.375],
+    )
     sam.config = cfg
     if state is not None:
         load_sam_state(sam, state, checkpoint, "a mini SAM checkpoint")
@@ -249,7 +336,8 @@ def download_sam_checkpoint(sam_type, cache_dir=SAM_CACHE):
     if not is_online():
         raise FileNotFoundError(
             f"SAM checkpoint {path.name} ({sam_type}, {size / 2**20:.0f} MiB) not found and offline: download {url} "
-            f"(sha256 {sha256}) to {path} or pass --sam-checkpoint /path/to/{path.name}.")
+            f"(sha256 {sha256}) to {path} or pass --sam-checkpoint /path/to/{path.name}."
+        )
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".partial")
     print(f"downloading {url} -> {path}")
@@ -270,8 +358,9 @@ def _resize_sam_state(state, img_size, patch_size=16):
     g = img_size // patch_size
     pos = state["image_encoder.pos_embed"]  # (1, 64, 64, C)
     if pos.shape[1] != g:
-        state["image_encoder.pos_embed"] = F.interpolate(pos.permute(0, 3, 1, 2), (g, g), mode="bicubic",
-                                                         align_corners=False).permute(0, 2, 3, 1)
+        state["image_encoder.pos_embed"] = F.interpolate(
+            pos.permute(0, 3, 1, 2), (g, g), mode="bicubic", align_corners=False
+        ).permute(0, 2, 3, 1)
         for k, v in state.items():
             if ".rel_pos_" in k and v.shape[0] == 2 * pos.shape[1] - 1:  # global blocks; windowed ones keep 2*14-1
                 state[k] = F.interpolate(v.T[None], 2 * g - 1, mode="linear", align_corners=False)[0].T
@@ -284,15 +373,19 @@ def build_sam(sam_type=DEFAULT_SAM_TYPE, checkpoint=DEFAULT_SAM_CHECKPOINT, img_
     `download_sam_checkpoint`. img_size (official types) builds the encoder at another input size."""
     if sam_type == "mini":
         if checkpoint is not None and not Path(checkpoint).exists():
-            raise FileNotFoundError(f"SAM checkpoint '{checkpoint}' not found; the project's MiniThor SAM is "
-                                    f"{DEFAULT_SAM_CHECKPOINT} (train it with python -m perception.train_sam).")
+            raise FileNotFoundError(
+                f"SAM checkpoint '{checkpoint}' not found; the project's MiniThor SAM is "
+                f"{DEFAULT_SAM_CHECKPOINT} (train it with python -m perception.train_sam)."
+            )
         return build_sam_mini(checkpoint)
     if sam_type not in SAM_CHECKPOINTS:
         raise ValueError(f"unknown sam_type '{sam_type}'; valid: mini, {', '.join(SAM_CHECKPOINTS)}")
     if checkpoint is not None and not Path(checkpoint).exists():
         if Path(checkpoint).name != Path(SAM_CHECKPOINTS[sam_type][0]).name:
-            raise FileNotFoundError(f"SAM checkpoint '{checkpoint}' not found; the official {sam_type} weights are "
-                                    f"{SAM_CHECKPOINTS[sam_type][0]}.")
+            raise FileNotFoundError(
+                f"SAM checkpoint '{checkpoint}' not found; the official {sam_type} weights are "
+                f"{SAM_CHECKPOINTS[sam_type][0]}."
+            )
         checkpoint = download_sam_checkpoint(sam_type)
     kind = f"a segment-anything {sam_type} checkpoint"
     state = None if checkpoint is None else load_torch_file(checkpoint, kind)
@@ -303,12 +396,25 @@ def build_sam(sam_type=DEFAULT_SAM_TYPE, checkpoint=DEFAULT_SAM_CHECKPOINT, img_
         return sam.eval()
     enc = sam.image_encoder
     blocks = enc.blocks
-    new = {"vit_b": (768, 12, 12, [2, 5, 8, 11]), "vit_l": (1024, 24, 16, [5, 11, 17, 23]),
-           "vit_h": (1280, 32, 16, [7, 15, 23, 31])}[sam_type]
+    new = {
+        "vit_b": (768, 12, 12, [2, 5, 8, 11]),
+        "vit_l": (1024, 24, 16, [5, 11, 17, 23]),
+        "vit_h": (1280, 32, 16, [7, 15, 23, 31]),
+    }[sam_type]
     sam.image_encoder = ImageEncoderViT(
-        depth=new[1], embed_dim=new[0], img_size=img_size, mlp_ratio=4,
-        norm_layer=partial(torch.nn.LayerNorm, eps=1e-6), num_heads=new[2], patch_size=16, qkv_bias=True,
-        use_rel_pos=True, global_attn_indexes=new[3], window_size=14, out_chans=256)
+        depth=new[1],
+        embed_dim=new[0],
+        img_size=img_size,
+        mlp_ratio=4,
+        norm_layer=partial(torch.nn.LayerNorm, eps=1e-6),
+        num_heads=new[2],
+        patch_size=16,
+        qkv_bias=True,
+        use_rel_pos=True,
+        global_attn_indexes=new[3],
+        window_size=14,
+        out_chans=256,
+    )
     del enc, blocks
     g = img_size // 16
     sam.prompt_encoder.image_embedding_size = (g, g)
@@ -333,11 +439,12 @@ def _decode(mask_decoder, image_embeddings, image_pe, sparse, dense, multimask_o
     b, c, h, w = src.shape
     hs, src = md.transformer(src, pos_src, tokens)
     iou_token_out = hs[:, 0, :]
-    mask_tokens_out = hs[:, 1: (1 + md.num_mask_tokens), :]
+    mask_tokens_out = hs[:, 1 : (1 + md.num_mask_tokens), :]
     src = src.transpose(1, 2).reshape(b, c, h, w)
     upscaled = md.output_upscaling(src)
-    hyper_in = torch.stack([md.output_hypernetworks_mlps[i](mask_tokens_out[:, i, :])
-                            for i in range(md.num_mask_tokens)], dim=1)
+    hyper_in = torch.stack(
+        [md.output_hypernetworks_mlps[i](mask_tokens_out[:, i, :]) for i in range(md.num_mask_tokens)], dim=1
+    )
     b, c, h, w = upscaled.shape
     masks = (hyper_in @ upscaled.view(b, c, h * w)).view(b, -1, h, w)
     iou_pred = md.iou_prediction_head(iou_token_out)
@@ -391,8 +498,9 @@ def sam_decode(sam, embeddings, frame_of_box, boxes, input_size, original_size, 
     model_boxes = transform.apply_boxes_torch(boxes.to(sam.device, torch.float32), original_size)
     masks = box_mask_prompt(sam, model_boxes) if uses_box_mask_prompt(sam) else None
     sparse, dense = sam.prompt_encoder(points=None, boxes=model_boxes, masks=masks)
-    low_res, iou = _decode(sam.mask_decoder, embeddings[frame_of_box], sam.prompt_encoder.get_dense_pe(),
-                           sparse, dense, multimask_output)
+    low_res, iou = _decode(
+        sam.mask_decoder, embeddings[frame_of_box], sam.prompt_encoder.get_dense_pe(), sparse, dense, multimask_output
+    )
     logits = sam.postprocess_masks(low_res.float(), input_size, original_size)
     return add_box_logit_prior(sam, logits, boxes, *original_size), iou, low_res
 
@@ -412,8 +520,9 @@ def sam_predict_batched(sam, frames, boxes, multimask_output=False, times=None):
         t0 = time.perf_counter()
         emb, input_size = sam_embed(sam, [frames[b] for b in with_boxes])
         t1 = time.perf_counter()
-        frame_of_box = torch.cat([torch.full((len(boxes[b]),), j, dtype=torch.long)
-                                  for j, b in enumerate(with_boxes)]).to(sam.device)
+        frame_of_box = torch.cat(
+            [torch.full((len(boxes[b]),), j, dtype=torch.long) for j, b in enumerate(with_boxes)]
+        ).to(sam.device)
         flat = torch.as_tensor(np.concatenate([np.asarray(boxes[b], np.float32) for b in with_boxes]))
         logits, iou, low_res = sam_decode(sam, emb, frame_of_box, flat, input_size, (H, W), multimask_output)
         if times is not None:
@@ -474,13 +583,27 @@ def encode_detections(dets, target_idx, H, W):
     return torch.from_numpy(enc)
 
 
-PALETTE = np.array([(230, 25, 75), (60, 180, 75), (255, 225, 25), (0, 130, 200), (245, 130, 48), (145, 30, 180),
-                    (70, 240, 240), (240, 50, 230), (210, 245, 60), (250, 190, 212)], np.uint8)
+PALETTE = np.array(
+    [
+        (230, 25, 75),
+        (60, 180, 75),
+        (255, 225, 25),
+        (0, 130, 200),
+        (245, 130, 48),
+        (145, 30, 180),
+        (70, 240, 240),
+        (240, 50, 230),
+        (210, 245, 60),
+        (250, 190, 212),
+    ],
+    np.uint8,
+)
 
 
 def draw_overlay(frame, masks, boxes, labels, is_target, scale=2):
     """Frame with translucent masks, boxes and labels (target in white), upscaled for viewing; (sH, sW, 3) uint8."""
     import cv2
+
     img = frame.astype(np.float32)
     for i, m in enumerate(masks):
         img[m] = 0.5 * img[m] + 0.5 * PALETTE[i % len(PALETTE)]
@@ -562,10 +685,24 @@ class Perception:
     and decoder; sam_img_size: official SAM encoder input size (1024 by default); cache_bytes: the size of the
     per-frame DetectionCache (0: none), used where the detections depend on the frame alone (YOLO + SAM or box)."""
 
-    def __init__(self, targets=CLASSES, yolo_weights=DEFAULT_YOLO_WEIGHTS, sam_checkpoint=DEFAULT_SAM_CHECKPOINT,
-                 sam_type=DEFAULT_SAM_TYPE, masks="sam", detections="yolo", device="cpu", conf=0.25, iou=0.7,
-                 yolo_imgsz=None, precision="fp32", compile=False, sam_img_size=None, yolo_fast=True,
-                 cache_bytes=0):
+    def __init__(
+        self,
+        targets=CLASSES,
+        yolo_weights=DEFAULT_YOLO_WEIGHTS,
+        sam_checkpoint=DEFAULT_SAM_CHECKPOINT,
+        sam_type=DEFAULT_SAM_TYPE,
+        masks="sam",
+        detections="yolo",
+        device="cpu",
+        conf=0.25,
+        iou=0.7,
+        yolo_imgsz=None,
+        precision="fp32",
+        compile=False,
+        sam_img_size=None,
+        yolo_fast=True,
+        cache_bytes=0,
+    ):
         if masks not in ("sam", "box", "gt"):
             raise ValueError(f"masks must be one of sam, box, gt; got '{masks}'")
         if detections not in ("yolo", "gt"):
@@ -595,8 +732,9 @@ class Perception:
             if compile:
                 self.sam.image_encoder = torch.compile(self.sam.image_encoder)
                 self.sam.mask_decoder.transformer = torch.compile(self.sam.mask_decoder.transformer)
-        self.weights = describe_weights(yolo_weights if self.yolo else None, sam_type if self.sam else None,
-                                        sam_checkpoint if self.sam else None)
+        self.weights = describe_weights(
+            yolo_weights if self.yolo else None, sam_type if self.sam else None, sam_checkpoint if self.sam else None
+        )
         cacheable = detections == "yolo" and masks != "gt"
         self.cache = DetectionCache(cache_bytes) if cache_bytes and cacheable else None
         self.times = {}  # per-stage wall-clock ms of the last encode() call (detect, segment = SAM encoder+decoder)
@@ -624,12 +762,23 @@ class Perception:
                 m[np.arange(len(keep)), [self.targets.index(g["types"][i]) for i in keep]] = True
                 masks = np.asarray(g["masks"], bool)[keep]
                 boxes = np.asarray(g["boxes"], np.float32).reshape(-1, 4)[keep]  # the env's boxes = mask extents
-                dets.append(dict(boxes=boxes, scores=np.ones(len(keep), np.float32), match=m,
-                                 labels=[g["types"][i] for i in keep], gt_masks=masks))
+                dets.append(
+                    dict(
+                        boxes=boxes,
+                        scores=np.ones(len(keep), np.float32),
+                        match=m,
+                        labels=[g["types"][i] for i in keep],
+                        gt_masks=masks,
+                    )
+                )
             return dets
         frames = np.asarray(frames)
-        if (self.yolo_fast and isinstance(self.yolo_imgsz, int) and self.yolo_imgsz % 32 == 0
-                and frames.shape[1] == frames.shape[2] == self.yolo_imgsz):
+        if (
+            self.yolo_fast
+            and isinstance(self.yolo_imgsz, int)
+            and self.yolo_imgsz % 32 == 0
+            and frames.shape[1] == frames.shape[2] == self.yolo_imgsz
+        ):
             preds = self._yolo_direct(frames)
         else:
             preds = self._predict(frames)
@@ -638,23 +787,36 @@ class Perception:
     def _predict(self, frames):
         """One `YOLO.predict` call for RGB frames (ultralytics takes numpy images as BGR) -> per frame (N, 6)."""
         half = dict(half=True) if self.precision == "fp16" and self.device.type == "cuda" else {}
-        results = predict_keeping_threads(self.yolo, [f[..., ::-1] for f in frames], imgsz=self.yolo_imgsz,
-                                          conf=self.conf, iou=self.iou, classes=self.keep_classes, device=self.device,
-                                          verbose=False, **half)
+        results = predict_keeping_threads(
+            self.yolo,
+            [f[..., ::-1] for f in frames],
+            imgsz=self.yolo_imgsz,
+            conf=self.conf,
+            iou=self.iou,
+            classes=self.keep_classes,
+            device=self.device,
+            verbose=False,
+            **half,
+        )
         return [r.boxes.data for r in results]
 
     def _detection(self, pred):
         """One frame's detection dict from an (N, 6) tensor xyxy, conf, cls (`Results.boxes.data`)."""
         p = pred.float().cpu().numpy()
         cls = p[:, 5].astype(int)
-        return dict(boxes=p[:, :4].astype(np.float32), scores=p[:, 4].astype(np.float32), match=self.match[cls],
-                    labels=[self.names[c] for c in cls])
+        return dict(
+            boxes=p[:, :4].astype(np.float32),
+            scores=p[:, 4].astype(np.float32),
+            match=self.match[cls],
+            labels=[self.names[c] for c in cls],
+        )
 
     def _yolo_direct(self, frames):
         """What `YOLO.predict` computes for frames already at the detector's input size (no letterbox needed): the
         fused ultralytics model on one (B, 3, S, S) tensor, then ultralytics' own NMS and box clipping. Returns per
         frame an (N, 6) tensor xyxy, conf, cls like `Results.boxes.data`."""
         from ultralytics.utils import nms, ops
+
         if self._yolo_net is None:  # Conv+BN fused, as the predictor's AutoBackend does; channels_last: ~1.5x
             # faster convolutions on CPU (oneDNN), same result up to float rounding
             net = copy.deepcopy(self.yolo.model).to(self.device).float().fuse(verbose=False).eval()
@@ -668,8 +830,15 @@ class Perception:
             net = self._yolo_net
             preds = net(x)
             preds = (preds[0] if isinstance(preds, (list, tuple)) else preds).float()
-            out = nms.non_max_suppression(preds, self.conf, self.iou, self.keep_classes, False, max_det=300,
-                                          end2end=getattr(net, "end2end", False))
+            out = nms.non_max_suppression(
+                preds,
+                self.conf,
+                self.iou,
+                self.keep_classes,
+                False,
+                max_det=300,
+                end2end=getattr(net, "end2end", False),
+            )
             for p in out:
                 p[:, :4] = ops.scale_boxes(x.shape[2:], p[:, :4], frames.shape[1:3])
         return out
@@ -729,6 +898,7 @@ class Perception:
             dets = [d if d is not None else computed[k] for d, k in zip(dets, keys)]
         t2 = time.perf_counter()
         enc = encode_detections(dets, np.asarray(target_idx), *frames.shape[1:3]).to(self.device)
-        self.times.update(detect_ms=(t1 - t0) * 1000, segment_ms=(t2 - t1) * 1000,
-                          encode_ms=(time.perf_counter() - t2) * 1000)
+        self.times.update(
+            detect_ms=(t1 - t0) * 1000, segment_ms=(t2 - t1) * 1000, encode_ms=(time.perf_counter() - t2) * 1000
+        )
         return (enc, dets) if return_detections else enc

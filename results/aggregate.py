@@ -101,7 +101,9 @@ def collect(runs_dir: str, data_dir: str) -> int:
             for tag in CURVE_TAGS:
                 for step, value in zip(*scalars.get(tag, ([], []))[:2]):
                     f.write(f"{tag},{step},{value:.6g}\n")
-        cost = {tag: float(np.mean(scalars[tag][1][len(scalars[tag][1]) // 2 :])) for tag in COST_TAGS if tag in scalars}
+        cost = {
+            tag: float(np.mean(scalars[tag][1][len(scalars[tag][1]) // 2 :])) for tag in COST_TAGS if tag in scalars
+        }
         if len(scalars.get("charts/SPS", [[]])[0]) > 2:  # charts/SPS is cumulative: a pause or a resume skews it
             steps, _, walls = (np.asarray(x) for x in scalars["charts/SPS"])
             order = np.argsort(steps)
@@ -147,8 +149,12 @@ def per_seed(runs: list[dict], key: str) -> list[float]:
 def table_one(groups: dict) -> str:
     agents = [a for a in ("ppo_perception", "ppo_baseline") if a in groups]
     refs = [a for a in REFERENCES if a in groups]
-    head = (["Metric"] + [f"{a} (ours)" for a in agents] + [f"{a} (paper, AI2-THOR)" for a in PAPER]
-            + [f"{a} (same episodes)" for a in refs])  # fmt: skip
+    head = (
+        ["Metric"]
+        + [f"{a} (ours)" for a in agents]
+        + [f"{a} (paper, AI2-THOR)" for a in PAPER]
+        + [f"{a} (same episodes)" for a in refs]
+    )
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for key, label in METRICS:
         ours = [fmt(*mean_std(per_seed(groups[a], key))[:2]) for a in agents]
@@ -180,8 +186,12 @@ def ablation_table(groups: dict) -> str:
     names = sorted(a for a in groups if a.startswith("ppo_perception")) + [a for a in ("ppo_baseline",) if a in groups]
     scenes = set.intersection(*({r["scene"] for r in groups[a]} for a in names))
     head = ["Variant"] + [label for _, label in METRICS] + ["runs"]
-    lines = [f"On {', '.join(sorted(scenes))} (the scenes every variant ran); mean ± std over seeds.", "",
-             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]  # fmt: skip
+    lines = [
+        f"On {', '.join(sorted(scenes))} (the scenes every variant ran); mean ± std over seeds.",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
     for a in names:
         runs = [r for r in groups[a] if r["scene"] in scenes]
         cells = [fmt(*mean_std(per_seed(runs, key))[:2]) for key, _ in METRICS]
@@ -194,13 +204,16 @@ def cost_table(groups: dict) -> str:
             "steps per run"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for a in sorted(a for a in groups if a not in REFERENCES):
+
         def col(tag, digits=0):
             return fmt(*mean_std(r["cost"].get(tag, math.nan) for r in groups[a])[:2], digits=digits)
 
         wall = mean_std(r["cost"].get("wall_clock_s", math.nan) / 60 for r in groups[a])
         steps = mean_std(r["global_step"] for r in groups[a])
-        lines.append(f"| {a} | {col('charts/SPS')} | {col('perf/perception_ms', 2)} | {col('perf/env_step_ms', 2)} | "
-                     f"{col('perf/peak_memory_mb')} | {fmt(*wall[:2])} | {steps[0]:.0f} |")  # fmt: skip
+        lines.append(
+            f"| {a} | {col('charts/SPS')} | {col('perf/perception_ms', 2)} | {col('perf/env_step_ms', 2)} | "
+            f"{col('perf/peak_memory_mb')} | {fmt(*wall[:2])} | {steps[0]:.0f} |"
+        )
     return "\n".join(lines)
 
 
@@ -241,8 +254,12 @@ def plot_curves(groups: dict, out_dir: str, references: dict | None = None) -> l
             ax.fill_between(grid, mean - std, mean + std, alpha=0.2)
         for (name, runs), style in zip((references or {}).items(), (":", "--")):
             if tag.endswith("success_rate"):
-                ax.axhline(mean_std(r["success_rate"] for r in runs)[0], color="gray", linestyle=style,
-                           label=f"{name} ({len(runs)} scene evals)")  # fmt: skip
+                ax.axhline(
+                    mean_std(r["success_rate"] for r in runs)[0],
+                    color="gray",
+                    linestyle=style,
+                    label=f"{name} ({len(runs)} scene evals)",
+                )
         ax.set_xlabel("environment steps")
         ax.set_ylabel(tag)
         what = "held-out evaluation" if tag.startswith("eval/") else "training episodes ended in each iteration"

@@ -44,13 +44,15 @@ def run_once(tree: Path, script: str, iterations: int) -> float:
     """Run tree/script.py for `iterations` PPO iterations in a temporary folder; return its steady-state SPS."""
     source = (tree / f"{script}.py").read_text()
     flags = ["--backend", "minithor", "--scene", "FloorPlan1", "--seed", "1", "--total-timesteps",
-             str(iterations * 1024), "--eval-interval", "0", "--eval-episodes", "1", "--checkpoint-interval", "0"]  # fmt: skip
+             str(iterations * 1024), "--eval-interval", "0", "--eval-episodes", "1",
+             "--checkpoint-interval", "0"]  # fmt: skip
     if "final_eval_episodes" in source:  # the newer scripts evaluate 100 episodes at the end by default
         flags += ["--final-eval-episodes", "1"]
     with tempfile.TemporaryDirectory(prefix="benchmark_speed_") as cwd:
         env = dict(os.environ, PYTHONUNBUFFERED="1", PYTHONPATH=str(tree))
-        result = subprocess.run([sys.executable, str(tree / f"{script}.py"), *flags], cwd=cwd, env=env,
-                                capture_output=True, text=True)  # fmt: skip
+        result = subprocess.run(
+            [sys.executable, str(tree / f"{script}.py"), *flags], cwd=cwd, env=env, capture_output=True, text=True
+        )
         if result.returncode != 0:
             sys.exit(f"{tree}/{script}.py failed ({result.returncode}):\n{result.stderr[-3000:]}")
         (run_dir,) = (Path(cwd) / "runs").iterdir()
@@ -69,8 +71,11 @@ def main(argv=None) -> None:
     print(f"CPU: {hardware.describe()}; torch threads: default; load average before: {os.getloadavg()[0]:.2f}")
     with tempfile.TemporaryDirectory(prefix="benchmark_old_") as tmp:
         old = Path(tmp) / "tree"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old), args.against], check=True,
-                       capture_output=True)  # fmt: skip
+        subprocess.run(
+            ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old), args.against],
+            check=True,
+            capture_output=True,
+        )
         try:
             sps = {(s, which): [] for s in args.scripts for which in ("old", "new")}
             for r in range(args.rounds):

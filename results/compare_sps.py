@@ -28,8 +28,9 @@ def run_sps(script, flags):
     """Run one script with flags; return (its charts/SPS values after the first iteration, perf/* means)."""
     with tempfile.TemporaryDirectory(prefix="compare_sps_") as cwd:
         env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
-        result = subprocess.run([sys.executable, str(ROOT / script), *flags], cwd=cwd, env=env, capture_output=True,
-                                text=True)  # fmt: skip
+        result = subprocess.run(
+            [sys.executable, str(ROOT / script), *flags], cwd=cwd, env=env, capture_output=True, text=True
+        )
         if result.returncode != 0:
             sys.exit(f"{script} failed ({result.returncode}):\n{result.stdout[-2000:]}{result.stderr[-2000:]}")
         (run_dir,) = (Path(cwd) / "runs").iterdir()
@@ -60,8 +61,10 @@ def main(argv=None):
         if len(sps) < 2:
             sys.exit(f"{name}: need >= 2 iterations to drop the first, got {len(sps)} (raise --total-timesteps)")
         means[name] = float(np.mean(sps[1:]))
-        print(f"{name}: SPS per iteration {[int(s) for s in sps]}, mean after the first {means[name]:.1f}; "
-              f"load average before {load:.2f}; " + ", ".join(f"{k} {v:.1f}" for k, v in sorted(perf.items())))
+        print(
+            f"{name}: SPS per iteration {[int(s) for s in sps]}, mean after the first {means[name]:.1f}; "
+            f"load average before {load:.2f}; " + ", ".join(f"{k} {v:.1f}" for k, v in sorted(perf.items()))
+        )
     x, y = means["ppo_baseline"], means["ppo_perception"]
     print(f"baseline_sps={x:.1f} perception_sps={y:.1f} ratio={y / x:.3f}")
 

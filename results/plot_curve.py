@@ -20,7 +20,9 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", help="RUN_DIR=LABEL")
     p.add_argument("--out", required=True)
-    p.add_argument("--title", default="ppo_baseline on MiniThor FloorPlan1, seed 1 (raw RGB, 128x128, 8 envs x 128 steps)")
+    p.add_argument(
+        "--title", default="ppo_baseline on MiniThor FloorPlan1, seed 1 (raw RGB, 128x128, 8 envs x 128 steps)"
+    )
     p.add_argument("--smooth", type=int, default=8, help="moving average over this many iterations")
     args = p.parse_args(argv)
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
@@ -29,8 +31,12 @@ def main(argv=None):
         run_dir, _, label = spec.partition("=")
         s = read_scalars(run_dir, ("charts/success_rate", "eval/success_rate"))
         steps, vals = map(np.asarray, s["charts/success_rate"][:2])
-        ax.plot(steps[k - 1 :], np.convolve(vals, np.ones(k) / k, mode="valid"), color=f"C{i}",
-                label=f"{label}: train, mean of last {k} iterations")  # fmt: skip
+        ax.plot(
+            steps[k - 1 :],
+            np.convolve(vals, np.ones(k) / k, mode="valid"),
+            color=f"C{i}",
+            label=f"{label}: train, mean of last {k} iterations",
+        )
         if "eval/success_rate" in s:
             ax.plot(*s["eval/success_rate"][:2], "o--", color=f"C{i}", label=f"{label}: eval, held-out episodes")
     ax.set_xlabel("environment steps")

@@ -63,8 +63,9 @@ def evaluate_policy(policy: str, scene: str, backend: str, num_episodes: int, se
     env = ThorPickupEnv(scene=scene, backend=backend, **env_kwargs)
     rng = np.random.default_rng(seed)
     episodes, returns = [], []
-    for k in tqdm(range(num_episodes), desc=f"{policy} {scene}", unit="episode", leave=False,
-                  disable=not sys.stderr.isatty()):  # fmt: skip
+    for k in tqdm(
+        range(num_episodes), desc=f"{policy} {scene}", unit="episode", leave=False, disable=not sys.stderr.isatty()
+    ):
         env.reset(seed=EVAL_SEED_OFFSET + k)
         ep, ep_return = play(env, policy, rng)
         episodes.append(ep)
@@ -89,16 +90,25 @@ def main(argv=None) -> None:
         for scene in args.scenes or scene_list(backend):
             t0 = time.time()
             m = evaluate_policy(policy, scene, backend, args.episodes, args.seed)
-            m.update(global_step=0, scene=scene, backend=backend, seed=args.seed, exp_name=policy, final=True,
-                     eval_seconds=round(time.time() - t0, 1))  # fmt: skip
+            m.update(
+                global_step=0,
+                scene=scene,
+                backend=backend,
+                seed=args.seed,
+                exp_name=policy,
+                final=True,
+                eval_seconds=round(time.time() - t0, 1),
+            )
             run_dir = os.path.join(args.runs_dir, f"{scene}__{policy}__{backend}__{args.seed}__{int(time.time())}")
             os.makedirs(run_dir, exist_ok=True)
             with open(os.path.join(run_dir, "eval.json"), "w") as f:
                 json.dump(m, f, indent=2)
             nav = m["navigation_efficiency"]
-            print(f"{policy:6s} {scene}: success {m['success_rate']:.1f}% of {m['episodes']}, return "
-                  f"{m['avg_cumulative_reward']:.2f}, nav eff {math.nan if nav is None else nav:.1f}, "
-                  f"{m['eval_seconds']:.0f} s -> {run_dir}/eval.json")  # fmt: skip
+            print(
+                f"{policy:6s} {scene}: success {m['success_rate']:.1f}% of {m['episodes']}, return "
+                f"{m['avg_cumulative_reward']:.2f}, nav eff {math.nan if nav is None else nav:.1f}, "
+                f"{m['eval_seconds']:.0f} s -> {run_dir}/eval.json"
+            )
 
 
 if __name__ == "__main__":

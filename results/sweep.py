@@ -107,8 +107,11 @@ def run_all(commands: list[str], workers: int, log_path: str) -> int:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--agents", nargs="+", default=["ppo_baseline", "ppo_perception"])
-    p.add_argument("--scenes", nargs="+", help="default: every MiniThor scene (envs.thor.scene_list: envs/scenes/ "
-                   "and $MINITHOR_SCENES_DIR)")  # fmt: skip
+    p.add_argument(
+        "--scenes",
+        nargs="+",
+        help="default: every MiniThor scene (envs.thor.scene_list: envs/scenes/ and $MINITHOR_SCENES_DIR)",
+    )
     p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     p.add_argument("--ablations", nargs="*", default=[], help='perception variants, e.g. "--masks box" "--masks gt"')
     p.add_argument("--only-ablations", action="store_true", help="leave out ppo_perception's default variant")
@@ -123,8 +126,9 @@ def main(argv=None) -> int:
     if unknown:
         p.error(f"unknown agent(s) {unknown}; valid: ppo_baseline, ppo_perception")
     scenes = args.scenes or scene_list("minithor")
-    commands = sweep_commands(args.agents, scenes, args.seeds, args.ablations, args.extra,
-                              only_ablations=args.only_ablations)
+    commands = sweep_commands(
+        args.agents, scenes, args.seeds, args.ablations, args.extra, only_ablations=args.only_ablations
+    )
     if args.print_commands:
         print("\n".join(commands))
         return 0

@@ -1,4 +1,5 @@
 """Test setup: the scripts are imported as modules (their maths are top-level functions) from the repo root."""
+
 import importlib
 import sys
 from pathlib import Path

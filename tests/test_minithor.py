@@ -32,8 +32,9 @@ def test_bounding_boxes_have_the_8_corners_of_ai2thor(c):
         aabb = np.array(o["axisAlignedBoundingBox"]["cornerPoints"])
         assert aabb.shape == (8, 3), (o["objectId"], aabb.shape)
         lo, hi = aabb.min(0), aabb.max(0)
-        assert {tuple(p) for p in aabb} == {(x, y, z) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                                            for z in (lo[2], hi[2])}  # fmt: skip
+        assert {tuple(p) for p in aabb} == {
+            (x, y, z) for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])
+        }
         size = o["axisAlignedBoundingBox"]["size"]
         np.testing.assert_allclose(hi - lo, [size["x"], size["y"], size["z"]], atol=1e-3)
         if o["pickupable"]:
@@ -131,8 +132,9 @@ def test_pickup_only_when_visible_and_close_then_drop(c):
     # forceAction skips the visibility check, but not the object's existence
     assert c.step(action="PickupObject", objectId=far["objectId"], forceAction=True).metadata["lastActionSuccess"]
     c.step(action="DropHandObject")
-    assert not c.step(action="PickupObject", objectId="Mug|+09.00|+09.00|+09.00",
-                      forceAction=True).metadata["lastActionSuccess"]
+    assert not c.step(action="PickupObject", objectId="Mug|+09.00|+09.00|+09.00", forceAction=True).metadata[
+        "lastActionSuccess"
+    ]
 
 
 def test_not_visible_when_turned_away(c):
@@ -176,8 +178,12 @@ def test_determinism():
 
 def test_frames_masks_depth_and_visibility_agree(c):
     checked = 0
-    for p, rotation, horizon in [((0.75, 0.0), 180, 30), ((0.0, -1.0), 180, 30), ((-0.75, -0.5), 270, 30),
-                                 ((0.75, -1.25), 270, 60)]:
+    for p, rotation, horizon in [
+        ((0.75, 0.0), 180, 30),
+        ((0.0, -1.0), 180, 30),
+        ((-0.75, -0.5), 270, 30),
+        ((0.75, -1.25), 270, 60),
+    ]:
         e = teleport(c, p[0], p[1], rotation, horizon)
         assert e.frame.shape == (64, 64, 3) and e.frame.dtype == np.uint8
         assert e.depth_frame.shape == (64, 64) and e.depth_frame.dtype == np.float32
@@ -208,9 +214,16 @@ def test_depth_and_segmentation_only_on_request():
 def test_metadata_validates_against_ai2thor_schema(c):
     with open(SCHEMA) as f:
         schema = json.load(f)
-    events = [c.last_event, c.step(action="MoveAhead"), c.step(action="RotateLeft"), c.step(action="LookUp"),
-              c.step(action="InitialRandomSpawn", randomSeed=7), c.step(action="Pass"),
-              c.step(action="DropHandObject"), c.step(action="GetReachablePositions")]
+    events = [
+        c.last_event,
+        c.step(action="MoveAhead"),
+        c.step(action="RotateLeft"),
+        c.step(action="LookUp"),
+        c.step(action="InitialRandomSpawn", randomSeed=7),
+        c.step(action="Pass"),
+        c.step(action="DropHandObject"),
+        c.step(action="GetReachablePositions"),
+    ]
     p, rotation, horizon, o = find_pickup_pose(c, 1.4)
     events.append(c.step(action="PickupObject", objectId=o["objectId"]))
     assert events[-1].metadata["lastActionSuccess"]

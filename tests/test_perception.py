@@ -48,8 +48,9 @@ def test_batched_sam_equals_per_image_predictor(sam, multimask, box_prompt):
             if box_prompt:
                 model_box = torch.as_tensor(predictor.transform.apply_boxes(box[None], (128, 128)))
                 mask_input = ys.box_mask_prompt(sam, model_box)[0].numpy()
-            m_ref, iou_ref, low_ref = predictor.predict(box=box, mask_input=mask_input, multimask_output=multimask,
-                                                        return_logits=True)
+            m_ref, iou_ref, low_ref = predictor.predict(
+                box=box, mask_input=mask_input, multimask_output=multimask, return_logits=True
+            )
             m_ref = ys.add_box_logit_prior(sam, torch.as_tensor(m_ref)[None], box[None], 128, 128)[0].numpy()
             np.testing.assert_allclose(logits[i].numpy(), m_ref, atol=1e-4)
             np.testing.assert_allclose(iou[i].numpy(), iou_ref, atol=1e-5)
@@ -65,8 +66,9 @@ def test_batched_sam_resizes_like_predictor_for_other_frame_sizes(sam):
     predictor = SamPredictor(sam)
     predictor.set_image(frames[0])
     model_boxes = predictor.transform.apply_boxes_torch(torch.as_tensor(boxes[0]), (96, 96))
-    ref, _, _ = predictor.predict_torch(None, None, model_boxes, ys.box_mask_prompt(sam, model_boxes),
-                                        multimask_output=False, return_logits=True)
+    ref, _, _ = predictor.predict_torch(
+        None, None, model_boxes, ys.box_mask_prompt(sam, model_boxes), multimask_output=False, return_logits=True
+    )
     ref = ys.add_box_logit_prior(sam, ref, boxes[0], 96, 96)
     assert out[0][0].shape == (3, 1, 96, 96)
     np.testing.assert_allclose(out[0][0].numpy(), ref.numpy(), atol=1e-4)
@@ -76,6 +78,7 @@ def test_box_logit_prior_starts_at_the_filled_box(sam, tmp_path):
     """With the decoder's mask output layers at zero (train_sam's start), the logits are exactly +prior inside the
     box and -prior outside, so the masks are the filled boxes; a checkpoint without the key has no prior."""
     import copy
+
     zeroed = copy.deepcopy(sam)
     zeroed.config.update(box_mask_prompt=True, box_logit_prior=2.0)
     for mlp in zeroed.mask_decoder.output_hypernetworks_mlps:
@@ -124,8 +127,11 @@ def test_encoding_layout_from_ground_truth():
 
 
 def test_encoding_confidence_and_box_masks():
-    d = dict(boxes=np.array([[0, 0, 4, 4], [2, 2, 6, 6], [6, 0, 8, 2]], np.float32),
-             scores=np.array([0.5, 0.9, 0.3], np.float32), match=np.array([[1, 0], [1, 0], [0, 1]], bool))
+    d = dict(
+        boxes=np.array([[0, 0, 4, 4], [2, 2, 6, 6], [6, 0, 8, 2]], np.float32),
+        scores=np.array([0.5, 0.9, 0.3], np.float32),
+        match=np.array([[1, 0], [1, 0], [0, 1]], bool),
+    )
     d["masks"] = ys.box_masks(d["boxes"], 8, 8)
     assert d["masks"][0].sum() == 16 and d["masks"][0][:4, :4].all()
     enc = ys.encode_detections([d], np.array([0]), 8, 8).numpy()[0]
@@ -137,8 +143,14 @@ def test_encoding_confidence_and_box_masks():
 def test_yolo_detections_with_masks_from_gt():
     g = hand_gt()
     p = ys.Perception(targets=("Mug", "Apple"), masks="gt", detections="gt")
-    dets = [dict(boxes=np.array([[1, 1, 4, 3.5], [0, 0, 1, 1]], np.float32), scores=np.array([0.8, 0.4]),
-                 match=np.array([[1, 0], [0, 1]], bool), labels=["Mug", "Apple"])]
+    dets = [
+        dict(
+            boxes=np.array([[1, 1, 4, 3.5], [0, 0, 1, 1]], np.float32),
+            scores=np.array([0.8, 0.4]),
+            match=np.array([[1, 0], [0, 1]], bool),
+            labels=["Mug", "Apple"],
+        )
+    ]
     p.segment(np.zeros((1, 8, 8, 3), np.uint8), dets, [g])
     np.testing.assert_array_equal(dets[0]["masks"][0], g["masks"][0])
     assert not dets[0]["masks"][1].any()  # no ground-truth object under the box
@@ -183,8 +195,7 @@ def bad_weights_file(kind, real, path):
     return str(path)
 
 
-BAD_WEIGHTS = [("random bytes", "not a torch .pt file"), ("truncated", "truncated or corrupt"),
-               ("foreign", "not ")]  # fmt: skip
+BAD_WEIGHTS = [("random bytes", "not a torch .pt file"), ("truncated", "truncated or corrupt"), ("foreign", "not ")]
 
 
 @pytest.mark.parametrize("kind, words", BAD_WEIGHTS)
@@ -199,8 +210,9 @@ def test_bad_yolo_weights_give_one_line_naming_the_file(kind, words, tmp_path):
 
 
 # vit_b reads the file before it builds its 90M parameters: a foreign dict would cost a build, the mini case checks it
-@pytest.mark.parametrize("sam_type, kind, words", [("mini", *bad) for bad in BAD_WEIGHTS]
-                         + [("vit_b", *bad) for bad in BAD_WEIGHTS[:2]])  # fmt: skip
+@pytest.mark.parametrize(
+    "sam_type, kind, words", [("mini", *bad) for bad in BAD_WEIGHTS] + [("vit_b", *bad) for bad in BAD_WEIGHTS[:2]]
+)
 def test_bad_sam_checkpoints_give_one_line_naming_the_file(sam_type, kind, words, tmp_path):
     path = bad_weights_file(kind, ys.DEFAULT_SAM_CHECKPOINT, tmp_path / "sam.pt")
     with pytest.raises(ValueError) as error:
@@ -225,7 +237,9 @@ def test_class_mapping():
     coco = {0: "person", 41: "cup", 43: "knife", 47: "apple"}
     m = ys.class_target_matrix(coco, ("Mug", "Cup", "Bread", "ButterKnife", "Apple"))
     assert m.shape == (48, 5) and m.sum() == 4
-    np.testing.assert_array_equal(m[[0, 41, 43, 47]], [[0, 0, 0, 0, 0], [1, 1, 0, 0, 0], [0, 0, 0, 1, 0], [0, 0, 0, 0, 1]])
+    np.testing.assert_array_equal(
+        m[[0, 41, 43, 47]], [[0, 0, 0, 0, 0], [1, 1, 0, 0, 0], [0, 0, 0, 1, 0], [0, 0, 0, 0, 1]]
+    )
     own = ys.class_target_matrix(dict(enumerate(ys.CLASSES)), ys.CLASSES)
     np.testing.assert_array_equal(own, np.eye(len(ys.CLASSES), dtype=bool))
 
@@ -247,6 +261,7 @@ def test_dataset_writer(tmp_path):
     write_sample(tmp_path, "train", "f0", frame, g, classes)
     assert (tmp_path / "labels/train/f0.txt").read_text() == "".join(x + "\n" for x in lines)
     import cv2
+
     assert cv2.imread(str(tmp_path / "images/train/f0.png"))[0, 0].tolist() == [0, 0, 200]  # BGR on read
     masks, cls = load_masks(tmp_path / "masks/train/f0.npz")
     np.testing.assert_array_equal(masks, g["masks"][:2])
@@ -302,6 +317,7 @@ def test_encode_records_stage_times():
 def minithor_frames(n=8, seed=0):
     """n MiniThor FloorPlan1 frames (128x128, random moves) and their targets, as the benchmark takes them."""
     from envs.thor import ThorPickupEnv
+
     env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", width=128, height=128)
     obs, _ = env.reset(seed=seed)
     rng = np.random.default_rng(seed)
@@ -381,6 +397,7 @@ def test_sam_download_checks_sha256_and_md5_prefix(tmp_path, monkeypatch):
     """The online path, offline: urlretrieve writes known bytes; a matching file is kept under its official name,
     a mismatching one is removed with an error naming both digests."""
     import hashlib
+
     data = b"not really a checkpoint"
     sha, md5 = hashlib.sha256(data).hexdigest(), hashlib.md5(data).hexdigest()
     monkeypatch.setattr(ys, "is_online", lambda: True)
@@ -396,6 +413,7 @@ def test_sam_download_checks_sha256_and_md5_prefix(tmp_path, monkeypatch):
 
 def test_weights_are_named_with_their_sha256(tmp_path):
     import hashlib
+
     (tmp_path / "w.pt").write_bytes(b"weights")
     line = ys.describe_weights(str(tmp_path / "w.pt"), "mini", None)
     assert line == f"yolo w.pt sha256:{hashlib.sha256(b'weights').hexdigest()[:12]}; sam mini random init"

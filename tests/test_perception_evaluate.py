@@ -8,11 +8,16 @@ from perception.evaluate import map50, match_at_iou
 def test_match_is_one_to_one_class_aware_highest_iou_first():
     gt = np.array([[0, 0, 10, 10], [20, 20, 30, 30]], np.float32)
     gt_cls = np.array([0, 1])
-    pred = np.array([[0, 0, 10, 9],     # IoU 0.9 with gt 0, class 0: TP
-                     [0, 0, 10, 10],    # IoU 1.0 with gt 0, class 0: takes gt 0 first -> the one above is a FP
-                     [20, 20, 30, 30],  # exact box of gt 1 but class 0: FP
-                     [20, 20, 30, 26],  # IoU 0.6 with gt 1, class 1: TP
-                     [40, 40, 50, 50]], np.float32)  # nothing there: FP
+    pred = np.array(
+        [
+            [0, 0, 10, 9],  # IoU 0.9 with gt 0, class 0: TP
+            [0, 0, 10, 10],  # IoU 1.0 with gt 0, class 0: takes gt 0 first -> the one above is a FP
+            [20, 20, 30, 30],  # exact box of gt 1 but class 0: FP
+            [20, 20, 30, 26],  # IoU 0.6 with gt 1, class 1: TP
+            [40, 40, 50, 50],
+        ],
+        np.float32,
+    )  # nothing there: FP
     pred_cls = np.array([0, 0, 0, 1, 1])
     np.testing.assert_array_equal(match_at_iou(pred, pred_cls, gt, gt_cls), [False, True, False, True, False])
     # below the threshold: no match
@@ -46,18 +51,21 @@ def test_dataset_train_sam_and_evaluate_commands(tmp_path):
     import subprocess
     import sys
     from pathlib import Path
+
     root = Path(__file__).resolve().parents[1]
     env = dict(os.environ, OMP_NUM_THREADS="1", YOLO_OFFLINE="1", PYTHONPATH=str(root))
 
     def run(*args):
-        r = subprocess.run([sys.executable, "-m", *args], cwd=tmp_path, env=env, capture_output=True, text=True,
-                           timeout=300)
+        r = subprocess.run(
+            [sys.executable, "-m", *args], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300
+        )
         assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
         return r.stdout
 
     run("perception.dataset", "--out", "data", "--frames", "24", "--scenes", "FloorPlan1", "--episode-steps", "12")
-    out = run("perception.train_sam", "--data", "data", "--out", "sam.pt", "--max-steps", "3",
-              "--frames-per-batch", "4")
+    out = run(
+        "perception.train_sam", "--data", "data", "--out", "sam.pt", "--max-steps", "3", "--frames-per-batch", "4"
+    )
     start = [line for line in out.splitlines() if line.startswith("start:")]
     end = [line for line in out.splitlines() if line.startswith("val mask IoU")]
     assert start and end and "3 steps" in end[0]

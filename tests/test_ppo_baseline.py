@@ -1,5 +1,6 @@
 """ppo_baseline.py: hand-computed maths (also run on ppo_perception.py via the `ppo` fixture), argument validation,
 and subprocess smoke runs on MiniThor asserting what the run wrote (TensorBoard tags, eval.json, checkpoint, resume)."""
+
 import json
 import math
 import os
@@ -50,8 +51,9 @@ def test_compute_gae_termination_and_truncation(ppo):
     # V(final_obs); where the step was not a truncation (t=1 env 0: a termination) it must not be used
     final_values = t([[0, 0, 0], [100, 0, 0], [4.0, 0, 0], [0, 0, 2.0]])
     next_value = t([[3.0, 2.0, 50.0]])
-    advantages, returns = ppo.compute_gae(rewards, values, terminations, truncations, final_values, next_value,
-                                          gamma=0.5, gae_lambda=0.5)  # fmt: skip
+    advantages, returns = ppo.compute_gae(
+        rewards, values, terminations, truncations, final_values, next_value, gamma=0.5, gae_lambda=0.5
+    )
     # env 0, backwards: t3 4 + .5*3 - 2 = 3.5 | t2 (truncated) 3 + .5*4 - 1.5 = 3.5, trace cut |
     #                   t1 (terminated) 2 - 1 = 1, trace cut | t0 1 + .5*1 - .5 = 1, + .25*1 = 1.25
     # env 1: deltas 2, 1, 1, 1 -> 2, 1.5, 1.375, 1.34375
@@ -68,8 +70,9 @@ def test_compute_gae_matches_cleanrl_without_truncations(ppo):
     rewards, values = torch.randn(T, N, generator=g), torch.randn(T, N, generator=g)
     terminations = (torch.rand(T, N, generator=g) < 0.3).float()
     next_value = torch.randn(1, N, generator=g)
-    adv, _ = ppo.compute_gae(rewards, values, terminations, torch.zeros(T, N), torch.zeros(T, N), next_value,
-                             gamma, lam)  # fmt: skip
+    adv, _ = ppo.compute_gae(
+        rewards, values, terminations, torch.zeros(T, N), torch.zeros(T, N), next_value, gamma, lam
+    )
     dones = torch.cat([torch.zeros(1, N), terminations[:-1]])  # CleanRL: dones[t] = the episode ended before t
     next_done = terminations[-1]
     ref, lastgaelam = torch.zeros(T, N), 0
@@ -135,8 +138,11 @@ def test_ppo_loss_gradient_is_zero_where_clipped(ppo):
 def test_compute_reward(ppo):
     info = dict(delta_d=0.25, success=True, collision=False)
     assert ppo.compute_reward(info, alpha=1.0, beta=10.0, gamma_c=0.1) == pytest.approx(10.25)
-    info = dict(delta_d=np.array([-0.25, 0.0, 0.5]), success=np.array([False, False, True]),
-                collision=np.array([False, True, False]))  # fmt: skip
+    info = dict(
+        delta_d=np.array([-0.25, 0.0, 0.5]),
+        success=np.array([False, False, True]),
+        collision=np.array([False, True, False]),
+    )
     np.testing.assert_allclose(ppo.compute_reward(info, 2.0, 5.0, 0.5), [-0.5, -0.5, 6.0])
 
 
@@ -200,16 +206,18 @@ def test_baseline_agent_shapes():
 
 
 class DummyThorEnv(gym.Env):
-    observation_space = gym.spaces.Dict(rgb=gym.spaces.Box(0, 255, (128, 128, 3), np.uint8),
-                                        target=gym.spaces.Discrete(19))  # fmt: skip
+    observation_space = gym.spaces.Dict(
+        rgb=gym.spaces.Box(0, 255, (128, 128, 3), np.uint8), target=gym.spaces.Discrete(19)
+    )
     action_space = gym.spaces.Discrete(7)
 
 
 # ------------------------------------------------------------------------------------------- command line, runs
 def run_script(args, cwd, timeout=600, script=SCRIPT):
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
-    return subprocess.run([sys.executable, str(script), *args], cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=timeout)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, str(script), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
+    )
 
 
 @pytest.mark.parametrize(
@@ -267,7 +275,11 @@ def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
     assert set(metrics) == EVAL_KEYS
     assert metrics["global_step"] == 256 and metrics["episodes"] == 2
     assert (metrics["scene"], metrics["backend"], metrics["seed"], metrics["exp_name"]) == (
-        "FloorPlan1", "minithor", 3, "ppo_baseline")  # fmt: skip
+        "FloorPlan1",
+        "minithor",
+        3,
+        "ppo_baseline",
+    )
     assert 0.0 <= metrics["success_rate"] <= 100.0
     assert [e.step for e in acc.Scalars("eval/success_rate")] == [128, 256]
 
@@ -339,8 +351,16 @@ def save_small_checkpoint(ppo, path):
     agent(torch.ones(1, 2)).sum().backward()
     optimizer.step()
     random.gauss(0, 1), np.random.randn()  # each caches a second gaussian, part of the state
-    ppo.save_checkpoint(str(path), agent, optimizer, ppo.Args(), "run", 256, 2,
-                        dict(best_success=50.0, evals_since_best=1, next_eval_step=math.inf))  # fmt: skip
+    ppo.save_checkpoint(
+        str(path),
+        agent,
+        optimizer,
+        ppo.Args(),
+        "run",
+        256,
+        2,
+        dict(best_success=50.0, evals_since_best=1, next_eval_step=math.inf),
+    )
 
 
 def draws():
@@ -405,8 +425,10 @@ def test_a_corrupt_checkpoint_stops_the_script_with_one_line(tmp_path):
     (tmp_path / "checkpoint.pt").write_bytes(np.random.default_rng(0).bytes(4096))
     result = run_script(["--resume", "checkpoint.pt"], tmp_path, timeout=120)
     assert result.returncode == 2, result.stderr
-    assert result.stderr.strip() == ("ppo_baseline.py: error: --resume checkpoint.pt: not a checkpoint written by "
-                                     "torch.save (corrupt, or another kind of file)"), result.stderr  # fmt: skip
+    assert result.stderr.strip() == (
+        "ppo_baseline.py: error: --resume checkpoint.pt: not a checkpoint written by "
+        "torch.save (corrupt, or another kind of file)"
+    ), result.stderr
     assert not (tmp_path / "runs").exists()
 
 
@@ -426,8 +448,9 @@ def test_policy_view_area_resizes_to_block_means(ppo):
 
 def test_agent_input_size_is_apart_from_the_render_size(ppo):
     """A 128x128 render with a 64x64 policy input: the Nature CNN flattens to 64 x 4 x 4, whatever the render."""
-    envs = gym.vector.SyncVectorEnv([lambda: __import__("envs.thor", fromlist=["x"]).ThorPickupEnv(
-        backend="minithor", width=128, height=128)])  # fmt: skip
+    envs = gym.vector.SyncVectorEnv(
+        [lambda: __import__("envs.thor", fromlist=["x"]).ThorPickupEnv(backend="minithor", width=128, height=128)]
+    )
     agent = ppo.Agent(envs, 64) if hasattr(ppo, "policy_view") else ppo.Agent(envs, 3, 64)
     assert agent.trunk[0].in_features == 64 * 4 * 4 + 32
     envs.close()

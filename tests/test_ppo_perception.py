@@ -1,6 +1,7 @@
 """ppo_perception.py: subprocess smoke runs on MiniThor with the committed perception weights (and the gt ablation),
 the missing-weights error, and that the fork stays a short, perception-only diff of ppo_baseline.py. Its maths are
 checked by tests/test_ppo_baseline.py (the `ppo` fixture runs those cases on both scripts)."""
+
 import difflib
 import json
 from pathlib import Path
@@ -40,6 +41,7 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert set(metrics) == EVAL_KEYS | {"perception_precision", "perception_cache_mb"}
     assert (metrics["global_step"], metrics["exp_name"], metrics["episodes"]) == (256, "ppo_perception", 1)
     from results.aggregate import read_text  # the weights label the run carries into results/
+
     assert read_text(str(run_dir), "perception/weights").startswith("yolo yolov5nu_minithor.pt sha256:")
     assert [e.step for e in acc.Scalars("eval/success_rate")] == [128, 256]
     import torch
@@ -81,9 +83,12 @@ def test_bad_perception_arguments_stop_with_one_line(args, words, tmp_path):
 
 
 def test_diff_against_the_baseline_is_short():
-    """The fork adds perception and nothing else: ~170 changed lines of ~890 now; a jump means unrelated drift."""
+    """The fork adds perception and nothing else: ~210 changed lines of ~980 now; a jump means unrelated drift."""
     baseline = (ROOT / "ppo_baseline.py").read_text().splitlines()
     fork = SCRIPT.read_text().splitlines()
-    changed = [line for line in difflib.unified_diff(baseline, fork, lineterm="", n=0)
-               if line[:1] in "+-" and not line.startswith(("+++", "---"))]  # fmt: skip
-    assert len(changed) < 190, f"{len(changed)} changed lines"
+    changed = [
+        line
+        for line in difflib.unified_diff(baseline, fork, lineterm="", n=0)
+        if line[:1] in "+-" and not line.startswith(("+++", "---"))
+    ]
+    assert len(changed) < 240, f"{len(changed)} changed lines"

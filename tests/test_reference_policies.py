@@ -1,4 +1,5 @@
 """results/reference_policies.py and envs/oracle.py: the metrics of chance and the ceiling, checked by hand."""
+
 import json
 import math
 
@@ -14,12 +15,19 @@ EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "
 
 def test_metrics_by_hand():
     """Efficiencies are means over the successful episodes only, as in the PPO scripts' evaluate()."""
-    episodes = [dict(success=True, navigation_efficiency=50.0, interaction_attempts=1),
-                dict(success=True, navigation_efficiency=100.0, interaction_attempts=3),
-                dict(success=False, navigation_efficiency=math.nan, interaction_attempts=20)]  # fmt: skip
+    episodes = [
+        dict(success=True, navigation_efficiency=50.0, interaction_attempts=1),
+        dict(success=True, navigation_efficiency=100.0, interaction_attempts=3),
+        dict(success=False, navigation_efficiency=math.nan, interaction_attempts=20),
+    ]
     m = rp.metrics(episodes, [10.5, 9.0, -0.5])
-    assert m == dict(success_rate=pytest.approx(200 / 3), avg_cumulative_reward=pytest.approx(19 / 3),
-                     navigation_efficiency=75.0, interaction_efficiency=2.0, episodes=3)  # fmt: skip
+    assert m == dict(
+        success_rate=pytest.approx(200 / 3),
+        avg_cumulative_reward=pytest.approx(19 / 3),
+        navigation_efficiency=75.0,
+        interaction_efficiency=2.0,
+        episodes=3,
+    )
     assert rp.metrics(episodes[2:], [-0.5])["navigation_efficiency"] is None
 
 
@@ -52,11 +60,14 @@ def test_oracle_episode_by_hand():
 
 
 def test_cli_writes_eval_json_like_a_run(tmp_path, capsys):
-    rp.main(["--policies", "random", "oracle", "--scenes", "FloorPlan2", "--episodes", "2", "--runs-dir",
-             str(tmp_path)])  # fmt: skip
+    rp.main(
+        ["--policies", "random", "oracle", "--scenes", "FloorPlan2", "--episodes", "2", "--runs-dir", str(tmp_path)]
+    )
     written = sorted(tmp_path.glob("*/eval.json"))
-    assert [p.parent.name.split("__")[:4] for p in written] == [["FloorPlan2", "oracle", "minithor", "0"],
-                                                                ["FloorPlan2", "random", "minithor", "0"]]
+    assert [p.parent.name.split("__")[:4] for p in written] == [
+        ["FloorPlan2", "oracle", "minithor", "0"],
+        ["FloorPlan2", "random", "minithor", "0"],
+    ]
     for path in written:
         m = json.loads(path.read_text())
         assert set(m) >= EVAL_KEYS and m["episodes"] == 2 and m["global_step"] == 0 and m["final"] is True

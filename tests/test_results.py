@@ -10,8 +10,14 @@ from results import aggregate, sweep
 
 
 def test_sweep_commands_share_seeds_and_name_ablations():
-    cmds = sweep.sweep_commands(["ppo_baseline", "ppo_perception"], ["FloorPlan1"], [1, 2], ["--masks box"],
-                                extra="--total-timesteps 1000", python="python")  # fmt: skip
+    cmds = sweep.sweep_commands(
+        ["ppo_baseline", "ppo_perception"],
+        ["FloorPlan1"],
+        [1, 2],
+        ["--masks box"],
+        extra="--total-timesteps 1000",
+        python="python",
+    )
     assert cmds == [
         "python ppo_baseline.py --seed 1 --scene FloorPlan1 --total-timesteps 1000",
         "python ppo_baseline.py --seed 2 --scene FloorPlan1 --total-timesteps 1000",
@@ -25,9 +31,12 @@ def test_sweep_commands_share_seeds_and_name_ablations():
 
 
 def test_sweep_only_ablations():
-    cmds = sweep.sweep_commands(["ppo_perception"], ["FloorPlan1"], [1], ["--masks gt"], python="python",
-                                only_ablations=True)  # fmt: skip
-    assert cmds == ["python ppo_perception.py --seed 1 --scene FloorPlan1 --masks gt --exp-name ppo_perception__masks_gt"]
+    cmds = sweep.sweep_commands(
+        ["ppo_perception"], ["FloorPlan1"], [1], ["--masks gt"], python="python", only_ablations=True
+    )
+    assert cmds == [
+        "python ppo_perception.py --seed 1 --scene FloorPlan1 --masks gt --exp-name ppo_perception__masks_gt"
+    ]
 
 
 def test_sweep_runs_and_logs(tmp_path):
@@ -53,9 +62,18 @@ def make_run(runs, name, exp_name, scene, seed, success, sps, weights=None):
         w.add_scalar("charts/episodic_return", step / 10, step)
         w.add_scalar("charts/SPS", sps, step)
     w.close()
-    ev = dict(success_rate=success, avg_cumulative_reward=10.0, navigation_efficiency=50.0,
-              interaction_efficiency=1.5, episodes=10, global_step=200, scene=scene, backend="minithor",
-              seed=seed, exp_name=exp_name)  # fmt: skip
+    ev = dict(
+        success_rate=success,
+        avg_cumulative_reward=10.0,
+        navigation_efficiency=50.0,
+        interaction_efficiency=1.5,
+        episodes=10,
+        global_step=200,
+        scene=scene,
+        backend="minithor",
+        seed=seed,
+        exp_name=exp_name,
+    )
     (d / "eval.json").write_text(json.dumps(ev))
 
 
@@ -76,7 +94,9 @@ def test_aggregate_tables(tmp_path):
     assert "| FloorPlan1 | 35.0 ± 21.2 (n=2) | 60.0 (n=1) |" in readme
     assert "| ppo_baseline | 167 ± 115 |" in readme
     # ablations compare on the scenes every variant ran (FloorPlan1): baseline seeds 1, 2 there -> 20, 50
-    assert "On FloorPlan1 (the scenes every variant ran)" in readme and "| ppo_baseline | 35.0 ± 21.2 |" in readme  # SPS: mean of the second half of each run's values
+    assert (
+        "On FloorPlan1 (the scenes every variant ran)" in readme and "| ppo_baseline | 35.0 ± 21.2 |" in readme
+    )  # SPS: mean of the second half of each run's values
     assert os.path.exists(out / "charts_success_rate.png") and os.path.exists(out / "data" / "a" / "curves.csv")
     # rebuilt from the committed data alone
     os.remove(out / "README.md")
@@ -87,8 +107,10 @@ def test_aggregate_tables(tmp_path):
 def test_compare_sps_runs_both_scripts(capsys):
     """Two tiny runs; --perception-flags reach ppo_perception only (ppo_baseline would exit 2 on --precision)."""
     from results import compare_sps
-    compare_sps.main(["--total-timesteps", "256", "--num-envs", "2", "--num-steps", "64",
-                      "--perception-flags", "--precision bf16"])
+
+    compare_sps.main(
+        ["--total-timesteps", "256", "--num-envs", "2", "--num-steps", "64", "--perception-flags", "--precision bf16"]
+    )
     last = capsys.readouterr().out.strip().splitlines()[-1]
     values = dict(kv.split("=") for kv in last.split())
     assert set(values) == {"baseline_sps", "perception_sps", "ratio"}

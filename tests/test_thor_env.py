@@ -29,17 +29,28 @@ class CorridorController:
 
     def _event(self, ok, ret=None):
         objects = [
-            dict(objectId=oid, objectType=o["objectType"], pickupable=True, isPickedUp=oid in self.held,
-                 visible=oid not in self.held and self.rot == 90 and self.x in o["cells"],
-                 distance=abs(float(oid.split("|")[1]) - 0.25 * self.x))
+            dict(
+                objectId=oid,
+                objectType=o["objectType"],
+                pickupable=True,
+                isPickedUp=oid in self.held,
+                visible=oid not in self.held and self.rot == 90 and self.x in o["cells"],
+                distance=abs(float(oid.split("|")[1]) - 0.25 * self.x),
+            )
             for oid, o in self.objects.items()
-        ]  # fmt: skip
+        ]
         meta = dict(
-            lastActionSuccess=ok, errorMessage="" if ok else "failed", actionReturn=ret, objects=objects,
-            agent=dict(position=dict(x=0.25 * self.x, y=0.9, z=0.0), rotation=dict(x=0, y=self.rot, z=0),
-                       cameraHorizon=self.horizon),
+            lastActionSuccess=ok,
+            errorMessage="" if ok else "failed",
+            actionReturn=ret,
+            objects=objects,
+            agent=dict(
+                position=dict(x=0.25 * self.x, y=0.9, z=0.0),
+                rotation=dict(x=0, y=self.rot, z=0),
+                cameraHorizon=self.horizon,
+            ),
             inventoryObjects=[dict(objectId=h, objectType=self.objects[h]["objectType"]) for h in self.held],
-        )  # fmt: skip
+        )
         frame = np.full((16, 16, 3), self.x * 50, np.uint8)
         masks = {o["objectId"]: np.eye(16, dtype=bool) for o in objects if o["visible"]}
         return types.SimpleNamespace(metadata=meta, frame=frame, instance_masks=masks)
@@ -52,7 +63,9 @@ class CorridorController:
         if action == "GetReachablePositions":
             ret = [dict(x=0.25 * i, y=0.9, z=0.0) for i in range(5)]
         elif action == "GetInteractablePoses":
-            ret = [dict(x=0.75, y=0.9, z=0.0, rotation=90, horizon=0, standing=True)] if "Apple" in kw["objectId"] else []
+            ret = (
+                [dict(x=0.75, y=0.9, z=0.0, rotation=90, horizon=0, standing=True)] if "Apple" in kw["objectId"] else []
+            )
         elif action == "TeleportFull":
             self.x, self.rot, self.horizon = 0, 90, kw["horizon"]
         elif action == "MoveAhead":
@@ -103,7 +116,8 @@ def test_hand_checked_episode(corridor):
     # Only the Apple has a pose it can be picked from, so it is the target whatever the seed.
     assert info["target_type"] == "Apple" and obs["target"] == 0 and env.distance_m == 0.75
     steps = run(env, ["RotateLeft", "MoveAhead", "RotateRight", "MoveAhead", "PickupObject", "PickupObject",
-                      "DropHandObject", "MoveAhead", "MoveAhead", "LookUp", "LookUp", "MoveAhead", "PickupObject"])  # fmt: skip
+                      "DropHandObject", "MoveAhead", "MoveAhead", "LookUp", "LookUp", "MoveAhead",
+                      "PickupObject"])  # fmt: skip
     delta_d = [s[4]["delta_d"] for s in steps]
     collision = [s[4]["collision"] for s in steps]
     assert delta_d == [0, 0, 0, 0.25, 0, 0, 0, 0.25, 0.25, 0, 0, -0.25, 0]
@@ -209,8 +223,16 @@ def test_thor_backend_wiring(monkeypatch):
     thor.start_controller("thor", "FloorPlan2", 128, 96, ground_truth=True, timeout_s=30.0)
     assert received["platform"] is ai2thor.platform.CloudRendering  # a class: the string form crashes in 5.0.0
     assert received["server_class"] is ai2thor.wsgi_server.WsgiServer and received["server_timeout"] == 30.0
-    expected = dict(scene="FloorPlan2", width=128, height=96, gridSize=0.25, rotateStepDegrees=90,
-                    visibilityDistance=1.5, fieldOfView=90, renderInstanceSegmentation=True)  # fmt: skip
+    expected = dict(
+        scene="FloorPlan2",
+        width=128,
+        height=96,
+        gridSize=0.25,
+        rotateStepDegrees=90,
+        visibilityDistance=1.5,
+        fieldOfView=90,
+        renderInstanceSegmentation=True,
+    )
     assert {k: received[k] for k in expected} == expected
     ThorPickupEnv(scene="FloorPlan27", backend="thor")  # any iTHOR kitchen is valid on thor
 
@@ -346,27 +368,30 @@ def test_import_envs_loads_no_simulator():
     import subprocess
     import sys
 
-    code = "import envs, sys; print(sorted(m for m in sys.modules if m.startswith(('envs.', 'cv2', 'torch', 'ai2thor'))))"
-    out = subprocess.run([sys.executable, "-c", code], cwd=Path(thor.__file__).parents[1], capture_output=True,
-                         text=True, timeout=60)  # fmt: skip
+    code = (
+        "import envs, sys; print(sorted(m for m in sys.modules if m.startswith(('envs.', 'cv2', 'torch', 'ai2thor'))))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=Path(thor.__file__).parents[1], capture_output=True, text=True, timeout=60
+    )
     assert out.returncode == 0 and out.stdout.strip() == "[]", out.stdout + out.stderr
 
 
 # (scene, seed) -> target type, start x, z, heading, geodesic distance (m) at 32x32, recorded before reset()'s
 # sampling was split into _sample_target and _sample_start_pose: the same draws in the same order, the same episodes
 EPISODES = {
-    ('FloorPlan1', 0): ('Mug', 1.0, -1.75, 0, 1.0),
-    ('FloorPlan1', 1): ('Plate', 1.5, -2.0, 270, 0.0),
-    ('FloorPlan1', 2): ('Egg', 1.0, -1.5, 90, 1.25),
-    ('FloorPlan1', 3): ('Spatula', 0.25, 1.25, 180, 1.0),
-    ('FloorPlan1', 4): ('Pot', 1.5, -1.0, 270, 2.25),
-    ('FloorPlan1', 5): ('Knife', -0.5, 1.5, 90, 0.25),
-    ('FloorPlan2', 0): ('Bread', -0.25, 3.0, 0, 1.0),
-    ('FloorPlan2', 1): ('Plate', 0.75, 0.0, 270, 1.75),
-    ('FloorPlan2', 2): ('Egg', 0.0, -0.75, 90, 0.0),
-    ('FloorPlan2', 3): ('Spatula', -0.75, 3.25, 180, 3.5),
-    ('FloorPlan2', 4): ('Apple', 0.75, 1.0, 270, 0.0),
-    ('FloorPlan2', 5): ('Knife', -1.0, 3.25, 90, 4.0),
+    ("FloorPlan1", 0): ("Mug", 1.0, -1.75, 0, 1.0),
+    ("FloorPlan1", 1): ("Plate", 1.5, -2.0, 270, 0.0),
+    ("FloorPlan1", 2): ("Egg", 1.0, -1.5, 90, 1.25),
+    ("FloorPlan1", 3): ("Spatula", 0.25, 1.25, 180, 1.0),
+    ("FloorPlan1", 4): ("Pot", 1.5, -1.0, 270, 2.25),
+    ("FloorPlan1", 5): ("Knife", -0.5, 1.5, 90, 0.25),
+    ("FloorPlan2", 0): ("Bread", -0.25, 3.0, 0, 1.0),
+    ("FloorPlan2", 1): ("Plate", 0.75, 0.0, 270, 1.75),
+    ("FloorPlan2", 2): ("Egg", 0.0, -0.75, 90, 0.0),
+    ("FloorPlan2", 3): ("Spatula", -0.75, 3.25, 180, 3.5),
+    ("FloorPlan2", 4): ("Apple", 0.75, 1.0, 270, 0.0),
+    ("FloorPlan2", 5): ("Knife", -1.0, 3.25, 90, 4.0),
 }
 
 
@@ -376,8 +401,13 @@ def test_the_episodes_of_seeds_0_to_5_are_unchanged(scene):
     for seed in range(6):
         _, info = env.reset(seed=seed)
         agent = env.event.metadata["agent"]
-        got = (info["target_type"], round(agent["position"]["x"], 2), round(agent["position"]["z"], 2),
-               int(agent["rotation"]["y"]), env.distance_m)  # fmt: skip
+        got = (
+            info["target_type"],
+            round(agent["position"]["x"], 2),
+            round(agent["position"]["z"], 2),
+            int(agent["rotation"]["y"]),
+            env.distance_m,
+        )
         assert got == EPISODES[scene, seed], (scene, seed)
     env.close()
 

@@ -2,13 +2,29 @@ import sys
 
 from results.sweep import run_all, sweep_commands
 
-extra = ("--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --eval-episodes 20 "
-         "--final-eval-episodes 100")
+extra = (
+    "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --eval-episodes 20 "
+    "--final-eval-episodes 100"
+)
 py = "python"
-gt = sweep_commands(["ppo_perception"], ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"], [1],
-                    ["--detections gt --masks gt"], extra, py, only_ablations=True)
-gt_rgb = sweep_commands(["ppo_perception"], ["FloorPlan1"], [1], ["--detections gt --masks gt --obs rgb+percept"],
-                        extra, py, only_ablations=True)
+gt = sweep_commands(
+    ["ppo_perception"],
+    ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"],
+    [1],
+    ["--detections gt --masks gt"],
+    extra,
+    py,
+    only_ablations=True,
+)
+gt_rgb = sweep_commands(
+    ["ppo_perception"],
+    ["FloorPlan1"],
+    [1],
+    ["--detections gt --masks gt --obs rgb+percept"],
+    extra,
+    py,
+    only_ablations=True,
+)
 base = sweep_commands(["ppo_baseline"], ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"], [1], (), extra, py)
 yolo = sweep_commands(["ppo_perception"], ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"], [1], (), extra, py)
 order = [gt[0], gt_rgb[0], base[0], gt[1], gt[2], gt[3], base[1], base[2], base[3]] + yolo

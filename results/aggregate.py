@@ -257,7 +257,7 @@ def plot_curves(groups: dict, out_dir: str, references: dict | None = None) -> l
     return written
 
 
-def write_readme(runs: list[dict], out_dir: str, note: str = "") -> str:
+def write_readme(runs: list[dict], out_dir: str, note: str = "", commands_log: str = "results/sweep_commands.log") -> str:
     groups = collections.defaultdict(list)
     for r in runs:
         groups[r["exp_name"]].append(r)
@@ -273,7 +273,7 @@ def write_readme(runs: list[dict], out_dir: str, note: str = "") -> str:
         f"Made by `python -m results.aggregate` from the runs in `{os.path.join(out_dir, 'data')}/` (each run's "
         "eval.json, its curves "
         "and its cost figures, copied from `runs/`). The commands that produced the runs are in "
-        "`results/sweep_commands.log`.",
+        f"`{commands_log}`.",
         "",
         f"Backend of our runs: {', '.join(backends) or 'none yet'}. The paper's numbers are AI2-THOR results from "
         "the paper (1M steps, 5 runs, FloorPlan1-4), not reproduced here; ours use the budgets in the cost table, "
@@ -328,11 +328,12 @@ def main(argv=None) -> None:
     p.add_argument("--out", default="results", help="where data/, README.md and the plots go")
     p.add_argument("--no-collect", action="store_true", help="only rebuild from <out>/data")
     p.add_argument("--note", default="", help="a paragraph under the title (what these runs are)")
+    p.add_argument("--commands-log", default="results/sweep_commands.log", help="the sweep log the README cites")
     args = p.parse_args(argv)
     data_dir = os.path.join(args.out, "data")
     if not args.no_collect:
         print(f"collected {collect(args.runs, data_dir)} runs from {args.runs}/")
-    print(f"wrote {write_readme(load(data_dir), args.out, args.note)}")
+    print(f"wrote {write_readme(load(data_dir), args.out, args.note, args.commands_log)}")
 
 
 if __name__ == "__main__":

@@ -19,6 +19,9 @@ AGENT_Y = 0.9009992  # agent position y in these kitchens (ALFRED init actions)
 CAMERA_HEIGHT = 0.675  # camera above the agent position, as in AI2-THOR
 NEAR, FAR = 0.1, 20.0  # AI2-THOR's cameraNearPlane / cameraFarPlane
 CELL = 0.25  # the grid of the ALFRED layouts
+# Where a held object sits in the camera's frame (right, up, forward), metres: AI2-THOR's heldObjectPose
+# localPosition. AI2-THOR keeps the hand in camera view, so what the agent holds is seen (and blocks the view).
+HAND_OFFSET = np.array([0.0, -0.25, 0.5])
 WALL_HEIGHT = 2.6
 HORIZON_MIN, HORIZON_MAX = -30.0, 60.0
 SHIFT = 4  # sub-pixel bits for cv2.fillConvexPoly
@@ -912,20 +915,19 @@ class Controller:
         static_buf, static_planes = self._static()
         buf = static_buf.astype(np.int32)
         cam, rot = _camera(self._position, self._yaw, self._horizon)
+        obj_faces, obj_normals, obj_centres = self._held_in_hand(cam, rot)
         # cull whole objects outside the view cone first (0.3 m covers the largest object's half diagonal)
-        c = (self._obj_centres - cam) @ rot.T
+        c = (obj_centres - cam) @ rot.T
         r = 0.3 * self._f
         keep = (
             (c[:, 2] > -0.3)
             & (np.abs(c[:, 0] * self._f) < c[:, 2] * self.width / 2 + r)
             & (np.abs(c[:, 1] * self._f) < c[:, 2] * self.height / 2 + r + 0.3 * self._f)
         )
-        if self._held is not None:
-            keep[self._held - self._n_rec] = False
         kept = np.flatnonzero(keep)
-        faces = self._obj_faces[kept].reshape(-1, 4, 3)
+        faces = obj_faces[kept].reshape(-1, 4, 3)
         obj_planes = np.zeros((len(self._objects), 6, 3), np.float32)
-        kept_planes, front = _planes(faces, self._obj_normals[kept].reshape(-1, 3), cam, rot)
+        kept_planes, front = _planes(faces, obj_normals[kept].reshape(-1, 3), cam, rot)
         obj_planes[kept] = kept_planes.reshape(-1, 6, 3)
         planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
         polys = self._project_many((faces - cam) @ rot.T, front)
@@ -936,6 +938,18 @@ class Controller:
             order = sorted(polys, key=lambda k: -dist[kept[k // 6]])  # objects far to near
             self._draw_ztest(buf, [(polys[k], fid[k]) for k in order], planes)
         return buf, planes, cam
+
+    def _held_in_hand(self, cam, rot):
+        """The objects' faces, normals and centres for this render, the held object's moved to the hand."""
+        if self._held is None:
+            return self._obj_faces, self._obj_normals, self._obj_centres
+        i = self._held - self._n_rec
+        size = OBJECTS.get(self._objects[i]["objectType"], DEFAULT_OBJECT)[0]
+        hand = cam + HAND_OFFSET @ rot  # rot's rows are the camera's axes in world coordinates
+        faces, normals, centres = self._obj_faces.copy(), self._obj_normals.copy(), self._obj_centres.copy()
+        faces[i], normals[i] = _box_faces(hand, size, self._yaw)
+        centres[i] = hand
+        return faces, normals, centres
 
     def _event(self, action, success, error, action_return):
         buf, planes, cam = self._render()

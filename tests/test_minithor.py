@@ -116,7 +116,13 @@ def test_pickup_only_when_visible_and_close_then_drop(c):
     assert e.metadata["lastActionSuccess"], e.metadata["errorMessage"]
     assert e.metadata["inventoryObjects"] == [{"objectId": oid, "objectType": o["objectType"]}]
     held = next(x for x in e.metadata["objects"] if x["objectId"] == oid)
-    assert held["isPickedUp"] and oid not in e.instance_masks  # the held object leaves the frame
+    assert held["isPickedUp"] and not held["visible"]
+    # as in AI2-THOR, the hand (and what it holds) stays in camera view: below the centre, the same after a turn
+    mask = e.instance_masks[oid]
+    rows, cols = np.nonzero(mask)
+    assert rows.mean() > mask.shape[0] / 2 and abs(cols.mean() - mask.shape[1] / 2) < 2
+    assert np.array_equal(c.step(action="RotateRight").instance_masks[oid], mask)
+    c.step(action="RotateLeft")
     assert not c.step(action="PickupObject", objectId=oid).metadata["lastActionSuccess"]  # hand full
     e = c.step(action="DropHandObject")
     assert e.metadata["lastActionSuccess"] and e.metadata["inventoryObjects"] == []

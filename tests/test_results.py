@@ -60,7 +60,7 @@ def make_run(runs, name, exp_name, scene, seed, success, sps, weights=None):
     for step in (0, 100, 200):
         w.add_scalar("charts/success_rate", success * step / 200, step)
         w.add_scalar("charts/episodic_return", step / 10, step)
-        w.add_scalar("charts/SPS", sps, step)
+        w.add_scalar("charts/SPS", sps, step, walltime=1000.0 + step / sps)  # iterations at exactly sps
     w.close()
     ev = dict(
         success_rate=success,
@@ -92,7 +92,7 @@ def test_aggregate_tables(tmp_path):
     assert not (out / "data" / "a" / "weights.txt").exists()
     assert "| Success rate (%) | 60.0 | 40.0 ± 14.1 | 73.5 ± 2.1 | 48.2 ± 4.5 |" in readme
     assert "| FloorPlan1 | 35.0 ± 21.2 (n=2) | 60.0 (n=1) |" in readme
-    assert "| ppo_baseline | 167 ± 115 |" in readme
+    assert "| ppo_baseline | 167 ± 115 |" in readme  # steady-state SPS per run: 100, 100, 300
     # ablations compare on the scenes every variant ran (FloorPlan1): baseline seeds 1, 2 there -> 20, 50
     assert (
         "On FloorPlan1 (the scenes every variant ran)" in readme and "| ppo_baseline | 35.0 ± 21.2 |" in readme
@@ -135,3 +135,28 @@ def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(tmp_path):
     assert sweep.plan(other_seed, str(tmp_path)) == (other_seed, "new")
     default_variant = "python ppo_perception.py --seed 2 --scene FloorPlan3"  # exp_name ppo_perception: not a prefix
     assert sweep.plan(default_variant, str(tmp_path)) == (default_variant, "new")
+
+
+def test_aggregate_puts_chance_and_the_ceiling_beside_the_agents(tmp_path):
+    """random / oracle eval.json (results/reference_policies.py: no TensorBoard events) become Table I columns and
+    per-scene columns, and stay out of the cost table."""
+    runs = tmp_path / "runs"
+    make_run(runs, "a", "ppo_baseline", "FloorPlan1", 1, 40.0, 100)
+    for name, success in (("random", 30.0), ("oracle", 98.0)):
+        d = runs / f"FloorPlan1__{name}__minithor__0__1"
+        d.mkdir(parents=True)
+        ev = dict(success_rate=success, avg_cumulative_reward=2.0, navigation_efficiency=20.0,
+                  interaction_efficiency=9.0, episodes=100, global_step=0, scene="FloorPlan1", backend="minithor",
+                  seed=0, exp_name=name, final=True)  # fmt: skip
+        (d / "eval.json").write_text(json.dumps(ev))
+    unfinished = runs / "FloorPlan2__ppo_baseline__minithor__1__5"  # a periodic eval of a run still training
+    unfinished.mkdir()
+    (unfinished / "eval.json").write_text(json.dumps(dict(final=False)))
+    out = tmp_path / "results"
+    aggregate.main(["--runs", str(runs), "--out", str(out)])
+    readme = (out / "README.md").read_text()
+    assert "| random (same episodes) | oracle (same episodes) |" in readme
+    assert "| Success rate (%) | 40.0 | 73.5 ± 2.1 | 48.2 ± 4.5 | 30.0 | 98.0 |" in readme
+    assert "| FloorPlan1 | 40.0 (n=1) | 30.0 (n=1) | 98.0 (n=1) |" in readme
+    assert "| random |" not in readme.split("## Cost")[1]
+    assert not (out / "data" / unfinished.name).exists()

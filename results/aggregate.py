@@ -199,6 +199,52 @@ def ablation_table(groups: dict) -> str:
     return "\n".join(lines)
 
 
+def score_matrix(runs: list[dict], scenes: list[str]) -> np.ndarray:
+    """(seeds, scenes) success in [0, 1], for the seeds that ran every one of the scenes (rliable's layout)."""
+    by_seed = collections.defaultdict(dict)
+    for r in runs:
+        by_seed[r["seed"]][r["scene"]] = r["success_rate"] / 100.0
+    rows = [[s[scene] for scene in scenes] for _, s in sorted(by_seed.items()) if all(sc in s for sc in scenes)]
+    return np.asarray(rows, dtype=float).reshape(-1, len(scenes))
+
+
+def interval_table(groups: dict, reps: int = 2000, seed: int = 0) -> str:
+    """Interquartile mean and mean success with stratified-bootstrap 95 % intervals (rliable, Agarwal et al. 2021)
+    over seeds x scenes, for the agents that ran every scene; probability that each improves on ppo_baseline."""
+    try:
+        from rliable import library as rly
+        from rliable import metrics
+    except ImportError as e:  # rliable pulls in arch, which needs pandas < 3 (requirements.txt pins it)
+        return f"rliable does not import ({e}); pip install -r requirements.txt"
+    learners = sorted(a for a in groups if a not in REFERENCES)
+    scenes = sorted({r["scene"] for a in learners for r in groups[a]})
+    agents = [a for a in learners if {r["scene"] for r in groups[a]} == set(scenes)]  # variants on fewer: not here
+    scores = {a: score_matrix(groups[a], scenes) for a in agents}
+    scores = {a: m for a, m in scores.items() if len(m)}
+    if not scores:
+        return "No agent ran every scene."
+    np.random.seed(seed)  # rliable's bootstrap draws from numpy's global generator
+
+    def aggregate(x):
+        return np.array([metrics.aggregate_iqm(x), metrics.aggregate_mean(x)])
+
+    point, ci = rly.get_interval_estimates(scores, aggregate, reps=reps)
+    lines = [f"On {', '.join(scenes)}; success in %, 95 % stratified-bootstrap intervals ({reps} resamples).", "",
+             "| Agent | IQM | mean | P(improves on ppo_baseline) | seeds |", "|---|---|---|---|---|"]  # fmt: skip
+    for a in scores:
+        cells = [f"{100 * point[a][i]:.1f} [{100 * ci[a][0][i]:.1f}, {100 * ci[a][1][i]:.1f}]" for i in range(2)]
+        p_cell = "–"
+        if a != "ppo_baseline" and "ppo_baseline" in scores:
+            p, p_ci = rly.get_interval_estimates({a: (scores[a], scores["ppo_baseline"])},
+                                                 metrics.probability_of_improvement, reps=reps)  # fmt: skip
+            p_cell = f"{p[a]:.2f} [{p_ci[a][0][0]:.2f}, {p_ci[a][1][0]:.2f}]"
+        lines.append(f"| {a} | {cells[0]} | {cells[1]} | {p_cell} | {len(scores[a])} |")
+    if min(len(m) for m in scores.values()) < 2:
+        lines += ["", "With one seed per scene the stratified bootstrap has no runs to resample within a scene, so "
+                  "the intervals collapse to the point estimates: they need at least two seeds."]  # fmt: skip
+    return "\n".join(lines)
+
+
 def cost_table(groups: dict) -> str:
     head = ["Agent", "SPS", "perception ms/frame", "env step ms", "peak memory (MB)", "wall-clock per run (min)",
             "steps per run"]  # fmt: skip
@@ -274,7 +320,9 @@ def plot_curves(groups: dict, out_dir: str, references: dict | None = None) -> l
     return written
 
 
-def write_readme(runs: list[dict], out_dir: str, note: str = "", commands_log: str = "results/sweep_commands.log") -> str:
+def write_readme(
+    runs: list[dict], out_dir: str, note: str = "", commands_log: str = "results/sweep_commands.log"
+) -> str:
     groups = collections.defaultdict(list)
     for r in runs:
         groups[r["exp_name"]].append(r)
@@ -312,6 +360,10 @@ def write_readme(runs: list[dict], out_dir: str, note: str = "", commands_log: s
         "## Perception ablations",
         "",
         ablation_table(groups) if any(a.startswith("ppo_perception") for a in groups) else "No perception runs yet.",
+        "",
+        "## Interquartile mean and probability of improvement (rliable)",
+        "",
+        interval_table(groups) if any(a not in REFERENCES for a in groups) else "No runs yet.",
         "",
         "## Cost (this machine, CPU)",
         "",

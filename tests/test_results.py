@@ -1,5 +1,6 @@
 """results/sweep.py commands and results/aggregate.py tables, on hand-made runs."""
 
+import collections
 import json
 import math
 import os
@@ -160,3 +161,22 @@ def test_aggregate_puts_chance_and_the_ceiling_beside_the_agents(tmp_path):
     assert "| FloorPlan1 | 40.0 (n=1) | 30.0 (n=1) | 98.0 (n=1) |" in readme
     assert "| random |" not in readme.split("## Cost")[1]
     assert not (out / "data" / unfinished.name).exists()
+
+
+def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
+    """Two seeds x two scenes per agent: IQM of 4 scores is the mean of the middle two; P(improvement) of an agent
+    that beats the baseline on every seed and scene is 1."""
+    runs = tmp_path / "runs"
+    for seed, scores in ((1, (40.0, 60.0)), (2, (50.0, 70.0))):
+        for scene, success in zip(("FloorPlan1", "FloorPlan2"), scores):
+            make_run(runs, f"p{seed}{scene}", "ppo_perception", scene, seed, success, 100)
+            make_run(runs, f"b{seed}{scene}", "ppo_baseline", scene, seed, success - 30.0, 100)
+    make_run(runs, "x", "ppo_perception__masks_box", "FloorPlan1", 1, 90.0, 100)  # fewer scenes: left out
+    groups = collections.defaultdict(list)
+    aggregate.collect(str(runs), str(tmp_path / "data"))
+    for r in aggregate.load(str(tmp_path / "data")):
+        groups[r["exp_name"]].append(r)
+    table = aggregate.interval_table(groups, reps=200)
+    row = next(line for line in table.splitlines() if line.startswith("| ppo_perception |"))
+    assert row.startswith("| ppo_perception | 55.0 [") and "| 1.00 [1.00, 1.00] | 2 |" in row
+    assert "masks_box" not in table and "On FloorPlan1, FloorPlan2" in table

@@ -656,6 +656,7 @@ if __name__ == "__main__":
         for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
             value = metrics[key]
             writer.add_scalar(f"eval/{key}", math.nan if value is None else value, global_step)
+        writer.add_scalar("perf/eval_s", metrics["eval_seconds"], global_step)  # wall time of this evaluation
         print(
             f"eval global_step={global_step}, success_rate={metrics['success_rate']:.1f}%, "
             f"avg_cumulative_reward={metrics['avg_cumulative_reward']:.2f}"

@@ -32,7 +32,7 @@ TAGS = [
     "charts/success_rate", "charts/navigation_efficiency", "charts/interaction_attempts", "charts/collisions",
     "charts/reward_delta_d", "charts/reward_success", "charts/reward_collision",
     "eval/success_rate", "eval/avg_cumulative_reward", "eval/navigation_efficiency", "eval/interaction_efficiency",
-    "perf/env_step_ms", "perf/forward_ms", "perf/update_ms", "perf/peak_memory_mb",
+    "perf/env_step_ms", "perf/forward_ms", "perf/update_ms", "perf/peak_memory_mb", "perf/eval_s",
 ]  # fmt: skip
 SMOKE = ["--backend", "minithor", "--scene", "FloorPlan1", "--num-envs", "2", "--num-steps", "64",
          "--max-episode-steps", "16", "--eval-episodes", "2", "--final-eval-episodes", "2", "--eval-interval", "128",

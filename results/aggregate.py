@@ -168,6 +168,20 @@ def table_one(groups: dict) -> str:
     return "\n".join(lines)
 
 
+def chance_table(groups: dict) -> str:
+    """Each learner's mean final success over the scenes it ran, beside random and the oracle on those same scenes
+    (the same evaluation episodes), and its margin over random."""
+    ref = {a: {r["scene"]: r["success_rate"] for r in groups[a]} for a in REFERENCES if a in groups}
+    head = ["Agent", "scenes", "success (%)", "random (%)", "oracle (%)", "over random (points)"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for a in sorted(x for x in groups if x not in REFERENCES):
+        scenes = sorted({r["scene"] for r in groups[a]})
+        ours = mean_std(mean_std(r["success_rate"] for r in groups[a] if r["scene"] == sc)[0] for sc in scenes)[0]
+        rnd, ora = (mean_std(ref.get(p, {}).get(sc, math.nan) for sc in scenes)[0] for p in REFERENCES)
+        lines.append(f"| {a} | {len(scenes)} | {ours:.1f} | {rnd:.1f} | {ora:.1f} | {ours - rnd:+.1f} |")
+    return "\n".join(lines)
+
+
 def per_scene_table(groups: dict) -> str:
     agents = sorted(a for a in groups if a not in REFERENCES) + [a for a in REFERENCES if a in groups]
     scenes = sorted({r["scene"] for a in agents for r in groups[a]})
@@ -330,6 +344,7 @@ def write_readme(
     learners = {a: g for a, g in groups.items() if a not in REFERENCES}
     references = {a: groups[a] for a in REFERENCES if a in groups}
     backends = sorted({r["backend"] for r in runs})
+    trained = [r for r in runs if r["exp_name"] not in REFERENCES]
     plots = plot_curves(learners, out_dir, references) if runs else []
     text = [
         "# Results",
@@ -344,11 +359,16 @@ def write_readme(
         "the paper (1M steps, 5 runs, FloorPlan1-4), not reproduced here; ours use the budgets in the cost table, "
         "which are far smaller.",
         "",
-        f"Training wall-clock of these {len(runs)} runs: {sum(r['cost'].get('wall_clock_s', 0) for r in runs) / 60:.0f} "
+        f"Training wall-clock of these {len(trained)} training runs: "
+        f"{sum(r['cost'].get('wall_clock_s', 0) for r in trained) / 60:.0f} "
         "minutes in all (sum over runs; they ran one or two at a time on this 2-core CPU machine, shared with other "
         "jobs). Per-run budgets and times are in the cost table.",
         "",
         *weights_lines(groups),
+        "## Learning beyond chance",
+        "",
+        chance_table(groups) if references else "No reference runs yet (python -m results.reference_policies).",
+        "",
         "## Table I",
         "",
         table_one(groups) if main_groups else "No runs of ppo_baseline or ppo_perception yet.",

@@ -160,6 +160,7 @@ def test_aggregate_puts_chance_and_the_ceiling_beside_the_agents(tmp_path):
     assert "| Success rate (%) | 40.0 | 73.5 ± 2.1 | 48.2 ± 4.5 | 30.0 | 98.0 |" in readme
     assert "| FloorPlan1 | 40.0 (n=1) | 30.0 (n=1) | 98.0 (n=1) |" in readme
     assert "| random |" not in readme.split("## Cost")[1]
+    assert "| ppo_baseline | 1 | 40.0 | 30.0 | 98.0 | +10.0 |" in readme  # learning beyond chance, same scene
     assert not (out / "data" / unfinished.name).exists()
 
 

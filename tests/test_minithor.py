@@ -1,4 +1,5 @@
 # MiniThor physics, rendering and metadata checks (envs/minithor.py); hand-chosen cells from envs/scenes/FloorPlan1.
+import hashlib
 import json
 import os
 
@@ -6,6 +7,7 @@ import jsonschema
 import numpy as np
 import pytest
 
+from envs import minithor
 from envs.minithor import AGENT_Y, Controller, available_scenes
 
 SCHEMA = os.path.join(os.path.dirname(__file__), "..", "envs", "scenes", "ai2thor-metadata-schema.json")
@@ -268,3 +270,35 @@ def test_get_interactable_poses_are_exactly_the_poses_that_see_the_object(c):
                 assert not next(o for o in e.metadata["objects"] if o["objectId"] == obj["objectId"])["visible"]
     bad = c.step(action="GetInteractablePoses", objectId="Egg|+09.99|+09.99|+09.99")
     assert not bad.metadata["lastActionSuccess"]
+
+
+def geometry_digest(scene):
+    """sha256 of a scene's sorted keys, its static face arrays, receptacle boxes, structure ids and counter tops
+    (floats rounded to 1e-6, so that a reordered sum does not count as a change)."""
+    h = hashlib.sha256(repr(sorted(scene)).encode())
+    boxes = [r["box"] for r in scene["receptacles"] if "box" in r]
+    tops = [(*key, top) for key, top in sorted(scene["tops"].items())]
+    for name in ("faces", "normals", "rgb", "inst", "group", "group_centre", "group_kind"):
+        a = np.asarray(scene[name])
+        a = a.round(6) + 0.0 if a.dtype.kind == "f" else a  # + 0.0 turns -0.0 into 0.0
+        h.update(f"{name}{a.dtype}{a.shape}".encode() + np.ascontiguousarray(a).tobytes())
+    h.update((np.asarray(boxes).round(6) + 0.0).tobytes() + (np.asarray(tops).round(6) + 0.0).tobytes())
+    h.update(repr(sorted(scene["structure"].items())).encode())
+    return h.hexdigest()
+
+
+# computed with _static_geometry as it was before it was split into helpers (commit 9209b69)
+GEOMETRY_DIGESTS = {
+    "FloorPlan1": "513a56025d8b0769234604e65705b1231f3d724e33d38a9b56c76db42a945b3b",
+    "FloorPlan2": "6b83c4bd1d1bba26be7162cccf1d7004723636c91f203afbdeb9410ea1a745be",
+    "FloorPlan3": "b987d4d00324e7b49e3e4613a3746772223a6c4a70a93be91458183d84fefc8c",
+    "FloorPlan4": "599365a2492615635b62a9f5e171a440fad53e2bcc21393e07ee9a48e1dd5019",
+}
+
+
+@pytest.mark.parametrize("name", sorted(GEOMETRY_DIGESTS))
+def test_static_geometry_is_unchanged(name):
+    scene = minithor._load_scene(name)
+    assert geometry_digest(scene) == GEOMETRY_DIGESTS[name]
+    minithor._static_geometry(scene)  # again, on its own: the same arrays
+    assert geometry_digest(scene) == GEOMETRY_DIGESTS[name]

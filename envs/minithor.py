@@ -1,5 +1,27 @@
-# MiniThor: an in-process numpy/OpenCV stand-in for the AI2-THOR API subset that envs/thor.py uses (README.md).
-# Scenes are real ALFRED/AI2-THOR data in envs/scenes/ (see envs/scenes/README.md); everything else is drawn here.
+"""MiniThor: an in-process numpy/OpenCV stand-in for AI2-THOR, so the pickup task (envs/thor.py) runs and is tested
+on any CPU, without Unity, Vulkan or a display.
+
+What it mirrors of ai2thor: `Controller(scene, gridSize, rotateStepDegrees, visibilityDistance, width, height,
+fieldOfView, renderInstanceSegmentation, renderDepthImage)` with `step(action=..., **kw)` (or `step(dict)`),
+`reset(scene)`, `stop()` and `last_event`; an `Event` with `metadata` in AI2-THOR 5.x format (objectIds like
+`Mug|-00.67|+00.77|-00.84`; it validates against AI2-THOR's own schema, tests/test_minithor.py), `frame`,
+`depth_frame`, `instance_segmentation_frame`, `instance_masks` and `instance_detections2D`. The actions are the ones
+envs/thor.py sends: moves on the reachable grid, rotations, LookUp/LookDown, Teleport(Full), Pass, PickupObject,
+DropHandObject, GetReachablePositions, GetInteractablePoses and InitialRandomSpawn (envs/scenes/README.md lists them).
+
+Where its data comes from: a scene is a folder of real ALFRED/AI2-THOR files in envs/scenes/ (the reachable grid,
+the receptacles and the agent poses that reach them, 25 real object placements; envs/scenes/README.md says where
+they come from), or in the folder $MINITHOR_SCENES_DIR names. Everything else is derived or drawn here: counters
+from the cells and heights objects rest at, receptacles and appliances as boxes, each pickupable type a box of its
+own size and colour at its real pose.
+
+How it renders: a perspective camera 0.675 m above the agent (vertical fieldOfView and horizon tilt, as in Unity)
+rasterises box faces with OpenCV into one per-pixel face-id buffer, from which RGB, depth and instance segmentation
+are looked up, so they agree pixel for pixel. The static scene's buffer is cached per pose; objects are z-tested
+over it. As in AI2-THOR, a held object is drawn in the hand (heldObjectPose's localPosition, in front of the
+camera): the agent sees what it holds, and it blocks part of the view.
+"""
+
 import argparse
 import hashlib
 import json
@@ -80,6 +102,24 @@ SURFACES = ("CounterTop", "DiningTable", "SideTable")  # receptacles that are co
 OPENABLE = ("Cabinet", "Drawer", "Fridge", "Microwave")
 FLOOR_RGB, WALL_RGB, CEILING_RGB, COUNTER_RGB = (150, 130, 110), (200, 205, 195), (235, 235, 235), (185, 180, 170)
 STRUCTURE_IDS = ("Floor", "Wall", "Ceiling", "Counter")
+ROOM_MARGIN = 0.3  # the walls stand this far (m) beyond the outermost cell, object or receptacle
+
+# Counter blocks, derived from where the pose sets put objects (_counter_tops) and drawn as boxes (_static_geometry)
+COUNTER_BOTTOM_MIN, COUNTER_BOTTOM_MAX = 0.5, 1.5  # an object whose bottom is in this range (m) rests on a counter
+COUNTER_RECEPTACLE_MAX_Y = 1.45  # a receptacle lower than this (m) is in a counter block (higher: wall units)
+FREESTANDING = ("Fridge", "GarbageCan", "Shelf")  # receptacles that are never part of a counter block
+FRIDGE_HALF_WIDTH = 0.45  # no counter within this x and z distance (m) of a fridge's position: its box stands there
+TOP_MIN_OBJECTS = 2  # a level is a counter top if this many of a cell's objects rest at it ...
+TOP_SHARE_OF_COMMONEST = 0.25  # ... or this share of its commonest level's count (less where a drawer holds more)
+TOP_BELOW_OBJECTS = 0.005  # the top lies this far (m) below the objects' bottoms, so they do not sink into it
+NEIGHBOUR_STEPS = 2  # a cell without objects takes the lowest top within this many grid steps (city-block) ...
+DEFAULT_COUNTER_TOP = 0.9  # ... or this height (m), AI2-THOR kitchens' usual counter height
+LEVEL_GAP = 0.03  # counter tops closer than this (m) merge into one level, so a counter reads as one slab
+SURFACE_REACH = 1.5  # a counter cell nearer than this (m) to a counter-top receptacle is part of its mask
+PANEL_MAX_Y = 1.3  # cabinets and drawers centred lower than this (m) are door panels on a counter's front
+PANEL_GAP = 0.02  # a panel stands this far (m) out from the counter face and below the counter top
+WALL_CABINET_SIZE = (0.5, 0.75, 0.35)  # the higher cabinets: closed boxes (x, y, z) that hide what they hold
+WALL_CABINET_DROP = 0.1  # their box centre sits this far (m) below their objectId's y
 
 # box face k: corner indices (corners ordered by bits x, y, z) and outward normal
 BOX_FACES = np.array([[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]])
@@ -151,55 +191,69 @@ def _load_scene(name):
         )
     poses = np.array([[p["position"][k] for k in "xyz"] for s in samples for p in s["object_poses"]])
     points = np.concatenate([layout, poses[:, [0, 2]], [r["position"][[0, 2]] for r in receptacles]])
-    lo, hi = points.min(0) - 0.3, points.max(0) + 0.3
+    lo, hi = points.min(0) - ROOM_MARGIN, points.max(0) + ROOM_MARGIN
     scene = dict(name=name, layout=layout, cells=cells, receptacles=receptacles, samples=samples, lo=lo, hi=hi)
-    scene["tops"] = _counter_tops(scene, poses)
+    scene["tops"] = _counter_tops(scene)
     _static_geometry(scene)
     return scene
 
 
-def _counter_tops(scene, poses):
-    """Counter blocks: non-reachable cells holding objects or receptacles; top = the commonest object bottom."""
+def _cell(x, z):
+    """The grid cell (i, j) holding the point (x, z)."""
+    return round(x / CELL), round(z / CELL)
+
+
+def _near_fridge(cell, fridges):
+    """Whether a fridge box stands on the cell (fridges: their positions)."""
+    x, z = cell[0] * CELL, cell[1] * CELL
+    return any(abs(x - f[0]) < FRIDGE_HALF_WIDTH and abs(z - f[2]) < FRIDGE_HALF_WIDTH for f in fridges)
+
+
+def _counter_cells(scene):
+    """{cell: the bottoms (m) of the objects resting there} of the non-reachable cells that counters fill."""
     bottoms = {}
     for name_pose in (p for s in scene["samples"] for p in s["object_poses"]):
-        otype = name_pose["objectName"].split("_")[0]
-        size, _, centred = OBJECTS.get(otype, DEFAULT_OBJECT)
+        size, _, centred = OBJECTS.get(name_pose["objectName"].split("_")[0], DEFAULT_OBJECT)
         pos = name_pose["position"]
         bottom = pos["y"] - (size[1] / 2 if centred else 0.0)
-        key = (round(pos["x"] / CELL), round(pos["z"] / CELL))
-        if 0.5 <= bottom <= 1.5 and key not in scene["cells"]:
-            bottoms.setdefault(key, []).append(round(bottom, 2))
-    fridges = [r["position"] for r in scene["receptacles"] if r["objectType"] == "Fridge"]
+        cell = _cell(pos["x"], pos["z"])
+        if COUNTER_BOTTOM_MIN <= bottom <= COUNTER_BOTTOM_MAX and cell not in scene["cells"]:
+            bottoms.setdefault(cell, []).append(round(bottom, 2))
     for r in scene["receptacles"]:
         x, y, z = r["position"]
-        key = (round(x / CELL), round(z / CELL))
-        if r["objectType"] not in ("Fridge", "GarbageCan", "Shelf") and y < 1.45 and key not in scene["cells"]:
-            bottoms.setdefault(key, [])
+        cell = _cell(x, z)
+        if r["objectType"] not in FREESTANDING and y < COUNTER_RECEPTACLE_MAX_Y and cell not in scene["cells"]:
+            bottoms.setdefault(cell, [])
     # close one-cell gaps between counter cells so counters run along the walls
     for i, j in list(bottoms):
         for di, dj in ((1, 0), (0, 1)):
             gap, far = (i + di, j + dj), (i + 2 * di, j + 2 * dj)
             if far in bottoms and gap not in bottoms and gap not in scene["cells"]:
                 bottoms[gap] = []
-    tops = {}
-    for key, values in bottoms.items():
-        x, z = key[0] * CELL, key[1] * CELL
-        if any(abs(x - f[0]) < 0.45 and abs(z - f[2]) < 0.45 for f in fridges):
-            continue  # the fridge box stands there
-        if values:  # the highest level holding many objects: the top, not a drawer inside
-            vals, counts = np.unique(values, return_counts=True)
-            tops[key] = float(vals[counts >= min(counts.max(), max(2, counts.max() / 4))].max()) - 0.005
-    for key in bottoms:  # cells without objects take their nearest neighbour's height (0.9 m default)
-        if key not in tops and not any(
-            abs(key[0] * CELL - f[0]) < 0.45 and abs(key[1] * CELL - f[2]) < 0.45 for f in fridges
-        ):
-            known = [(abs(k[0] - key[0]) + abs(k[1] - key[1]), t) for k, t in tops.items()]
-            near = [t for d, t in known if d <= 2]
-            tops[key] = min(near) if near else 0.9
+    return bottoms
+
+
+def _top_level(bottoms):
+    """A counter cell's top from its objects' bottoms: the highest level holding many of them, not a drawer inside."""
+    levels, counts = np.unique(bottoms, return_counts=True)
+    many = min(counts.max(), max(TOP_MIN_OBJECTS, counts.max() * TOP_SHARE_OF_COMMONEST))
+    return float(levels[counts >= many].max()) - TOP_BELOW_OBJECTS
+
+
+def _counter_tops(scene):
+    """Counter blocks: {cell: top height (m)} of non-reachable cells holding objects or receptacles."""
+    bottoms = _counter_cells(scene)
+    fridges = [r["position"] for r in scene["receptacles"] if r["objectType"] == "Fridge"]
+    tops = {cell: _top_level(values) for cell, values in bottoms.items() if values and not _near_fridge(cell, fridges)}
+    for cell in bottoms:  # cells without objects take their nearest neighbour's height
+        if cell not in tops and not _near_fridge(cell, fridges):
+            steps = [(abs(k[0] - cell[0]) + abs(k[1] - cell[1]), t) for k, t in tops.items()]
+            near = [t for d, t in steps if d <= NEIGHBOUR_STEPS]
+            tops[cell] = min(near) if near else DEFAULT_COUNTER_TOP
     return _merge_levels(tops)
 
 
-def _merge_levels(tops, gap=0.03):
+def _merge_levels(tops, gap=LEVEL_GAP):
     """Snap nearly equal counter heights to one level (their median) so a counter reads as one slab."""
     keys = sorted(tops, key=tops.get)
     clusters, current = [], [keys[0]] if keys else []
@@ -221,109 +275,108 @@ def _front_axis(r):
     return axis
 
 
-def _static_geometry(scene):
-    """Flat arrays of static faces: corners (S,4,3), normals, RGB, instance index, group (for drawing order)."""
-    faces, normals, rgbs, insts, groups, centres, kinds = [], [], [], [], [], [], []
-    n_rec = len(scene["receptacles"])
-    structure = {name: n_rec + k for k, name in enumerate(STRUCTURE_IDS)}  # indices after the receptacles
+def _add_faces(geometry, corners, normals, rgb, inst, kind, keep=range(6), shade=True):
+    """Append the kept faces of one box (or one quad) to geometry's lists, as one drawing group of this kind."""
+    geometry["group_centre"].append(corners.reshape(-1, 3).mean(0))
+    geometry["group_kind"].append(kind)
+    group = len(geometry["group_centre"]) - 1
+    for k in keep:
+        geometry["faces"].append(corners[k])
+        geometry["normals"].append(normals[k])
+        geometry["rgb"].append(np.clip(np.array(rgb) * FACE_SHADE[k], 0, 255) if shade else np.array(rgb, float))
+        geometry["inst"].append(inst)
+        geometry["group"].append(group)
 
-    def add_box(corners, norms, rgb, inst, kind, keep=range(6)):
-        group = len(centres)
-        centres.append(corners.reshape(-1, 3).mean(0))
-        kinds.append(kind)
-        for k in keep:
-            faces.append(corners[k])
-            normals.append(norms[k])
-            rgbs.append(np.clip(np.array(rgb) * FACE_SHADE[k], 0, 255))
-            insts.append(inst)
-            groups.append(group)
 
-    (x0, z0), (x1, z1) = scene["lo"], scene["hi"]
-    shell = [  # the room seen from inside: floor, ceiling, four walls
+def _room_shell(lo, hi):
+    """The room seen from inside, as (quad, inward normal, RGB, structure name): floor, ceiling, four walls."""
+    (x0, z0), (x1, z1), top = lo, hi, WALL_HEIGHT
+    wall = np.array(WALL_RGB)  # the walls in four shades, so that the room's corners show
+    return [
         ([[x0, 0, z0], [x1, 0, z0], [x1, 0, z1], [x0, 0, z1]], [0, 1, 0], FLOOR_RGB, "Floor"),
-        (
-            [[x0, WALL_HEIGHT, z0], [x0, WALL_HEIGHT, z1], [x1, WALL_HEIGHT, z1], [x1, WALL_HEIGHT, z0]],
-            [0, -1, 0],
-            CEILING_RGB,
-            "Ceiling",
-        ),
-        ([[x0, 0, z0], [x0, WALL_HEIGHT, z0], [x1, WALL_HEIGHT, z0], [x1, 0, z0]], [0, 0, 1], WALL_RGB, "Wall"),
-        (
-            [[x0, 0, z1], [x1, 0, z1], [x1, WALL_HEIGHT, z1], [x0, WALL_HEIGHT, z1]],
-            [0, 0, -1],
-            np.array(WALL_RGB) * 0.9,
-            "Wall",
-        ),
-        (
-            [[x0, 0, z0], [x0, 0, z1], [x0, WALL_HEIGHT, z1], [x0, WALL_HEIGHT, z0]],
-            [1, 0, 0],
-            np.array(WALL_RGB) * 0.8,
-            "Wall",
-        ),
-        (
-            [[x1, 0, z0], [x1, WALL_HEIGHT, z0], [x1, WALL_HEIGHT, z1], [x1, 0, z1]],
-            [-1, 0, 0],
-            np.array(WALL_RGB) * 0.95,
-            "Wall",
-        ),
+        ([[x0, top, z0], [x0, top, z1], [x1, top, z1], [x1, top, z0]], [0, -1, 0], CEILING_RGB, "Ceiling"),
+        ([[x0, 0, z0], [x0, top, z0], [x1, top, z0], [x1, 0, z0]], [0, 0, 1], WALL_RGB, "Wall"),
+        ([[x0, 0, z1], [x1, 0, z1], [x1, top, z1], [x0, top, z1]], [0, 0, -1], wall * 0.9, "Wall"),
+        ([[x0, 0, z0], [x0, 0, z1], [x0, top, z1], [x0, top, z0]], [1, 0, 0], wall * 0.8, "Wall"),
+        ([[x1, 0, z0], [x1, top, z0], [x1, top, z1], [x1, 0, z1]], [-1, 0, 0], wall * 0.95, "Wall"),
     ]
-    for quad, normal, rgb, name in shell:
-        add_box(np.array([quad], float), np.array([normal], float), rgb, structure[name], "shell", keep=[0])
-        rgbs[-1] = np.array(rgb, float)
 
-    surfaces = [(k, r) for k, r in enumerate(scene["receptacles"]) if r["objectType"] in SURFACES]
+
+def _add_shell(geometry, scene, structure):
+    """The room's six quads, unshaded (their colours are already the shades of _room_shell)."""
+    for quad, normal, rgb, name in _room_shell(scene["lo"], scene["hi"]):
+        quad, normal = np.array([quad], float), np.array([normal], float)
+        _add_faces(geometry, quad, normal, rgb, structure[name], "shell", keep=[0], shade=False)
+
+
+def _counter_owner(surfaces, structure, x, z):
+    """The instance a counter cell at (x, z) belongs to (for its mask): the nearest counter-top receptacle (surfaces:
+    (index, receptacle) pairs) if it is near, else the structure."""
+    best = min(surfaces, key=lambda kr: (kr[1]["position"][0] - x) ** 2 + (kr[1]["position"][2] - z) ** 2, default=None)
+    if best is not None and math.dist(best[1]["position"][[0, 2]], (x, z)) < SURFACE_REACH:
+        return best[0]
+    return structure["Counter"]
+
+
+def _add_counters(geometry, scene, structure):
+    """One box per counter cell, floor to top, without the side faces that a neighbour at least as high covers."""
     tops = scene["tops"]
+    surfaces = [(k, r) for k, r in enumerate(scene["receptacles"]) if r["objectType"] in SURFACES]
+    sides = {0: (-1, 0), 1: (1, 0), 4: (0, -1), 5: (0, 1)}  # box face -> the neighbour cell it faces
     for (i, j), top in tops.items():
         x, z = i * CELL, j * CELL
-        # a counter cell belongs to the nearest counter-top receptacle (for its mask), else it is structure
-        best = min(
-            surfaces, key=lambda kr: (kr[1]["position"][0] - x) ** 2 + (kr[1]["position"][2] - z) ** 2, default=None
-        )
-        inst = structure["Counter"]
-        if best is not None and math.dist(best[1]["position"][[0, 2]], (x, z)) < 1.5:
-            inst = best[0]
-        # hide side faces that a neighbour at least as high covers
-        sides = {0: (-1, 0), 1: (1, 0), 4: (0, -1), 5: (0, 1)}
         keep = [3] + [k for k, (di, dj) in sides.items() if tops.get((i + di, j + dj), -1) < top]
-        corners, norms = _box_faces((x, top / 2, z), (CELL, top, CELL))
-        add_box(corners, norms, COUNTER_RGB, inst, "counter", keep)
+        corners, normals = _box_faces((x, top / 2, z), (CELL, top, CELL))
+        _add_faces(geometry, corners, normals, COUNTER_RGB, _counter_owner(surfaces, structure, x, z), "counter", keep)
 
+
+def _receptacle_box(r, tops):
+    """Centre and size of a receptacle's box: lower cabinets and drawers become panels on the counter front that
+    looks at their agent pose, upper cabinets closed boxes, sinks lie on the counter top."""
+    size, _, dy = RECEPTACLES[r["objectType"]]
+    x, y, z = r["position"]
+    cell = _cell(x, z)
+    size = np.array(size)
+    if r["objectType"] == "SinkBasin":
+        y = tops.get(cell, y) + size[1] / 2
+    elif dy is None:
+        y = y + size[1] / 2
+    else:
+        y = y + dy + size[1] / 2
+    if r["objectType"] in ("Cabinet", "Drawer") and y < PANEL_MAX_Y:
+        axis = _front_axis(r)
+        if cell in tops:
+            edge = np.array(cell) * CELL + axis * CELL / 2
+            x, z = np.where(axis != 0, edge + axis * PANEL_GAP, (x, z))
+        y = min(y, tops.get(cell, DEFAULT_COUNTER_TOP) - size[1] / 2 - PANEL_GAP)
+        if axis[0] != 0:
+            size = size[[2, 1, 0]]
+    elif r["objectType"] == "Cabinet":
+        size = np.array(WALL_CABINET_SIZE)
+        y = r["position"][1] - WALL_CABINET_DROP
+    return (x, y, z), size
+
+
+def _add_receptacles(geometry, scene):
+    """A box per drawn receptacle (its faces carry its instance); each receptacle keeps its 8 corners as r["box"]."""
     for k, r in enumerate(scene["receptacles"]):
-        if r["objectType"] not in RECEPTACLES:
-            continue
-        size, rgb, dy = RECEPTACLES[r["objectType"]]
-        x, y, z = r["position"]
-        key = (round(x / CELL), round(z / CELL))
-        size = np.array(size)
-        if r["objectType"] == "SinkBasin":
-            y = tops.get(key, y) + size[1] / 2
-        elif dy is None:
-            y = y + size[1] / 2
-        else:
-            y = y + dy + size[1] / 2
-        if r["objectType"] in ("Cabinet", "Drawer") and y < 1.3:
-            # a door/drawer panel on the counter face that looks at its agent pose
-            axis = _front_axis(r)
-            if key in tops:
-                edge = np.array(key) * CELL + axis * CELL / 2
-                x, z = np.where(axis != 0, edge + axis * 0.02, (x, z))
-            y = min(y, tops.get(key, 0.9) - size[1] / 2 - 0.02)
-            if axis[0] != 0:
-                size = size[[2, 1, 0]]
-        elif r["objectType"] == "Cabinet":
-            size = np.array([0.5, 0.75, 0.35])  # wall cabinets: objects stored inside are hidden
-            y = r["position"][1] - 0.1
-        corners, norms = _box_faces((x, y, z), size)
-        add_box(corners, norms, rgb, k, "receptacle")
-        r["box"] = _box_corners((x, y, z), size)[0]  # its 8 corners (the faces repeat each corner 3 times)
+        if r["objectType"] in RECEPTACLES:
+            centre, size = _receptacle_box(r, scene["tops"])
+            corners, normals = _box_faces(centre, size)
+            _add_faces(geometry, corners, normals, RECEPTACLES[r["objectType"]][1], k, "receptacle")
+            r["box"] = _box_corners(centre, size)[0]  # its 8 corners (the faces repeat each corner 3 times)
 
-    scene["faces"] = np.array(faces)
-    scene["normals"] = np.array(normals)
-    scene["rgb"] = np.array(rgbs).astype(np.uint8)
-    scene["inst"] = np.array(insts)
-    scene["group"] = np.array(groups)
-    scene["group_centre"] = np.array(centres)
-    scene["group_kind"] = np.array(kinds)
+
+def _static_geometry(scene):
+    """Flat arrays of static faces into scene: corners "faces" (S,4,3), "normals", "rgb", instance index "inst",
+    drawing "group" with its "group_centre" and "group_kind", and the "structure" instance indices."""
+    structure = {name: len(scene["receptacles"]) + k for k, name in enumerate(STRUCTURE_IDS)}  # after receptacles
+    geometry = {name: [] for name in ("faces", "normals", "rgb", "inst", "group", "group_centre", "group_kind")}
+    _add_shell(geometry, scene, structure)
+    _add_counters(geometry, scene, structure)
+    _add_receptacles(geometry, scene)
+    scene.update({name: np.array(values) for name, values in geometry.items()})
+    scene["rgb"] = scene["rgb"].astype(np.uint8)
     scene["structure"] = structure
 
 

@@ -20,15 +20,15 @@ rasterises box faces with OpenCV into one per-pixel face-id buffer, from which R
 are looked up, so they agree pixel for pixel. The static scene's buffer is cached per pose; objects are z-tested
 over it. As in AI2-THOR, a held object is drawn in the hand (heldObjectPose's localPosition, in front of the
 camera): the agent sees what it holds, and it blocks part of the view.
+
+Pictures, maps and the speed benchmark live beside it in envs/minithor_tools.py.
 """
 
-import argparse
 import hashlib
 import json
 import math
 import os
 import re
-import time
 from collections import OrderedDict
 
 import cv2
@@ -1096,106 +1096,7 @@ class Controller:
         return self.last_event
 
 
-# PICTURES AND BENCHMARK
-def top_down_map(controller, scale=80):
-    """A map of the scene seen from above (x right, z up): reachable cells, counters, receptacles, objects, agent."""
-    scene = controller.scene
-    (x0, z0), (x1, z1) = scene["lo"], scene["hi"]
-    w, h = int((x1 - x0) * scale), int((z1 - z0) * scale)
-    img = np.full((h, w, 3), 60, np.uint8)
+if __name__ == "__main__":  # README.md's `python -m envs.minithor --benchmark`: the tools are in minithor_tools.py
+    from envs import minithor_tools
 
-    def px(x, z):
-        return int((x - x0) * scale), int((z1 - z) * scale)
-
-    half = CELL / 2
-    for (i, j), top in scene["tops"].items():
-        shade = int(120 + 80 * min(top, 1.4) / 1.4)
-        cv2.rectangle(
-            img,
-            px(i * CELL - half, j * CELL + half),
-            px(i * CELL + half, j * CELL - half),
-            (shade, shade - 10, shade - 25),
-            -1,
-        )
-    for i, j in scene["cells"]:
-        cv2.rectangle(
-            img,
-            px(i * CELL - half + 0.02, j * CELL + half - 0.02),
-            px(i * CELL + half - 0.02, j * CELL - half + 0.02),
-            (170, 170, 170),
-            -1,
-        )
-    for r in scene["receptacles"]:
-        if "box" in r:
-            lo, hi = r["box"].min(0), r["box"].max(0)
-            rgb = RECEPTACLES[r["objectType"]][1]
-            cv2.rectangle(img, px(lo[0], hi[2]), px(hi[0], lo[2]), rgb, -1)
-        cv2.circle(img, px(r["position"][0], r["position"][2]), 3, (120, 60, 20), -1)
-    for k, o in enumerate(controller._objects):
-        if k + controller._n_rec != controller._held:
-            rgb = OBJECTS.get(o["objectType"], DEFAULT_OBJECT)[1]
-            cv2.circle(img, px(o["position"][0], o["position"][2]), 4, rgb, -1)
-            cv2.circle(img, px(o["position"][0], o["position"][2]), 4, (0, 0, 0), 1)
-    ax, az = controller._position[0], controller._position[2]
-    a = math.radians(controller._yaw)
-    cv2.circle(img, px(ax, az), 8, (30, 60, 255), -1)
-    cv2.line(img, px(ax, az), px(ax + 0.3 * math.sin(a), az + 0.3 * math.cos(a)), (30, 60, 255), 3)
-    return img
-
-
-def write_pictures(folder, size=256):
-    os.makedirs(folder, exist_ok=True)
-    for name in available_scenes():
-        c = Controller(scene=name, width=size, height=size, renderDepthImage=True, renderInstanceSegmentation=True)
-        e = c.last_event
-        depth = cv2.applyColorMap(np.clip(e.depth_frame / 5.0 * 255, 0, 255).astype(np.uint8), cv2.COLORMAP_VIRIDIS)
-        views = np.concatenate([e.frame, depth[..., ::-1], e.instance_segmentation_frame], axis=1)
-        cv2.imwrite(os.path.join(folder, f"{name}-view.png"), views[..., ::-1])
-        cv2.imwrite(os.path.join(folder, f"{name}-map.png"), top_down_map(c)[..., ::-1])
-        print(f"{name}: {os.path.join(folder, name)}-view.png, -map.png")
-
-
-def benchmark(steps=10000, size=128, seed=0):
-    """Random actions with RGB + instance segmentation, one thread: cold (cache filling) and warm figures."""
-    cv2.setNumThreads(1)
-    rng = np.random.default_rng(seed)
-    c = Controller(scene="FloorPlan1", width=size, height=size, renderInstanceSegmentation=True)
-    actions = ["MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "PickupObject", "DropHandObject"]
-
-    def run(n):
-        start = time.perf_counter()
-        for t in range(n):
-            a = actions[rng.integers(len(actions))]
-            if a == "PickupObject":
-                ids = [o["objectId"] for o in c.last_event.metadata["objects"] if o["visible"] and o["pickupable"]]
-                c.step(action=a, objectId=ids[0] if ids else "Mug|+00.00|+00.00|+00.00")
-            else:
-                c.step(action=a)
-            if t % 200 == 199:
-                c.step(action="InitialRandomSpawn", randomSeed=int(rng.integers(1 << 30)))
-        return n / (time.perf_counter() - start)
-
-    cold = run(steps)
-    # the static scene is cached per pose; visit every pose once so the figure is the long-run (training) speed
-    for x, z in c.scene["layout"]:
-        for yaw in (0, 90, 180, 270):
-            for horizon in (-30, 0, 30, 60):
-                c.step(action="TeleportFull", x=x, y=AGENT_Y, z=z, rotation=yaw, horizon=horizon)
-    warm = run(steps)
-    print(
-        f"{steps} random steps at {size}x{size}, RGB + instance segmentation, one thread: "
-        f"{cold:.0f} steps/s from a cold start, {warm:.0f} steps/s with the static-scene cache filled"
-    )
-    print(f"steps_per_s={warm:.0f}")
-
-
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--benchmark", action="store_true", help="print steps_per_s of random actions at 128x128")
-    parser.add_argument("--steps", type=int, default=10000, help="benchmark steps")
-    parser.add_argument("--pictures", metavar="FOLDER", help="write a first-person view and a map per scene")
-    args = parser.parse_args()
-    if args.pictures:
-        write_pictures(args.pictures)
-    if args.benchmark:
-        benchmark(args.steps)
+    minithor_tools.main()

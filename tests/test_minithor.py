@@ -2,12 +2,15 @@
 import hashlib
 import json
 import os
+import subprocess
+import sys
 
+import cv2
 import jsonschema
 import numpy as np
 import pytest
 
-from envs import minithor
+from envs import minithor, minithor_tools
 from envs.minithor import AGENT_Y, Controller, available_scenes
 
 SCHEMA = os.path.join(os.path.dirname(__file__), "..", "envs", "scenes", "ai2thor-metadata-schema.json")
@@ -302,3 +305,30 @@ def test_static_geometry_is_unchanged(name):
     assert geometry_digest(scene) == GEOMETRY_DIGESTS[name]
     minithor._static_geometry(scene)  # again, on its own: the same arrays
     assert geometry_digest(scene) == GEOMETRY_DIGESTS[name]
+
+
+def test_pictures_are_a_view_and_a_map_per_scene(tmp_path):
+    minithor_tools.write_pictures(str(tmp_path), size=32)
+    names = available_scenes()
+    assert sorted(os.listdir(tmp_path)) == sorted(f"{n}-{kind}.png" for n in names for kind in ("map", "view"))
+    assert cv2.imread(str(tmp_path / f"{names[0]}-view.png")).shape == (32, 3 * 32, 3)  # RGB, depth, segmentation
+
+
+def test_the_map_is_the_scene_from_above_with_the_agent_on_it(c):
+    scale = 40
+    img = minithor_tools.top_down_map(c, scale)
+    (x0, z0), (x1, z1) = c.scene["lo"], c.scene["hi"]
+    assert img.shape == (int((z1 - z0) * scale), int((x1 - x0) * scale), 3)
+    x, z = c._position[0], c._position[2]
+    assert tuple(img[int((z1 - z) * scale), int((x - x0) * scale)]) == (30, 60, 255)  # the agent's disc
+
+
+def test_python_m_envs_minithor_forwards_to_the_tools():
+    """README.md's `python -m envs.minithor --benchmark` keeps working: the same flags as envs.minithor_tools."""
+    root = os.path.join(os.path.dirname(__file__), "..")
+    helps = [
+        subprocess.run([sys.executable, "-m", module, "--help"], cwd=root, capture_output=True, text=True, check=True)
+        for module in ("envs.minithor", "envs.minithor_tools")
+    ]
+    old, new = (h.stdout for h in helps)
+    assert old == new and "--benchmark" in new and "--pictures" in new and "--steps" in new

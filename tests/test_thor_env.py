@@ -262,12 +262,31 @@ def test_minithor_same_seed_same_episodes(scene):
     assert not all((x == y).all() for x, y in zip(fa, fc))
 
 
+def grid_steps(cells, start, goals):
+    """Steps of the shortest 4-connected path on cells from start to any goal (the test's own BFS, by layers)."""
+    frontier, seen, steps = {start}, {start}, 0
+    while frontier and not frontier & goals:
+        frontier = {n for x, z in frontier for n in ((x + 1, z), (x - 1, z), (x, z + 1), (x, z - 1)) if n in cells}
+        frontier -= seen
+        seen |= frontier
+        steps += 1
+    return steps if frontier else math.inf
+
+
 def test_minithor_episode_contract():
     env = ThorPickupEnv(scene="FloorPlan2", backend="minithor", ground_truth=True, max_episode_steps=50)
     obs, info = env.reset(seed=3)
     assert env.observation_space.contains(obs)
     assert info["target_type"] in thor.DEFAULT_TARGETS and info["scene"] == "FloorPlan2"
-    assert env.distance_m > 0 or env.distance_m == 0  # a finite geodesic distance
+    # distance_m: the grid path from the start cell to the nearest cell the target can be picked from, in metres
+    start = thor.grid_cell(env.event.metadata["agent"]["position"], env.grid_size)
+    goals = set()
+    for o in env.event.metadata["objects"]:
+        if o["pickupable"] and o["objectType"] == info["target_type"]:
+            e = env.controller.step(action="GetInteractablePoses", objectId=o["objectId"], horizons=list(thor.HORIZONS))
+            goals |= {thor.grid_cell(p, env.grid_size) for p in e.metadata["actionReturn"]}
+    assert math.isfinite(env.distance_m) and env.distance_m >= 0
+    assert env.distance_m == env.steps_to_goal[start] * env.grid_size == grid_steps(env.cells, start, goals) * 0.25
     gt = info["gt"]
     assert gt["masks"].shape[1:] == (128, 128) and len(gt["types"]) == len(gt["boxes"]) == len(gt["masks"])
     for box, mask in zip(gt["boxes"], gt["masks"]):

@@ -15,11 +15,18 @@ from perception.dataset import load_masks, write_data_yaml, write_sample, yolo_l
 
 
 @pytest.fixture(scope="module")
-def sam():
+def sam_model():
     torch.manual_seed(0)
-    sam = ys.build_sam_mini(None)
-    yield sam
-    sam.config.update(box_mask_prompt=True, box_logit_prior=1.0)
+    return ys.build_sam_mini(None)
+
+
+@pytest.fixture
+def sam(sam_model):
+    """The module's mini SAM (built once); the prompting config a test sets is undone after it."""
+    config = dict(sam_model.config)
+    yield sam_model
+    sam_model.config.clear()
+    sam_model.config.update(config)
 
 
 def random_frames_and_boxes(B=5, size=128, seed=0):
@@ -357,14 +364,14 @@ def test_batched_encode_equals_per_image_reference(default_perception):
 def test_predict_keeps_torch_threads(default_perception):
     """ultralytics' predict() sets torch's thread count to cpu_count - 1; Perception's predict path restores it."""
     p = default_perception
-    before = torch.get_num_threads()
+    before, fast = torch.get_num_threads(), p.yolo_fast
     try:
         torch.set_num_threads(3)
         p.yolo_fast = False
         p.detect(np.zeros((1, 128, 128, 3), np.uint8))
         assert torch.get_num_threads() == 3
-    finally:
-        p.yolo_fast = True
+    finally:  # the fixture is shared by the module's tests: leave it as it was
+        p.yolo_fast = fast
         torch.set_num_threads(before)
 
 

@@ -5,6 +5,7 @@ import json
 import math
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -294,8 +295,11 @@ def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
     assert checkpoint["args"]["backend"] == "minithor" and checkpoint["run_name"] == run_dir.name
 
 
-def test_resume_continues_the_same_run(smoke_run):
-    cwd, run_dir, _ = smoke_run
+def test_resume_continues_the_same_run(smoke_run, tmp_path):
+    # resume a copy: the smoke run is the module's, and other tests read what it wrote
+    cwd = tmp_path / "smoke"
+    shutil.copytree(smoke_run[0], cwd)
+    run_dir = cwd / "runs" / smoke_run[1].name
     result = run_script(["--resume", str(run_dir / "checkpoint.pt"), "--total-timesteps", "512"], cwd)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert f"resuming {run_dir.name} from global_step=256" in result.stdout

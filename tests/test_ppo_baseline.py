@@ -222,24 +222,35 @@ def run_script(args, cwd, timeout=600, script=SCRIPT):
 
 
 @pytest.mark.parametrize(
-    "args, words",
+    "fields, words",
     [
-        (["--total-timesteps", "0"], "--total-timesteps"),
-        (["--num-envs", "-1"], "--num-envs"),
-        (["--num-steps", "10"], "does not split"),
-        (["--learning-rate", "0"], "--learning-rate"),
-        (["--gamma", "1.5"], "--gamma"),
-        (["--total-timesteps", "100"], "less than one batch"),
-        (["--scene", "FloorPlan9", "--backend", "minithor"], "valid scenes"),
-        (["--targets", "Unicorn"], "Unicorn"),
-        (["--resume", "no/such/checkpoint.pt"], "no such checkpoint"),
+        (dict(total_timesteps=0), "--total-timesteps"),
+        (dict(num_envs=-1), "--num-envs"),
+        (dict(num_steps=10), "does not split"),
+        (dict(learning_rate=0), "--learning-rate"),
+        (dict(gamma=1.5), "--gamma"),
+        (dict(total_timesteps=100), "less than one batch"),
+        (dict(scene="FloorPlan9", backend="minithor"), "valid scenes"),
+        (dict(targets=("Unicorn",)), "Unicorn"),
+        (dict(resume="no/such/checkpoint.pt"), "no such checkpoint"),
     ],
 )
-def test_bad_arguments_stop_with_one_line(args, words, tmp_path):
-    result = run_script(args, tmp_path, timeout=120)
+def test_bad_arguments_are_named_in_one_line(ppo, fields, words):
+    """validate() runs before any environment starts: one line naming what is wrong (both scripts)."""
+    problem = ppo.validate(ppo.Args(**fields))
+    assert problem and words in problem and "\n" not in problem, problem
+
+
+def test_the_default_arguments_are_valid(ppo):
+    assert ppo.validate(ppo.Args()) is None
+
+
+def test_bad_arguments_stop_the_script_with_one_line(tmp_path):
+    """The command line's end of validate(): exit status 2, one line on stderr, no traceback, no run directory."""
+    result = run_script(["--scene", "FloorPlan9", "--backend", "minithor"], tmp_path, timeout=120)
     assert result.returncode == 2, result.stderr
     lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and words in lines[0], result.stderr
+    assert len(lines) == 1 and lines[0].startswith("ppo_baseline.py: error: ") and "valid scenes" in lines[0], lines
     assert "Traceback" not in result.stderr + result.stdout
     assert not (tmp_path / "runs").exists()  # stopped before any run directory or env
 

@@ -323,6 +323,7 @@ def test_the_map_is_the_scene_from_above_with_the_agent_on_it(c):
     assert tuple(img[int((z1 - z) * scale), int((x - x0) * scale)]) == (30, 60, 255)  # the agent's disc
 
 
+@pytest.mark.slow
 def test_python_m_envs_minithor_forwards_to_the_tools():
     """README.md's `python -m envs.minithor --benchmark` keeps working: the same flags as envs.minithor_tools."""
     root = os.path.join(os.path.dirname(__file__), "..")

@@ -44,6 +44,7 @@ def test_map50_hand_cases():
     assert map50([], [], [], [0]) == 0.0
 
 
+@pytest.mark.slow
 def test_dataset_train_sam_and_evaluate_commands(tmp_path):
     """The README's pipeline on a tiny MiniThor dataset: perception.dataset -> train_sam (a few steps, starting from
     the filled boxes) -> perception.evaluate with the new checkpoint."""

@@ -245,6 +245,7 @@ def test_the_default_arguments_are_valid(ppo):
     assert ppo.validate(ppo.Args()) is None
 
 
+@pytest.mark.slow
 def test_bad_arguments_stop_the_script_with_one_line(tmp_path):
     """The command line's end of validate(): exit status 2, one line on stderr, no traceback, no run directory."""
     result = run_script(["--scene", "FloorPlan9", "--backend", "minithor"], tmp_path, timeout=120)
@@ -273,6 +274,7 @@ def scalars(run_dir):
     return acc
 
 
+@pytest.mark.slow
 def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
     cwd, run_dir, result = smoke_run
     assert run_dir.name.startswith("FloorPlan1__ppo_baseline__minithor__3__")
@@ -306,6 +308,7 @@ def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
     assert checkpoint["args"]["backend"] == "minithor" and checkpoint["run_name"] == run_dir.name
 
 
+@pytest.mark.slow
 def test_resume_continues_the_same_run(smoke_run, tmp_path):
     # resume a copy: the smoke run is the module's, and other tests read what it wrote
     cwd = tmp_path / "smoke"
@@ -325,6 +328,7 @@ def test_resume_continues_the_same_run(smoke_run, tmp_path):
     assert json.loads((run_dir / "eval.json").read_text())["global_step"] == 512
 
 
+@pytest.mark.slow
 def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path):
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, str(SCRIPT), *SMOKE, "--total-timesteps", "100000",
@@ -346,6 +350,7 @@ def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path):
     assert checkpoint["global_step"] % 128 == 0 and 0 < checkpoint["global_step"] < 100000
 
 
+@pytest.mark.slow
 def test_track_without_wandb_stops_with_one_line(tmp_path):
     try:
         import wandb  # noqa: F401
@@ -436,6 +441,7 @@ def test_a_bad_checkpoint_is_refused_in_one_line_naming_the_file(ppo, kind, word
     assert message.startswith(f"--resume {path}: ") and words in message and "\n" not in message, message
 
 
+@pytest.mark.slow
 def test_a_corrupt_checkpoint_stops_the_script_with_one_line(tmp_path):
     (tmp_path / "checkpoint.pt").write_bytes(np.random.default_rng(0).bytes(4096))
     result = run_script(["--resume", "checkpoint.pt"], tmp_path, timeout=120)

@@ -23,6 +23,7 @@ def run_script(args, cwd, timeout=300):
     return test_ppo_baseline.run_script(args, cwd, timeout, script=SCRIPT)
 
 
+@pytest.mark.slow
 def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     result = run_script([*SMOKE, "--eval-interval", "128"], tmp_path)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
@@ -53,6 +54,7 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert (checkpoint["args"]["masks"], checkpoint["args"]["detections"]) == ("sam", "yolo")
 
 
+@pytest.mark.slow
 def test_ground_truth_ablation_runs(tmp_path):
     result = run_script([*SMOKE, "--total-timesteps", "128", "--eval-interval", "0", "--masks", "gt",
                          "--detections", "gt", "--yolo-weights", "not/needed.pt"], tmp_path)  # fmt: skip
@@ -62,6 +64,7 @@ def test_ground_truth_ablation_runs(tmp_path):
     assert "perf/perception_ms" in scalars(run_dir).Tags()["scalars"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args, words",
     [

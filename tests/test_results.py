@@ -5,6 +5,7 @@ import json
 import math
 import os
 
+import pytest
 from torch.utils.tensorboard import SummaryWriter
 
 from results import aggregate, sweep
@@ -105,6 +106,7 @@ def test_aggregate_tables(tmp_path):
     assert (out / "README.md").read_text() == readme
 
 
+@pytest.mark.slow
 def test_compare_sps_runs_both_scripts(capsys):
     """Two tiny runs; --perception-flags reach ppo_perception only (ppo_baseline would exit 2 on --precision)."""
     from results import compare_sps

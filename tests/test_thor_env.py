@@ -382,6 +382,7 @@ def test_gymnasium_make_and_its_env_checker_pass_without_warnings():
     env.close()
 
 
+@pytest.mark.slow
 def test_import_envs_loads_no_simulator():
     """`import envs` registers the env by name: the simulators, OpenCV and torch load only when an env is made."""
     import subprocess

@@ -746,7 +746,7 @@ if __name__ == "__main__":
     next_target = torch.as_tensor(next_obs["target"], device=device)
     ep_return = np.zeros(args.num_envs)
     ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
-    iteration, last_eval_step, stopped_early = start_iteration - 1, -1, False
+    iteration, stopped_early = start_iteration - 1, False
     # environment steps with an ETA, on a terminal only (quiet in logs and CI, where the print lines below are enough)
     progress = tqdm(
         total=args.num_iterations * args.batch_size, initial=global_step, unit="step", disable=not sys.stderr.isatty()
@@ -950,7 +950,6 @@ if __name__ == "__main__":
             while next_eval_step <= global_step:
                 next_eval_step += args.eval_interval
             run_eval(args.eval_episodes)
-            last_eval_step = global_step
             if args.early_stop_patience and evals_since_best >= args.early_stop_patience:
                 print(f"early stop: eval success has not improved for {evals_since_best} evaluations")
                 stopped_early = True
@@ -967,8 +966,7 @@ if __name__ == "__main__":
 
     progress.close()
     if not stop_signal:
-        if last_eval_step != global_step or args.final_eval_episodes != args.eval_episodes:
-            run_eval(args.final_eval_episodes, final=True)
+        run_eval(args.final_eval_episodes, final=True)  # always: its eval.json marks the run finished (sweep)
         checkpoint_now(iteration)
         if args.save_model:
             model_path = f"{run_dir}/{args.exp_name}.cleanrl_model"

@@ -475,3 +475,21 @@ def test_agent_input_size_is_apart_from_the_render_size(ppo):
     agent = ppo.Agent(envs, 64) if hasattr(ppo, "policy_view") else ppo.Agent(envs, 3, 64)
     assert agent.trunk[0].in_features == 64 * 4 * 4 + 32
     envs.close()
+
+
+@pytest.mark.slow
+def test_a_copied_scene_folder_trains_with_no_code_edit(tmp_path):
+    """Scenes are data: FloorPlan1's folder copied as FloorPlan901 into $MINITHOR_SCENES_DIR trains and evaluates."""
+    import shutil
+
+    scenes = tmp_path / "scenes"
+    shutil.copytree(ROOT / "envs" / "scenes" / "FloorPlan1", scenes / "FloorPlan901")
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1", MINITHOR_SCENES_DIR=str(scenes))
+    args = [a if a != "FloorPlan1" else "FloorPlan901" for a in SMOKE] + ["--total-timesteps", "128"]
+    result = subprocess.run([sys.executable, str(SCRIPT), *args], cwd=tmp_path, env=env, capture_output=True,
+                            text=True, timeout=600)  # fmt: skip
+    assert result.returncode == 0, result.stderr[-2000:]
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    assert run_dir.name.startswith("FloorPlan901__ppo_baseline__minithor__3__")
+    metrics = json.loads((run_dir / "eval.json").read_text())
+    assert metrics["scene"] == "FloorPlan901" and metrics["final"] and metrics["episodes"] == 2

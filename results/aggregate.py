@@ -36,7 +36,8 @@ PAPER = {
 CURVE_TAGS = ("charts/success_rate", "charts/episodic_return", "eval/success_rate")
 # results/reference_policies.py: chance and the ceiling on the agents' evaluation episodes (no training, no curves)
 REFERENCES = ("random", "oracle")
-COST_TAGS = ("charts/SPS", "perf/perception_ms", "perf/env_step_ms", "perf/peak_memory_mb")
+COST_TAGS = ("charts/SPS", "perf/perception_ms", "perf/env_step_ms", "perf/forward_ms", "perf/update_ms",
+             "perf/peak_memory_mb")  # fmt: skip
 
 
 def mean_std(values) -> tuple[float, float, int]:
@@ -104,6 +105,8 @@ def collect(runs_dir: str, data_dir: str) -> int:
         cost = {
             tag: float(np.mean(scalars[tag][1][len(scalars[tag][1]) // 2 :])) for tag in COST_TAGS if tag in scalars
         }
+        if "perf/update_ms" in cost:
+            cost["perf/update_s"] = cost["perf/update_ms"] / 1000.0
         if len(scalars.get("charts/SPS", [[]])[0]) > 2:  # charts/SPS is cumulative: a pause or a resume skews it
             steps, _, walls = (np.asarray(x) for x in scalars["charts/SPS"])
             order = np.argsort(steps)
@@ -260,8 +263,8 @@ def interval_table(groups: dict, reps: int = 2000, seed: int = 0) -> str:
 
 
 def cost_table(groups: dict) -> str:
-    head = ["Agent", "SPS", "perception ms/frame", "env step ms", "peak memory (MB)", "wall-clock per run (min)",
-            "steps per run"]  # fmt: skip
+    head = ["Agent", "SPS", "perception ms/frame", "env step ms", "forward ms", "update s", "peak memory (MB)",
+            "wall-clock per run (min)", "steps per run"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for a in sorted(a for a in groups if a not in REFERENCES):
 
@@ -272,7 +275,8 @@ def cost_table(groups: dict) -> str:
         steps = mean_std(r["global_step"] for r in groups[a])
         lines.append(
             f"| {a} | {col('charts/SPS')} | {col('perf/perception_ms', 2)} | {col('perf/env_step_ms', 2)} | "
-            f"{col('perf/peak_memory_mb')} | {fmt(*wall[:2])} | {steps[0]:.0f} |"
+            f"{col('perf/forward_ms', 2)} | {col('perf/update_s', 2)} | {col('perf/peak_memory_mb')} | "
+            f"{fmt(*wall[:2])} | {steps[0]:.0f} |"
         )
     return "\n".join(lines)
 

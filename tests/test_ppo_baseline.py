@@ -295,7 +295,8 @@ def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
         "ppo_baseline",
     )
     assert 0.0 <= metrics["success_rate"] <= 100.0
-    assert [e.step for e in acc.Scalars("eval/success_rate")] == [128, 256]
+    # periodic evaluations at 128 and 256, then the final one (always run: its eval.json marks the run finished)
+    assert [e.step for e in acc.Scalars("eval/success_rate")] == [128, 256, 256]
 
     videos = sorted((cwd / "videos" / run_dir.name).glob("*.mp4"))
     assert [v.name for v in videos] == ["eval_step128.mp4", "eval_step256.mp4"]

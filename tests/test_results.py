@@ -183,3 +183,16 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     row = next(line for line in table.splitlines() if line.startswith("| ppo_perception |"))
     assert row.startswith("| ppo_perception | 55.0 [") and "| 1.00 [1.00, 1.00] | 2 |" in row
     assert "masks_box" not in table and "On FloorPlan1, FloorPlan2" in table
+
+
+def test_benchmark_speed_takes_the_steady_state(tmp_path):
+    """Steps over wall time between the third and the last charts/SPS events: 1024-step iterations of 2 s each after
+    a slow start (10 s, 5 s) -> 512 SPS, whatever the cumulative SPS values say."""
+    from results import benchmark_speed
+
+    w = SummaryWriter(str(tmp_path))
+    walls = [10.0, 15.0, 17.0, 19.0, 21.0]
+    for i, wall in enumerate(walls):
+        w.add_scalar("charts/SPS", 1.0, 1024 * (i + 1), walltime=wall)
+    w.close()
+    assert benchmark_speed.steady_sps(str(tmp_path)) == pytest.approx(2 * 1024 / 4.0)  # steps 3072 -> 5120

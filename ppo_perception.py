@@ -128,8 +128,10 @@ class Args:
     """perception precision (auto: bf16 on CUDA or a CPU with AMX, else fp32; fp16 on CUDA only)"""
     compile: bool = False
     """torch.compile SAM's image encoder and mask decoder"""
-    conf: float = 0.25
-    """the detector's confidence threshold"""
+    conf: float = 0.05
+    """the detector's confidence threshold (0.05, not ultralytics' 0.25: the CONF channel gives the policy each
+    detection's score, and 0.05 doubles the committed detector's target recall, 37-65 % -> 71-87 %, at 5-11 % of
+    target-free frames with a false alarm; `python -m results.target_recall`)"""
     perception_cache_mb: int = 512
     """per-frame detection cache (exact: keyed by a digest of the frame's bytes; YOLO + SAM/box only); 0: off"""
 

@@ -1,0 +1,38 @@
+"""Table I's runs (issue 10), seed-major so that an interruption leaves whole seeds: for each seed, each scene,
+ppo_baseline then ppo_perception (YOLO+SAM); then the ablations on seeds 1-3.
+
+    python -m results.table1.launch          # print the commands
+    python -m results.table1.launch --run    # run them, 2 at a time; run again after an interruption to finish
+
+Budget: 200k steps per run (results/README.md: where the 200k-step curves stand). Finished runs are skipped and
+interrupted ones resume from their checkpoint (results.sweep.plan).
+"""
+
+import sys
+
+from results.sweep import run_all, sweep_commands
+
+SCENES = ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
+EXTRA = (
+    "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --eval-episodes 20 "
+    "--final-eval-episodes 100"
+)
+ABLATIONS = ["--detections gt --masks gt", "--masks gt", "--masks box", "--conf 0.25"]
+
+
+def commands(python="python"):
+    main = []
+    for seed in range(1, 6):
+        for scene in SCENES:
+            main += sweep_commands(["ppo_baseline", "ppo_perception"], [scene], [seed], (), EXTRA, python)
+    ablations = []
+    for seed in range(1, 4):
+        for scene in SCENES:
+            ablations += sweep_commands(["ppo_perception"], [scene], [seed], ABLATIONS, EXTRA, python, True)
+    return main + ablations
+
+
+if __name__ == "__main__":
+    order = commands()
+    print("\n".join(order))
+    sys.exit(run_all(order, 2, "results/sweep_commands.log") if "--run" in sys.argv else 0)

@@ -1,27 +1,34 @@
-"""Run seeds x scenes x agents (x ablations) as parallel subprocesses, in the spirit of CleanRL's benchmark.py.
+"""Run seeds x scenes x agents (x ablations) as jobs of submitit (local processes here, a Slurm array on a cluster).
 
     python -m results.sweep --agents ppo_baseline ppo_perception --scenes FloorPlan1 FloorPlan2 FloorPlan3 FloorPlan4 \
         --seeds 1 2 3 --workers 2 --extra "--total-timesteps 50000 --backend minithor"
+    python -m results.sweep ... --cluster slurm --slurm-partition gpu --timeout-min 720 --cpus-per-task 8 --gpus-per-node 1
 
 Every agent gets the same seeds. Run again after an interruption, the same command finishes the sweep: a run whose
-runs/<run_name>/eval.json is its final evaluation is skipped, one with a checkpoint.pt continues with --resume. Each command is logged (with its start, end and exit status) to --log before it
-runs, so that the sweep can be re-made. `--print-commands` only prints them, one per line, which is how the same
-sweep goes to a cluster (a Slurm job array runs line $SLURM_ARRAY_TASK_ID; see README.md).
+runs/<run_name>/eval.json is its final evaluation is skipped, one with a checkpoint.pt continues with --resume. Each job
+decides that when it starts (`plan`), so a job that Slurm requeues after a timeout or a preemption resumes too, and one
+whose run is still being finished by an earlier sweep waits for it (a lock per run) instead of doubling it. Each
+command is logged (start, end, exit status, wall time) to --log, so that the sweep can be re-made; the jobs' own
+stdout/stderr are in --jobs-dir. `--print-commands` only prints the commands, one per line.
 """
 
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import datetime
+import fcntl
 import glob
+import hashlib
 import json
 import os
 import re
 import shlex
+import signal
 import subprocess
 import sys
 import time
+
+import submitit
 
 from envs.thor import scene_list
 
@@ -82,26 +89,115 @@ def plan(cmd: str, runs_dir: str = "runs"):
     return cmd, "new"  # died before its first checkpoint: start again
 
 
-def run_all(commands: list[str], workers: int, log_path: str) -> int:
-    """Run the commands with `workers` at a time; return how many failed."""
+def log_line(log_path: str, text: str) -> None:
+    """Append one line to the sweep log (jobs on several nodes may write at once: lock the file)."""
+    with open(log_path, "a") as log:
+        fcntl.flock(log, fcntl.LOCK_EX)
+        log.write(text.rstrip("\n") + "\n")
 
-    def run_one(cmd: str) -> int:
-        start = time.time()
-        cmd, status = plan(cmd)
-        if cmd is None:
+
+class SweepJob(submitit.helpers.Checkpointable):
+    """One training command as a submitit job: skip, resume or start it (decided when the job starts), log it.
+
+    On a Slurm timeout or preemption (and the local executor's --timeout-min), submitit calls checkpoint(): the training
+    script gets SIGTERM, saves its checkpoint.pt, and the job is requeued, where plan() resumes it.
+    """
+
+    def __init__(self):
+        self.process = None
+
+    def __call__(self, cmd: str, log_path: str, runs_dir: str = "runs") -> str:
+        os.makedirs(os.path.join(runs_dir, ".locks"), exist_ok=True)
+        lock_path = os.path.join(runs_dir, ".locks", hashlib.blake2b(cmd.encode(), digest_size=8).hexdigest())
+        with open(lock_path, "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # wait while an earlier sweep's job still finishes this run
+            run, status = plan(cmd, runs_dir)
+            if run is None:
+                return "done"
+            start = time.time()
+            log_line(log_path, f"{datetime.datetime.now().isoformat(timespec='seconds')} START ({status}) {run}")
+            # the training process inherits the lock: it is held until the run exits, even if this job is killed
+            self.process = subprocess.Popen(shlex.split(run), pass_fds=(lock.fileno(),))
+            try:
+                rc = self.process.wait()
+            except KeyboardInterrupt:  # the sweep was stopped (job.cancel() sends SIGINT): let the script checkpoint
+                self.process.send_signal(signal.SIGTERM)
+                rc = self.process.wait()
+        interrupted = rc == 0 and existing_run(cmd, runs_dir) is not None and plan(cmd, runs_dir)[1] != "done"
+        if interrupted:
+            outcome = "interrupted (checkpoint saved; run the sweep again to resume)"
+        else:
+            outcome = f"rc={rc}" + ("" if rc == 0 else f" (stderr: {submitit.JobEnvironment().paths.stderr})")
+        log_line(log_path, f"END {outcome} wall_s={time.time() - start:.0f} {run}")
+        if rc != 0:
+            raise RuntimeError(f"{run} exited with {rc}; its stderr is in this job's log")
+        return "interrupted" if interrupted else "done"
+
+    def checkpoint(self, cmd: str, log_path: str, runs_dir: str = "runs"):
+        if self.process is not None and self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)  # the script saves checkpoint.pt at the end of its iteration
+            self.process.wait()
+        return submitit.helpers.DelayedSubmission(SweepJob(), cmd, log_path, runs_dir)
+
+
+def make_executor(cluster: str, jobs_dir: str, timeout_min: int, workers: int, slurm: dict | None = None):
+    """submitit's LocalExecutor (processes on this machine) or its Slurm executor; the jobs are the same."""
+    if cluster == "local":
+        executor = submitit.LocalExecutor(folder=jobs_dir)
+        executor.update_parameters(timeout_min=timeout_min)
+    elif cluster == "slurm":
+        executor = submitit.AutoExecutor(folder=jobs_dir, cluster="slurm")
+        executor.update_parameters(timeout_min=timeout_min, slurm_array_parallelism=workers, **(slurm or {}))
+    else:
+        raise ValueError(f"--cluster must be local or slurm, got {cluster!r}")
+    return executor
+
+
+def run_sweep(commands: list[str], executor, workers: int, log_path: str, runs_dir: str = "runs") -> int:
+    """Submit the commands whose run has not finished, `workers` at a time; wait; return how many failed.
+
+    Local jobs go in one by one as others finish; on Slurm they go as one job array and Slurm keeps `workers` of
+    them running. Ctrl-C (or SIGTERM) stops the running jobs, whose scripts save their checkpoints first."""
+    todo = [cmd for cmd in commands if plan(cmd, runs_dir)[1] != "done"]
+    print(f"{len(commands) - len(todo)} of {len(commands)} runs already finished", file=sys.stderr)
+    running, failed = [], 0
+
+    def collect(job):
+        try:
+            job.result()
             return 0
-        with open(log_path, "a") as log:
-            log.write(f"{datetime.datetime.now().isoformat(timespec='seconds')} START ({status}) {cmd}\n")
-        rc = subprocess.run(cmd, shell=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        with open(log_path, "a") as log:
-            log.write(f"END rc={rc.returncode} wall_s={time.time() - start:.0f} {cmd}\n")
-            if rc.returncode != 0:
-                log.write("".join(f"  | {line}\n" for line in rc.stderr.splitlines()[-20:]))
-        return rc.returncode
+        except Exception:  # submitit re-raises the job's exception (e.g. a nonzero exit)
+            print(f"job {job.job_id} failed; its stderr: {job.paths.stderr}", file=sys.stderr)
+            return 1
 
-    with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
-        codes = list(pool.map(run_one, commands))
-    return sum(code != 0 for code in codes)
+    # SIGTERM stops the sweep as Ctrl-C does. Setting SIGINT's handler also matters where the sweep runs in the
+    # background (nohup, &), which ignores SIGINT: the job processes would inherit that, and job.cancel() is a SIGINT.
+    previous = [signal.signal(sig, signal.default_int_handler) for sig in (signal.SIGINT, signal.SIGTERM)]
+    try:
+        if getattr(executor, "cluster", "local") == "local":
+            for cmd in todo:
+                while len(running) >= workers:
+                    time.sleep(0.5)
+                    for job in [job for job in running if job.done()]:
+                        failed += collect(job)
+                        running.remove(job)
+                running.append(executor.submit(SweepJob(), cmd, log_path, runs_dir))
+        else:
+            with executor.batch():
+                running = [executor.submit(SweepJob(), cmd, log_path, runs_dir) for cmd in todo]
+            print(f"submitted {len(running)} jobs as array {running[0].job_id if running else '-'}", file=sys.stderr)
+        for job in running:
+            failed += collect(job)
+    except KeyboardInterrupt:
+        for job in running:
+            if not job.done():
+                job.cancel()  # local: SIGINT to the job, which hands SIGTERM on to the training script
+        log_line(log_path, f"{datetime.datetime.now().isoformat(timespec='seconds')} SWEEP INTERRUPTED")
+        raise
+    finally:
+        for sig, handler in zip((signal.SIGINT, signal.SIGTERM), previous):
+            signal.signal(sig, handler)
+    return failed
 
 
 def main(argv=None) -> int:
@@ -116,9 +212,22 @@ def main(argv=None) -> int:
     p.add_argument("--ablations", nargs="*", default=[], help='perception variants, e.g. "--masks box" "--masks gt"')
     p.add_argument("--only-ablations", action="store_true", help="leave out ppo_perception's default variant")
     p.add_argument("--extra", default="", help="flags passed to every run, e.g. '--total-timesteps 50000'")
-    p.add_argument("--workers", type=int, default=1, help="runs at a time (one per free core is a good start)")
+    p.add_argument("--workers", type=int, default=1, help="runs at a time (local: one per free core is a good start)")
     p.add_argument("--log", default="results/sweep_commands.log", help="where each command and its status go")
-    p.add_argument("--print-commands", action="store_true", help="print the commands and exit (for job arrays)")
+    p.add_argument("--print-commands", action="store_true", help="print the commands and exit")
+    engine = p.add_argument_group("job engine (submitit)")
+    engine.add_argument("--cluster", choices=["local", "slurm"], default="local", help="where the jobs run")
+    engine.add_argument("--jobs-dir", default="runs/submitit", help="submitit's folder: job pickles, stdout, stderr")
+    engine.add_argument(
+        "--timeout-min",
+        type=int,
+        default=24 * 60,
+        help="a job's time limit; at its end the run checkpoints and requeues",
+    )
+    engine.add_argument("--slurm-partition", help="Slurm partition (--cluster slurm)")
+    engine.add_argument("--cpus-per-task", type=int, default=2, help="Slurm: CPUs per run")
+    engine.add_argument("--gpus-per-node", type=int, default=0, help="Slurm: GPUs per run")
+    engine.add_argument("--mem-gb", type=int, default=16, help="Slurm: memory per run")
     args = p.parse_args(argv)
     if args.workers < 1:
         p.error(f"--workers must be >= 1, got {args.workers}")
@@ -132,9 +241,17 @@ def main(argv=None) -> int:
     if args.print_commands:
         print("\n".join(commands))
         return 0
-    print(f"{len(commands)} runs, {args.workers} at a time; commands and status in {args.log}", file=sys.stderr)
-    failed = run_all(commands, args.workers, args.log)
-    print(f"{len(commands) - failed} runs succeeded, {failed} failed", file=sys.stderr)
+    slurm = dict(cpus_per_task=args.cpus_per_task, gpus_per_node=args.gpus_per_node, mem_gb=args.mem_gb)
+    if args.slurm_partition:
+        slurm["slurm_partition"] = args.slurm_partition
+    executor = make_executor(args.cluster, args.jobs_dir, args.timeout_min, args.workers, slurm)
+    print(f"{len(commands)} runs, {args.workers} at a time ({args.cluster}); status in {args.log}", file=sys.stderr)
+    try:
+        failed = run_sweep(commands, executor, args.workers, os.path.abspath(args.log))
+    except KeyboardInterrupt:
+        print("sweep interrupted: the running scripts saved their checkpoints; run it again to go on", file=sys.stderr)
+        return 130
+    print(f"{len(commands) - failed} runs finished or skipped, {failed} failed", file=sys.stderr)
     return 1 if failed else 0
 
 

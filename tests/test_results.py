@@ -4,11 +4,19 @@ import collections
 import json
 import math
 import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
+import torch
 from torch.utils.tensorboard import SummaryWriter
 
 from results import aggregate, sweep
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_sweep_commands_share_seeds_and_name_ablations():
@@ -41,11 +49,66 @@ def test_sweep_only_ablations():
     ]
 
 
-def test_sweep_runs_and_logs(tmp_path):
+def tiny_run(seed, total_timesteps, script=ROOT / "ppo_baseline.py"):
+    """A training command that ends in seconds (its runs/ directory goes to the current directory)."""
+    flags = "--scene FloorPlan1 --backend minithor --num-envs 2 --num-steps 64 --max-episode-steps 16 --threads 1"
+    flags += " --eval-interval 0 --eval-episodes 2 --final-eval-episodes 2 --checkpoint-interval 1"
+    return f"{sys.executable} {script} --seed {seed} {flags} --total-timesteps {total_timesteps}"
+
+
+@pytest.mark.slow
+def test_sweep_runs_jobs_on_submitit_and_logs_them(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))  # the jobs unpickle results.sweep.SweepJob (the sweep runs from ROOT)
     log = tmp_path / "log.txt"
-    assert sweep.run_all(["true", "false"], workers=2, log_path=str(log)) == 1
+    executor = sweep.make_executor("local", str(tmp_path / "jobs"), timeout_min=10, workers=2)
+    assert sweep.run_sweep(["true", "false"], executor, workers=2, log_path=str(log)) == 1
     text = log.read_text()
-    assert "START (new) true" in text and "END rc=1" in text and "END rc=0" in text
+    assert "START (new) true" in text and "START (new) false" in text
+    assert "END rc=0" in text and "END rc=1 (stderr: " in text  # the failed job's log is named
+
+
+@pytest.mark.slow
+def test_sweep_skips_a_finished_run_and_resumes_an_interrupted_one(tmp_path):
+    """Two runs on the local executor, one after the other; the sweep is stopped (SIGTERM) during the second, after
+    its first checkpoint; the same sweep, run again, skips the first and resumes the second to its full budget."""
+    commands = [tiny_run(1, 128), tiny_run(2, 128 * 10)]
+    driver = (
+        "import sys; from results import sweep; "
+        f"sys.exit(sweep.run_sweep({commands!r}, sweep.make_executor('local', 'jobs', 10, 1), 1, 'log.txt'))"
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "-c", driver], cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 300
+        while not list(tmp_path.glob("runs/*__2__*/checkpoint.pt")) and time.time() < deadline:
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode != 0 and "KeyboardInterrupt" in err  # it was stopped, not finished
+    (second,) = tmp_path.glob("runs/*__2__*")
+    deadline = time.time() + 120  # the training script finishes its iteration, saves, and lets go of the run's lock
+    while not (second / "checkpoint.pt").exists() or "got signal" not in "".join(
+        p.read_text() for p in tmp_path.glob("jobs/*_log.out")
+    ):
+        assert time.time() < deadline, "the interrupted run never saved its checkpoint"
+        time.sleep(0.2)
+    step = torch.load(second / "checkpoint.pt", weights_only=True)["global_step"]
+    assert 0 < step < 128 * 10 and not (second / "eval.json").exists()
+
+    rerun = subprocess.run([sys.executable, "-c", driver], cwd=tmp_path, env=env, capture_output=True, text=True,
+                           timeout=900)  # fmt: skip
+    assert rerun.returncode == 0, rerun.stderr[-3000:]
+    log = (tmp_path / "log.txt").read_text()
+    assert log.count("START (new)") == 2 and log.count("START (resume)") == 1 and "SWEEP INTERRUPTED" in log
+    assert f"--resume {os.path.join('runs', second.name, 'checkpoint.pt')}" in log
+    assert "1 of 2 runs already finished" in rerun.stderr
+    for run_dir in tmp_path.glob("runs/*__minithor__*"):
+        result = json.loads((run_dir / "eval.json").read_text())
+        assert result["final"] and result["global_step"] >= 128
+    assert json.loads((second / "eval.json").read_text())["global_step"] == 128 * 10
 
 
 def test_mean_std_and_format():

@@ -10,7 +10,7 @@ interrupted ones resume from their checkpoint (results.sweep.plan).
 
 import sys
 
-from results.sweep import run_all, sweep_commands
+from results.sweep import make_executor, run_sweep, sweep_commands
 
 SCENES = ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
 EXTRA = (
@@ -35,4 +35,6 @@ def commands(python="python"):
 if __name__ == "__main__":
     order = commands()
     print("\n".join(order))
-    sys.exit(run_all(order, 2, "results/sweep_commands.log") if "--run" in sys.argv else 0)
+    if "--run" in sys.argv:  # submitit's local executor, as `python -m results.sweep` uses it
+        executor = make_executor("local", "runs/submitit", timeout_min=24 * 60, workers=2)
+        sys.exit(run_sweep(order, executor, 2, "results/sweep_commands.log") and 1)

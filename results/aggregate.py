@@ -4,8 +4,12 @@
     python -m results.aggregate --no-collect   # rebuild README.md and plots from the committed results/data/ only
 
 Tables: the paper's Table I (metric x agent, mean +- std over seeds, each seed first averaged over its scenes), a
-per-scene table, the perception ablations, and a cost table; learning curves (success rate and return vs steps,
-mean +- std over seeds) as PNGs. The paper's numbers stand beside ours, labelled as AI2-THOR results from the paper.
+per-scene table, the perception ablations, rliable's interquartile means and probabilities of improvement with 95 %
+stratified-bootstrap intervals, one sentence per comparison, and a cost table; a sample-efficiency plot (eval
+success vs steps, 95 % intervals) and learning curves (mean +- std over runs) as PNGs. The paper's numbers stand
+beside ours, labelled as AI2-THOR results from the paper; random and the oracle beside both.
+
+    python -m results.aggregate --runs /path/to/runs --headline README.md   # and README.md's two-line headline
 """
 
 from __future__ import annotations
@@ -216,50 +220,192 @@ def ablation_table(groups: dict) -> str:
     return "\n".join(lines)
 
 
-def score_matrix(runs: list[dict], scenes: list[str]) -> np.ndarray:
-    """(seeds, scenes) success in [0, 1], for the seeds that ran every one of the scenes (rliable's layout)."""
+def score_matrix(runs: list[dict], scenes: list[str], key: str = "success_rate") -> np.ndarray:
+    """(seeds, scenes) values of one eval.json metric, for the seeds that ran every one of the scenes (rliable's
+    layout); success rates and efficiencies stay in %, as in the tables."""
     by_seed = collections.defaultdict(dict)
     for r in runs:
-        by_seed[r["seed"]][r["scene"]] = r["success_rate"] / 100.0
+        value = r.get(key)
+        by_seed[r["seed"]][r["scene"]] = math.nan if value is None else float(value)
     rows = [[s[scene] for scene in scenes] for _, s in sorted(by_seed.items()) if all(sc in s for sc in scenes)]
     return np.asarray(rows, dtype=float).reshape(-1, len(scenes))
 
 
-def interval_table(groups: dict, reps: int = 2000, seed: int = 0) -> str:
-    """Interquartile mean and mean success with stratified-bootstrap 95 % intervals (rliable, Agarwal et al. 2021)
-    over seeds x scenes, for the agents that ran every scene; probability that each improves on ppo_baseline."""
+# attempts per episode: fewer is better, so improvement is P(X < Y), i.e. of the negated scores
+LOWER_IS_BETTER = {"interaction_efficiency"}
+
+
+def _rliable():
     try:
         from rliable import library as rly
         from rliable import metrics
     except ImportError as e:  # rliable pulls in arch, which needs pandas < 3 (requirements.txt pins it)
-        return f"rliable does not import ({e}); pip install -r requirements.txt"
+        raise RuntimeError(f"rliable does not import ({e}); pip install -r requirements.txt") from e
+    return rly, metrics
+
+
+def full_scene_agents(groups: dict) -> tuple[list[str], list[str]]:
+    """(agents that ran every scene any learner ran, those scenes): the agents the interval statistics compare."""
     learners = sorted(a for a in groups if a not in REFERENCES)
     scenes = sorted({r["scene"] for a in learners for r in groups[a]})
-    agents = [a for a in learners if {r["scene"] for r in groups[a]} == set(scenes)]  # variants on fewer: not here
-    scores = {a: score_matrix(groups[a], scenes) for a in agents}
-    scores = {a: m for a, m in scores.items() if len(m)}
-    if not scores:
+    agents = [a for a in learners if {r["scene"] for r in groups[a]} == set(scenes)]
+    return [a for a in agents if len(score_matrix(groups[a], scenes))], scenes
+
+
+def interval_table(groups: dict, reps: int = 2000, seed: int = 0) -> str:
+    """Per metric: interquartile mean and mean with stratified-bootstrap 95 % intervals (rliable, Agarwal et al.
+    2021) over seeds x scenes, for the agents that ran every scene; the probability that each improves on
+    ppo_baseline, with its interval."""
+    try:
+        rly, metrics = _rliable()
+    except RuntimeError as e:
+        return str(e)
+    agents, scenes = full_scene_agents(groups)
+    if not agents:
         return "No agent ran every scene."
-    np.random.seed(seed)  # rliable's bootstrap draws from numpy's global generator
 
     def aggregate(x):
         return np.array([metrics.aggregate_iqm(x), metrics.aggregate_mean(x)])
 
-    point, ci = rly.get_interval_estimates(scores, aggregate, reps=reps)
-    lines = [f"On {', '.join(scenes)}; success in %, 95 % stratified-bootstrap intervals ({reps} resamples).", "",
-             "| Agent | IQM | mean | P(improves on ppo_baseline) | seeds |", "|---|---|---|---|---|"]  # fmt: skip
-    for a in scores:
-        cells = [f"{100 * point[a][i]:.1f} [{100 * ci[a][0][i]:.1f}, {100 * ci[a][1][i]:.1f}]" for i in range(2)]
-        p_cell = "–"
-        if a != "ppo_baseline" and "ppo_baseline" in scores:
-            p, p_ci = rly.get_interval_estimates({a: (scores[a], scores["ppo_baseline"])},
-                                                 metrics.probability_of_improvement, reps=reps)  # fmt: skip
-            p_cell = f"{p[a]:.2f} [{p_ci[a][0][0]:.2f}, {p_ci[a][1][0]:.2f}]"
-        lines.append(f"| {a} | {cells[0]} | {cells[1]} | {p_cell} | {len(scores[a])} |")
-    if min(len(m) for m in scores.values()) < 2:
+    lines = [f"On {', '.join(scenes)}; 95 % stratified-bootstrap intervals ({reps} resamples). Interaction "
+             "attempts: fewer is better, so their P(improvement) is the chance of fewer.", "",
+             "| Agent | metric | IQM | mean | P(improves on ppo_baseline) | seeds |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for a in agents:
+        for key, label in METRICS:
+            x = score_matrix(groups[a], scenes, key)
+            if not np.isfinite(x).all():  # e.g. navigation efficiency of a run without a success
+                lines.append(f"| {a} | {label} | – | – | – | {len(x)} |")
+                continue
+            point, ci = rly.get_interval_estimates(
+                {a: x}, aggregate, reps=reps, random_state=np.random.RandomState(seed)
+            )
+            cells = [f"{point[a][i]:.1f} [{ci[a][0][i]:.1f}, {ci[a][1][i]:.1f}]" for i in range(2)]
+            p_cell = "–"
+            if a != "ppo_baseline" and "ppo_baseline" in agents:
+                y = score_matrix(groups["ppo_baseline"], scenes, key)
+                if np.isfinite(y).all():
+                    p_cell = fmt_interval(*improvement(x, y, key, reps, seed), digits=2)
+            lines.append(f"| {a} | {label} | {cells[0]} | {cells[1]} | {p_cell} | {len(x)} |")
+    if min(len(score_matrix(groups[a], scenes)) for a in agents) < 2:
         lines += ["", "With one seed per scene the stratified bootstrap has no runs to resample within a scene, so "
                   "the intervals collapse to the point estimates: they need at least two seeds."]  # fmt: skip
     return "\n".join(lines)
+
+
+def fmt_interval(point: float, low: float, high: float, digits: int = 1, sign: str = "") -> str:
+    return f"{point:{sign}.{digits}f} [{low:{sign}.{digits}f}, {high:{sign}.{digits}f}]"
+
+
+def improvement(x: np.ndarray, y: np.ndarray, key: str, reps: int, seed: int = 0):
+    """rliable's probability that X improves on Y (per scene, averaged), its 95 % interval: (point, low, high)."""
+    rly, metrics = _rliable()
+    if key in LOWER_IS_BETTER:
+        x, y = -x, -y
+    p, ci = rly.get_interval_estimates({"p": (x, y)}, metrics.probability_of_improvement, reps=reps,
+                                       random_state=np.random.RandomState(seed))  # fmt: skip
+    return float(p["p"]), float(ci["p"][0][0]), float(ci["p"][1][0])
+
+
+def iqm_difference(x: np.ndarray, y: np.ndarray, reps: int, seed: int = 0):
+    """IQM(X) - IQM(Y) and its 95 % stratified-bootstrap interval (X and Y resampled independently, within each
+    scene): (point, low, high)."""
+    rly, metrics = _rliable()
+
+    def diff(a, b):
+        return np.array([metrics.aggregate_iqm(a) - metrics.aggregate_iqm(b)])
+
+    d, ci = rly.get_interval_estimates({"d": (x, y)}, diff, reps=reps, random_state=np.random.RandomState(seed))
+    return float(d["d"][0]), float(ci["d"][0][0]), float(ci["d"][1][0])
+
+
+def comparison_pairs(groups: dict) -> list[tuple[str, str]]:
+    """The comparisons the tables answer: perception vs the baseline, then each perception variant vs the default."""
+    pairs = [("ppo_perception", "ppo_baseline")] if {"ppo_perception", "ppo_baseline"} <= set(groups) else []
+    if "ppo_perception" in groups:
+        pairs += [(a, "ppo_perception") for a in sorted(groups) if a.startswith("ppo_perception__")]
+    return pairs
+
+
+def compare(groups: dict, x_name: str, y_name: str, reps: int = 2000, seed: int = 0) -> dict | None:
+    """Success of x_name against y_name on the scenes both ran, for the seeds that ran all of them."""
+    scenes = sorted({r["scene"] for r in groups[x_name]} & {r["scene"] for r in groups[y_name]})
+    x, y = score_matrix(groups[x_name], scenes), score_matrix(groups[y_name], scenes)
+    if not scenes or not len(x) or not len(y):
+        return None
+    d = iqm_difference(x, y, reps, seed)
+    return dict(scenes=scenes, seeds=(len(x), len(y)), diff=d, p=improvement(x, y, "success_rate", reps, seed),
+                excludes_zero=d[1] > 0 or d[2] < 0)  # fmt: skip
+
+
+def comparison_sentence(x_name: str, y_name: str, c: dict) -> str:
+    """One sentence: the IQM success difference, its interval, P(improvement), and whether no difference is ruled
+    out."""
+    low, high = c["diff"][1:]
+    if min(c["seeds"]) < 2:
+        verdict = "one seed has no spread to resample, so these runs cannot say whether the difference is real"
+    elif c["excludes_zero"]:
+        verdict = f"the interval excludes no difference: {x_name} is {'better' if low > 0 else 'worse'}"
+    else:
+        verdict = "the interval includes no difference: these runs cannot tell the two apart"
+    return (f"- **{x_name} vs {y_name}** ({c['seeds'][0]} and {c['seeds'][1]} seeds x {len(c['scenes'])} scenes): "
+            f"IQM success {fmt_interval(*c['diff'], sign='+')} points, P(improvement) "
+            f"{fmt_interval(*c['p'], digits=2)}; {verdict}.")  # fmt: skip
+
+
+def comparisons_text(groups: dict, reps: int = 2000) -> str:
+    try:
+        _rliable()
+    except RuntimeError as e:
+        return str(e)
+    lines = []
+    for x_name, y_name in comparison_pairs(groups):
+        c = compare(groups, x_name, y_name, reps)
+        if c is not None:
+            lines.append(comparison_sentence(x_name, y_name, c))
+    return "\n".join(lines) or "No pair of agents ran a common scene yet."
+
+
+def headline(groups: dict, reps: int = 2000) -> list[str]:
+    """Two lines for the top of README.md: Table I's success rates beside chance and the ceiling, and whether the
+    difference is real."""
+    if not {"ppo_perception", "ppo_baseline"} <= set(groups):
+        return []
+    agents, scenes = full_scene_agents(groups)
+    seeds = min(len(score_matrix(groups[a], scenes)) for a in ("ppo_perception", "ppo_baseline") if a in agents) \
+        if {"ppo_perception", "ppo_baseline"} <= set(agents) else 0  # fmt: skip
+    if not seeds:
+        return []
+
+    def success(name):
+        return mean_std(per_seed([r for r in groups[name] if r["scene"] in scenes], "success_rate"))[0]
+
+    steps = sorted({r["global_step"] for a in ("ppo_perception", "ppo_baseline") for r in groups[a]})
+    refs = ", ".join(f"{a} {success(a):.1f} %" for a in REFERENCES if a in groups)
+    c = compare(groups, "ppo_perception", "ppo_baseline", reps)
+    if seeds < 2:
+        verdict = "has no spread with one seed, so it cannot say whether the difference is real"
+    else:
+        verdict = f"{'excludes' if c['excludes_zero'] else 'includes'} no difference"
+    return [
+        f"**Table I on MiniThor** ({', '.join(scenes)}; {seeds} seed{'s' if seeds > 1 else ''}; {round(steps[-1], -3) // 1000}k steps; committed "
+        f"MiniThor weights): YOLO+SAM perception **{success('ppo_perception'):.1f} %** success vs RGB baseline "
+        f"**{success('ppo_baseline'):.1f} %**" + (f" ({refs})." if refs else "."),
+        f"Perception minus baseline, IQM success: {fmt_interval(*c['diff'], sign='+')} points (95 % stratified "
+        f"bootstrap, rliable); the interval {verdict}. Details: [results/README.md](results/README.md).",
+    ]
+
+
+def write_headline(readme_path: str, lines: list[str]) -> bool:
+    """Replace the text between <!-- headline --> and <!-- /headline --> in readme_path; False if no markers."""
+    text = open(readme_path).read()
+    start, end = "<!-- headline -->", "<!-- /headline -->"
+    if start not in text or end not in text or not lines:
+        return False
+    before, rest = text.split(start, 1)
+    after = rest.split(end, 1)[1]
+    with open(readme_path, "w") as f:
+        f.write(before + start + "\n" + "  \n".join(lines) + "\n" + end + after)
+    return True
 
 
 def cost_table(groups: dict) -> str:
@@ -338,8 +484,72 @@ def plot_curves(groups: dict, out_dir: str, references: dict | None = None) -> l
     return written
 
 
+def sample_efficiency(runs: list[dict], reps: int = 2000, seed: int = 0, points: int = 9):
+    """Eval success vs environment steps: (steps, mean, low, high), the mean over seeds x scenes with rliable's
+    stratified-bootstrap 95 % interval at each step; each run's curve is interpolated onto steps shared by all runs."""
+    rly, metrics = _rliable()
+    curves = [(r, read_curve(r["curves_path"], "eval/success_rate")) for r in runs]
+    curves = [(r, s, v) for r, (s, v) in curves if len(s) > 1]
+    if not curves:
+        return None
+    steps = np.linspace(max(s[0] for _, s, _ in curves), min(s[-1] for _, s, _ in curves), points)
+    scenes = sorted({r["scene"] for r, _, _ in curves})
+    by_seed = collections.defaultdict(dict)
+    for r, s, v in curves:
+        by_seed[r["seed"]][r["scene"]] = np.interp(steps, s, v)
+    rows = [[c[sc] for sc in scenes] for _, c in sorted(by_seed.items()) if all(sc in c for sc in scenes)]
+    if not rows:
+        return None
+    scores = np.asarray(rows)  # (seeds, scenes, steps)
+
+    def mean_per_step(x):
+        return np.array([metrics.aggregate_mean(x[..., t]) for t in range(x.shape[-1])])
+
+    point, ci = rly.get_interval_estimates({"a": scores}, mean_per_step, reps=reps,
+                                           random_state=np.random.RandomState(seed))  # fmt: skip
+    return steps, point["a"], ci["a"][0], ci["a"][1], len(rows), len(scenes)
+
+
+def plot_sample_efficiency(groups: dict, out_dir: str, references: dict | None = None, reps: int = 2000) -> str:
+    """results/sample_efficiency.png: eval success vs steps per agent (mean over seeds x scenes, 95 % interval),
+    with random and the oracle (their mean over the same scenes) as horizontal lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    scenes = set()
+    for a in sorted(groups):
+        curve = sample_efficiency(groups[a], reps)
+        if curve is None:
+            continue
+        steps, mean, low, high, n_seeds, n_scenes = curve
+        scenes |= {r["scene"] for r in groups[a]}
+        (line,) = ax.plot(steps, mean, marker=".", label=f"{a} ({n_seeds} seeds x {n_scenes} scenes)")
+        ax.fill_between(steps, low, high, alpha=0.2, color=line.get_color())
+    for (name, runs), style in zip((references or {}).items(), (":", "--")):
+        on = [r["success_rate"] for r in runs if r["scene"] in scenes] or [r["success_rate"] for r in runs]
+        ax.axhline(mean_std(on)[0], color="gray", linestyle=style, label=f"{name} (same episodes)")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("eval success rate (%)")
+    ax.set_title("Sample efficiency on MiniThor: held-out evaluation success\nmean over seeds x scenes, 95 % "
+                 "stratified-bootstrap interval (rliable)", fontsize=9)  # fmt: skip
+    if ax.lines:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = os.path.join(out_dir, "sample_efficiency.png")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def write_readme(
-    runs: list[dict], out_dir: str, note: str = "", commands_log: str = "results/sweep_commands.log"
+    runs: list[dict],
+    out_dir: str,
+    note: str = "",
+    commands_log: str = "results/sweep_commands.log",
+    with_headline: bool = False,
 ) -> str:
     groups = collections.defaultdict(list)
     for r in runs:
@@ -350,9 +560,16 @@ def write_readme(
     backends = sorted({r["backend"] for r in runs})
     trained = [r for r in runs if r["exp_name"] not in REFERENCES]
     plots = plot_curves(learners, out_dir, references) if runs else []
+    if learners:
+        try:
+            plots.insert(0, plot_sample_efficiency(learners, out_dir, references))
+        except RuntimeError:  # rliable missing: interval_table says so
+            pass
+    top = headline(groups) if trained and with_headline else []
     text = [
         "# Results",
         "",
+        *(["  \n".join(top), ""] if top else []),
         *([note, ""] if note else []),
         f"Made by `python -m results.aggregate` from the runs in `{os.path.join(out_dir, 'data')}/` (each run's "
         "eval.json, its curves "
@@ -389,6 +606,10 @@ def write_readme(
         "",
         interval_table(groups) if any(a not in REFERENCES for a in groups) else "No runs yet.",
         "",
+        "## Does the difference hold? (success rate, IQM difference with its 95 % interval)",
+        "",
+        comparisons_text(groups),
+        "",
         "## Cost (this machine, CPU)",
         "",
         cost_table(groups) if runs else "No runs yet.",
@@ -422,11 +643,19 @@ def main(argv=None) -> None:
     p.add_argument("--no-collect", action="store_true", help="only rebuild from <out>/data")
     p.add_argument("--note", default="", help="a paragraph under the title (what these runs are)")
     p.add_argument("--commands-log", default="results/sweep_commands.log", help="the sweep log the README cites")
+    p.add_argument("--headline", help="also put the two-line headline between <!-- headline --> markers here")
     args = p.parse_args(argv)
     data_dir = os.path.join(args.out, "data")
     if not args.no_collect:
         print(f"collected {collect(args.runs, data_dir)} runs from {args.runs}/")
-    print(f"wrote {write_readme(load(data_dir), args.out, args.note, args.commands_log)}")
+    runs = load(data_dir)
+    print(f"wrote {write_readme(runs, args.out, args.note, args.commands_log, with_headline=bool(args.headline))}")
+    if args.headline:
+        groups = collections.defaultdict(list)
+        for r in runs:
+            groups[r["exp_name"]].append(r)
+        lines = headline(groups)
+        print(f"headline {'written to' if write_headline(args.headline, lines) else 'NOT written to'} {args.headline}")
 
 
 if __name__ == "__main__":

@@ -243,9 +243,51 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     for r in aggregate.load(str(tmp_path / "data")):
         groups[r["exp_name"]].append(r)
     table = aggregate.interval_table(groups, reps=200)
-    row = next(line for line in table.splitlines() if line.startswith("| ppo_perception |"))
-    assert row.startswith("| ppo_perception | 55.0 [") and "| 1.00 [1.00, 1.00] | 2 |" in row
+    row = next(line for line in table.splitlines() if line.startswith("| ppo_perception | Success rate (%) |"))
+    assert row.startswith("| ppo_perception | Success rate (%) | 55.0 [") and "| 1.00 [1.00, 1.00] | 2 |" in row
     assert "masks_box" not in table and "On FloorPlan1, FloorPlan2" in table
+
+    # IQM 55 vs 25: +30 points. Resampled within each scene, perception's IQM is at least 50 (40, 40, 60, 60) and
+    # the baseline's at most 30, so the whole interval lies above zero.
+    c = aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200)
+    assert c["diff"][0] == pytest.approx(30.0) and c["diff"][1] >= 20.0 and c["excludes_zero"]
+    sentence = aggregate.comparison_sentence("ppo_perception", "ppo_baseline", c)
+    assert "IQM success +30.0 [" in sentence and "excludes no difference: ppo_perception is better" in sentence
+    same = aggregate.compare({"a": groups["ppo_perception"], "b": groups["ppo_perception"]}, "a", "b", reps=200)
+    assert same["diff"][0] == 0.0 and not same["excludes_zero"]
+    assert "includes no difference" in aggregate.comparison_sentence("a", "b", same)
+    # the variant is compared with the default on the one scene it ran
+    assert aggregate.comparison_pairs(groups) == [("ppo_perception", "ppo_baseline"),
+                                                  ("ppo_perception__masks_box", "ppo_perception")]  # fmt: skip
+    top = aggregate.headline(groups, reps=200)
+    assert len(top) == 2 and "**55.0 %** success vs RGB baseline **25.0 %**" in top[0] and "2 seeds" in top[0]
+    assert "+30.0 [" in top[1] and "excludes no difference" in top[1]
+    readme = tmp_path / "README.md"
+    readme.write_text("# Title\n<!-- headline -->\nold\n<!-- /headline -->\nrest\n")
+    assert aggregate.write_headline(str(readme), top)
+    assert readme.read_text() == "# Title\n<!-- headline -->\n" + "  \n".join(top) + "\n<!-- /headline -->\nrest\n"
+
+
+def test_sample_efficiency_is_the_mean_over_seeds_and_scenes(tmp_path):
+    """Two seeds x two scenes, eval curves 0 -> 40 and 20 -> 60 (and +10 on the second scene) at steps 0 and 100:
+    the mean curve runs from 15 to 55 %; its interval holds the mean and lies within the runs' range."""
+    runs = tmp_path / "runs"
+    for seed, (start, end) in ((1, (0.0, 40.0)), (2, (20.0, 60.0))):
+        for scene, shift in (("FloorPlan1", 0.0), ("FloorPlan2", 10.0)):
+            w = SummaryWriter(str(runs / f"r{seed}{scene}"))
+            w.add_scalar("eval/success_rate", start + shift, 0)
+            w.add_scalar("eval/success_rate", end + shift, 100)
+            w.close()
+            (runs / f"r{seed}{scene}" / "eval.json").write_text(json.dumps(
+                dict(exp_name="ppo_baseline", scene=scene, seed=seed, success_rate=end, global_step=100, final=True,
+                     backend="minithor", avg_cumulative_reward=0.0, navigation_efficiency=None,
+                     interaction_efficiency=1.0)))  # fmt: skip
+    aggregate.collect(str(runs), str(tmp_path / "data"))
+    steps, mean, low, high, seeds, scenes = aggregate.sample_efficiency(aggregate.load(str(tmp_path / "data")), 200,
+                                                                        points=3)  # fmt: skip
+    assert list(steps) == [0.0, 50.0, 100.0] and (seeds, scenes) == (2, 2)
+    assert mean == pytest.approx([15.0, 35.0, 55.0])
+    assert (low <= mean).all() and (mean <= high).all() and low[0] >= 5.0 and high[-1] <= 70.0
 
 
 def test_benchmark_speed_takes_the_steady_state(tmp_path):

@@ -11,6 +11,7 @@ import numpy as np
 
 from envs.thor import ThorPickupEnv, scene_list
 from perception.yolo_sam import Perception, box_iou
+from results.reference_policies import EVAL_SEED_OFFSET
 
 MIN_PIXELS, MIN_IOU, EPISODES, STEPS = 20, 0.3, 12, 60
 THRESHOLDS = (0.01, 0.05, 0.1, 0.25)
@@ -25,7 +26,7 @@ def main() -> None:
         seen = unseen = 0
         hit, alarm = np.zeros(len(THRESHOLDS)), np.zeros(len(THRESHOLDS))
         for k in range(EPISODES):
-            obs, info = env.reset(seed=10**6 + k)
+            obs, info = env.reset(seed=EVAL_SEED_OFFSET + k)
             for _ in range(STEPS):
                 gt = info["gt"]
                 ids = [

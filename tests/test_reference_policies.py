@@ -72,3 +72,8 @@ def test_cli_writes_eval_json_like_a_run(tmp_path, capsys):
         m = json.loads(path.read_text())
         assert set(m) >= EVAL_KEYS and m["episodes"] == 2 and m["global_step"] == 0 and m["final"] is True
     assert "oracle FloorPlan2: success" in capsys.readouterr().out
+
+
+def test_reference_policies_play_the_scripts_evaluation_episodes(ppo):
+    """The scripts keep their own copy of the offset (one file per variant): it must stay the one the references use."""
+    assert ppo.EVAL_SEED_OFFSET == rp.EVAL_SEED_OFFSET == 10**6

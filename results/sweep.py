@@ -146,7 +146,10 @@ def make_executor(cluster: str, jobs_dir: str, timeout_min: int, workers: int, s
         executor = submitit.LocalExecutor(folder=jobs_dir)
         executor.update_parameters(timeout_min=timeout_min)
     elif cluster == "slurm":
-        executor = submitit.AutoExecutor(folder=jobs_dir, cluster="slurm")
+        try:
+            executor = submitit.AutoExecutor(folder=jobs_dir, cluster="slurm")
+        except RuntimeError as e:  # submitit looks for srun
+            raise ValueError(f"--cluster slurm: {e} Run the sweep on the cluster's login node; here, --cluster local.")
         executor.update_parameters(timeout_min=timeout_min, slurm_array_parallelism=workers, **(slurm or {}))
     else:
         raise ValueError(f"--cluster must be local or slurm, got {cluster!r}")
@@ -244,7 +247,10 @@ def main(argv=None) -> int:
     slurm = dict(cpus_per_task=args.cpus_per_task, gpus_per_node=args.gpus_per_node, mem_gb=args.mem_gb)
     if args.slurm_partition:
         slurm["slurm_partition"] = args.slurm_partition
-    executor = make_executor(args.cluster, args.jobs_dir, args.timeout_min, args.workers, slurm)
+    try:
+        executor = make_executor(args.cluster, args.jobs_dir, args.timeout_min, args.workers, slurm)
+    except ValueError as e:
+        p.error(str(e))
     print(f"{len(commands)} runs, {args.workers} at a time ({args.cluster}); status in {args.log}", file=sys.stderr)
     try:
         failed = run_sweep(commands, executor, args.workers, os.path.abspath(args.log))

@@ -68,6 +68,24 @@ def test_sweep_runs_jobs_on_submitit_and_logs_them(tmp_path, monkeypatch):
     assert "END rc=0" in text and "END rc=1 (stderr: " in text  # the failed job's log is named
 
 
+def test_sweep_on_slurm_writes_the_flags_into_the_sbatch_script(tmp_path, monkeypatch):
+    """Without Slurm, --cluster slurm stops with one line; with an `srun` on PATH (a stand-in: nothing is submitted)
+    the flags reach the sbatch script that submitit would submit."""
+    monkeypatch.setenv("PATH", str(tmp_path))  # no srun here
+    with pytest.raises(SystemExit) as stop:
+        sweep.main(["--cluster", "slurm", "--jobs-dir", str(tmp_path / "jobs")])
+    assert stop.value.code == 2
+    (tmp_path / "srun").write_text("#!/bin/sh\n")
+    (tmp_path / "srun").chmod(0o755)
+    slurm = dict(cpus_per_task=8, gpus_per_node=1, mem_gb=32, slurm_partition="gpu")
+    executor = sweep.make_executor("slurm", str(tmp_path / "jobs"), timeout_min=720, workers=20, slurm=slurm)
+    script = executor._executor._make_submission_file_text("python -m x", "uid")  # submitit's own sbatch text
+    for line in ("#SBATCH --partition=gpu", "#SBATCH --time=720", "#SBATCH --cpus-per-task=8", "#SBATCH --mem=32GB",
+                 "#SBATCH --gpus-per-node=1"):  # fmt: skip
+        assert line in script, script
+    assert executor._executor.parameters["array_parallelism"] == 20
+
+
 @pytest.mark.slow
 def test_sweep_skips_a_finished_run_and_resumes_an_interrupted_one(tmp_path):
     """Two runs on the local executor, one after the other; the sweep is stopped (SIGTERM) during the second, after

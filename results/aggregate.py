@@ -21,6 +21,7 @@ import json
 import math
 import os
 import shutil
+import warnings
 
 import numpy as np
 
@@ -236,6 +237,8 @@ LOWER_IS_BETTER = {"interaction_efficiency"}
 
 
 def _rliable():
+    # rliable hands its RandomState to arch, which warns that it will want a Generator: not ours to act on
+    warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
     try:
         from rliable import library as rly
         from rliable import metrics

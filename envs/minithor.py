@@ -504,6 +504,11 @@ def _clip_near(poly):
     return np.array(out)
 
 
+def _first_last(present):
+    """The first and the last True index in each row of a 2-D bool array whose rows all hold a True."""
+    return present.argmax(1), present.shape[1] - 1 - present[:, ::-1].argmax(1)
+
+
 class Event:
     """One step's answer, with ai2thor's attribute names; masks and boxes are computed on first use."""
 
@@ -519,11 +524,12 @@ class Event:
         self._masks, self._boxes = {}, {}
         if self._inst is None:
             return
-        for i in np.flatnonzero(self._counts[: len(self._ids)]):
-            mask = self._inst == i
-            rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
-            self._masks[self._ids[i]] = mask
-            self._boxes[self._ids[i]] = (int(cols[0]), int(rows[0]), int(cols[-1]), int(rows[-1]))
+        seen = np.flatnonzero(self._counts[: len(self._ids)])
+        masks = self._inst == seen[:, None, None]  # every instance in one comparison, not one pass each
+        (x0, x1), (y0, y1) = _first_last(masks.any(1)), _first_last(masks.any(2))
+        for j, i in enumerate(seen.tolist()):
+            self._masks[self._ids[i]] = masks[j]
+            self._boxes[self._ids[i]] = (int(x0[j]), int(y0[j]), int(x1[j]), int(y1[j]))
 
     @property
     def instance_masks(self):

@@ -829,8 +829,7 @@ class Controller:
                             float(rotation),
                             float(horizon),
                         )
-                        buf = self._render()[0]
-                        if (np.take(self._face_inst, buf) == k).any():
+                        if self._seen_from_here(k):
                             poses.append(
                                 dict(
                                     x=float(x),
@@ -844,6 +843,16 @@ class Controller:
         finally:
             self._position, self._yaw, self._horizon = saved
         return poses
+
+    def _seen_from_here(self, k):
+        """Whether instance k has a pixel in this pose's render. An object none of whose faces reaches the screen
+        has none, so its render (and the static scene's, on a cache miss) is skipped."""
+        cam, rot = _camera(self._position, self._yaw, self._horizon)
+        drawn, obj_planes = self._object_polygons(cam, rot)
+        if k >= self._n_rec and all(self._face_inst[fid] != k for _, fid in drawn):
+            return False
+        buf = self._compose(drawn, obj_planes, cam)[0]
+        return bool((np.take(self._face_inst, buf) == k).any())
 
     def _do_PickupObject(self, objectId=None, forceAction=False, **_):
         if objectId not in self._ids:
@@ -971,9 +980,20 @@ class Controller:
 
     def _render(self):
         """Per-pixel face ids: the cached static scene, then every object face z-tested against it."""
+        cam, rot = _camera(self._position, self._yaw, self._horizon)
+        return self._compose(*self._object_polygons(cam, rot), cam)
+
+    def _compose(self, drawn, obj_planes, cam):
+        """The cached static scene's id buffer with the objects' polygons (drawn) z-tested over it."""
         static_buf, static_planes = self._static()
         buf = static_buf.astype(np.int32)
-        cam, rot = _camera(self._position, self._yaw, self._horizon)
+        planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
+        if drawn:
+            self._draw_ztest(buf, drawn, planes)
+        return buf, planes, cam
+
+    def _object_polygons(self, cam, rot):
+        """The objects' faces on screen as (cv2 points, face id) far to near, and every object face's plane."""
         obj_faces, obj_normals, obj_centres = self._held_in_hand(cam, rot)
         # cull whole objects outside the view cone first (0.3 m covers the largest object's half diagonal)
         c = (obj_centres - cam) @ rot.T
@@ -988,15 +1008,11 @@ class Controller:
         obj_planes = np.zeros((len(self._objects), 6, 3), np.float32)
         kept_planes, front = _planes(faces, obj_normals[kept].reshape(-1, 3), cam, rot)
         obj_planes[kept] = kept_planes.reshape(-1, 6, 3)
-        planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
         polys = self._project_many((faces - cam) @ rot.T, front)
-        if polys:
-            dist = np.linalg.norm(c, axis=1)
-            base = self._n_static + 1
-            fid = {k: base + 6 * kept[k // 6] + k % 6 for k in polys}
-            order = sorted(polys, key=lambda k: -dist[kept[k // 6]])  # objects far to near
-            self._draw_ztest(buf, [(polys[k], fid[k]) for k in order], planes)
-        return buf, planes, cam
+        dist = np.linalg.norm(c, axis=1)
+        base = self._n_static + 1
+        order = sorted(polys, key=lambda k: -dist[kept[k // 6]])  # objects far to near
+        return [(polys[k], base + 6 * kept[k // 6] + k % 6) for k in order], obj_planes
 
     def _held_in_hand(self, cam, rot):
         """The objects' faces, normals and centres for this render, the held object's moved to the hand."""

@@ -960,8 +960,8 @@ class Controller:
     def _draw_ztest(self, buf, polys, planes):
         """Draw polygons into buf where they are nearer than what it holds, over their bounding patch."""
         pts = np.concatenate([p for p, _ in polys]) >> SHIFT
-        x0, y0 = max(int(pts[:, 0].min()) - 1, 0), max(int(pts[:, 1].min()) - 1, 0)
-        x1, y1 = min(int(pts[:, 0].max()) + 2, self.width), min(int(pts[:, 1].max()) + 2, self.height)
+        (x0, y0), (x1, y1) = pts.min(0).tolist(), pts.max(0).tolist()
+        x0, y0, x1, y1 = max(x0 - 1, 0), max(y0 - 1, 0), min(x1 + 2, self.width), min(y1 + 2, self.height)
         if x1 <= x0 or y1 <= y0:
             return
         patch = np.zeros((y1 - y0, x1 - x0), np.int32)
@@ -972,10 +972,8 @@ class Controller:
         rows, cols = np.nonzero(patch)  # test only the covered pixels: objects cover little of their patch
         ids, old = patch[rows, cols], cur[rows, cols]
         xn, yn = self._xn[cols + x0], self._yn[rows + y0, 0]
-        p0, p1, p2 = planes[:, 0], planes[:, 1], planes[:, 2]
-        nearer = (np.take(p0, ids) - np.take(p0, old)) * xn + (np.take(p1, ids) - np.take(p1, old)) * yn + (
-            np.take(p2, ids) - np.take(p2, old)
-        ) > 0
+        d = planes[ids] - planes[old]  # all three plane coefficients in one gather each
+        nearer = d[:, 0] * xn + d[:, 1] * yn + d[:, 2] > 0
         cur[rows[nearer], cols[nearer]] = ids[nearer]
 
     def _render(self):

@@ -48,6 +48,9 @@ WALL_HEIGHT = 2.6
 HORIZON_MIN, HORIZON_MAX = -30.0, 60.0
 SHIFT = 4  # sub-pixel bits for cv2.fillConvexPoly
 CACHE_BYTES = 128 * 2**20  # static id buffers kept per view (scene and camera settings)
+# Finished images kept per Controller for its last poses while no object changes: an agent often comes back to a
+# pose (it turns back, looks back up, bumps into something), and then the frame is the same.
+POSE_CACHE_SIZE = 16
 # Per view: (static id buffers by pose, interactable poses by spawn and object). Shared by every Controller of the
 # process, so that the 8 training envs and the eval env of one run fill them once, not each their own copy.
 _VIEW_CACHES = {}
@@ -504,6 +507,10 @@ def _clip_near(poly):
     return np.array(out)
 
 
+def _copy(array):
+    return None if array is None else array.copy()
+
+
 def _first_last(present):
     """The first and the last True index in each row of a 2-D bool array whose rows all hold a True."""
     return present.argmax(1), present.shape[1] - 1 - present[:, ::-1].argmax(1)
@@ -623,6 +630,7 @@ class Controller:
         self._sample = sample_index
         self._objects = _spawn(scene, sample_index)
         self._moved = False  # GetInteractablePoses answers are cached per pose set while no object has moved
+        self._objects_changed()
         self._held = None
         recs = scene["receptacles"]
         self._ids = [r["objectId"] for r in recs] + [o["objectId"] for o in self._objects]
@@ -867,6 +875,7 @@ class Controller:
         self._held = k
         self._templates[k] = dict(self._templates[k], isPickedUp=True)
         self._moved = True
+        self._objects_changed()
         return True, "", None
 
     def _do_DropHandObject(self, **_):
@@ -886,6 +895,7 @@ class Controller:
         self._obj_centres[i] = obj["position"]
         self._centres[k] = obj["position"]
         self._moved = True
+        self._objects_changed()
         return True, "", None
 
     # RENDERING
@@ -1024,25 +1034,50 @@ class Controller:
         centres[i] = hand
         return faces, normals, centres
 
-    def _event(self, action, success, error, action_return):
+    def _images(self):
+        """This pose's (frame, instance buffer, pixels per instance, depth, segmentation, camera centre), from the
+        pose cache when the objects have not changed since it was drawn. The frame, depth and segmentation, which
+        Event exposes, are the caller's own copies, so that changing them changes no later event."""
+        settings = self.renderDepthImage, self.renderInstanceSegmentation
+        key = (*self._position.tolist(), self._yaw, self._horizon, *settings)
+        hit = self._pose_cache.get(key)
+        if hit is None:
+            hit = self._pose_cache[key] = self._draw_images()
+            if len(self._pose_cache) > POSE_CACHE_SIZE:
+                self._pose_cache.popitem(last=False)
+        else:
+            self._pose_cache.move_to_end(key)
+        frame, inst, counts, depth, seg, cam = hit
+        return frame.copy(), inst, counts, _copy(depth), _copy(seg), cam
+
+    def _draw_images(self):
+        """Render this pose and look up its images (what _images keeps)."""
         buf, planes, cam = self._render()
         inst = np.take(self._face_inst, buf)
-        n = len(self._ids)
-        counts = np.bincount(inst.ravel(), minlength=n + 1)
-        self._distance = np.linalg.norm(self._centres - cam, axis=1)
-        self._visible = (counts[:n] > 0) & (self._distance <= self.visibilityDistance)
+        counts = np.bincount(inst.ravel(), minlength=len(self._ids) + 1)
         depth = None
         if self.renderDepthImage:
             inv = self._inv_depth(buf, planes)
             depth = np.where(inv > 0, 1.0 / np.maximum(inv, 1e-6), FAR).astype(np.float32)
         seg = np.take(self._face_seg, buf, axis=0) if self.renderInstanceSegmentation else None
+        return np.take(self._face_rgb, buf, axis=0), inst, counts, depth, seg, cam
+
+    def _objects_changed(self):
+        """Forget the pose cache's images: an object was placed, picked up or dropped."""
+        self._pose_cache = OrderedDict()
+
+    def _event(self, action, success, error, action_return):
+        frame, inst, counts, depth, seg, cam = self._images()
+        n = len(self._ids)
+        self._distance = np.linalg.norm(self._centres - cam, axis=1)
+        self._visible = (counts[:n] > 0) & (self._distance <= self.visibilityDistance)
         objects = [
             dict(t, visible=v, distance=d)
             for t, v, d in zip(self._templates, self._visible.tolist(), self._distance.round(4).tolist())
         ]
         if self._held is not None:
             objects[self._held]["visible"] = False
-        return self._finish(action, success, error, action_return, objects, buf, depth, seg, inst, counts, cam)
+        return self._finish(action, success, error, action_return, objects, frame, depth, seg, inst, counts, cam)
 
     def _constant_metadata(self):
         """The metadata fields that never change within a scene (copied into each event)."""
@@ -1082,7 +1117,7 @@ class Controller:
             },
         }
 
-    def _finish(self, action, success, error, action_return, objects, buf, depth, seg, inst, counts, cam):
+    def _finish(self, action, success, error, action_return, objects, frame, depth, seg, inst, counts, cam):
         held = self._templates[self._held] if self._held is not None else None
         metadata = dict(self._constant)
         metadata.update(
@@ -1110,7 +1145,6 @@ class Controller:
                 "actionReturn": action_return,
             }
         )
-        frame = np.take(self._face_rgb, buf, axis=0)
         masks = inst if self.renderInstanceSegmentation else None
         self.last_event = Event(metadata, frame, depth, seg, masks, self._ids, counts)
         return self.last_event

@@ -148,6 +148,35 @@ def test_pickup_only_when_visible_and_close_then_drop(c):
     ]
 
 
+def test_a_pose_seen_again_looks_as_when_first_drawn(c, monkeypatch):
+    """The pose cache (coming back to a pose, the images are not drawn again) gives what a fresh render gives:
+    the same images as a Controller without it, a new frame once the object is picked up or dropped, and events
+    whose arrays are their own."""
+    p, rotation, horizon, o = find_pickup_pose(c, 1.2)
+    turn_back = [dict(action="RotateRight"), dict(action="RotateLeft")]
+    actions = turn_back + [dict(action="PickupObject", objectId=o["objectId"])] + turn_back
+    actions += [dict(action="DropHandObject")] + turn_back
+
+    def run(controller):
+        return [teleport(controller, p["x"], p["z"], rotation, horizon)] + [controller.step(**a) for a in actions]
+
+    cached = run(c)
+    monkeypatch.setattr(minithor, "POSE_CACHE_SIZE", 0)
+    fresh = run(Controller("FloorPlan1", width=64, height=64, renderInstanceSegmentation=True, renderDepthImage=True))
+    for a, b in zip(cached, fresh):
+        for image in ("frame", "depth_frame", "instance_segmentation_frame"):
+            assert np.array_equal(getattr(a, image), getattr(b, image))
+        assert json.dumps(a.metadata, sort_keys=True) == json.dumps(b.metadata, sort_keys=True)
+        assert a.instance_masks.keys() == b.instance_masks.keys()
+        assert all(np.array_equal(m, b.instance_masks[k]) for k, m in a.instance_masks.items())
+    start, held, dropped = cached[0], cached[5], cached[8]  # the same pose: as it was, holding, after the drop
+    assert np.array_equal(cached[2].frame, start.frame)
+    assert not np.array_equal(held.frame, start.frame) and not np.array_equal(dropped.frame, held.frame)
+    dropped.frame[:] = 0  # changes no later event of the same pose
+    assert np.array_equal(c.step(action="RotateRight").frame, cached[7].frame)
+    assert np.array_equal(c.step(action="RotateLeft").frame, fresh[8].frame)
+
+
 def test_not_visible_when_turned_away(c):
     p, rotation, horizon, o = find_pickup_pose(c, 1.2)
     teleport(c, p["x"], p["z"], (rotation + 180) % 360, horizon)

@@ -28,6 +28,7 @@ import hashlib
 import json
 import math
 import os
+import pickle
 import re
 from collections import OrderedDict
 
@@ -51,6 +52,11 @@ CACHE_BYTES = 128 * 2**20  # static id buffers kept per view (scene and camera s
 # Finished images kept per Controller for its last poses while no object changes: an agent often comes back to a
 # pose (it turns back, looks back up, bumps into something), and then the frame is the same.
 POSE_CACHE_SIZE = 16
+# What Controller._build_spawn derives from a scene's pose set: kept per pose set, each spawn gets a copy.
+SPAWN_STATE = (
+    "_objects", "_ids", "_n_rec", "_templates", "_obj_faces", "_obj_normals", "_obj_centres", "_obj_rgb", "_centres",
+    "_face_inst", "_face_rgb", "_face_seg", "object_id_to_color", "color_to_object_id", "_n_static",
+)  # fmt: skip
 # Per view: (static id buffers by pose, interactable poses by spawn and object). Shared by every Controller of the
 # process, so that the 8 training envs and the eval env of one run fill them once, not each their own copy.
 _VIEW_CACHES = {}
@@ -604,6 +610,7 @@ class Controller:
         view = (scene, self.width, self.height, self.fieldOfView, self.visibilityDistance)
         if self.scene is None or self.scene["name"] != scene:
             self.scene = _load_scene(scene)
+            self._spawns = {}  # pickled SPAWN_STATE by pose set
         if getattr(self, "_view", None) != view:  # renders and pose answers stay valid across resets of one scene
             self._view = view
             self._cache, self._interactable_cache = _VIEW_CACHES.setdefault(view, (OrderedDict(), {}))
@@ -625,13 +632,23 @@ class Controller:
         """Nothing to release: the render caches are shared by the process's controllers of the same view."""
 
     def _set_objects(self, sample_index):
-        """Objects of one pose set, and the per-spawn tables (face ids, colour LUTs, metadata templates)."""
-        scene = self.scene
+        """Objects of one pose set, and the per-spawn tables (face ids, colour LUTs, metadata templates). They are
+        built once per pose set (every reset places pose set 0, then InitialRandomSpawn another); later spawns
+        unpickle a copy, so that each spawn has its own objects and metadata dicts, as when they are built."""
+        if sample_index in self._spawns:
+            self.__dict__.update(pickle.loads(self._spawns[sample_index]))
+        else:
+            self._build_spawn(sample_index)
+            self._spawns[sample_index] = pickle.dumps({name: getattr(self, name) for name in SPAWN_STATE})
         self._sample = sample_index
-        self._objects = _spawn(scene, sample_index)
         self._moved = False  # GetInteractablePoses answers are cached per pose set while no object has moved
         self._objects_changed()
         self._held = None
+
+    def _build_spawn(self, sample_index):
+        """Set SPAWN_STATE for one pose set."""
+        scene = self.scene
+        self._objects = _spawn(scene, sample_index)
         recs = scene["receptacles"]
         self._ids = [r["objectId"] for r in recs] + [o["objectId"] for o in self._objects]
         self._n_rec = len(recs)

@@ -177,6 +177,21 @@ def test_a_pose_seen_again_looks_as_when_first_drawn(c, monkeypatch):
     assert np.array_equal(c.step(action="RotateLeft").frame, fresh[8].frame)
 
 
+def test_a_spawn_places_its_pose_set_afresh(c):
+    """InitialRandomSpawn with a seed places that pose set as it is, whatever moved since or was done to an
+    earlier event's metadata (each spawn has its own objects and metadata)."""
+    p, rotation, horizon, o = find_pickup_pose(c, 1.2)
+    placed = c.step(action="InitialRandomSpawn", randomSeed=0).metadata["objects"]
+    before = json.dumps(placed)
+    placed[-1]["position"]["x"] += 1.0
+    placed[-1]["axisAlignedBoundingBox"]["cornerPoints"].clear()
+    assert c.step(action="PickupObject", objectId=o["objectId"]).metadata["lastActionSuccess"]
+    c.step(action="MoveAhead")
+    assert c.step(action="DropHandObject").metadata["lastActionSuccess"]
+    teleport(c, p["x"], p["z"], rotation, horizon)
+    assert json.dumps(c.step(action="InitialRandomSpawn", randomSeed=0).metadata["objects"]) == before
+
+
 def test_not_visible_when_turned_away(c):
     p, rotation, horizon, o = find_pickup_pose(c, 1.2)
     teleport(c, p["x"], p["z"], (rotation + 180) % 360, horizon)

@@ -870,14 +870,22 @@ class Controller:
         return poses
 
     def _seen_from_here(self, k):
-        """Whether instance k has a pixel in this pose's render. An object none of whose faces reaches the screen
-        has none, so its render (and the static scene's, on a cache miss) is skipped."""
+        """Whether instance k has a pixel in this pose's render. For an object, only its own faces and the nearer
+        objects' drawn after them are painted: the farther ones, painted before, never end on top of its pixels.
+        An object none of whose faces reaches the screen has none, and needs no static scene (nor its render, on a
+        cache miss)."""
         cam, rot = _camera(self._position, self._yaw, self._horizon)
         drawn, obj_planes = self._object_polygons(cam, rot)
-        if k >= self._n_rec and all(self._face_inst[fid] != k for _, fid in drawn):
+        if k < self._n_rec:  # a receptacle is in the static scene: the whole frame decides
+            buf = self._compose(drawn, obj_planes, cam)[0]
+            return bool((np.take(self._face_inst, buf) == k).any())
+        first = next((j for j, (_, fid) in enumerate(drawn) if self._face_inst[fid] == k), None)
+        if first is None:
             return False
-        buf = self._compose(drawn, obj_planes, cam)[0]
-        return bool((np.take(self._face_inst, buf) == k).any())
+        static_buf, static_planes = self._static()
+        planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
+        won = self._ztest(static_buf, drawn[first:], planes, drawn)  # the whole frame's patch, so the same pixels
+        return won is not None and bool((self._face_inst[won[3]] == k).any())
 
     def _do_PickupObject(self, objectId=None, forceAction=False, **_):
         if objectId not in self._ids:
@@ -986,11 +994,19 @@ class Controller:
 
     def _draw_ztest(self, buf, polys, planes):
         """Draw polygons into buf where they are nearer than what it holds, over their bounding patch."""
-        pts = np.concatenate([p for p, _ in polys]) >> SHIFT
+        won = self._ztest(buf, polys, planes, polys)
+        if won is not None:
+            cur, rows, cols, ids = won
+            cur[rows, cols] = ids
+
+    def _ztest(self, buf, polys, planes, bounds):
+        """Paint polygons in order over the patch that bounds' polygons span; the patch of buf and the (rows, cols,
+        face ids) in it of the painted pixels nearer than what buf holds there (None if the patch is off screen)."""
+        pts = np.concatenate([p for p, _ in bounds]) >> SHIFT
         (x0, y0), (x1, y1) = pts.min(0).tolist(), pts.max(0).tolist()
         x0, y0, x1, y1 = max(x0 - 1, 0), max(y0 - 1, 0), min(x1 + 2, self.width), min(y1 + 2, self.height)
         if x1 <= x0 or y1 <= y0:
-            return
+            return None
         patch = np.zeros((y1 - y0, x1 - x0), np.int32)
         offset = np.array([x0, y0], np.int32) << SHIFT
         for poly, fid in polys:  # painter's order among the polygons themselves
@@ -1001,7 +1017,7 @@ class Controller:
         xn, yn = self._xn[cols + x0], self._yn[rows + y0, 0]
         d = planes[ids] - planes[old]  # all three plane coefficients in one gather each
         nearer = d[:, 0] * xn + d[:, 1] * yn + d[:, 2] > 0
-        cur[rows[nearer], cols[nearer]] = ids[nearer]
+        return cur, rows[nearer], cols[nearer], ids[nearer]
 
     def _render(self):
         """Per-pixel face ids: the cached static scene, then every object face z-tested against it."""

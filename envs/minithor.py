@@ -537,7 +537,7 @@ class Event:
         self._masks, self._boxes = {}, {}
         if self._inst is None:
             return
-        seen = np.flatnonzero(self._counts[: len(self._ids)])
+        seen = np.flatnonzero(self._counts[: len(self._ids)]).astype(self._inst.dtype)  # int32 == int32: 4x faster
         masks = self._inst == seen[:, None, None]  # every instance in one comparison, not one pass each
         (x0, x1), (y0, y1) = _first_last(masks.any(1)), _first_last(masks.any(2))
         for j, i in enumerate(seen.tolist()):

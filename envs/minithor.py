@@ -28,6 +28,7 @@ import hashlib
 import json
 import math
 import os
+import pickle
 import re
 from collections import OrderedDict
 
@@ -48,6 +49,14 @@ WALL_HEIGHT = 2.6
 HORIZON_MIN, HORIZON_MAX = -30.0, 60.0
 SHIFT = 4  # sub-pixel bits for cv2.fillConvexPoly
 CACHE_BYTES = 128 * 2**20  # static id buffers kept per view (scene and camera settings)
+# Finished images kept per Controller for its last poses while no object changes: an agent often comes back to a
+# pose (it turns back, looks back up, bumps into something), and then the frame is the same.
+POSE_CACHE_SIZE = 16
+# What Controller._build_spawn derives from a scene's pose set: kept per pose set, each spawn gets a copy.
+SPAWN_STATE = (
+    "_objects", "_ids", "_n_rec", "_templates", "_obj_faces", "_obj_normals", "_obj_centres", "_obj_rgb", "_centres",
+    "_face_inst", "_face_rgb", "_face_seg", "object_id_to_color", "color_to_object_id", "_n_static",
+)  # fmt: skip
 # Per view: (static id buffers by pose, interactable poses by spawn and object). Shared by every Controller of the
 # process, so that the 8 training envs and the eval env of one run fill them once, not each their own copy.
 _VIEW_CACHES = {}
@@ -504,6 +513,15 @@ def _clip_near(poly):
     return np.array(out)
 
 
+def _copy(array):
+    return None if array is None else array.copy()
+
+
+def _first_last(present):
+    """The first and the last True index in each row of a 2-D bool array whose rows all hold a True."""
+    return present.argmax(1), present.shape[1] - 1 - present[:, ::-1].argmax(1)
+
+
 class Event:
     """One step's answer, with ai2thor's attribute names; masks and boxes are computed on first use."""
 
@@ -519,11 +537,12 @@ class Event:
         self._masks, self._boxes = {}, {}
         if self._inst is None:
             return
-        for i in np.flatnonzero(self._counts[: len(self._ids)]):
-            mask = self._inst == i
-            rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
-            self._masks[self._ids[i]] = mask
-            self._boxes[self._ids[i]] = (int(cols[0]), int(rows[0]), int(cols[-1]), int(rows[-1]))
+        seen = np.flatnonzero(self._counts[: len(self._ids)]).astype(self._inst.dtype)  # int32 == int32: 4x faster
+        masks = self._inst == seen[:, None, None]  # every instance in one comparison, not one pass each
+        (x0, x1), (y0, y1) = _first_last(masks.any(1)), _first_last(masks.any(2))
+        for j, i in enumerate(seen.tolist()):
+            self._masks[self._ids[i]] = masks[j]
+            self._boxes[self._ids[i]] = (int(x0[j]), int(y0[j]), int(x1[j]), int(y1[j]))
 
     @property
     def instance_masks(self):
@@ -591,6 +610,7 @@ class Controller:
         view = (scene, self.width, self.height, self.fieldOfView, self.visibilityDistance)
         if self.scene is None or self.scene["name"] != scene:
             self.scene = _load_scene(scene)
+            self._spawns = {}  # pickled SPAWN_STATE by pose set
         if getattr(self, "_view", None) != view:  # renders and pose answers stay valid across resets of one scene
             self._view = view
             self._cache, self._interactable_cache = _VIEW_CACHES.setdefault(view, (OrderedDict(), {}))
@@ -612,12 +632,23 @@ class Controller:
         """Nothing to release: the render caches are shared by the process's controllers of the same view."""
 
     def _set_objects(self, sample_index):
-        """Objects of one pose set, and the per-spawn tables (face ids, colour LUTs, metadata templates)."""
-        scene = self.scene
+        """Objects of one pose set, and the per-spawn tables (face ids, colour LUTs, metadata templates). They are
+        built once per pose set (every reset places pose set 0, then InitialRandomSpawn another); later spawns
+        unpickle a copy, so that each spawn has its own objects and metadata dicts, as when they are built."""
+        if sample_index in self._spawns:
+            self.__dict__.update(pickle.loads(self._spawns[sample_index]))
+        else:
+            self._build_spawn(sample_index)
+            self._spawns[sample_index] = pickle.dumps({name: getattr(self, name) for name in SPAWN_STATE})
         self._sample = sample_index
-        self._objects = _spawn(scene, sample_index)
         self._moved = False  # GetInteractablePoses answers are cached per pose set while no object has moved
+        self._objects_changed()
         self._held = None
+
+    def _build_spawn(self, sample_index):
+        """Set SPAWN_STATE for one pose set."""
+        scene = self.scene
+        self._objects = _spawn(scene, sample_index)
         recs = scene["receptacles"]
         self._ids = [r["objectId"] for r in recs] + [o["objectId"] for o in self._objects]
         self._n_rec = len(recs)
@@ -823,8 +854,7 @@ class Controller:
                             float(rotation),
                             float(horizon),
                         )
-                        buf = self._render()[0]
-                        if (np.take(self._face_inst, buf) == k).any():
+                        if self._seen_from_here(k):
                             poses.append(
                                 dict(
                                     x=float(x),
@@ -839,6 +869,24 @@ class Controller:
             self._position, self._yaw, self._horizon = saved
         return poses
 
+    def _seen_from_here(self, k):
+        """Whether instance k has a pixel in this pose's render. For an object, only its own faces and the nearer
+        objects' drawn after them are painted: the farther ones, painted before, never end on top of its pixels.
+        An object none of whose faces reaches the screen has none, and needs no static scene (nor its render, on a
+        cache miss)."""
+        cam, rot = _camera(self._position, self._yaw, self._horizon)
+        drawn, obj_planes = self._object_polygons(cam, rot)
+        if k < self._n_rec:  # a receptacle is in the static scene: the whole frame decides
+            buf = self._compose(drawn, obj_planes, cam)[0]
+            return bool((np.take(self._face_inst, buf) == k).any())
+        first = next((j for j, (_, fid) in enumerate(drawn) if self._face_inst[fid] == k), None)
+        if first is None:
+            return False
+        static_buf, static_planes = self._static()
+        planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
+        won = self._ztest(static_buf, drawn[first:], planes, drawn)  # the whole frame's patch, so the same pixels
+        return won is not None and bool((self._face_inst[won[3]] == k).any())
+
     def _do_PickupObject(self, objectId=None, forceAction=False, **_):
         if objectId not in self._ids:
             return False, f"Object ID appears to be invalid: {objectId}", None
@@ -852,6 +900,7 @@ class Controller:
         self._held = k
         self._templates[k] = dict(self._templates[k], isPickedUp=True)
         self._moved = True
+        self._objects_changed()
         return True, "", None
 
     def _do_DropHandObject(self, **_):
@@ -871,6 +920,7 @@ class Controller:
         self._obj_centres[i] = obj["position"]
         self._centres[k] = obj["position"]
         self._moved = True
+        self._objects_changed()
         return True, "", None
 
     # RENDERING
@@ -944,11 +994,19 @@ class Controller:
 
     def _draw_ztest(self, buf, polys, planes):
         """Draw polygons into buf where they are nearer than what it holds, over their bounding patch."""
-        pts = np.concatenate([p for p, _ in polys]) >> SHIFT
-        x0, y0 = max(int(pts[:, 0].min()) - 1, 0), max(int(pts[:, 1].min()) - 1, 0)
-        x1, y1 = min(int(pts[:, 0].max()) + 2, self.width), min(int(pts[:, 1].max()) + 2, self.height)
+        won = self._ztest(buf, polys, planes, polys)
+        if won is not None:
+            cur, rows, cols, ids = won
+            cur[rows, cols] = ids
+
+    def _ztest(self, buf, polys, planes, bounds):
+        """Paint polygons in order over the patch that bounds' polygons span; the patch of buf and the (rows, cols,
+        face ids) in it of the painted pixels nearer than what buf holds there (None if the patch is off screen)."""
+        pts = np.concatenate([p for p, _ in bounds]) >> SHIFT
+        (x0, y0), (x1, y1) = pts.min(0).tolist(), pts.max(0).tolist()
+        x0, y0, x1, y1 = max(x0 - 1, 0), max(y0 - 1, 0), min(x1 + 2, self.width), min(y1 + 2, self.height)
         if x1 <= x0 or y1 <= y0:
-            return
+            return None
         patch = np.zeros((y1 - y0, x1 - x0), np.int32)
         offset = np.array([x0, y0], np.int32) << SHIFT
         for poly, fid in polys:  # painter's order among the polygons themselves
@@ -957,17 +1015,26 @@ class Controller:
         rows, cols = np.nonzero(patch)  # test only the covered pixels: objects cover little of their patch
         ids, old = patch[rows, cols], cur[rows, cols]
         xn, yn = self._xn[cols + x0], self._yn[rows + y0, 0]
-        p0, p1, p2 = planes[:, 0], planes[:, 1], planes[:, 2]
-        nearer = (np.take(p0, ids) - np.take(p0, old)) * xn + (np.take(p1, ids) - np.take(p1, old)) * yn + (
-            np.take(p2, ids) - np.take(p2, old)
-        ) > 0
-        cur[rows[nearer], cols[nearer]] = ids[nearer]
+        d = planes[ids] - planes[old]  # all three plane coefficients in one gather each
+        nearer = d[:, 0] * xn + d[:, 1] * yn + d[:, 2] > 0
+        return cur, rows[nearer], cols[nearer], ids[nearer]
 
     def _render(self):
         """Per-pixel face ids: the cached static scene, then every object face z-tested against it."""
+        cam, rot = _camera(self._position, self._yaw, self._horizon)
+        return self._compose(*self._object_polygons(cam, rot), cam)
+
+    def _compose(self, drawn, obj_planes, cam):
+        """The cached static scene's id buffer with the objects' polygons (drawn) z-tested over it."""
         static_buf, static_planes = self._static()
         buf = static_buf.astype(np.int32)
-        cam, rot = _camera(self._position, self._yaw, self._horizon)
+        planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
+        if drawn:
+            self._draw_ztest(buf, drawn, planes)
+        return buf, planes, cam
+
+    def _object_polygons(self, cam, rot):
+        """The objects' faces on screen as (cv2 points, face id) far to near, and every object face's plane."""
         obj_faces, obj_normals, obj_centres = self._held_in_hand(cam, rot)
         # cull whole objects outside the view cone first (0.3 m covers the largest object's half diagonal)
         c = (obj_centres - cam) @ rot.T
@@ -982,15 +1049,11 @@ class Controller:
         obj_planes = np.zeros((len(self._objects), 6, 3), np.float32)
         kept_planes, front = _planes(faces, obj_normals[kept].reshape(-1, 3), cam, rot)
         obj_planes[kept] = kept_planes.reshape(-1, 6, 3)
-        planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
         polys = self._project_many((faces - cam) @ rot.T, front)
-        if polys:
-            dist = np.linalg.norm(c, axis=1)
-            base = self._n_static + 1
-            fid = {k: base + 6 * kept[k // 6] + k % 6 for k in polys}
-            order = sorted(polys, key=lambda k: -dist[kept[k // 6]])  # objects far to near
-            self._draw_ztest(buf, [(polys[k], fid[k]) for k in order], planes)
-        return buf, planes, cam
+        dist = np.linalg.norm(c, axis=1)
+        base = self._n_static + 1
+        order = sorted(polys, key=lambda k: -dist[kept[k // 6]])  # objects far to near
+        return [(polys[k], base + 6 * kept[k // 6] + k % 6) for k in order], obj_planes
 
     def _held_in_hand(self, cam, rot):
         """The objects' faces, normals and centres for this render, the held object's moved to the hand."""
@@ -1004,25 +1067,50 @@ class Controller:
         centres[i] = hand
         return faces, normals, centres
 
-    def _event(self, action, success, error, action_return):
+    def _images(self):
+        """This pose's (frame, instance buffer, pixels per instance, depth, segmentation, camera centre), from the
+        pose cache when the objects have not changed since it was drawn. The frame, depth and segmentation, which
+        Event exposes, are the caller's own copies, so that changing them changes no later event."""
+        settings = self.renderDepthImage, self.renderInstanceSegmentation
+        key = (*self._position.tolist(), self._yaw, self._horizon, *settings)
+        hit = self._pose_cache.get(key)
+        if hit is None:
+            hit = self._pose_cache[key] = self._draw_images()
+            if len(self._pose_cache) > POSE_CACHE_SIZE:
+                self._pose_cache.popitem(last=False)
+        else:
+            self._pose_cache.move_to_end(key)
+        frame, inst, counts, depth, seg, cam = hit
+        return frame.copy(), inst, counts, _copy(depth), _copy(seg), cam
+
+    def _draw_images(self):
+        """Render this pose and look up its images (what _images keeps)."""
         buf, planes, cam = self._render()
         inst = np.take(self._face_inst, buf)
-        n = len(self._ids)
-        counts = np.bincount(inst.ravel(), minlength=n + 1)
-        self._distance = np.linalg.norm(self._centres - cam, axis=1)
-        self._visible = (counts[:n] > 0) & (self._distance <= self.visibilityDistance)
+        counts = np.bincount(inst.ravel(), minlength=len(self._ids) + 1)
         depth = None
         if self.renderDepthImage:
             inv = self._inv_depth(buf, planes)
             depth = np.where(inv > 0, 1.0 / np.maximum(inv, 1e-6), FAR).astype(np.float32)
         seg = np.take(self._face_seg, buf, axis=0) if self.renderInstanceSegmentation else None
+        return np.take(self._face_rgb, buf, axis=0), inst, counts, depth, seg, cam
+
+    def _objects_changed(self):
+        """Forget the pose cache's images: an object was placed, picked up or dropped."""
+        self._pose_cache = OrderedDict()
+
+    def _event(self, action, success, error, action_return):
+        frame, inst, counts, depth, seg, cam = self._images()
+        n = len(self._ids)
+        self._distance = np.linalg.norm(self._centres - cam, axis=1)
+        self._visible = (counts[:n] > 0) & (self._distance <= self.visibilityDistance)
         objects = [
             dict(t, visible=v, distance=d)
             for t, v, d in zip(self._templates, self._visible.tolist(), self._distance.round(4).tolist())
         ]
         if self._held is not None:
             objects[self._held]["visible"] = False
-        return self._finish(action, success, error, action_return, objects, buf, depth, seg, inst, counts, cam)
+        return self._finish(action, success, error, action_return, objects, frame, depth, seg, inst, counts, cam)
 
     def _constant_metadata(self):
         """The metadata fields that never change within a scene (copied into each event)."""
@@ -1062,7 +1150,7 @@ class Controller:
             },
         }
 
-    def _finish(self, action, success, error, action_return, objects, buf, depth, seg, inst, counts, cam):
+    def _finish(self, action, success, error, action_return, objects, frame, depth, seg, inst, counts, cam):
         held = self._templates[self._held] if self._held is not None else None
         metadata = dict(self._constant)
         metadata.update(
@@ -1090,7 +1178,6 @@ class Controller:
                 "actionReturn": action_return,
             }
         )
-        frame = np.take(self._face_rgb, buf, axis=0)
         masks = inst if self.renderInstanceSegmentation else None
         self.last_event = Event(metadata, frame, depth, seg, masks, self._ids, counts)
         return self.last_event

@@ -4,6 +4,8 @@ ppo_baseline then ppo_perception (YOLO+SAM); then the ablations on seeds 1-3.
     python -m results.table1.launch          # print the commands
     python -m results.table1.launch --run    # run them, 2 at a time; run again after an interruption to finish
 
+    python -m results.aggregate --headline README.md --note "$(cat results/table1/note.md)"   # Table I so far
+
 Budget: 200k steps per run (results/README.md: where the 200k-step curves stand). Finished runs are skipped and
 interrupted ones resume from their checkpoint (results.sweep.plan).
 """

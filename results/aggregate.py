@@ -146,11 +146,23 @@ def load(data_dir: str) -> list[dict]:
 # ---------------------------------------------------------------------------------------------------------------
 # Tables
 # ---------------------------------------------------------------------------------------------------------------
+def complete_seeds(runs: list[dict]) -> list:
+    """The seeds that ran every scene these runs cover (a sweep in progress has seeds with some scenes still to go)."""
+    scenes = {r["scene"] for r in runs}
+    by_seed = collections.defaultdict(set)
+    for r in runs:
+        by_seed[r["seed"]].add(r["scene"])
+    return sorted(seed for seed, have in by_seed.items() if have == scenes)
+
+
 def per_seed(runs: list[dict], key: str) -> list[float]:
-    """One value per seed: the mean over that seed's scenes (how 'over 5 runs in FloorPlan1-4' reads)."""
+    """One value per seed: the mean over that seed's scenes (how 'over 5 runs in FloorPlan1-4' reads), for the seeds
+    that ran every scene, so that each value averages the same scenes."""
+    complete = set(complete_seeds(runs))
     by_seed = collections.defaultdict(list)
     for r in runs:
-        by_seed[r["seed"]].append(r[key])
+        if r["seed"] in complete:
+            by_seed[r["seed"]].append(r[key])
     return [mean_std(v)[0] for _, v in sorted(by_seed.items())]
 
 
@@ -169,10 +181,12 @@ def table_one(groups: dict) -> str:
         paper = [fmt(*PAPER[a][key]) for a in PAPER]
         ref = [fmt(*mean_std(per_seed(groups[a], key))[:2]) for a in refs]
         lines.append("| " + " | ".join([label] + ours + paper + ref) + " |")
-    seeds = {a: len({r["seed"] for r in groups[a]}) for a in agents}
+    seeds = {a: len(complete_seeds(groups[a])) for a in agents}
     scenes = {a: sorted({r["scene"] for r in groups[a]}) for a in agents}
     lines.append("")
-    lines.append("Ours: " + "; ".join(f"{a}: {seeds[a]} seeds × {', '.join(scenes[a])}" for a in agents) + ".")
+    lines.append("Ours: " + "; ".join(f"{a}: {seeds[a]} seed{'s' if seeds[a] != 1 else ''} × {', '.join(scenes[a])}"
+                                      for a in agents) + " (seeds that ran every one of these scenes; the per-scene "
+                 "table has every run).")  # fmt: skip
     return "\n".join(lines)
 
 

@@ -173,7 +173,9 @@ def test_aggregate_tables(tmp_path):
     assert "- ppo_perception (1 runs): yolo y.pt sha256:abc; sam mini s.pt" in readme
     assert (out / "data" / "d" / "weights.txt").read_text() == "yolo y.pt sha256:abc; sam mini s.pt\n"
     assert not (out / "data" / "a" / "weights.txt").exists()
-    assert "| Success rate (%) | 60.0 | 40.0 ± 14.1 | 73.5 ± 2.1 | 48.2 ± 4.5 |" in readme
+    # Table I averages each seed over the same scenes: baseline seed 2 ran only FloorPlan1, so seed 1's (20 + 40) / 2
+    assert "| Success rate (%) | 60.0 | 30.0 | 73.5 ± 2.1 | 48.2 ± 4.5 |" in readme
+    assert "ppo_baseline: 1 seed × FloorPlan1, FloorPlan2 (seeds that ran every one" in readme
     assert "| FloorPlan1 | 35.0 ± 21.2 (n=2) | 60.0 (n=1) |" in readme
     assert "| ppo_baseline | 167 ± 115 |" in readme  # steady-state SPS per run: 100, 100, 300
     # ablations compare on the scenes every variant ran (FloorPlan1): baseline seeds 1, 2 there -> 20, 50

@@ -123,7 +123,7 @@ class SweepJob(submitit.helpers.Checkpointable):
             except KeyboardInterrupt:  # the sweep was stopped (job.cancel() sends SIGINT): let the script checkpoint
                 self.process.send_signal(signal.SIGTERM)
                 rc = self.process.wait()
-        interrupted = rc == 0 and existing_run(cmd, runs_dir) is not None and plan(cmd, runs_dir)[1] != "done"
+        interrupted = rc == 0 and plan(cmd, runs_dir)[1] == "resume"  # a clean exit that left a run to go on with
         if interrupted:
             outcome = "interrupted (checkpoint saved; run the sweep again to resume)"
         else:

@@ -543,7 +543,9 @@ def plot_sample_efficiency(groups: dict, out_dir: str, references: dict | None =
             continue
         steps, mean, low, high, n_seeds, n_scenes = curve
         scenes |= {r["scene"] for r in groups[a]}
-        (line,) = ax.plot(steps, mean, marker=".", label=f"{a} ({n_seeds} seeds x {n_scenes} scenes)")
+        (line,) = ax.plot(
+            steps, mean, marker=".", label=f"{a} ({n_seeds} seed{'s' * (n_seeds != 1)} x {n_scenes} scenes)"
+        )
         ax.fill_between(steps, low, high, alpha=0.2, color=line.get_color())
     for (name, runs), style in zip((references or {}).items(), (":", "--")):
         on = [r["success_rate"] for r in runs if r["scene"] in scenes] or [r["success_rate"] for r in runs]

@@ -132,8 +132,9 @@ class Args:
     """the detector's confidence threshold (0.05, not ultralytics' 0.25: the CONF channel gives the policy each
     detection's score, and 0.05 doubles the committed detector's target recall, 37-65 % -> 71-87 %, at 5-11 % of
     target-free frames with a false alarm; `python -m results.target_recall`)"""
-    perception_cache_mb: int = 512
-    """per-frame detection cache (exact: keyed by a digest of the frame's bytes; YOLO + SAM/box only); 0: off"""
+    perception_cache_mb: int = 2048
+    """per-frame detection cache (exact: keyed by a digest of the frame's bytes; YOLO + SAM/box only); 0: off. At
+    --conf 0.05 a 200k-step run fills 512 MB by 75-105k steps (results/README.md runs), hence 2048"""
 
     # Evaluation
     eval_interval: int = 50_000

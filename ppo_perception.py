@@ -51,6 +51,7 @@ from envs.thor import (  # isort:skip
     make_env,
     resolve_backend,
 )
+from perception.cache import default_cache_dir  # isort:skip
 from perception.yolo_sam import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS, Perception, overlay  # isort:skip
 
 EVAL_SEED_OFFSET = 10**6  # evaluation episodes use reset seeds 10**6 + k; training resets use seed + env index
@@ -135,6 +136,9 @@ class Args:
     perception_cache_mb: int = 2048
     """per-frame detection cache (exact: keyed by a digest of the frame's bytes; YOLO + SAM/box only); 0: off. At
     --conf 0.05 a 200k-step run fills 512 MB by 75-105k steps (results/README.md runs), hence 2048"""
+    perception_cache_dir: str = str(default_cache_dir())
+    """the disk cache of detections that every run with the same perception settings shares (an SQLite file per
+    setting, ~1-2 KB a frame; exact, like the memory cache); '' : off. On a cluster: a node-local directory"""
 
     # Evaluation
     eval_interval: int = 50_000
@@ -567,6 +571,7 @@ if __name__ == "__main__":
             precision=perception_precision,
             compile=args.compile,
             cache_bytes=args.perception_cache_mb * 2**20,
+            cache_dir=args.perception_cache_dir or None,
         )
     except (FileNotFoundError, ValueError, RuntimeError) as e:
         fail(str(e))
@@ -622,6 +627,7 @@ if __name__ == "__main__":
         device=str(device),
         perception_precision=perception_precision,
         perception_cache_mb=args.perception_cache_mb if perception.cache is not None else 0,
+        perception_disk_cache=str(perception.disk_cache.path) if perception.disk_cache is not None else "off",
         cpu=hardware.describe(),
     )
     writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in speed_settings.items()), start_step)
@@ -942,6 +948,11 @@ if __name__ == "__main__":
         if perception.cache is not None:  # since the start of this process
             writer.add_scalar("perf/perception_cache_hit_rate", perception.cache.hit_rate(), global_step)
             writer.add_scalar("perf/perception_cache_mb", perception.cache.bytes / 2**20, global_step)
+        if perception.disk_cache is not None:  # hits among the memory cache's misses; the file's size
+            writer.add_scalar("perf/perception_disk_hit_rate", perception.disk_cache.hit_rate(), global_step)
+            writer.add_scalar("perf/perception_disk_cache_mb", perception.disk_cache.size_mb(), global_step)
+        if perception.cache is not None or perception.disk_cache is not None:  # what the caches leave to YOLO + SAM
+            writer.add_scalar("perf/perception_computed", perception.computed / max(perception.frames, 1), global_step)
         writer.add_scalar("perf/update_ms", 1000.0 * update_time, global_step)
         if device.type == "cuda":
             peak_mb = torch.cuda.max_memory_allocated(device) / 2**20

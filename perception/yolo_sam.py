@@ -32,7 +32,6 @@ import time
 import urllib.request
 import warnings
 import zipfile
-from collections import OrderedDict
 from functools import partial
 from pathlib import Path
 
@@ -42,6 +41,8 @@ import torch.nn.functional as F
 from segment_anything import sam_model_registry
 from segment_anything.modeling import ImageEncoderViT, MaskDecoder, PromptEncoder, Sam, TwoWayTransformer
 from segment_anything.utils.transforms import ResizeLongestSide
+
+from perception.cache import DetectionCache, DiskDetectionCache, frame_key
 
 # the project's object types (envs.thor.DEFAULT_TARGETS); the MiniThor detector's class list, in this order
 CLASSES = (
@@ -625,51 +626,6 @@ def overlay(frame, det, target_idx, scale=2):
 
 
 # ------------------------------------------------------------------------------------------------------ Perception
-def frame_key(frame):
-    """Exact cache key of a frame: a 128-bit BLAKE2 digest of its bytes and shape."""
-    frame = np.ascontiguousarray(frame)
-    return hashlib.blake2b(frame.data, digest_size=16, person=str(frame.shape).encode()[:16]).digest()
-
-
-class DetectionCache:
-    """Bounded LRU of per-frame detection dicts (masks bit-packed, ~2 KB per 128x128 mask), keyed by frame_key().
-
-    Perception is frozen, so with YOLO detections and SAM or box masks a frame's detections are a pure function of
-    its pixels, and MiniThor renders the very same frame whenever an agent revisits a pose of the same object spawn.
-    """
-
-    def __init__(self, max_bytes=512 * 2**20):
-        self.max_bytes, self.bytes, self.hits, self.lookups = int(max_bytes), 0, 0, 0
-        self._items = OrderedDict()
-
-    def __len__(self):
-        return len(self._items)
-
-    def get(self, key):
-        self.lookups += 1
-        item = self._items.get(key)
-        if item is None:
-            return None
-        self.hits += 1
-        self._items.move_to_end(key)
-        d, shape, _ = item
-        return dict(d, masks=np.unpackbits(d["masks"], axis=-1, count=shape[-1]).astype(bool).reshape(shape))
-
-    def put(self, key, det):
-        masks = np.asarray(det["masks"], bool)
-        packed = dict(det, masks=np.packbits(masks, axis=-1))
-        size = packed["masks"].nbytes + packed["boxes"].nbytes + packed["match"].nbytes + 256
-        if key in self._items:
-            self.bytes -= self._items.pop(key)[2]
-        self._items[key] = (packed, masks.shape, size)
-        self.bytes += size
-        while self.bytes > self.max_bytes and self._items:
-            self.bytes -= self._items.popitem(last=False)[1][2]
-
-    def hit_rate(self):
-        return self.hits / self.lookups if self.lookups else 0.0
-
-
 class Perception:
     """Frozen detector + segmenter producing the (B, 3, H, W) encoding for the agent's CNN.
 
@@ -683,7 +639,9 @@ class Perception:
     the two backbones' weights (the YOLO net of the direct path and SAM's image encoder; pays off at B >= 8 on CPUs
     with AMX, costs at B = 1), "fp16" is ignored; compile: torch.compile SAM's encoder
     and decoder; sam_img_size: official SAM encoder input size (1024 by default); cache_bytes: the size of the
-    per-frame DetectionCache (0: none), used where the detections depend on the frame alone (YOLO + SAM or box)."""
+    per-frame DetectionCache (0: none), used where the detections depend on the frame alone (YOLO + SAM or box);
+    cache_dir: where the DiskDetectionCache that every run with these settings shares lives (None: none; also off
+    for random-init weights, whose output is not a function of the settings)."""
 
     def __init__(
         self,
@@ -702,6 +660,7 @@ class Perception:
         sam_img_size=None,
         yolo_fast=True,
         cache_bytes=0,
+        cache_dir=None,
     ):
         if masks not in ("sam", "box", "gt"):
             raise ValueError(f"masks must be one of sam, box, gt; got '{masks}'")
@@ -737,7 +696,51 @@ class Perception:
         )
         cacheable = detections == "yolo" and masks != "gt"
         self.cache = DetectionCache(cache_bytes) if cache_bytes and cacheable else None
+        self.disk_cache = None
+        if cache_dir is not None and cacheable:
+            namespace = self._cache_namespace(yolo_weights, sam_type, sam_checkpoint, sam_img_size, compile)
+            self.disk_cache = DiskDetectionCache(cache_dir, namespace) if namespace is not None else None
         self.times = {}  # per-stage wall-clock ms of the last encode() call (detect, segment = SAM encoder+decoder)
+        self.frames, self.computed = 0, 0  # frames encoded / of those, run through YOLO and SAM (with a cache)
+
+    def _cache_namespace(self, yolo_weights, sam_type, sam_checkpoint, sam_img_size, compile):
+        """Everything the detections depend on besides the frame (the disk cache's file name is its digest), or
+        None where a weights file cannot be named by its content (random init)."""
+        import ultralytics
+
+        from envs import hardware
+
+        yolo_file = getattr(self.yolo, "ckpt_path", None) or yolo_weights
+        if not (yolo_file and os.path.isfile(yolo_file)):
+            return None
+        if self.masks == "sam":
+            if sam_checkpoint and os.path.isfile(sam_checkpoint):
+                sam_sha256 = file_digests(sam_checkpoint)[0]
+            elif sam_checkpoint and sam_type in SAM_CHECKPOINTS:  # official weights, SHA-256 checked on download
+                sam_sha256 = SAM_CHECKPOINTS[sam_type][1]
+            else:
+                return None
+        code = hashlib.sha256()
+        for module in ("yolo_sam.py", "cache.py"):  # a change to the pipeline's code starts a new cache
+            code.update((Path(__file__).parent / module).read_bytes())
+        device = torch.cuda.get_device_name(self.device) if self.device.type == "cuda" else hardware.cpu_model()
+        return dict(
+            yolo_sha256=file_digests(yolo_file)[0],
+            yolo_imgsz=self.yolo_imgsz,
+            yolo_fast=self.yolo_fast,
+            conf=self.conf,
+            iou=self.iou,
+            targets=self.targets,
+            masks=self.masks,
+            sam=dict(type=sam_type, sha256=sam_sha256, img_size=sam_img_size, compile=compile)
+            if self.masks == "sam"
+            else None,
+            precision=self.precision,
+            device=f"{self.device.type}: {device}",
+            torch=torch.__version__,
+            ultralytics=ultralytics.__version__,
+            code_sha256=code.hexdigest(),
+        )
 
     def _autocast(self):
         """CUDA: autocast for SAM. CPU: none; bf16 there is the backbones' weight cast (see __init__)."""
@@ -876,15 +879,22 @@ class Perception:
         the gt ablations) -> float32 (B, 3, H, W) on `device`, layout in the module docstring; with
         return_detections, (that, the B per-frame detection dicts), which overlay() draws."""
         frames = np.asarray(frames)
+        self.frames += len(frames)
         self.times = dict(sam_encoder_ms=0.0, sam_decoder_ms=0.0)
         t0 = time.perf_counter()
-        if self.cache is None:
+        if self.cache is None and self.disk_cache is None:
             dets = self.detect(frames, gt)
             t1 = time.perf_counter()
             dets = self.segment(frames, dets, gt)
-        else:
+        else:  # memory, then disk, then YOLO + SAM for what neither holds
             keys = [frame_key(f) for f in frames]
-            dets = [self.cache.get(k) for k in keys]
+            dets = [self.cache.get(k) for k in keys] if self.cache is not None else [None] * len(keys)
+            if self.disk_cache is not None:
+                stored = self.disk_cache.get_many(k for k, d in zip(keys, dets) if d is None)
+                for key, d in stored.items():
+                    if self.cache is not None:
+                        self.cache.put(key, d)
+                dets = [d if d is not None else stored.get(k) for d, k in zip(dets, keys)]
             first = {}  # key -> index of its first missed frame: a frame twice in one batch is computed once
             for i, d in enumerate(dets):
                 if d is None:
@@ -893,8 +903,12 @@ class Perception:
             fresh = self.detect(frames[miss]) if miss else []
             t1 = time.perf_counter()
             computed = dict(zip(first, self.segment(frames[miss], fresh) if miss else []))
+            self.computed += len(computed)
             for key, d in computed.items():
-                self.cache.put(key, d)
+                if self.cache is not None:
+                    self.cache.put(key, d)
+            if self.disk_cache is not None:
+                self.disk_cache.put_many(computed)
             dets = [d if d is not None else computed[k] for d, k in zip(dets, keys)]
         t2 = time.perf_counter()
         enc = encode_detections(dets, np.asarray(target_idx), *frames.shape[1:3]).to(self.device)

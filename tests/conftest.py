@@ -1,7 +1,11 @@
 """Test setup: the scripts are imported as modules (their maths are top-level functions) from the repo root."""
 
+import atexit
 import importlib
+import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -9,6 +13,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+
+# ppo_perception's disk cache of detections: a fresh one for this session (and its subprocesses), never the user's
+os.environ["THOR_PICKUP_CACHE"] = tempfile.mkdtemp(prefix="pytest_thor_pickup_cache_")
+atexit.register(shutil.rmtree, os.environ["THOR_PICKUP_CACHE"], ignore_errors=True)
 
 # ppo_perception.py is a fork of ppo_baseline.py with the same maths: the same hand-computed cases check both.
 PPO_SCRIPTS = [name for name in ("ppo_baseline", "ppo_perception") if (ROOT / f"{name}.py").exists()]

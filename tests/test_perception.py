@@ -453,6 +453,86 @@ def test_detection_cache_is_off_where_the_frame_alone_does_not_decide():
     assert ys.Perception(masks="box", cache_bytes=2**20).cache is not None
 
 
+def test_detections_do_not_depend_on_the_batch_a_frame_comes_in(default_perception):
+    """What makes a shared cache exact: a frame perceived alone, in a batch of 3 or of 8 gives the same encoding."""
+    frames, targets = minithor_frames(n=8, seed=3)
+    whole = default_perception.encode(frames, targets).numpy()
+    alone = np.concatenate([default_perception.encode(frames[i : i + 1], targets[i : i + 1]).numpy() for i in range(8)])
+    threes = np.concatenate(
+        [default_perception.encode(frames[i : i + 3], targets[i : i + 3]).numpy() for i in (0, 3, 6)]
+    )
+    np.testing.assert_array_equal(alone, whole)
+    np.testing.assert_array_equal(threes, whole)
+
+
+def test_disk_cache_is_shared_exact_and_per_setting(default_perception, tmp_path):
+    """A second Perception (another run) finds every frame the first one perceived on disk, computes none, and
+    encodes exactly what a Perception without caches computes; other settings get another file."""
+    frames, targets = minithor_frames(n=6, seed=2)
+    computed = default_perception.encode(frames, targets).numpy()
+    first = ys.Perception(cache_dir=tmp_path)
+    np.testing.assert_array_equal(first.encode(frames, targets).numpy(), computed)
+    assert first.computed == len({ys.frame_key(f) for f in frames}) == len(first.disk_cache) > 0
+    second = ys.Perception(cache_dir=tmp_path)  # no memory cache: disk only
+    assert second.disk_cache.path == first.disk_cache.path
+    np.testing.assert_array_equal(second.encode(frames, targets).numpy(), computed)
+    assert second.computed == 0 and second.disk_cache.hits == second.disk_cache.lookups == first.computed
+    assert ys.Perception(cache_dir=tmp_path, conf=0.5).disk_cache.path != first.disk_cache.path
+    assert ys.Perception(cache_dir=tmp_path, masks="box").disk_cache.path != first.disk_cache.path
+    assert ys.Perception(cache_dir=tmp_path, masks="gt").disk_cache is None  # depends on the simulator's state
+    assert ys.Perception(cache_dir=tmp_path, sam_checkpoint=None).disk_cache is None  # random init: no content id
+
+
+def test_packed_detections_come_back_exactly():
+    from perception.cache import pack_detection, unpack_detection
+
+    rng = np.random.default_rng(0)
+    for n in (0, 1, 4):
+        det = dict(
+            boxes=rng.random((n, 4), dtype=np.float32),
+            scores=rng.random(n, dtype=np.float32),
+            match=rng.random((n, 13)) < 0.3,
+            labels=[ys.CLASSES[i] for i in range(n)],
+            masks=rng.random((n, 128, 96)) < 0.5,  # a width that is not a multiple of 8 bits
+        )
+        back = unpack_detection(pack_detection(det))
+        assert back["labels"] == det["labels"]
+        for key in ("boxes", "scores", "match", "masks"):
+            assert back[key].dtype == det[key].dtype and back[key].shape == det[key].shape, key
+            np.testing.assert_array_equal(back[key], det[key])
+    with pytest.raises(TypeError, match="float32"):
+        pack_detection(dict(det, boxes=det["boxes"].astype(np.float64)))
+
+
+def _write_detections(path, worker):
+    from perception.cache import DiskDetectionCache
+
+    cache = DiskDetectionCache(path, {"test": 1}, timeout=60)
+    det = dict(boxes=np.zeros((1, 4), np.float32), scores=np.ones(1, np.float32), match=np.ones((1, 2), bool),
+               labels=["Mug"], masks=np.ones((1, 8, 8), bool))  # fmt: skip
+    for i in range(50):  # both processes write the shared keys 0-49 and their own keys
+        cache.put_many({b"shared%d" % i: det, b"own%d-%d" % (worker, i): det})
+
+
+def test_disk_cache_takes_two_writing_processes_and_refuses_a_foreign_file(tmp_path):
+    import multiprocessing
+
+    from perception.cache import DiskDetectionCache
+
+    procs = [multiprocessing.get_context("spawn").Process(target=_write_detections, args=(tmp_path, w)) for w in (0, 1)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(120)
+    assert [p.exitcode for p in procs] == [0, 0]
+    cache = DiskDetectionCache(tmp_path, {"test": 1})
+    assert len(cache) == 150
+    assert cache.get_many([b"shared7", b"own1-49", b"missing"]).keys() == {b"shared7", b"own1-49"}
+    cache.path.write_bytes(b"not a database" * 100)
+    with pytest.raises(ValueError, match=f"perception cache {cache.path}.*delete"):
+        DiskDetectionCache(tmp_path, {"test": 1})
+
+
 def test_frame_key_is_exact():
     a = np.zeros((4, 4, 3), np.uint8)
     b = a.copy()

@@ -25,7 +25,7 @@ def run_script(args, cwd, timeout=300):
 
 @pytest.mark.slow
 def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
-    result = run_script([*SMOKE, "--eval-interval", "128"], tmp_path)
+    result = run_script([*SMOKE, "--eval-interval", "128", "--perception-cache-dir", str(tmp_path / "cache")], tmp_path)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     (run_dir,) = (tmp_path / "runs").iterdir()
     assert run_dir.name.startswith("FloorPlan1__ppo_perception__minithor__3__")
@@ -39,7 +39,8 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert all(e.value > 0 for e in acc.Scalars("perf/perception_ms"))
     assert all(0 <= e.value < 1 for e in acc.Scalars("perf/perception_reused"))
     metrics = json.loads((run_dir / "eval.json").read_text())
-    assert set(metrics) == EVAL_KEYS | {"perception_precision", "perception_cache_mb"}
+    assert set(metrics) == EVAL_KEYS | {"perception_precision", "perception_cache_mb", "perception_disk_cache"}
+    assert metrics["perception_disk_cache"].startswith(str(tmp_path / "cache" / "detections-"))
     assert (metrics["global_step"], metrics["exp_name"], metrics["episodes"]) == (256, "ppo_perception", 1)
     from results.aggregate import read_text  # the weights label the run carries into results/
 
@@ -53,6 +54,24 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert not any(k.startswith(("yolo", "sam", "perception")) for k in checkpoint["model"])
     assert checkpoint["model"]["network.0.weight"].shape[1] == 3
     assert (checkpoint["args"]["masks"], checkpoint["args"]["detections"]) == ("sam", "yolo")
+
+    # the same run again, with the first run's disk cache and no memory cache: the same frames, so YOLO and SAM run
+    # on none of them, and the same training, loss for loss
+    again = tmp_path / "again"
+    again.mkdir()
+    flags = [*SMOKE, "--eval-interval", "128", "--perception-cache-dir", str(tmp_path / "cache"),
+             "--perception-cache-mb", "0"]  # fmt: skip
+    result = run_script(flags, again)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    (run_again,) = (again / "runs").iterdir()
+    acc_again = scalars(run_again)
+    assert [e.value for e in acc_again.Scalars("perf/perception_computed")] == [0.0, 0.0]
+    assert [e.value for e in acc.Scalars("perf/perception_computed")][0] > 0
+    for tag in ("losses/value_loss", "losses/policy_loss", "losses/approx_kl", "eval/avg_cumulative_reward"):
+        assert [e.value for e in acc_again.Scalars(tag)] == [e.value for e in acc.Scalars(tag)], tag
+    again_metrics = json.loads((run_again / "eval.json").read_text())
+    for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
+        assert again_metrics[key] == metrics[key], key
 
 
 @pytest.mark.slow

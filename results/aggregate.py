@@ -261,6 +261,19 @@ def _rliable():
     return rly, metrics
 
 
+def interval_estimates(score_dict: dict, func, reps: int, seed: int):
+    """rliable's get_interval_estimates, reproducible: its stratified bootstraps draw their indices from numpy's
+    global RNG (np.random.choice), not from the random_state they are given, so that RNG is seeded here (and put
+    back after)."""
+    rly, _ = _rliable()
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        return rly.get_interval_estimates(score_dict, func, reps=reps, random_state=np.random.RandomState(seed))
+    finally:
+        np.random.set_state(state)
+
+
 def full_scene_agents(groups: dict) -> tuple[list[str], list[str]]:
     """(agents that ran every scene any learner ran, those scenes): the agents the interval statistics compare."""
     learners = sorted(a for a in groups if a not in REFERENCES)
@@ -274,7 +287,7 @@ def interval_table(groups: dict, reps: int = 2000, seed: int = 0) -> str:
     2021) over seeds x scenes, for the agents that ran every scene; the probability that each improves on
     ppo_baseline, with its interval."""
     try:
-        rly, metrics = _rliable()
+        _, metrics = _rliable()
     except RuntimeError as e:
         return str(e)
     agents, scenes = full_scene_agents(groups)
@@ -293,9 +306,7 @@ def interval_table(groups: dict, reps: int = 2000, seed: int = 0) -> str:
             if not np.isfinite(x).all():  # e.g. navigation efficiency of a run without a success
                 lines.append(f"| {a} | {label} | – | – | – | {len(x)} |")
                 continue
-            point, ci = rly.get_interval_estimates(
-                {a: x}, aggregate, reps=reps, random_state=np.random.RandomState(seed)
-            )
+            point, ci = interval_estimates({a: x}, aggregate, reps, seed)
             cells = [f"{point[a][i]:.1f} [{ci[a][0][i]:.1f}, {ci[a][1][i]:.1f}]" for i in range(2)]
             p_cell = "–"
             if a != "ppo_baseline" and "ppo_baseline" in agents:
@@ -315,23 +326,22 @@ def fmt_interval(point: float, low: float, high: float, digits: int = 1, sign: s
 
 def improvement(x: np.ndarray, y: np.ndarray, key: str, reps: int, seed: int = 0):
     """rliable's probability that X improves on Y (per scene, averaged), its 95 % interval: (point, low, high)."""
-    rly, metrics = _rliable()
+    _, metrics = _rliable()
     if key in LOWER_IS_BETTER:
         x, y = -x, -y
-    p, ci = rly.get_interval_estimates({"p": (x, y)}, metrics.probability_of_improvement, reps=reps,
-                                       random_state=np.random.RandomState(seed))  # fmt: skip
+    p, ci = interval_estimates({"p": (x, y)}, metrics.probability_of_improvement, reps, seed)
     return float(p["p"]), float(ci["p"][0][0]), float(ci["p"][1][0])
 
 
 def iqm_difference(x: np.ndarray, y: np.ndarray, reps: int, seed: int = 0):
     """IQM(X) - IQM(Y) and its 95 % stratified-bootstrap interval (X and Y resampled independently, within each
     scene): (point, low, high)."""
-    rly, metrics = _rliable()
+    _, metrics = _rliable()
 
     def diff(a, b):
         return np.array([metrics.aggregate_iqm(a) - metrics.aggregate_iqm(b)])
 
-    d, ci = rly.get_interval_estimates({"d": (x, y)}, diff, reps=reps, random_state=np.random.RandomState(seed))
+    d, ci = interval_estimates({"d": (x, y)}, diff, reps, seed)
     return float(d["d"][0]), float(ci["d"][0][0]), float(ci["d"][1][0])
 
 
@@ -359,7 +369,8 @@ def comparison_sentence(x_name: str, y_name: str, c: dict) -> str:
     out."""
     low, high = c["diff"][1:]
     if min(c["seeds"]) < 2:
-        verdict = "one seed has no spread to resample, so these runs cannot say whether the difference is real"
+        one = x_name if c["seeds"][0] < 2 else y_name
+        verdict = f"it rests on a single seed of {one}, so these runs cannot say whether the difference is real"
     elif c["excludes_zero"]:
         verdict = f"the interval excludes no difference: {x_name} is {'better' if low > 0 else 'worse'}"
     else:
@@ -388,10 +399,16 @@ def headline(groups: dict, reps: int = 2000) -> list[str]:
     if not {"ppo_perception", "ppo_baseline"} <= set(groups):
         return []
     agents, scenes = full_scene_agents(groups)
-    seeds = min(len(score_matrix(groups[a], scenes)) for a in ("ppo_perception", "ppo_baseline") if a in agents) \
-        if {"ppo_perception", "ppo_baseline"} <= set(agents) else 0  # fmt: skip
+    if not {"ppo_perception", "ppo_baseline"} <= set(agents):
+        return []
+    n_perception, n_baseline = (len(score_matrix(groups[a], scenes)) for a in ("ppo_perception", "ppo_baseline"))
+    seeds = min(n_perception, n_baseline)
     if not seeds:
         return []
+    if n_perception == n_baseline:
+        seeds_text = f"{seeds} seed{'s' if seeds > 1 else ''}"
+    else:
+        seeds_text = f"{n_perception} seed{'s' if n_perception > 1 else ''} of perception, {n_baseline} of the baseline"
 
     def success(name):
         return mean_std(per_seed([r for r in groups[name] if r["scene"] in scenes], "success_rate"))[0]
@@ -400,11 +417,12 @@ def headline(groups: dict, reps: int = 2000) -> list[str]:
     refs = ", ".join(f"{a} {success(a):.1f} %" for a in REFERENCES if a in groups)
     c = compare(groups, "ppo_perception", "ppo_baseline", reps)
     if seeds < 2:
-        verdict = "has no spread with one seed, so it cannot say whether the difference is real"
+        one = "perception" if n_perception < 2 else "the baseline"
+        verdict = f"rests on a single seed of {one}, so it cannot say whether the difference is real"
     else:
         verdict = f"{'excludes' if c['excludes_zero'] else 'includes'} no difference"
     return [
-        f"**Table I on MiniThor** ({', '.join(scenes)}; {seeds} seed{'s' if seeds > 1 else ''}; {round(steps[-1], -3) // 1000}k steps; committed "
+        f"**Table I on MiniThor** ({', '.join(scenes)}; {seeds_text}; {round(steps[-1], -3) // 1000}k steps; committed "
         f"MiniThor weights): YOLO+SAM perception **{success('ppo_perception'):.1f} %** success vs RGB baseline "
         f"**{success('ppo_baseline'):.1f} %**" + (f" ({refs})." if refs else "."),
         f"Perception minus baseline, IQM success: {fmt_interval(*c['diff'], sign='+')} points (95 % stratified "
@@ -504,7 +522,7 @@ def plot_curves(groups: dict, out_dir: str, references: dict | None = None) -> l
 def sample_efficiency(runs: list[dict], reps: int = 2000, seed: int = 0, points: int = 9):
     """Eval success vs environment steps: (steps, mean, low, high), the mean over seeds x scenes with rliable's
     stratified-bootstrap 95 % interval at each step; each run's curve is interpolated onto steps shared by all runs."""
-    rly, metrics = _rliable()
+    _, metrics = _rliable()
     curves = [(r, read_curve(r["curves_path"], "eval/success_rate")) for r in runs]
     curves = [(r, s, v) for r, (s, v) in curves if len(s) > 1]
     if not curves:
@@ -522,8 +540,7 @@ def sample_efficiency(runs: list[dict], reps: int = 2000, seed: int = 0, points:
     def mean_per_step(x):
         return np.array([metrics.aggregate_mean(x[..., t]) for t in range(x.shape[-1])])
 
-    point, ci = rly.get_interval_estimates({"a": scores}, mean_per_step, reps=reps,
-                                           random_state=np.random.RandomState(seed))  # fmt: skip
+    point, ci = interval_estimates({"a": scores}, mean_per_step, reps, seed)
     return steps, point["a"], ci["a"][0], ci["a"][1], len(rows), len(scenes)
 
 

@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from torch.utils.tensorboard import SummaryWriter
@@ -270,6 +271,8 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     # IQM 55 vs 25: +30 points. Resampled within each scene, perception's IQM is at least 50 (40, 40, 60, 60) and
     # the baseline's at most 30, so the whole interval lies above zero.
     c = aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200)
+    np.random.seed(12345)  # rliable draws from numpy's global RNG: compare() seeds it, so the interval is the same
+    assert aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200) == c
     assert c["diff"][0] == pytest.approx(30.0) and c["diff"][1] >= 20.0 and c["excludes_zero"]
     sentence = aggregate.comparison_sentence("ppo_perception", "ppo_baseline", c)
     assert "IQM success +30.0 [" in sentence and "excludes no difference: ppo_perception is better" in sentence
@@ -282,6 +285,13 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     top = aggregate.headline(groups, reps=200)
     assert len(top) == 2 and "**55.0 %** success vs RGB baseline **25.0 %**" in top[0] and "2 seeds" in top[0]
     assert "+30.0 [" in top[1] and "excludes no difference" in top[1]
+    one_seed = dict(groups, ppo_perception=[r for r in groups["ppo_perception"] if r["seed"] == 1])
+    c1 = aggregate.compare(one_seed, "ppo_perception", "ppo_baseline", reps=200)
+    assert "rests on a single seed of ppo_perception" in aggregate.comparison_sentence(
+        "ppo_perception", "ppo_baseline", c1
+    )
+    top1 = aggregate.headline(one_seed, reps=200)
+    assert "1 seed of perception, 2 of the baseline" in top1[0] and "single seed of perception" in top1[1]
     readme = tmp_path / "README.md"
     readme.write_text("# Title\n<!-- headline -->\nold\n<!-- /headline -->\nrest\n")
     assert aggregate.write_headline(str(readme), top)

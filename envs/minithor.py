@@ -517,7 +517,7 @@ def _copy(array):
     return None if array is None else array.copy()
 
 
-def _first_last(present):
+def first_last_true(present):
     """The first and the last True index in each row of a 2-D bool array whose rows all hold a True."""
     return present.argmax(1), present.shape[1] - 1 - present[:, ::-1].argmax(1)
 
@@ -539,7 +539,7 @@ class Event:
             return
         seen = np.flatnonzero(self._counts[: len(self._ids)]).astype(self._inst.dtype)  # int32 == int32: 4x faster
         masks = self._inst == seen[:, None, None]  # every instance in one comparison, not one pass each
-        (x0, x1), (y0, y1) = _first_last(masks.any(1)), _first_last(masks.any(2))
+        (x0, x1), (y0, y1) = first_last_true(masks.any(1)), first_last_true(masks.any(2))
         for j, i in enumerate(seen.tolist()):
             self._masks[self._ids[i]] = masks[j]
             self._boxes[self._ids[i]] = (int(x0[j]), int(y0[j]), int(x1[j]), int(y1[j]))

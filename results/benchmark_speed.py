@@ -10,6 +10,10 @@ and new alike. A run's speed is its steady state: environment steps over wall-cl
 its third and last iterations (start-up, the first resets and the cold caches are left out; the caches do warm further
 in a long run, so a 1M-step run gains more than this shows). The output names the CPU and whether it has AMX; the last
 lines are `<script>: old_sps=<x> new_sps=<y> ratio=<y/x>`.
+
+ppo_perception's disk cache of detections (perception/cache.py): `--disk-cache cold` (the default) gives each new run
+an empty one, what the first run on a machine meets; `--disk-cache warm` first fills one with a run of the same length
+and seed 2, then times the new run (seed 1) with it, what a later run of a sweep meets. Older commits have none.
 """
 
 from __future__ import annotations
@@ -40,16 +44,17 @@ def steady_sps(run_dir: str) -> float:
     return float((steps[-1] - steps[2]) / (walls[-1] - walls[2]))
 
 
-def run_once(tree: Path, script: str, iterations: int) -> float:
-    """Run tree/script.py for `iterations` PPO iterations in a temporary folder; return its steady-state SPS."""
+def run_once(tree: Path, script: str, iterations: int, cache_dir: str, seed: int = 1) -> float:
+    """Run tree/script.py for `iterations` PPO iterations in a temporary folder, with cache_dir as the perception
+    disk cache (THOR_PICKUP_CACHE); return its steady-state SPS."""
     source = (tree / f"{script}.py").read_text()
-    flags = ["--backend", "minithor", "--scene", "FloorPlan1", "--seed", "1", "--total-timesteps",
+    flags = ["--backend", "minithor", "--scene", "FloorPlan1", "--seed", str(seed), "--total-timesteps",
              str(iterations * 1024), "--eval-interval", "0", "--eval-episodes", "1",
              "--checkpoint-interval", "0"]  # fmt: skip
     if "final_eval_episodes" in source:  # the newer scripts evaluate 100 episodes at the end by default
         flags += ["--final-eval-episodes", "1"]
     with tempfile.TemporaryDirectory(prefix="benchmark_speed_") as cwd:
-        env = dict(os.environ, PYTHONUNBUFFERED="1", PYTHONPATH=str(tree))
+        env = dict(os.environ, PYTHONUNBUFFERED="1", PYTHONPATH=str(tree), THOR_PICKUP_CACHE=cache_dir)
         result = subprocess.run(
             [sys.executable, str(tree / f"{script}.py"), *flags], cwd=cwd, env=env, capture_output=True, text=True
         )
@@ -65,10 +70,13 @@ def main(argv=None) -> None:
     p.add_argument("--iterations", type=int, default=16, help="PPO iterations (x 1024 steps) per run")
     p.add_argument("--rounds", type=int, default=1, help="old/new pairs per script; the medians are compared")
     p.add_argument("--scripts", nargs="+", default=list(SCRIPTS), choices=SCRIPTS)
+    p.add_argument("--disk-cache", choices=("cold", "warm"), default="cold",
+                   help="ppo_perception's disk cache: empty (cold), or filled first by a seed-2 run (warm)")  # fmt: skip
     args = p.parse_args(argv)
     if args.iterations < 4:
         p.error(f"--iterations must be >= 4 (the first two are start-up), got {args.iterations}")
-    print(f"CPU: {hardware.describe()}; torch threads: default; load average before: {os.getloadavg()[0]:.2f}")
+    print(f"CPU: {hardware.describe()}; torch threads: default; load average before: {os.getloadavg()[0]:.2f}; "
+          f"perception disk cache: {args.disk_cache}")  # fmt: skip
     with tempfile.TemporaryDirectory(prefix="benchmark_old_") as tmp:
         old = Path(tmp) / "tree"
         subprocess.run(
@@ -81,11 +89,15 @@ def main(argv=None) -> None:
             for r in range(args.rounds):
                 for script in args.scripts:
                     for which, tree in (("old", old), ("new", ROOT)):
-                        sps[script, which].append(run_once(tree, script, args.iterations))
+                        cache_dir = tempfile.mkdtemp(prefix="cache_", dir=tmp)  # a fresh, empty disk cache
+                        if which == "new" and script == "ppo_perception" and args.disk_cache == "warm":
+                            run_once(tree, script, args.iterations, cache_dir, seed=2)  # fills it; not timed
+                        sps[script, which].append(run_once(tree, script, args.iterations, cache_dir))
                         print(f"round {r + 1} {script} {which}: {sps[script, which][-1]:.1f} SPS", flush=True)
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)], capture_output=True)
-    print(f"against {args.against}, {args.iterations} iterations per run, {args.rounds} round(s), medians:")
+    print(f"against {args.against}, {args.iterations} iterations per run, {args.rounds} round(s), perception disk "
+          f"cache {args.disk_cache}, medians:")  # fmt: skip
     for script in args.scripts:
         o, n = float(np.median(sps[script, "old"])), float(np.median(sps[script, "new"]))
         print(f"{script}: old_sps={o:.1f} new_sps={n:.1f} ratio={n / o:.2f}")

@@ -544,6 +544,7 @@ if __name__ == "__main__":
         # the checkpoint's arguments are the defaults; flags given now (e.g. a larger --total-timesteps) override them
         saved = {k: v for k, v in checkpoint["args"].items() if k in Args.__dataclass_fields__}
         saved["targets"] = tuple(saved["targets"])
+        saved.pop("perception_cache_dir", None)  # the machine's own (a resumed run may be on another node)
         args = tyro.cli(Args, default=Args(**{**saved, "resume": args.resume}))
     problem = validate(args)
     if problem:

@@ -11,7 +11,8 @@ Keys: `frame_key()`, a digest of the frame's bytes. The disk cache keeps one SQL
 file's name is a digest of `namespace`, everything the output depends on (weights' SHA-256, thresholds, mask source,
 precision, device, package versions and the source of the perception code), so runs with other settings never share
 entries. The output was checked to be independent of the batch a frame comes in and of the thread count
-(tests/test_perception.py); it can differ at float rounding between CPU kinds, hence the CPU model in the namespace.
+at 1 and 2 threads, in fp32 and bf16 (tests/test_perception.py); it can differ at float rounding between CPU kinds,
+hence the CPU model in the namespace. Any edit of perception/yolo_sam.py or this file starts a new cache file.
 """
 
 import hashlib
@@ -19,6 +20,7 @@ import json
 import os
 import sqlite3
 import struct
+import warnings
 import zlib
 from collections import OrderedDict
 from pathlib import Path
@@ -121,6 +123,7 @@ class DiskDetectionCache:
         digest = hashlib.blake2b(self.settings.encode(), digest_size=8).hexdigest()
         self.path = Path(directory).expanduser() / f"detections-{digest}.sqlite"
         self.hits = self.lookups = self.writes = 0
+        self.failed = None  # the error that switched the cache off during a run
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._db = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)  # autocommit; BEGIN below
@@ -133,39 +136,55 @@ class DiskDetectionCache:
             stored = dict(self._db.execute("SELECT name, value FROM meta"))
         except (OSError, sqlite3.Error) as e:
             raise ValueError(
-                f"perception cache {self.path}: {e} (delete the file if it is corrupt, pass another "
-                f"--perception-cache-dir, or --perception-cache-dir '' to run without it)"
+                f"perception cache {self.path}: {e} (if it is corrupt: stop the runs that use it, then delete it with "
+                f"its -wal and -shm files; or pass another --perception-cache-dir, or '' to run without one)"
             ) from None
         if stored != {"settings": self.settings, "format": str(DISK_FORMAT)}:
             raise ValueError(
                 f"perception cache {self.path} was written for other settings or by another version of "
-                f"perception/cache.py: delete it (it is only a cache)"
+                f"perception/cache.py: stop the runs that use it, then delete it with its -wal and -shm files"
             )
+
+    def _off(self, error):
+        """A failure mid-run (disk full, a lock held too long, a damaged page or entry) costs the cache, not the run:
+        say so once and compute from then on."""
+        self.failed = f"{type(error).__name__}: {error}"
+        warnings.warn(f"perception cache {self.path} switched off for this run ({self.failed}); perception goes on "
+                      "without it, with the same results")  # fmt: skip
 
     def get_many(self, keys) -> dict:
         """{key: detection dict} for the keys that are stored."""
         keys = list(dict.fromkeys(keys))
-        self.lookups += len(keys)
-        if not keys:
+        if not keys or self.failed:
             return {}
-        rows = self._db.execute(
-            f"SELECT key, value FROM detections WHERE key IN ({','.join('?' * len(keys))})", keys
-        ).fetchall()
-        self.hits += len(rows)
-        return {bytes(k): unpack_detection(v) for k, v in rows}
+        self.lookups += len(keys)
+        try:
+            rows = self._db.execute(
+                f"SELECT key, value FROM detections WHERE key IN ({','.join('?' * len(keys))})", keys
+            ).fetchall()
+            found = {bytes(k): unpack_detection(v) for k, v in rows}
+        except (sqlite3.Error, zlib.error, struct.error, ValueError) as e:
+            self._off(e)
+            return {}
+        self.hits += len(found)
+        return found
 
     def put_many(self, items: dict) -> None:
         """Store {key: detection dict} in one transaction (a key another process stored first is kept as it is)."""
-        if not items:
+        if not items or self.failed:
             return
         rows = [(k, pack_detection(d)) for k, d in items.items()]
-        self._db.execute("BEGIN IMMEDIATE")
         try:
-            self._db.executemany("INSERT OR IGNORE INTO detections VALUES (?, ?)", rows)
-            self._db.execute("COMMIT")
-        except BaseException:
-            self._db.execute("ROLLBACK")
-            raise
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                self._db.executemany("INSERT OR IGNORE INTO detections VALUES (?, ?)", rows)
+                self._db.execute("COMMIT")
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+        except sqlite3.Error as e:
+            self._off(e)
+            return
         self.writes += len(rows)
 
     def __len__(self):

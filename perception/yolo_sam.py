@@ -27,6 +27,7 @@ official file name (downloaded to a cache and checked against its SHA-256 when o
 
 import copy
 import hashlib
+import importlib.metadata
 import os
 import time
 import urllib.request
@@ -710,7 +711,7 @@ class Perception:
 
         from envs import hardware
 
-        yolo_file = getattr(self.yolo, "ckpt_path", None) or yolo_weights
+        yolo_file = getattr(self.yolo, "ckpt_path", None)  # None for a model built from a .yaml (random init)
         if not (yolo_file and os.path.isfile(yolo_file)):
             return None
         if self.masks == "sam":
@@ -723,7 +724,14 @@ class Perception:
         code = hashlib.sha256()
         for module in ("yolo_sam.py", "cache.py"):  # a change to the pipeline's code starts a new cache
             code.update((Path(__file__).parent / module).read_bytes())
-        device = torch.cuda.get_device_name(self.device) if self.device.type == "cuda" else hardware.cpu_model()
+        if self.device.type == "cuda":
+            device = dict(
+                gpu=torch.cuda.get_device_name(self.device),
+                cudnn=torch.backends.cudnn.version(),
+                tf32=(torch.backends.cuda.matmul.allow_tf32, torch.backends.cudnn.allow_tf32),
+            )
+        else:
+            device = dict(cpu=hardware.cpu_model())
         return dict(
             yolo_sha256=file_digests(yolo_file)[0],
             yolo_imgsz=self.yolo_imgsz,
@@ -736,9 +744,11 @@ class Perception:
             if self.masks == "sam"
             else None,
             precision=self.precision,
-            device=f"{self.device.type}: {device}",
+            device=device,
             torch=torch.__version__,
             ultralytics=ultralytics.__version__,
+            segment_anything=importlib.metadata.version("segment_anything"),
+            pillow=importlib.metadata.version("pillow"),  # SAM's resize of frames that are not at its input size
             code_sha256=code.hexdigest(),
         )
 

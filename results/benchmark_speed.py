@@ -13,7 +13,8 @@ lines are `<script>: old_sps=<x> new_sps=<y> ratio=<y/x>`.
 
 ppo_perception's disk cache of detections (perception/cache.py): `--disk-cache cold` (the default) gives each new run
 an empty one, what the first run on a machine meets; `--disk-cache warm` first fills one with a run of the same length
-and seed 2, then times the new run (seed 1) with it, what a later run of a sweep meets. Older commits have none.
+and seed 2, then times the run (seed 1) with it, what a later run of a sweep meets; this for both trees where both
+have the disk cache (adecbe2 has none).
 """
 
 from __future__ import annotations
@@ -90,7 +91,8 @@ def main(argv=None) -> None:
                 for script in args.scripts:
                     for which, tree in (("old", old), ("new", ROOT)):
                         cache_dir = tempfile.mkdtemp(prefix="cache_", dir=tmp)  # a fresh, empty disk cache
-                        if which == "new" and script == "ppo_perception" and args.disk_cache == "warm":
+                        has_disk_cache = "perception_cache_dir" in (tree / f"{script}.py").read_text()
+                        if has_disk_cache and args.disk_cache == "warm":
                             run_once(tree, script, args.iterations, cache_dir, seed=2)  # fills it; not timed
                         sps[script, which].append(run_once(tree, script, args.iterations, cache_dir))
                         print(f"round {r + 1} {script} {which}: {sps[script, which][-1]:.1f} SPS", flush=True)

@@ -453,14 +453,23 @@ def test_detection_cache_is_off_where_the_frame_alone_does_not_decide():
     assert ys.Perception(masks="box", cache_bytes=2**20).cache is not None
 
 
-def test_detections_do_not_depend_on_the_batch_a_frame_comes_in(default_perception):
-    """What makes a shared cache exact: a frame perceived alone, in a batch of 3 or of 8 gives the same encoding."""
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+def test_detections_do_not_depend_on_the_batch_a_frame_comes_in(default_perception, precision):
+    """What makes a shared cache exact: a frame perceived alone, in a batch of 3 or of 8, with 1 or 2 threads gives the
+    same encoding."""
+    perception = default_perception if precision == "fp32" else ys.Perception(precision=precision)
     frames, targets = minithor_frames(n=8, seed=3)
-    whole = default_perception.encode(frames, targets).numpy()
-    alone = np.concatenate([default_perception.encode(frames[i : i + 1], targets[i : i + 1]).numpy() for i in range(8)])
-    threes = np.concatenate(
-        [default_perception.encode(frames[i : i + 3], targets[i : i + 3]).numpy() for i in (0, 3, 6)]
-    )
+    threads = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        one_thread = perception.encode(frames, targets).numpy()
+        torch.set_num_threads(2)
+        whole = perception.encode(frames, targets).numpy()
+    finally:
+        torch.set_num_threads(threads)
+    np.testing.assert_array_equal(one_thread, whole)
+    alone = np.concatenate([perception.encode(frames[i : i + 1], targets[i : i + 1]).numpy() for i in range(8)])
+    threes = np.concatenate([perception.encode(frames[i : i + 3], targets[i : i + 3]).numpy() for i in (0, 3, 6)])
     np.testing.assert_array_equal(alone, whole)
     np.testing.assert_array_equal(threes, whole)
 
@@ -481,6 +490,12 @@ def test_disk_cache_is_shared_exact_and_per_setting(default_perception, tmp_path
     assert ys.Perception(cache_dir=tmp_path, masks="box").disk_cache.path != first.disk_cache.path
     assert ys.Perception(cache_dir=tmp_path, masks="gt").disk_cache is None  # depends on the simulator's state
     assert ys.Perception(cache_dir=tmp_path, sam_checkpoint=None).disk_cache is None  # random init: no content id
+    assert ys.Perception(cache_dir=tmp_path, yolo_weights="yolov5nu.yaml").disk_cache is None
+    # a failure mid-run (here: the connection gone) switches the cache off with a warning; perception goes on, exact
+    second.disk_cache._db.close()
+    with pytest.warns(UserWarning, match="switched off for this run"):
+        np.testing.assert_array_equal(second.encode(frames, targets).numpy(), computed)
+    assert second.disk_cache.failed and second.computed == first.computed
 
 
 def test_packed_detections_come_back_exactly():

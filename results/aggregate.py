@@ -371,6 +371,9 @@ def comparison_sentence(x_name: str, y_name: str, c: dict) -> str:
     if min(c["seeds"]) < 2:
         one = x_name if c["seeds"][0] < 2 else y_name
         verdict = f"it rests on a single seed of {one}, so these runs cannot say whether the difference is real"
+    elif c["excludes_zero"] and c["p"][1] <= 0.5 <= c["p"][2]:
+        verdict = (f"the IQM interval excludes no difference ({x_name} {'ahead' if low > 0 else 'behind'}), but the "
+                   "P(improvement) interval includes 0.5: not yet a difference that holds run against run")  # fmt: skip
     elif c["excludes_zero"]:
         verdict = f"the interval excludes no difference: {x_name} is {'better' if low > 0 else 'worse'}"
     else:
@@ -419,6 +422,9 @@ def headline(groups: dict, reps: int = 2000) -> list[str]:
     if seeds < 2:
         one = "perception" if n_perception < 2 else "the baseline"
         verdict = f"rests on a single seed of {one}, so it cannot say whether the difference is real"
+    elif c["excludes_zero"] and c["p"][1] <= 0.5 <= c["p"][2]:
+        verdict = (f"excludes no difference, but P(improvement) {fmt_interval(*c['p'], digits=2)} includes 0.5: "
+                   "perception is ahead on the IQM, not yet run against run")  # fmt: skip
     else:
         verdict = f"{'excludes' if c['excludes_zero'] else 'includes'} no difference"
     return [

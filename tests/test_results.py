@@ -271,6 +271,8 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     # IQM 55 vs 25: +30 points. Resampled within each scene, perception's IQM is at least 50 (40, 40, 60, 60) and
     # the baseline's at most 30, so the whole interval lies above zero.
     c = aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200)
+    mixed = dict(c, diff=(15.2, 7.0, 24.0), p=(0.62, 0.38, 0.88))  # IQM apart, P(improvement) not clear of 0.5
+    assert "but the P(improvement) interval includes 0.5" in aggregate.comparison_sentence("a", "b", mixed)
     np.random.seed(12345)  # rliable draws from numpy's global RNG: compare() seeds it, so the interval is the same
     assert aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200) == c
     assert c["diff"][0] == pytest.approx(30.0) and c["diff"][1] >= 20.0 and c["excludes_zero"]

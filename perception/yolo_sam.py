@@ -33,7 +33,7 @@ import time
 import urllib.request
 import warnings
 import zipfile
-from functools import partial
+from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
@@ -240,13 +240,25 @@ def file_digests(path, algorithms=("sha256",), chunk=1 << 20):
     return [h.hexdigest() for h in hashes]
 
 
+def file_sha256(path):
+    """The SHA-256 of a file, read once per process for each version of it (the run's label and the disk cache's
+    namespace both need it, and an official SAM checkpoint is up to 2.4 GB)."""
+    st = os.stat(path)
+    return _sha256_of(os.path.realpath(path), st.st_size, st.st_mtime_ns)
+
+
+@lru_cache(maxsize=16)
+def _sha256_of(realpath, size, mtime_ns):
+    return file_digests(realpath)[0]
+
+
 def describe_weights(yolo_weights, sam_type, sam_checkpoint):
     """One line naming the weights in use by file name and SHA-256 prefix (a result's label: a file name alone does
     not say which version of the file ran), e.g. "yolo yolov5nu_minithor.pt sha256:1a2b3c4d5e6f; sam mini ..."."""
 
     def one(path):
         return (
-            f"{Path(path).name} sha256:{file_digests(path)[0][:12]}"
+            f"{Path(path).name} sha256:{file_sha256(path)[:12]}"
             if path and os.path.isfile(path)
             else f"{path or 'random init'}"
         )
@@ -716,7 +728,7 @@ class Perception:
             return None
         if self.masks == "sam":
             if sam_checkpoint and os.path.isfile(sam_checkpoint):
-                sam_sha256 = file_digests(sam_checkpoint)[0]
+                sam_sha256 = file_sha256(sam_checkpoint)
             elif sam_checkpoint and sam_type in SAM_CHECKPOINTS:  # official weights, SHA-256 checked on download
                 sam_sha256 = SAM_CHECKPOINTS[sam_type][1]
             else:
@@ -733,7 +745,7 @@ class Perception:
         else:
             device = dict(cpu=hardware.cpu_model())
         return dict(
-            yolo_sha256=file_digests(yolo_file)[0],
+            yolo_sha256=file_sha256(yolo_file),
             yolo_imgsz=self.yolo_imgsz,
             yolo_fast=self.yolo_fast,
             conf=self.conf,

@@ -27,7 +27,6 @@ from pathlib import Path
 
 import numpy as np
 
-DETECTION_KEYS = ("boxes", "scores", "match", "labels", "masks")  # what a YOLO + SAM/box detection dict holds
 DISK_FORMAT = 1  # bump when pack_detection() changes
 
 
@@ -115,14 +114,15 @@ def unpack_detection(blob: bytes) -> dict:
 class DiskDetectionCache:
     """Detection dicts by frame_key() in `directory`/detections-<digest of namespace>.sqlite, shared by concurrent
     processes (WAL journal; a writer waits up to `timeout` s for another). Entries are never evicted: delete the file
-    to reclaim the space (~1-2 KB a frame). On a cluster, give each node a local directory: SQLite's locks are not
+    to reclaim the space (~0.6 KB a frame:
+    385k frames took 230 MB in the Table I sweep). On a cluster, give each node a local directory: SQLite's locks are not
     reliable on network file systems."""
 
     def __init__(self, directory, namespace: dict, timeout=120.0):
         self.settings = json.dumps(namespace, sort_keys=True, default=str)
         digest = hashlib.blake2b(self.settings.encode(), digest_size=8).hexdigest()
         self.path = Path(directory).expanduser() / f"detections-{digest}.sqlite"
-        self.hits = self.lookups = self.writes = 0
+        self.hits = self.lookups = 0
         self.failed = None  # the error that switched the cache off during a run
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -185,7 +185,6 @@ class DiskDetectionCache:
         except sqlite3.Error as e:
             self._off(e)
             return
-        self.writes += len(rows)
 
     def __len__(self):
         return self._db.execute("SELECT COUNT(*) FROM detections").fetchone()[0]
@@ -197,6 +196,3 @@ class DiskDetectionCache:
 
     def hit_rate(self):
         return self.hits / self.lookups if self.lookups else 0.0
-
-    def close(self):
-        self._db.close()

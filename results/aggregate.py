@@ -364,17 +364,28 @@ def compare(groups: dict, x_name: str, y_name: str, reps: int = 2000, seed: int 
                 excludes_zero=d[1] > 0 or d[2] < 0)  # fmt: skip
 
 
+def evidence(c: dict) -> str:
+    """What compare()'s intervals support: "single" (an agent has one seed: nothing to resample), "iqm only" (the IQM
+    interval excludes 0, the P(improvement) interval still includes 0.5), "excludes" or "includes" (no difference)."""
+    if min(c["seeds"]) < 2:
+        return "single"
+    if c["excludes_zero"]:
+        return "iqm only" if c["p"][1] <= 0.5 <= c["p"][2] else "excludes"
+    return "includes"
+
+
 def comparison_sentence(x_name: str, y_name: str, c: dict) -> str:
     """One sentence: the IQM success difference, its interval, P(improvement), and whether no difference is ruled
     out."""
     low, high = c["diff"][1:]
-    if min(c["seeds"]) < 2:
+    kind = evidence(c)
+    if kind == "single":
         one = x_name if c["seeds"][0] < 2 else y_name
         verdict = f"it rests on a single seed of {one}, so these runs cannot say whether the difference is real"
-    elif c["excludes_zero"] and c["p"][1] <= 0.5 <= c["p"][2]:
+    elif kind == "iqm only":
         verdict = (f"the IQM interval excludes no difference ({x_name} {'ahead' if low > 0 else 'behind'}), but the "
                    "P(improvement) interval includes 0.5: not yet a difference that holds run against run")  # fmt: skip
-    elif c["excludes_zero"]:
+    elif kind == "excludes":
         verdict = f"the interval excludes no difference: {x_name} is {'better' if low > 0 else 'worse'}"
     else:
         verdict = "the interval includes no difference: these runs cannot tell the two apart"
@@ -404,10 +415,11 @@ def headline(groups: dict, reps: int = 2000) -> list[str]:
     agents, scenes = full_scene_agents(groups)
     if not {"ppo_perception", "ppo_baseline"} <= set(agents):
         return []
-    n_perception, n_baseline = (len(score_matrix(groups[a], scenes)) for a in ("ppo_perception", "ppo_baseline"))
-    seeds = min(n_perception, n_baseline)
-    if not seeds:
+    c = compare(groups, "ppo_perception", "ppo_baseline", reps)
+    if c is None:
         return []
+    n_perception, n_baseline = c["seeds"]  # the seeds that ran every scene
+    seeds = min(n_perception, n_baseline)
     if n_perception == n_baseline:
         seeds_text = f"{seeds} seed{'s' if seeds > 1 else ''}"
     else:
@@ -418,15 +430,15 @@ def headline(groups: dict, reps: int = 2000) -> list[str]:
 
     steps = sorted({r["global_step"] for a in ("ppo_perception", "ppo_baseline") for r in groups[a]})
     refs = ", ".join(f"{a} {success(a):.1f} %" for a in REFERENCES if a in groups)
-    c = compare(groups, "ppo_perception", "ppo_baseline", reps)
-    if seeds < 2:
+    kind = evidence(c)
+    if kind == "single":
         one = "perception" if n_perception < 2 else "the baseline"
         verdict = f"rests on a single seed of {one}, so it cannot say whether the difference is real"
-    elif c["excludes_zero"] and c["p"][1] <= 0.5 <= c["p"][2]:
+    elif kind == "iqm only":
         verdict = (f"excludes no difference, but P(improvement) {fmt_interval(*c['p'], digits=2)} includes 0.5: "
                    "perception is ahead on the IQM, not yet run against run")  # fmt: skip
     else:
-        verdict = f"{'excludes' if c['excludes_zero'] else 'includes'} no difference"
+        verdict = f"{kind} no difference"
     return [
         f"**Table I on MiniThor** ({', '.join(scenes)}; {seeds_text}; {round(steps[-1], -3) // 1000}k steps; committed "
         f"MiniThor weights): YOLO+SAM perception **{success('ppo_perception'):.1f} %** success vs RGB baseline "

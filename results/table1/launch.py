@@ -1,5 +1,7 @@
 """Table I's runs (issue 10), seed-major so that an interruption leaves whole seeds: for each seed, each scene,
-ppo_baseline then ppo_perception (YOLO+SAM); then the ablations on seeds 1-3.
+ppo_baseline then ppo_perception (YOLO+SAM); then the ablations on seeds 1-3, one ablation after another (each
+seed-major), ground-truth detections and masks first: it is the perception design's upper bound, and the learning
+issue's target (>= 70 % on every scene) rests on it.
 
     python -m results.table1.launch          # print the commands
     python -m results.table1.launch --run    # run them, 2 at a time; run again after an interruption to finish
@@ -28,9 +30,10 @@ def commands(python="python"):
         for scene in SCENES:
             main += sweep_commands(["ppo_baseline", "ppo_perception"], [scene], [seed], (), EXTRA, python)
     ablations = []
-    for seed in range(1, 4):
-        for scene in SCENES:
-            ablations += sweep_commands(["ppo_perception"], [scene], [seed], ABLATIONS, EXTRA, python, True)
+    for ablation in ABLATIONS:
+        for seed in range(1, 4):
+            for scene in SCENES:
+                ablations += sweep_commands(["ppo_perception"], [scene], [seed], [ablation], EXTRA, python, True)
     return main + ablations
 
 

@@ -77,3 +77,37 @@ def test_cli_writes_eval_json_like_a_run(tmp_path, capsys):
 def test_reference_policies_play_the_scripts_evaluation_episodes(ppo):
     """The scripts keep their own copy of the offset (one file per variant): it must stay the one the references use."""
     assert ppo.EVAL_SEED_OFFSET == rp.EVAL_SEED_OFFSET == 10**6
+
+
+def test_scene_difficulty_facts_of_a_clean_and_a_cluttered_episode():
+    """results/scene_difficulty.py on FloorPlan1's first evaluation episodes: where the oracle's first plan takes the
+    target, it walks that plan and clears nothing; where it does not, the oracle clears (a second pickup). The start
+    distance counts grid steps to the nearest pose that can pick the target, so it is at most the plan's moves."""
+    import numpy as np
+
+    from results.scene_difficulty import episode_facts
+
+    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor")
+    seen = set()
+    for k in range(10):
+        env.reset(seed=rp.EVAL_SEED_OFFSET + k)
+        plan, takes_target = plan_pickup(env)
+        facts = episode_facts(env, k, np.random.default_rng(0))
+        assert facts["cleared"] == (not takes_target)
+        if takes_target:
+            assert facts["oracle_success"] and facts["oracle_length"] == len(plan)
+            assert 0 <= facts["start_steps"] <= plan.count("MoveAhead")
+        seen.add(takes_target)
+        if seen == {True, False}:
+            break
+    else:
+        pytest.fail(f"the first 10 evaluation episodes are not both clean and cluttered: {seen}")
+
+
+def test_scene_difficulty_cli(capsys):
+    from results import scene_difficulty
+
+    scene_difficulty.main(["--scenes", "FloorPlan2", "--episodes", "2", "--out", "-"])
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if line.startswith("| FloorPlan2 |"))
+    assert len(row.strip("|").split("|")) == 9 and "2 evaluation episodes per scene" in out

@@ -55,6 +55,9 @@ from perception.cache import default_cache_dir  # isort:skip
 from perception.yolo_sam import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS, Perception, overlay  # isort:skip
 
 EVAL_SEED_OFFSET = 10**6  # evaluation episodes use reset seeds 10**6 + k; training resets use seed + env index
+# what eval.json's per_episode keeps of each evaluation episode (optimal_path_length: the start's geodesic distance
+# to the nearest pose that can pick the target, metres), beside its reset seed and return
+EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts", "collisions")
 
 
 @dataclass
@@ -396,7 +399,7 @@ def evaluate(agent, perception, env, args, device, episodes, video_path=None):
     change the training RNG streams. With video_path the first episode is written there as mp4.
     """
     generator = torch.Generator().manual_seed(args.seed)
-    returns, successes, nav_effs, attempts = [], [], [], []
+    returns, successes, nav_effs, attempts, per_episode = [], [], [], [], []
     for k in range(episodes):
         obs, info = env.reset(seed=EVAL_SEED_OFFSET + k)
         video = None
@@ -432,6 +435,11 @@ def evaluate(agent, perception, env, args, device, episodes, video_path=None):
             video.write(obs["rgb"][:, :, ::-1])
             video.release()
         ep = info["episode"]
+        per_episode.append(
+            dict(
+                reset_seed=EVAL_SEED_OFFSET + k, episode_return=ep_return, **{key: ep[key] for key in EPISODE_LOG_KEYS}
+            )
+        )
         returns.append(ep_return)
         successes.append(bool(ep["success"]))
         if ep["success"]:
@@ -444,6 +452,7 @@ def evaluate(agent, perception, env, args, device, episodes, video_path=None):
         navigation_efficiency=float(np.mean(nav_effs)) if nav_effs else None,
         interaction_efficiency=float(np.mean(attempts)) if attempts else None,
         episodes=episodes,
+        per_episode=per_episode,  # one record per episode k: which target, whether it was taken, how long it took
     )
 
 

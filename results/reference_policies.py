@@ -27,6 +27,7 @@ from envs.thor import ACTIONS, ThorPickupEnv, resolve_backend, scene_list
 
 EVAL_SEED_OFFSET = 10**6  # as in ppo_baseline.py / ppo_perception.py
 ALPHA, BETA, GAMMA_C = 1.0, 10.0, 0.01  # the scripts' default reward weights
+EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts", "collisions")
 
 
 def step_reward(info) -> float:
@@ -62,7 +63,7 @@ def metrics(episodes: list[dict], returns: list[float]) -> dict:
 def evaluate_policy(policy: str, scene: str, backend: str, num_episodes: int, seed: int = 0, **env_kwargs) -> dict:
     env = ThorPickupEnv(scene=scene, backend=backend, **env_kwargs)
     rng = np.random.default_rng(seed)
-    episodes, returns = [], []
+    episodes, returns, per_episode = [], [], []
     for k in tqdm(
         range(num_episodes), desc=f"{policy} {scene}", unit="episode", leave=False, disable=not sys.stderr.isatty()
     ):
@@ -70,8 +71,14 @@ def evaluate_policy(policy: str, scene: str, backend: str, num_episodes: int, se
         ep, ep_return = play(env, policy, rng)
         episodes.append(ep)
         returns.append(ep_return)
+        # as the PPO scripts' eval.json keeps each episode (their EPISODE_LOG_KEYS)
+        per_episode.append(
+            dict(
+                reset_seed=EVAL_SEED_OFFSET + k, episode_return=ep_return, **{key: ep[key] for key in EPISODE_LOG_KEYS}
+            )
+        )
     env.close()
-    return metrics(episodes, returns)
+    return metrics(episodes, returns) | dict(per_episode=per_episode)
 
 
 def main(argv=None) -> None:

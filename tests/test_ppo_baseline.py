@@ -21,9 +21,24 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "ppo_baseline.py"
 
 EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes",
-             "global_step", "scene", "backend", "seed", "exp_name", "final", "eval_seconds",
+             "per_episode", "global_step", "scene", "backend", "seed", "exp_name", "final", "eval_seconds",
              # the speed settings (they change SPS, not the algorithm)
              "policy_input_size", "render_size", "threads", "policy_precision", "device", "cpu"}  # fmt: skip
+EPISODE_KEYS = {"reset_seed", "episode_return", "target_type", "success", "length", "optimal_path_length",
+                "interaction_attempts", "collisions"}  # fmt: skip
+
+
+def check_per_episode(metrics):
+    """eval.json's per_episode: one record per evaluation episode, in reset-seed order, that the summary metrics are
+    the means of."""
+    per_episode = metrics["per_episode"]
+    assert [set(e) for e in per_episode] == [EPISODE_KEYS] * metrics["episodes"]
+    assert [e["reset_seed"] for e in per_episode] == [10**6 + k for k in range(metrics["episodes"])]
+    assert metrics["success_rate"] == pytest.approx(100 * np.mean([e["success"] for e in per_episode]))
+    assert metrics["avg_cumulative_reward"] == pytest.approx(np.mean([e["episode_return"] for e in per_episode]))
+    assert all(isinstance(e["target_type"], str) and 1 <= e["length"] <= 200 for e in per_episode)
+
+
 TAGS = [
     # CleanRL's
     "charts/episodic_return", "charts/episodic_length", "charts/learning_rate", "charts/SPS", "losses/value_loss",
@@ -295,6 +310,7 @@ def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
         "ppo_baseline",
     )
     assert 0.0 <= metrics["success_rate"] <= 100.0
+    check_per_episode(metrics)
     # periodic evaluations at 128 and 256, then the final one (always run: its eval.json marks the run finished)
     assert [e.step for e in acc.Scalars("eval/success_rate")] == [128, 256, 256]
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 import test_ppo_baseline
-from test_ppo_baseline import EVAL_KEYS, TAGS, scalars
+from test_ppo_baseline import EVAL_KEYS, TAGS, check_per_episode, scalars
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "ppo_perception.py"
@@ -42,6 +42,7 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert set(metrics) == EVAL_KEYS | {"perception_precision", "perception_cache_mb", "perception_disk_cache"}
     assert metrics["perception_disk_cache"].startswith(str(tmp_path / "cache" / "detections-"))
     assert (metrics["global_step"], metrics["exp_name"], metrics["episodes"]) == (256, "ppo_perception", 1)
+    check_per_episode(metrics)
     from results.aggregate import read_text  # the weights label the run carries into results/
 
     assert read_text(str(run_dir), "perception/weights").startswith("yolo yolov5nu_minithor.pt sha256:")

@@ -9,6 +9,8 @@ from envs.oracle import ACTION_INDEX, plan_pickup, shortest_plan
 from envs.thor import ThorPickupEnv
 from results import reference_policies as rp
 
+from test_ppo_baseline import check_per_episode
+
 EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes",
              "global_step", "scene", "backend", "seed", "exp_name", "final"}  # fmt: skip
 
@@ -71,12 +73,14 @@ def test_cli_writes_eval_json_like_a_run(tmp_path, capsys):
     for path in written:
         m = json.loads(path.read_text())
         assert set(m) >= EVAL_KEYS and m["episodes"] == 2 and m["global_step"] == 0 and m["final"] is True
+        check_per_episode(m)
     assert "oracle FloorPlan2: success" in capsys.readouterr().out
 
 
 def test_reference_policies_play_the_scripts_evaluation_episodes(ppo):
     """The scripts keep their own copy of the offset (one file per variant): it must stay the one the references use."""
     assert ppo.EVAL_SEED_OFFSET == rp.EVAL_SEED_OFFSET == 10**6
+    assert ppo.EPISODE_LOG_KEYS == rp.EPISODE_LOG_KEYS  # and each eval.json records its episodes alike
 
 
 def test_scene_difficulty_facts_of_a_clean_and_a_cluttered_episode():

@@ -235,6 +235,34 @@ def ablation_table(groups: dict) -> str:
     return "\n".join(lines)
 
 
+def per_target_table(groups: dict) -> str | None:
+    """Success per target type, pooled over the evaluation episodes of every run that keeps them (eval.json's
+    per_episode, since 492bb5e), per agent; None when no run has them."""
+    with_log = {a: [r for r in runs if r.get("per_episode")] for a, runs in groups.items()}
+    agents = sorted(a for a, runs in with_log.items() if runs and a not in REFERENCES)
+    agents += [a for a in REFERENCES if with_log.get(a)]
+    if not agents:
+        return None
+    won = collections.defaultdict(lambda: collections.defaultdict(list))  # target -> agent -> [success, ...]
+    for a in agents:
+        for r in with_log[a]:
+            for ep in r["per_episode"]:
+                won[ep["target_type"]][a].append(bool(ep["success"]))
+    order = sorted(won, key=lambda t: (-sum(len(v) for v in won[t].values()), t))
+    lines = [
+        "Runs with per-episode records: "
+        + "; ".join(f"{a}: {len(with_log[a])} ({', '.join(sorted({r['scene'] for r in with_log[a]}))})" for a in agents)
+        + ". Each cell: success % of that target's episodes (episodes).",
+        "",
+        "| Target | " + " | ".join(agents) + " |",
+        "|" + "---|" * (len(agents) + 1),
+    ]
+    for t in order:
+        cells = [f"{100 * np.mean(won[t][a]):.0f} ({len(won[t][a])})" if won[t][a] else "–" for a in agents]
+        lines.append(f"| {t} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def score_matrix(runs: list[dict], scenes: list[str], key: str = "success_rate") -> np.ndarray:
     """(seeds, scenes) values of one eval.json metric, for the seeds that ran every one of the scenes (rliable's
     layout); success rates and efficiencies stay in %, as in the tables."""
@@ -620,6 +648,7 @@ def write_readme(
         except RuntimeError:  # rliable missing: interval_table says so
             pass
     top = headline(groups) if trained and with_headline else []
+    targets = per_target_table(groups)
     text = [
         "# Results",
         "",
@@ -652,6 +681,7 @@ def write_readme(
         "",
         per_scene_table(groups) if runs else "No runs yet.",
         "",
+        *(["## Success per target type", "", targets, ""] if targets else []),
         "## Perception ablations",
         "",
         ablation_table(groups) if any(a.startswith("ppo_perception") for a in groups) else "No perception runs yet.",

@@ -190,6 +190,26 @@ def test_aggregate_tables(tmp_path):
     assert (out / "README.md").read_text() == readme
 
 
+def test_per_target_table_pools_episodes_by_hand():
+    """Success per target over every run's per_episode records: baseline Mug 1 of 2 (two runs), Pan 0 of 1; the
+    oracle Mug 1 of 1; a run without records is left out, and no records at all gives no table."""
+    ep = lambda target, success: dict(target_type=target, success=success)  # noqa: E731
+    groups = {
+        "ppo_baseline": [
+            dict(scene="FloorPlan1", per_episode=[ep("Mug", True), ep("Pan", False)]),
+            dict(scene="FloorPlan2", per_episode=[ep("Mug", False)]),
+            dict(scene="FloorPlan3"),  # from before per_episode existed
+        ],
+        "oracle": [dict(scene="FloorPlan1", per_episode=[ep("Mug", True)])],
+    }
+    table = aggregate.per_target_table(groups)
+    assert "ppo_baseline: 2 (FloorPlan1, FloorPlan2); oracle: 1 (FloorPlan1)" in table
+    assert "| Target | ppo_baseline | oracle |" in table
+    assert "| Mug | 50 (2) | 100 (1) |" in table and "| Pan | 0 (1) | – |" in table
+    assert table.index("| Mug |") < table.index("| Pan |")  # the most episodes first
+    assert aggregate.per_target_table({"ppo_baseline": [dict(scene="FloorPlan1")]}) is None
+
+
 @pytest.mark.slow
 def test_compare_sps_runs_both_scripts(capsys):
     """Two tiny runs; --perception-flags reach ppo_perception only (ppo_baseline would exit 2 on --precision)."""

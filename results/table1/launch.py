@@ -21,7 +21,9 @@ EXTRA = (
     "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --eval-episodes 20 "
     "--final-eval-episodes 100"
 )
-ABLATIONS = ["--detections gt --masks gt", "--masks gt", "--masks box", "--conf 0.25"]
+# issue 10's four (ground-truth boxes and masks, ground-truth masks, box masks, the RGB frame beside the perception
+# channels), then the detector's former confidence threshold
+ABLATIONS = ["--detections gt --masks gt", "--masks gt", "--masks box", "--obs rgb+percept", "--conf 0.25"]
 
 
 def commands(python="python"):

@@ -510,3 +510,29 @@ def test_a_copied_scene_folder_trains_with_no_code_edit(tmp_path):
     assert run_dir.name.startswith("FloorPlan901__ppo_baseline__minithor__3__")
     metrics = json.loads((run_dir / "eval.json").read_text())
     assert metrics["scene"] == "FloorPlan901" and metrics["final"] and metrics["episodes"] == 2
+
+
+@pytest.mark.slow
+def test_reevaluate_replays_the_final_evaluation_from_the_checkpoint(smoke_run, tmp_path):
+    """results/reevaluate.py on a copy of the smoke run with its per_episode records removed: the replay from
+    checkpoint.pt reproduces the summary and puts back the same records; a summary it cannot reproduce is left as it
+    was, with the difference named."""
+    from results import reevaluate
+
+    _, run_dir, _ = smoke_run
+    copy = tmp_path / "runs" / run_dir.name
+    copy.mkdir(parents=True)
+    shutil.copy(run_dir / "checkpoint.pt", copy)
+    original = json.loads((run_dir / "eval.json").read_text())
+    stripped = {k: v for k, v in original.items() if k != "per_episode"}
+    (copy / "eval.json").write_text(json.dumps(stripped))
+    assert reevaluate.todo(str(tmp_path / "runs")) == [str(copy)]
+    ok, line = reevaluate.reevaluate(str(copy))
+    assert ok, line
+    assert json.loads((copy / "eval.json").read_text()) == original
+
+    tampered = dict(stripped, success_rate=original["success_rate"] + 50.0)
+    (copy / "eval.json").write_text(json.dumps(tampered))
+    ok, line = reevaluate.reevaluate(str(copy))
+    assert not ok and "did not reproduce (success_rate" in line
+    assert json.loads((copy / "eval.json").read_text()) == tampered

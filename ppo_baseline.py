@@ -55,7 +55,8 @@ from envs.thor import (  # isort:skip
 EVAL_SEED_OFFSET = 10**6  # evaluation episodes use reset seeds 10**6 + k; training resets use seed + env index
 # what eval.json's per_episode keeps of each evaluation episode (optimal_path_length: the start's geodesic distance
 # to the nearest pose that can pick the target, metres), beside its reset seed and return
-EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts", "collisions")
+EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts",
+                    "wrong_pickups", "collisions")  # fmt: skip
 
 
 @dataclass
@@ -764,6 +765,7 @@ if __name__ == "__main__":
             writer.add_scalar(
                 "charts/interaction_attempts", np.mean([ep["interaction_attempts"] for ep in finished]), global_step
             )
+            writer.add_scalar("charts/wrong_pickups", np.mean([ep["wrong_pickups"] for ep in finished]), global_step)
             writer.add_scalar("charts/collisions", np.mean([ep["collisions"] for ep in finished]), global_step)
         if iteration == start_iteration or (args.image_interval and iteration % args.image_interval == 0):
             writer.add_image("images/first_person", next_obs["rgb"][0], global_step, dataformats="HWC")

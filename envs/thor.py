@@ -323,6 +323,7 @@ class ThorPickupEnv(gym.Env):
         self.optimal_path_length = self.distance_m
         self.path_length = 0.0
         self.attempts = 0
+        self.wrong_pickups = 0
         self.collisions = 0
         self.success = False
         return self._obs(), self._info()
@@ -390,6 +391,8 @@ class ThorPickupEnv(gym.Env):
         self.attempts += name == "PickupObject"
         held = self.event.metadata["inventoryObjects"]
         self.success = any(o["objectType"] == self.target_type for o in held)
+        # a pickup that took another object than the target: no failed action, so no penalty, but a drop to undo
+        self.wrong_pickups += name == "PickupObject" and not collision and not self.success
         distance_m = self._distance_m()
         delta_d, self.distance_m = self.distance_m - distance_m, distance_m
         terminated = self.success
@@ -448,6 +451,7 @@ class ThorPickupEnv(gym.Env):
             optimal_path_length=self.optimal_path_length,
             navigation_efficiency=navigation_efficiency(self.success, self.optimal_path_length, self.path_length),
             interaction_attempts=self.attempts,
+            wrong_pickups=self.wrong_pickups,
             collisions=self.collisions,
             target_type=self.target_type,
             scene=self.scene_name,

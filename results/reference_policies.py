@@ -27,7 +27,8 @@ from envs.thor import ACTIONS, ThorPickupEnv, resolve_backend, scene_list
 
 EVAL_SEED_OFFSET = 10**6  # as in ppo_baseline.py / ppo_perception.py
 ALPHA, BETA, GAMMA_C = 1.0, 10.0, 0.01  # the scripts' default reward weights
-EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts", "collisions")
+EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts",
+                    "wrong_pickups", "collisions")  # fmt: skip
 
 
 def step_reward(info) -> float:

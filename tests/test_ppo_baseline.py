@@ -25,7 +25,7 @@ EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "
              # the speed settings (they change SPS, not the algorithm)
              "policy_input_size", "render_size", "threads", "policy_precision", "device", "cpu"}  # fmt: skip
 EPISODE_KEYS = {"reset_seed", "episode_return", "target_type", "success", "length", "optimal_path_length",
-                "interaction_attempts", "collisions"}  # fmt: skip
+                "interaction_attempts", "wrong_pickups", "collisions"}  # fmt: skip
 
 
 def check_per_episode(metrics):
@@ -37,6 +37,7 @@ def check_per_episode(metrics):
     assert metrics["success_rate"] == pytest.approx(100 * np.mean([e["success"] for e in per_episode]))
     assert metrics["avg_cumulative_reward"] == pytest.approx(np.mean([e["episode_return"] for e in per_episode]))
     assert all(isinstance(e["target_type"], str) and 1 <= e["length"] <= 200 for e in per_episode)
+    assert all(0 <= e["wrong_pickups"] <= e["interaction_attempts"] for e in per_episode)
 
 
 TAGS = [
@@ -45,7 +46,8 @@ TAGS = [
     "losses/policy_loss", "losses/entropy", "losses/old_approx_kl", "losses/approx_kl", "losses/clipfrac",
     "losses/explained_variance",
     # the task's
-    "charts/success_rate", "charts/navigation_efficiency", "charts/interaction_attempts", "charts/collisions",
+    "charts/success_rate", "charts/navigation_efficiency", "charts/interaction_attempts", "charts/wrong_pickups",
+    "charts/collisions",
     "charts/reward_delta_d", "charts/reward_success", "charts/reward_collision",
     "eval/success_rate", "eval/avg_cumulative_reward", "eval/navigation_efficiency", "eval/interaction_efficiency",
     "perf/env_step_ms", "perf/forward_ms", "perf/update_ms", "perf/peak_memory_mb", "perf/eval_s",

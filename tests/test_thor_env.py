@@ -128,6 +128,7 @@ def test_hand_checked_episode(corridor):
     assert all(not s[2] and not s[3] for s in steps[:-1]) and steps[-1][2] and not steps[-1][3]
     ep = steps[-1][4]["episode"]
     assert ep["success"] and ep["length"] == 13 and ep["interaction_attempts"] == 3 and ep["collisions"] == 3
+    assert ep["wrong_pickups"] == 1  # the Mug; the full-hand pickup failed, the last one took the Apple
     assert ep["path_length"] == 1.0 and ep["optimal_path_length"] == 0.75
     assert ep["navigation_efficiency"] == 75.0  # 0.75 / 1.0 * 100
     assert ep["target_type"] == "Apple" and ep["backend"] == "minithor" and ep["restarts"] == 0
@@ -298,7 +299,8 @@ def test_minithor_episode_contract():
         if terminated or truncated:
             ends += 1
             assert set(info["episode"]) >= {"success", "length", "path_length", "optimal_path_length",
-                                            "navigation_efficiency", "interaction_attempts", "collisions"}  # fmt: skip
+                                            "navigation_efficiency", "interaction_attempts", "wrong_pickups",
+                                            "collisions"}  # fmt: skip
             break
     assert ends == 1
 

@@ -263,6 +263,38 @@ def per_target_table(groups: dict) -> str | None:
     return "\n".join(lines)
 
 
+def behaviour_table(groups: dict) -> str | None:
+    """How each agent succeeds or fails, per scene, from the per-episode records: success when the episode starts at
+    a pose that can already pick the target (start distance 0, where trying PickupObject at once may win) and when it
+    starts farther, the pickups per episode that took a wrong object (unpenalized) and the attempts; None when no run
+    has records."""
+    agents = sorted(a for a, runs in groups.items() if a not in REFERENCES and any(r.get("per_episode") for r in runs))
+    agents += [a for a in REFERENCES if any(r.get("per_episode") for r in groups.get(a, []))]
+    if not agents:
+        return None
+
+    def pct(eps):
+        return f"{100 * np.mean([e['success'] for e in eps]):.0f} ({len(eps)})" if eps else "–"
+
+    def per_ep(eps, key):
+        have = [e[key] for e in eps if key in e]
+        return f"{np.mean(have):.1f}" if have else "–"
+
+    head = ["Agent", "Scene", "runs", "success, start at a pickup pose (%)", "success, start farther (%)",
+            "wrong pickups / episode", "pickup attempts / episode"]  # fmt: skip
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for a in agents:
+        for scene in sorted({r["scene"] for r in groups[a] if r.get("per_episode")}):
+            runs = [r for r in groups[a] if r["scene"] == scene and r.get("per_episode")]
+            eps = [e for r in runs for e in r["per_episode"]]
+            near = [e for e in eps if e["optimal_path_length"] == 0]
+            far = [e for e in eps if e["optimal_path_length"] > 0]
+            cells = [a, scene, str(len(runs)), pct(near), pct(far), per_ep(eps, "wrong_pickups"),
+                     per_ep(eps, "interaction_attempts")]  # fmt: skip
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def score_matrix(runs: list[dict], scenes: list[str], key: str = "success_rate") -> np.ndarray:
     """(seeds, scenes) values of one eval.json metric, for the seeds that ran every one of the scenes (rliable's
     layout); success rates and efficiencies stay in %, as in the tables."""
@@ -648,7 +680,7 @@ def write_readme(
         except RuntimeError:  # rliable missing: interval_table says so
             pass
     top = headline(groups) if trained and with_headline else []
-    targets = per_target_table(groups)
+    targets, behaviour = per_target_table(groups), behaviour_table(groups)
     text = [
         "# Results",
         "",
@@ -682,6 +714,7 @@ def write_readme(
         per_scene_table(groups) if runs else "No runs yet.",
         "",
         *(["## Success per target type", "", targets, ""] if targets else []),
+        *(["## How the episodes are won and lost", "", behaviour, ""] if behaviour else []),
         "## Perception ablations",
         "",
         ablation_table(groups) if any(a.startswith("ppo_perception") for a in groups) else "No perception runs yet.",

@@ -210,6 +210,26 @@ def test_per_target_table_pools_episodes_by_hand():
     assert aggregate.per_target_table({"ppo_baseline": [dict(scene="FloorPlan1")]}) is None
 
 
+def test_behaviour_table_by_hand():
+    """Per agent and scene: success split at start distance 0, wrong pickups and attempts per episode (records
+    without wrong_pickups, from before it was counted, are left out of its mean only)."""
+    ep = lambda d, won, wrong, tries: dict(optimal_path_length=d, success=won, wrong_pickups=wrong,  # noqa: E731
+                                           interaction_attempts=tries)  # fmt: skip
+    old = dict(optimal_path_length=0.5, success=False, interaction_attempts=4)
+    groups = {
+        "ppo_baseline": [
+            dict(scene="FloorPlan1", per_episode=[ep(0, True, 0, 1), ep(0, False, 3, 5), ep(1.25, True, 1, 2)]),
+            dict(scene="FloorPlan1", per_episode=[old]),
+            dict(scene="FloorPlan2"),
+        ],
+    }
+    table = aggregate.behaviour_table(groups)
+    # near: 1 of 2; far: 1 of 2 (one from the old run); wrong: (0 + 3 + 1) / 3; attempts: (1 + 5 + 2 + 4) / 4
+    assert "| ppo_baseline | FloorPlan1 | 2 | 50 (2) | 50 (2) | 1.3 | 3.0 |" in table
+    assert "FloorPlan2" not in table
+    assert aggregate.behaviour_table({"ppo_baseline": [dict(scene="FloorPlan1")]}) is None
+
+
 @pytest.mark.slow
 def test_compare_sps_runs_both_scripts(capsys):
     """Two tiny runs; --perception-flags reach ppo_perception only (ppo_baseline would exit 2 on --precision)."""

@@ -5,6 +5,7 @@ issue's target (>= 70 % on every scene) rests on it.
 
     python -m results.table1.launch          # print the commands
     python -m results.table1.launch --run    # run them, 2 at a time; run again after an interruption to finish
+    python -m results.table1.launch --run --workers 1   # one at a time, leaving a core for other work
 
     python -m results.aggregate --headline README.md --note "$(cat results/table1/note.md)"   # Table I so far
 
@@ -43,5 +44,6 @@ if __name__ == "__main__":
     order = commands()
     print("\n".join(order))
     if "--run" in sys.argv:  # submitit's local executor, as `python -m results.sweep` uses it
-        executor = make_executor("local", "runs/submitit", timeout_min=24 * 60, workers=2)
-        sys.exit(run_sweep(order, executor, 2, "results/sweep_commands.log") and 1)
+        workers = int(sys.argv[sys.argv.index("--workers") + 1]) if "--workers" in sys.argv else 2
+        executor = make_executor("local", "runs/submitit", timeout_min=24 * 60, workers=workers)
+        sys.exit(run_sweep(order, executor, workers, "results/sweep_commands.log") and 1)

@@ -9,7 +9,8 @@ distance term is flat there (delta_d is measured between cells, not headings), s
     python -m results.reward_scale.launch          # print the commands
     python -m results.reward_scale.launch --run    # run them one at a time (a core stays free); rerun to resume
 
-Budget: 200k steps a run, as Table I; ~12 min a run on one core of the 2-core AMX Xeon beside one other run.
+Budget: 200k steps a run, as Table I; ~12 min a run on one core of the 2-core AMX Xeon beside one other run (4 runs:
+~50 min).
 """
 
 import sys
@@ -20,17 +21,18 @@ EXTRA = (
     "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --eval-episodes 20 "
     "--final-eval-episodes 100"
 )
-GAMMA_C = ["0.1", "0.03", "0.3"]  # Table I's runs have the default 0.01
+# (gamma_c, seeds); Table I's runs have the default 0.01. 0.1 came first: by 75k steps its agent had stopped trying
+# pickups (a failed one costs 0.1 too) and succeeded in none of its evaluation episodes, so it has one seed, 0.3 none.
+GAMMA_C = [("0.1", [1]), ("0.03", [1, 2, 3])]
 
 
 def commands(python="python"):
     out = []
-    for seed in (1, 2, 3):
-        for gamma_c in GAMMA_C:
-            out += sweep_commands(
-                ["ppo_perception"], ["FloorPlan1"], [seed], [f"--detections gt --masks gt --gamma-c {gamma_c}"],
-                EXTRA, python, only_ablations=True,
-            )  # fmt: skip
+    for gamma_c, seeds in GAMMA_C:
+        out += sweep_commands(
+            ["ppo_perception"], ["FloorPlan1"], seeds, [f"--detections gt --masks gt --gamma-c {gamma_c}"],
+            EXTRA, python, only_ablations=True,
+        )  # fmt: skip
     return out
 
 

@@ -98,6 +98,9 @@ class Args:
     """frame height in pixels"""
     policy_input_size: int = 64
     """the CNN's input is the frame area-resized to this square size (5x cheaper updates at 64 than at 128)"""
+    prev_action: bool = False
+    """also feed the policy its previous action and whether it failed: a blocked MoveAhead leaves the frame as it was,
+    so a memoryless policy cannot tell that it bumped (results/floorplan1/README.md); off: the paper's agent"""
     max_episode_steps: int = 200
     """episodes are truncated (and bootstrapped) after this many steps"""
     targets: tuple[str, ...] = DEFAULT_TARGETS
@@ -296,6 +299,11 @@ def ppo_loss(
     return pg_loss, v_loss, entropy.mean(), old_approx_kl, approx_kl, clipfrac
 
 
+def prev_action_index(action, failed, first):
+    """The policy's previous-action input per env: 0 at an episode's first step, else 1 + 2 * action + failed."""
+    return np.where(first, 0, 1 + 2 * np.asarray(action, dtype=np.int64) + np.asarray(failed, dtype=np.int64))
+
+
 def policy_view(rgb, size, device):
     """(N, H, W, 3) uint8 frames -> (N, 3, size, size) uint8 on device: the CNN's input. Area resize (block means
     when H and W are multiples of size), rounded back to uint8 so rollout storage stays small."""
@@ -313,9 +321,10 @@ def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
 
 class Agent(nn.Module):
     """Nature CNN over the RGB frame at the policy's input size (64x64 -> 64x4x4) + an embedding of the target type
-    -> policy and value. precision "bf16" autocasts the convolutions only."""
+    -> policy and value. precision "bf16" autocasts the convolutions only. With prev_action, an embedding of
+    prev_action_index() joins the target's (without, the prev argument is ignored)."""
 
-    def __init__(self, envs, input_size, precision="fp32", embed_dim=32):
+    def __init__(self, envs, input_size, precision="fp32", embed_dim=32, prev_action=False):
         super().__init__()
         obs_space = envs.single_observation_space
         h, w, c = input_size, input_size, obs_space["rgb"].shape[2]
@@ -332,21 +341,26 @@ class Agent(nn.Module):
         with torch.no_grad():
             n_flat = self.network(torch.zeros(1, c, h, w)).shape[1]
         self.target_embedding = nn.Embedding(obs_space["target"].n, embed_dim)
-        self.trunk = nn.Sequential(layer_init(nn.Linear(n_flat + embed_dim, 512)), nn.ReLU())
+        n_actions = envs.single_action_space.n
+        self.prev_embedding = nn.Embedding(1 + 2 * n_actions, embed_dim) if prev_action else None
+        self.trunk = nn.Sequential(layer_init(nn.Linear(n_flat + embed_dim * (1 + prev_action), 512)), nn.ReLU())
         self.actor = layer_init(nn.Linear(512, envs.single_action_space.n), std=0.01)
         self.critic = layer_init(nn.Linear(512, 1), std=1)
 
-    def hidden(self, rgb, target):
-        """rgb: (B, 3, S, S) uint8 tensor from policy_view(); target: (B,) int64 tensor."""
+    def hidden(self, rgb, target, prev=None):
+        """rgb: (B, 3, S, S) uint8 tensor from policy_view(); target, prev: (B,) int64 tensors."""
         with torch.autocast(rgb.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
             x = self.network(rgb.float() / 255.0)
-        return self.trunk(torch.cat([x.float(), self.target_embedding(target)], dim=1))
+        x = [x.float(), self.target_embedding(target)]
+        if self.prev_embedding is not None:
+            x.append(self.prev_embedding(prev))
+        return self.trunk(torch.cat(x, dim=1))
 
-    def get_value(self, rgb, target):
-        return self.critic(self.hidden(rgb, target))
+    def get_value(self, rgb, target, prev=None):
+        return self.critic(self.hidden(rgb, target, prev))
 
-    def get_action_and_value(self, rgb, target, action=None):
-        hidden = self.hidden(rgb, target)
+    def get_action_and_value(self, rgb, target, action=None, prev=None):
+        hidden = self.hidden(rgb, target, prev)
         logits = self.actor(hidden)
         probs = Categorical(logits=logits)
         if action is None:
@@ -371,19 +385,20 @@ def evaluate(agent, env, args, device, episodes, video_path=None):
             video = cv2.VideoWriter(
                 video_path, cv2.VideoWriter_fourcc(*"mp4v"), env.metadata["render_fps"], (args.width, args.height)
             )
-        ep_return, done = 0.0, False
+        ep_return, done, prev = 0.0, False, torch.zeros(1, dtype=torch.long, device=device)
         while not done:
             if video is not None:
                 video.write(obs["rgb"][:, :, ::-1])  # opencv wants BGR
             rgb = policy_view(obs["rgb"][None], args.policy_input_size, device)
             target = torch.as_tensor([obs["target"]], device=device)
             with torch.no_grad():
-                logits = agent.actor(agent.hidden(rgb, target)).cpu()
+                logits = agent.actor(agent.hidden(rgb, target, prev)).cpu()
             if args.eval_deterministic:
                 action = int(logits.argmax(dim=1))
             else:
                 action = int(torch.multinomial(torch.softmax(logits, dim=1), 1, generator=generator))
             obs, _, terminated, truncated, info = env.step(action)
+            prev = torch.as_tensor(prev_action_index([action], [info["collision"]], False), device=device)
             ep_return += float(compute_reward(info, args.alpha, args.beta, args.gamma_c))
             done = terminated or truncated
         if video is not None:
@@ -585,13 +600,14 @@ if __name__ == "__main__":
         fail(str(e))
     assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
 
-    agent = Agent(envs, args.policy_input_size, precision).to(device)
+    agent = Agent(envs, args.policy_input_size, precision, prev_action=args.prev_action).to(device)
     optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
 
     # ALGO Logic: Storage setup
     rgb_shape = (3, args.policy_input_size, args.policy_input_size)  # policy_view()'s output
     obs_rgb = torch.zeros((args.num_steps, args.num_envs) + rgb_shape, dtype=torch.uint8, device=device)
     obs_target = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)
+    obs_prev = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)  # prev_action_index()
     actions = torch.zeros((args.num_steps, args.num_envs) + envs.single_action_space.shape).to(device)
     logprobs = torch.zeros((args.num_steps, args.num_envs)).to(device)
     rewards = torch.zeros((args.num_steps, args.num_envs)).to(device)
@@ -681,6 +697,7 @@ if __name__ == "__main__":
     next_obs, _ = envs.reset(seed=reset_seed)
     next_rgb = policy_view(next_obs["rgb"], args.policy_input_size, device)
     next_target = torch.as_tensor(next_obs["target"], device=device)
+    next_prev = torch.zeros(args.num_envs, dtype=torch.long, device=device)  # every env at its episode's first step
     ep_return = np.zeros(args.num_envs)
     ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
     iteration, stopped_early = start_iteration - 1, False
@@ -702,11 +719,12 @@ if __name__ == "__main__":
             progress.update(args.num_envs)
             obs_rgb[step] = next_rgb
             obs_target[step] = next_target
+            obs_prev[step] = next_prev
 
             # ALGO LOGIC: action logic
             t0 = time.perf_counter()
             with torch.no_grad():
-                action, logprob, _, value = agent.get_action_and_value(next_rgb, next_target)
+                action, logprob, _, value = agent.get_action_and_value(next_rgb, next_target, prev=next_prev)
                 values[step] = value.flatten()
             actions[step] = action
             logprobs[step] = logprob
@@ -724,6 +742,8 @@ if __name__ == "__main__":
             truncations[step] = torch.as_tensor(truncated, dtype=torch.float32, device=device)
             next_rgb = policy_view(next_obs["rgb"], args.policy_input_size, device)
             next_target = torch.as_tensor(next_obs["target"], device=device)
+            step_prev = prev_action_index(action.cpu().numpy(), info["collision"], False)  # what the next obs follows
+            next_prev = torch.as_tensor(np.where(done, 0, step_prev), device=device)  # a reset env starts afresh
 
             # bootstrap time-limit truncations: V(final_obs), the observation before the autoreset
             final_values[step] = 0.0
@@ -735,7 +755,7 @@ if __name__ == "__main__":
                 final_target = torch.as_tensor([infos["final_obs"][i]["target"] for i in cut], device=device)
                 with torch.no_grad():
                     final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
-                        final_rgb, final_target
+                        final_rgb, final_target, torch.as_tensor(step_prev[cut], device=device)
                     ).flatten()
 
             ep_return += reward
@@ -772,7 +792,7 @@ if __name__ == "__main__":
 
         # bootstrap value if not done
         with torch.no_grad():
-            next_value = agent.get_value(next_rgb, next_target).reshape(1, -1)
+            next_value = agent.get_value(next_rgb, next_target, next_prev).reshape(1, -1)
             advantages, returns = compute_gae(
                 rewards, values, terminations, truncations, final_values, next_value, args.gamma, args.gae_lambda
             )
@@ -780,6 +800,7 @@ if __name__ == "__main__":
         # flatten the batch
         b_rgb = obs_rgb.reshape((-1,) + rgb_shape)
         b_target = obs_target.reshape(-1)
+        b_prev = obs_prev.reshape(-1)
         b_logprobs = logprobs.reshape(-1)
         b_actions = actions.reshape((-1,) + envs.single_action_space.shape)
         b_advantages = advantages.reshape(-1)
@@ -797,7 +818,7 @@ if __name__ == "__main__":
                 mb_inds = b_inds[start:end]
 
                 _, newlogprob, entropy, newvalue = agent.get_action_and_value(
-                    b_rgb[mb_inds], b_target[mb_inds], b_actions.long()[mb_inds]
+                    b_rgb[mb_inds], b_target[mb_inds], b_actions.long()[mb_inds], b_prev[mb_inds]
                 )
                 pg_loss, v_loss, entropy_loss, old_approx_kl, approx_kl, clipfrac = ppo_loss(
                     newlogprob,

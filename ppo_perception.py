@@ -103,6 +103,9 @@ class Args:
     """the CNN's input is the encoding area-resized to this square size (5x cheaper updates at 64 than at 128)"""
     obs: Literal["percept", "rgb+percept"] = "percept"
     """the CNN's input: the perception channels alone (the paper), or the RGB frame beside them (sees walls, floor)"""
+    prev_action: bool = False
+    """also feed the policy its previous action and whether it failed: a blocked MoveAhead leaves the frame as it was,
+    so a memoryless policy cannot tell that it bumped (results/floorplan1/README.md); off: the paper's agent"""
     max_episode_steps: int = 200
     """episodes are truncated (and bootstrapped) after this many steps"""
     targets: tuple[str, ...] = DEFAULT_TARGETS
@@ -275,6 +278,11 @@ def step_info(infos, done):
     return out, episodes
 
 
+def prev_action_index(action, failed, first):
+    """The policy's previous-action input per env: 0 at an episode's first step, else 1 + 2 * action + failed."""
+    return np.where(first, 0, 1 + 2 * np.asarray(action, dtype=np.int64) + np.asarray(failed, dtype=np.int64))
+
+
 def perceive(perception, frames, target, gt, size, with_rgb):
     """The CNN's input: the encoding (computed at the frame's size) area-resized to size x size, with the RGB frame
     as 3 more channels when with_rgb, as uint8 (B, C, size, size) = round(255 x value): a quarter of float32's
@@ -352,9 +360,10 @@ def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
 
 class Agent(nn.Module):
     """Nature CNN over perceive()'s input (C x 64x64 -> 64x4x4) + an embedding of the target type -> policy and
-    value. precision "bf16" autocasts the convolutions only."""
+    value. precision "bf16" autocasts the convolutions only. With prev_action, an embedding of prev_action_index()
+    joins the target's (without, the prev argument is ignored)."""
 
-    def __init__(self, envs, num_channels, input_size, precision="fp32", embed_dim=32):
+    def __init__(self, envs, num_channels, input_size, precision="fp32", embed_dim=32, prev_action=False):
         super().__init__()
         obs_space = envs.single_observation_space
         h, w, c = input_size, input_size, num_channels
@@ -371,21 +380,26 @@ class Agent(nn.Module):
         with torch.no_grad():
             n_flat = self.network(torch.zeros(1, c, h, w)).shape[1]
         self.target_embedding = nn.Embedding(obs_space["target"].n, embed_dim)
-        self.trunk = nn.Sequential(layer_init(nn.Linear(n_flat + embed_dim, 512)), nn.ReLU())
+        n_actions = envs.single_action_space.n
+        self.prev_embedding = nn.Embedding(1 + 2 * n_actions, embed_dim) if prev_action else None
+        self.trunk = nn.Sequential(layer_init(nn.Linear(n_flat + embed_dim * (1 + prev_action), 512)), nn.ReLU())
         self.actor = layer_init(nn.Linear(512, envs.single_action_space.n), std=0.01)
         self.critic = layer_init(nn.Linear(512, 1), std=1)
 
-    def hidden(self, percept, target):
-        """percept: (B, C, S, S) uint8 tensor from perceive(); target: (B,) int64 tensor."""
+    def hidden(self, percept, target, prev=None):
+        """percept: (B, C, S, S) uint8 tensor from perceive(); target, prev: (B,) int64 tensors."""
         with torch.autocast(percept.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
             x = self.network(percept.float() / 255.0)
-        return self.trunk(torch.cat([x.float(), self.target_embedding(target)], dim=1))
+        x = [x.float(), self.target_embedding(target)]
+        if self.prev_embedding is not None:
+            x.append(self.prev_embedding(prev))
+        return self.trunk(torch.cat(x, dim=1))
 
-    def get_value(self, percept, target):
-        return self.critic(self.hidden(percept, target))
+    def get_value(self, percept, target, prev=None):
+        return self.critic(self.hidden(percept, target, prev))
 
-    def get_action_and_value(self, percept, target, action=None):
-        hidden = self.hidden(percept, target)
+    def get_action_and_value(self, percept, target, action=None, prev=None):
+        hidden = self.hidden(percept, target, prev)
         logits = self.actor(hidden)
         probs = Categorical(logits=logits)
         if action is None:
@@ -410,7 +424,7 @@ def evaluate(agent, perception, env, args, device, episodes, video_path=None):
             video = cv2.VideoWriter(
                 video_path, cv2.VideoWriter_fourcc(*"mp4v"), env.metadata["render_fps"], (args.width, args.height)
             )
-        ep_return, done = 0.0, False
+        ep_return, done, prev = 0.0, False, torch.zeros(1, dtype=torch.long, device=device)
         while not done:
             if video is not None:
                 video.write(obs["rgb"][:, :, ::-1])  # opencv wants BGR
@@ -424,12 +438,13 @@ def evaluate(agent, perception, env, args, device, episodes, video_path=None):
             )
             target = torch.as_tensor([obs["target"]], device=device)
             with torch.no_grad():
-                logits = agent.actor(agent.hidden(percept.to(device), target)).cpu()
+                logits = agent.actor(agent.hidden(percept.to(device), target, prev)).cpu()
             if args.eval_deterministic:
                 action = int(logits.argmax(dim=1))
             else:
                 action = int(torch.multinomial(torch.softmax(logits, dim=1), 1, generator=generator))
             obs, _, terminated, truncated, info = env.step(action)
+            prev = torch.as_tensor(prev_action_index([action], [info["collision"]], False), device=device)
             ep_return += float(compute_reward(info, args.alpha, args.beta, args.gamma_c))
             done = terminated or truncated
         if video is not None:
@@ -663,7 +678,7 @@ if __name__ == "__main__":
         fail(str(e))
     assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
 
-    agent = Agent(envs, num_channels, args.policy_input_size, precision).to(device)
+    agent = Agent(envs, num_channels, args.policy_input_size, precision, prev_action=args.prev_action).to(device)
     optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
 
     # ALGO Logic: Storage setup
@@ -673,6 +688,7 @@ if __name__ == "__main__":
         device=device,
     )  # uint8: see perceive()
     obs_target = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)
+    obs_prev = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)  # prev_action_index()
     actions = torch.zeros((args.num_steps, args.num_envs) + envs.single_action_space.shape).to(device)
     logprobs = torch.zeros((args.num_steps, args.num_envs)).to(device)
     rewards = torch.zeros((args.num_steps, args.num_envs)).to(device)
@@ -764,6 +780,7 @@ if __name__ == "__main__":
     next_percept, next_dets = perceive(perception, next_obs["rgb"], next_obs["target"], infos.get("gt"), **view)
     next_percept = next_percept.to(device)  # next_dets[i]: the detections env i's encoding was made of
     next_target = torch.as_tensor(next_obs["target"], device=device)
+    next_prev = torch.zeros(args.num_envs, dtype=torch.long, device=device)  # every env at its episode's first step
     ep_return = np.zeros(args.num_envs)
     ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
     iteration, stopped_early = start_iteration - 1, False
@@ -785,11 +802,12 @@ if __name__ == "__main__":
             progress.update(args.num_envs)
             obs_percept[step] = next_percept
             obs_target[step] = next_target
+            obs_prev[step] = next_prev
 
             # ALGO LOGIC: action logic
             t0 = time.perf_counter()
             with torch.no_grad():
-                action, logprob, _, value = agent.get_action_and_value(next_percept, next_target)
+                action, logprob, _, value = agent.get_action_and_value(next_percept, next_target, prev=next_prev)
                 values[step] = value.flatten()
             actions[step] = action
             logprobs[step] = logprob
@@ -807,6 +825,8 @@ if __name__ == "__main__":
             terminations[step] = torch.as_tensor(terminated, dtype=torch.float32, device=device)
             truncations[step] = torch.as_tensor(truncated, dtype=torch.float32, device=device)
             next_target = torch.as_tensor(next_obs["target"], device=device)
+            step_prev = prev_action_index(action.cpu().numpy(), info["collision"], False)  # what the next obs follows
+            next_prev = torch.as_tensor(np.where(done, 0, step_prev), device=device)  # a reset env starts afresh
 
             # bootstrap time-limit truncations: V(final_obs), the observation before the autoreset
             final_values[step] = 0.0
@@ -824,7 +844,7 @@ if __name__ == "__main__":
                 )[0].to(device)
                 with torch.no_grad():
                     final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
-                        final_percept, final_target
+                        final_percept, final_target, torch.as_tensor(step_prev[cut], device=device)
                     ).flatten()
             # one batched call for the envs whose frame changed (a failed action leaves it, and its encoding, as it was)
             fresh = np.nonzero(
@@ -886,7 +906,7 @@ if __name__ == "__main__":
 
         # bootstrap value if not done
         with torch.no_grad():
-            next_value = agent.get_value(next_percept, next_target).reshape(1, -1)
+            next_value = agent.get_value(next_percept, next_target, next_prev).reshape(1, -1)
             advantages, returns = compute_gae(
                 rewards, values, terminations, truncations, final_values, next_value, args.gamma, args.gae_lambda
             )
@@ -894,6 +914,7 @@ if __name__ == "__main__":
         # flatten the batch
         b_percept = obs_percept.reshape((-1,) + obs_percept.shape[2:])
         b_target = obs_target.reshape(-1)
+        b_prev = obs_prev.reshape(-1)
         b_logprobs = logprobs.reshape(-1)
         b_actions = actions.reshape((-1,) + envs.single_action_space.shape)
         b_advantages = advantages.reshape(-1)
@@ -911,7 +932,7 @@ if __name__ == "__main__":
                 mb_inds = b_inds[start:end]
 
                 _, newlogprob, entropy, newvalue = agent.get_action_and_value(
-                    b_percept[mb_inds], b_target[mb_inds], b_actions.long()[mb_inds]
+                    b_percept[mb_inds], b_target[mb_inds], b_actions.long()[mb_inds], b_prev[mb_inds]
                 )
                 pg_loss, v_loss, entropy_loss, old_approx_kl, approx_kl, clipfrac = ppo_loss(
                     newlogprob,

@@ -223,6 +223,36 @@ def test_baseline_agent_shapes():
     assert agent.get_value(rgb, target).shape == (5, 1)
 
 
+def test_prev_action_index(ppo):
+    """0 at an episode's first step, else 1 + 2 * action + failed: MoveAhead (0) done -> 1, blocked -> 2; a failed
+    DropHandObject (6) -> 14, the largest of the 15."""
+    np.testing.assert_array_equal(ppo.prev_action_index([0, 0, 6, 5], [0, 1, 1, 0], False), [1, 2, 14, 11])
+    np.testing.assert_array_equal(ppo.prev_action_index([0, 6], [1, 1], [True, False]), [0, 14])
+
+
+def test_prev_action_feeds_the_policy_only_when_on(ppo):
+    """--prev-action adds a 15-row embedding beside the target's: the logits then depend on prev; off, the agent is
+    the paper's (same trunk width) and prev is ignored."""
+    envs = gym.vector.SyncVectorEnv([lambda: DummyThorEnv()])
+
+    def make(on):
+        torch.manual_seed(0)
+        kwargs = dict(prev_action=on)
+        return ppo.Agent(envs, 64, **kwargs) if hasattr(ppo, "policy_view") else ppo.Agent(envs, 3, 64, **kwargs)
+
+    x = torch.randint(0, 256, (1, 3, 64, 64), dtype=torch.uint8).expand(2, -1, -1, -1)  # one frame, twice
+    target, prevs = torch.tensor([1, 1]), torch.tensor([0, 2])
+    on, off = make(True), make(False)
+    assert on.prev_embedding.num_embeddings == 15 and off.prev_embedding is None
+    assert on.trunk[0].in_features == off.trunk[0].in_features + 32 == 64 * 4 * 4 + 64
+    with torch.no_grad():
+        logits_on = on.actor(on.hidden(x, target, prevs))
+        logits_off = off.actor(off.hidden(x, target, prevs))
+        assert not torch.allclose(logits_on[0], logits_on[1])  # same frame and target, another previous action
+        torch.testing.assert_close(logits_off[0], logits_off[1])
+        torch.testing.assert_close(logits_off, off.actor(off.hidden(x, target)))
+
+
 class DummyThorEnv(gym.Env):
     observation_space = gym.spaces.Dict(
         rgb=gym.spaces.Box(0, 255, (128, 128, 3), np.uint8), target=gym.spaces.Discrete(19)
@@ -498,13 +528,14 @@ def test_agent_input_size_is_apart_from_the_render_size(ppo):
 
 @pytest.mark.slow
 def test_a_copied_scene_folder_trains_with_no_code_edit(tmp_path):
-    """Scenes are data: FloorPlan1's folder copied as FloorPlan901 into $MINITHOR_SCENES_DIR trains and evaluates."""
+    """Scenes are data: FloorPlan1's folder copied as FloorPlan901 into $MINITHOR_SCENES_DIR trains and evaluates
+    (with --prev-action, which no other run test turns on)."""
     import shutil
 
     scenes = tmp_path / "scenes"
     shutil.copytree(ROOT / "envs" / "scenes" / "FloorPlan1", scenes / "FloorPlan901")
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1", MINITHOR_SCENES_DIR=str(scenes))
-    args = [a if a != "FloorPlan1" else "FloorPlan901" for a in SMOKE] + ["--total-timesteps", "128"]
+    args = [a if a != "FloorPlan1" else "FloorPlan901" for a in SMOKE] + ["--total-timesteps", "128", "--prev-action"]
     result = subprocess.run([sys.executable, str(SCRIPT), *args], cwd=tmp_path, env=env, capture_output=True,
                             text=True, timeout=600)  # fmt: skip
     assert result.returncode == 0, result.stderr[-2000:]
@@ -512,6 +543,7 @@ def test_a_copied_scene_folder_trains_with_no_code_edit(tmp_path):
     assert run_dir.name.startswith("FloorPlan901__ppo_baseline__minithor__3__")
     metrics = json.loads((run_dir / "eval.json").read_text())
     assert metrics["scene"] == "FloorPlan901" and metrics["final"] and metrics["episodes"] == 2
+    assert "prev_embedding.weight" in torch.load(run_dir / "checkpoint.pt", weights_only=True)["model"]  # trained
 
 
 @pytest.mark.slow
@@ -538,3 +570,21 @@ def test_reevaluate_replays_the_final_evaluation_from_the_checkpoint(smoke_run, 
     ok, line = reevaluate.reevaluate(str(copy))
     assert not ok and "did not reproduce (success_rate" in line
     assert json.loads((copy / "eval.json").read_text()) == tampered
+
+
+@pytest.mark.slow
+def test_agent_states_replays_the_final_evaluation(smoke_run):
+    """results/agent_states.py plays the run's final-evaluation episodes as evaluate() did: the steps, pickups and
+    failed actions it counts add up to the per_episode records in eval.json."""
+    from results import agent_states
+
+    _, run_dir, _ = smoke_run
+    per_episode = json.loads((run_dir / "eval.json").read_text())["per_episode"]
+    logits, env, args, offset = agent_states.policy_of(str(run_dir))
+    counts, failures, successes = agent_states.count_states(env, logits, args.seed, len(per_episode), offset)
+    env.close()
+    assert sum(sum(c.values()) for c in counts.values()) == sum(e["length"] for e in per_episode)
+    assert sum(c["PickupObject"] for c in counts.values()) == sum(e["interaction_attempts"] for e in per_episode)
+    assert sum(sum(f.values()) for f in failures.values()) == sum(e["collisions"] for e in per_episode)
+    assert successes == sum(e["success"] for e in per_episode)
+    assert set(counts) <= {s + cell for s in agent_states.STATES for cell in (" @ pickup cell", "")}

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 
 import test_ppo_baseline
 from test_ppo_baseline import EVAL_KEYS, TAGS, check_per_episode, scalars
@@ -78,10 +79,11 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
 @pytest.mark.slow
 def test_ground_truth_ablation_runs(tmp_path):
     result = run_script([*SMOKE, "--total-timesteps", "128", "--eval-interval", "0", "--masks", "gt",
-                         "--detections", "gt", "--yolo-weights", "not/needed.pt"], tmp_path)  # fmt: skip
+                         "--detections", "gt", "--yolo-weights", "not/needed.pt", "--prev-action"], tmp_path)  # fmt: skip
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     (run_dir,) = (tmp_path / "runs").iterdir()
     assert json.loads((run_dir / "eval.json").read_text())["global_step"] == 128
+    assert "prev_embedding.weight" in torch.load(run_dir / "checkpoint.pt", weights_only=True)["model"]
     assert "perf/perception_ms" in scalars(run_dir).Tags()["scalars"]
 
 

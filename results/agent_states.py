@@ -1,0 +1,172 @@
+"""Where a trained agent spends its evaluation steps, and what it does there, read from privileged simulator state.
+
+    python -m results.agent_states runs/FloorPlan1__ppo_perception__detections_gt_masks_gt__minithor__1__*
+    python -m results.agent_states RUN [RUN ...] --episodes 30 --out results/floorplan1/agent_states.md
+
+Each run's checkpoint.pt plays the first `--episodes` evaluation episodes (reset seeds 10^6 + k) the way the scripts'
+evaluate() does (the policy sampled from a generator seeded with the run's seed, at the run's precision), so they are
+the first episodes of its final evaluation, and the success count can be checked against eval.json's per_episode.
+Every step is put in one state, before the action:
+
+- `holding`: the hand holds an object (never the target: that ends the episode);
+- `pickable`: the nearest visible pickupable object is the target: PickupObject now succeeds;
+- `other nearer`: the target is visible (in reach) but another pickupable object is nearer: PickupObject takes that;
+- `out of reach`: no visible (in-reach) target;
+
+each split by whether the agent stands on a pickup cell (a cell from which some heading and horizon make the target
+pickable: the cells at delta_d distance 0, where the distance term no longer changes). Per state: its share of the
+steps, and the share of each action taken there, with (in brackets) the share of those that failed (a collision in
+the reward's sense). The random policy's row shows what chance does in the same states.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import glob
+import importlib
+import os
+import sys
+from pathlib import Path
+
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from envs import hardware  # noqa: E402
+from envs.thor import ACTIONS, ThorPickupEnv  # noqa: E402
+
+STATES = ["holding", "pickable", "other nearer", "out of reach"]
+
+
+def state_of(env) -> str:
+    """The state of the step about to be taken (see the module docstring), from the env's privileged metadata."""
+    meta = env.event.metadata
+    if meta["inventoryObjects"]:
+        return "holding"
+    visible = [o for o in meta["objects"] if o["visible"] and o["pickupable"] and not o["isPickedUp"]]
+    if not any(o["objectType"] == env.target_type for o in visible):
+        return "out of reach"
+    nearest = min(visible, key=lambda o: o["distance"])
+    return "pickable" if nearest["objectType"] == env.target_type else "other nearer"
+
+
+def policy_of(run_dir: str):
+    """(a function obs, info -> logits, the run's evaluation env, its args, the evaluation's reset seed offset) from a
+    run's checkpoint, for either script."""
+    path = os.path.join(run_dir, "checkpoint.pt")
+    exp_name = torch.load(path, map_location="cpu", weights_only=True)["args"]["exp_name"]
+    script = importlib.import_module("ppo_perception" if exp_name.startswith("ppo_perception") else "ppo_baseline")
+    checkpoint = script.load_checkpoint(path)
+    args = argparse.Namespace(**{"prev_action": False, **checkpoint["args"]})  # older runs: without the flag
+    precision = hardware.resolve_precision(args.policy_precision, torch.device("cpu"))  # as the run resolved it
+    env = ThorPickupEnv(
+        scene=args.scene, backend="minithor", width=args.width, height=args.height,
+        max_episode_steps=args.max_episode_steps, targets=args.targets,
+        ground_truth="gt" in (getattr(args, "masks", ""), getattr(args, "detections", "")),
+    )  # fmt: skip
+
+    class Spaces:  # what the Agents read from a vector env
+        single_observation_space, single_action_space = env.observation_space, env.action_space
+
+    if script.__name__ == "ppo_perception":
+        from perception.yolo_sam import Perception
+
+        perception = Perception(
+            args.targets, args.yolo_weights, args.sam_checkpoint, args.sam_type, args.masks, args.detections,
+            "cpu", args.conf, cache_bytes=0,
+        )  # fmt: skip
+        channels = perception.num_channels + 3 * (args.obs == "rgb+percept")
+        agent = script.Agent(Spaces, channels, args.policy_input_size, precision, prev_action=args.prev_action)
+
+        def view(obs, info):
+            gt = [info["gt"]] if "gt" in info else None
+            percept, _ = script.perceive(
+                perception, obs["rgb"][None], [obs["target"]], gt, args.policy_input_size, args.obs == "rgb+percept"
+            )
+            return percept
+    else:
+        agent = script.Agent(Spaces, args.policy_input_size, precision, prev_action=args.prev_action)
+
+        def view(obs, info):
+            return script.policy_view(obs["rgb"][None], args.policy_input_size, "cpu")
+
+    agent.load_state_dict(checkpoint["model"])
+    agent.eval()
+
+    def logits(obs, info, prev):
+        with torch.no_grad():
+            return agent.actor(agent.hidden(view(obs, info), torch.as_tensor([obs["target"]]), torch.as_tensor(prev)))
+
+    return logits, env, args, script.EVAL_SEED_OFFSET
+
+
+def count_states(env, logits, seed: int, episodes: int, seed_offset: int):
+    """(counts[state][action], failures[state][action], successes) over `episodes` evaluation episodes."""
+    generator = torch.Generator().manual_seed(seed)
+    counts = collections.defaultdict(collections.Counter)
+    failures = collections.defaultdict(collections.Counter)
+    successes = 0
+    for k in range(episodes):
+        obs, info = env.reset(seed=seed_offset + k)
+        done, prev = False, [0]  # the scripts' prev_action_index(): 0 at the first step, then 1 + 2 * action + failed
+        while not done:
+            if logits is None:  # the random policy: uniform over the actions
+                action = int(torch.randint(len(ACTIONS), (1,), generator=generator))
+            else:
+                action = int(torch.multinomial(torch.softmax(logits(obs, info, prev), 1), 1, generator=generator))
+            state = state_of(env) + (" @ pickup cell" if env.distance_m == 0 else "")
+            obs, _, terminated, truncated, info = env.step(action)
+            counts[state][ACTIONS[action]] += 1
+            failures[state][ACTIONS[action]] += info["collision"]
+            prev = [1 + 2 * action + int(info["collision"])]
+            done = terminated or truncated
+        successes += info["episode"]["success"]
+    return counts, failures, successes
+
+
+def table(name: str, counts, failures, successes: int, episodes: int) -> str:
+    total = sum(sum(c.values()) for c in counts.values())
+    head = f"**{name}**: {successes} of {episodes} episodes succeeded, {total} steps.\n\n"
+    head += "| state | steps | " + " | ".join(ACTIONS) + " |\n|---|---" + "|---" * len(ACTIONS) + "|\n"
+    rows = []
+    for state in [s + cell for s in STATES for cell in (" @ pickup cell", "")]:
+        c, f = counts.get(state), failures.get(state)
+        if not c:
+            continue
+        n = sum(c.values())
+        cells = [f"{100 * c[a] / n:.0f}" + (f" ({100 * f[a] / n:.0f})" if f[a] else "") for a in ACTIONS]
+        rows.append(f"| {state} | {100 * n / total:.1f} % | " + " | ".join(cells) + " |")
+    return head + "\n".join(rows) + "\n"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", help="run directories (with checkpoint.pt), or 'random:FloorPlanN'")
+    parser.add_argument("--episodes", type=int, default=30)
+    parser.add_argument("--out", help="also write the tables to this markdown file")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    out = []
+    for run in [r for pattern in args.runs for r in (sorted(glob.glob(pattern)) or [pattern])]:
+        if run.startswith("random:"):
+            scene = run.split(":", 1)[1]
+            env = ThorPickupEnv(scene=scene, backend="minithor")
+            logits, seed, offset, name = None, 0, 10**6, f"random, {scene}"
+        else:
+            if not os.path.isfile(os.path.join(run, "checkpoint.pt")):
+                parser.error(f"{run}: no checkpoint.pt there (pass a run directory of ppo_perception/ppo_baseline)")
+            logits, env, run_args, offset = policy_of(run)
+            seed, name = run_args.seed, os.path.basename(os.path.normpath(run))
+        counts, failures, successes = count_states(env, logits, seed, args.episodes, offset)
+        out.append(table(name, counts, failures, successes, args.episodes))
+        print(out[-1], flush=True)
+        env.close()
+    if args.out:
+        Path(args.out).write_text("\n".join(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

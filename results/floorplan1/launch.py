@@ -1,0 +1,55 @@
+"""Why the ground-truth perception agent misses the learning issue's 70 % on FloorPlan1 (44.0 +/- 3.6 % over 3 seeds
+at 200k steps; 71-84 % on FloorPlan2-4), and what fixes it: results/floorplan1/README.md.
+
+`python -m results.agent_states` (privileged state of each evaluation step) shows the seed-1 agent spending 22 % of its
+steps on a pickup cell with the target in reach but another object nearer, pressing MoveAhead into the counter (88 %
+of those steps are blocked moves). A blocked move leaves the frame as it was, so the memoryless policy sees the same
+input again and samples the same action; at gamma_c 0.01 it costs almost nothing, and the distance term is flat there
+(delta_d is measured between cells, not headings). Two fixes, each against Table I's runs at the defaults:
+
+- the failed-action penalty gamma_c (the reward scale the issue names): 0.1 (one seed: its agent stopped trying
+  pickups, a failed one costs 0.1 too, and succeeded in 1 % of the final evaluation), 0.03 (three seeds);
+- `--prev-action`: the policy also sees its previous action and whether it failed, so it can tell that it bumped.
+
+    python -m results.floorplan1.launch          # print the commands
+    python -m results.floorplan1.launch --run    # run them one at a time (a core stays free); rerun to resume
+
+Budget: 200k steps a run, as Table I; 6-8 min a run on one core of the 2-core AMX Xeon beside one other run
+(10 runs: ~75 min).
+"""
+
+import sys
+
+from results.sweep import make_executor, run_sweep, sweep_commands
+
+EXTRA = (
+    "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --eval-episodes 20 "
+    "--final-eval-episodes 100"
+)
+GT = "--detections gt --masks gt"
+# (flags, scenes, seeds), in the order they ran; Table I's gt runs have gamma_c 0.01 and no --prev-action. 0.1 came
+# first: by 75k steps its agent had stopped trying pickups and succeeded in no evaluation episode, so one seed, 0.3 none.
+STUDY = [
+    (f"{GT} --gamma-c 0.1", ["FloorPlan1"], [1]),
+    (f"{GT} --gamma-c 0.03", ["FloorPlan1"], [1]),
+    (f"{GT} --prev-action", ["FloorPlan1"], [1, 2, 3]),
+    (f"{GT} --gamma-c 0.03", ["FloorPlan1"], [2, 3]),
+    (f"{GT} --prev-action", ["FloorPlan2", "FloorPlan3", "FloorPlan4"], [1]),
+]
+
+
+def commands(python="python"):
+    out = []
+    for flags, scenes, seeds in STUDY:
+        for seed in seeds:
+            out += sweep_commands(["ppo_perception"], scenes, [seed], [flags], EXTRA, python, only_ablations=True)
+    return out
+
+
+if __name__ == "__main__":
+    order = commands()
+    print("\n".join(order))
+    if "--run" in sys.argv:
+        workers = int(sys.argv[sys.argv.index("--workers") + 1]) if "--workers" in sys.argv else 1
+        executor = make_executor("local", "runs/submitit", timeout_min=24 * 60, workers=workers)
+        sys.exit(run_sweep(order, executor, workers, "results/floorplan1/sweep_commands.log") and 1)

@@ -12,10 +12,10 @@ input again and samples the same action; at gamma_c 0.01 it costs almost nothing
 - `--prev-action`: the policy also sees its previous action and whether it failed, so it can tell that it bumped.
 
     python -m results.floorplan1.launch          # print the commands
-    python -m results.floorplan1.launch --run    # run them one at a time (a core stays free); rerun to resume
+    python -m results.floorplan1.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
 
-Budget: 200k steps a run, as Table I; 6-8 min a run on one core of the 2-core AMX Xeon beside one other run
-(10 runs: ~75 min).
+Budget: 200k steps a run, as Table I. On the 2-core AMX Xeon, two at a time: gt runs 4-8 min, baseline ~11, YOLO+SAM
+~34 (16 runs: ~1.5 h).
 """
 
 import sys
@@ -30,19 +30,28 @@ GT = "--detections gt --masks gt"
 # (flags, scenes, seeds), in the order they ran; Table I's gt runs have gamma_c 0.01 and no --prev-action. 0.1 came
 # first: by 75k steps its agent had stopped trying pickups and succeeded in no evaluation episode, so one seed, 0.3 none.
 STUDY = [
-    (f"{GT} --gamma-c 0.1", ["FloorPlan1"], [1]),
-    (f"{GT} --gamma-c 0.03", ["FloorPlan1"], [1]),
-    (f"{GT} --prev-action", ["FloorPlan1"], [1, 2, 3]),
-    (f"{GT} --gamma-c 0.03", ["FloorPlan1"], [2, 3]),
-    (f"{GT} --prev-action", ["FloorPlan2", "FloorPlan3", "FloorPlan4"], [1]),
+    (f"{GT} --gamma-c 0.1", "ppo_perception", ["FloorPlan1"], [1]),
+    (f"{GT} --gamma-c 0.03", "ppo_perception", ["FloorPlan1"], [1]),
+    (f"{GT} --prev-action", "ppo_perception", ["FloorPlan1"], [1, 2, 3]),
+    # seed 1 on FloorPlan1 went from 45 to 65 %: the other kitchens (the issue's 70 % is for every scene), the RGB
+    # baseline and YOLO+SAM perception with the same input, then the rest of gamma_c 0.03
+    (f"{GT} --prev-action", "ppo_perception", ["FloorPlan2", "FloorPlan3", "FloorPlan4"], [1]),
+    ("--prev-action", "ppo_baseline", ["FloorPlan1"], [1, 2, 3]),
+    (f"{GT} --gamma-c 0.03", "ppo_perception", ["FloorPlan1"], [2, 3]),
+    ("--prev-action", "ppo_perception", ["FloorPlan1"], [1]),
 ]
 
 
 def commands(python="python"):
     out = []
-    for flags, scenes, seeds in STUDY:
+    for flags, agent, scenes, seeds in STUDY:
         for seed in seeds:
-            out += sweep_commands(["ppo_perception"], scenes, [seed], [flags], EXTRA, python, only_ablations=True)
+            if agent == "ppo_perception":
+                out += sweep_commands([agent], scenes, [seed], [flags], EXTRA, python, only_ablations=True)
+            else:  # the baseline takes no ablation flags in sweep_commands: its variant is named here
+                for scene in scenes:
+                    name = f"{agent}__" + "_".join(flags.replace("--", "").split())
+                    out.append(f"{python} {agent}.py --seed {seed} --scene {scene} {flags} --exp-name {name} {EXTRA}")
     return out
 
 
@@ -50,6 +59,6 @@ if __name__ == "__main__":
     order = commands()
     print("\n".join(order))
     if "--run" in sys.argv:
-        workers = int(sys.argv[sys.argv.index("--workers") + 1]) if "--workers" in sys.argv else 1
+        workers = int(sys.argv[sys.argv.index("--workers") + 1]) if "--workers" in sys.argv else 2
         executor = make_executor("local", "runs/submitit", timeout_min=24 * 60, workers=workers)
         sys.exit(run_sweep(order, executor, workers, "results/floorplan1/sweep_commands.log") and 1)

@@ -218,8 +218,9 @@ def per_scene_table(groups: dict) -> str:
 
 
 def ablation_table(groups: dict) -> str:
-    """The perception variants (and the baseline, for reference) on the scenes that every variant ran."""
-    names = sorted(a for a in groups if a.startswith("ppo_perception")) + [a for a in ("ppo_baseline",) if a in groups]
+    """The perception variants (and the baseline and its variants, for reference) on the scenes every variant ran."""
+    names = sorted(a for a in groups if a.startswith("ppo_perception"))
+    names += sorted(a for a in groups if a.startswith("ppo_baseline"))  # the baseline (and its variants), for reference
     scenes = set.intersection(*({r["scene"] for r in groups[a]} for a in names))
     head = ["Variant"] + [label for _, label in METRICS] + ["runs"]
     lines = [
@@ -405,11 +406,20 @@ def iqm_difference(x: np.ndarray, y: np.ndarray, reps: int, seed: int = 0):
     return float(d["d"][0]), float(ci["d"][0][0]), float(ci["d"][1][0])
 
 
+def base_of(name: str, groups) -> str | None:
+    """The group a variant modifies: the longest other group name that `name` extends at a flag boundary
+    ("ppo_perception__detections_gt_masks_gt_prev-action" -> "ppo_perception__detections_gt_masks_gt" where it ran,
+    else "ppo_perception"); None for an agent that extends none."""
+    bases = [g for g in groups if g != name and g not in REFERENCES and name.startswith(g + "_")]
+    return max(bases, key=len, default=None)
+
+
 def comparison_pairs(groups: dict) -> list[tuple[str, str]]:
-    """The comparisons the tables answer: perception vs the baseline, then each perception variant vs the default."""
+    """The comparisons the tables answer: perception vs the baseline, then each variant vs the group it modifies
+    (base_of: a perception ablation vs the default perception agent, a variant of an ablation vs that ablation, a
+    baseline variant vs the baseline)."""
     pairs = [("ppo_perception", "ppo_baseline")] if {"ppo_perception", "ppo_baseline"} <= set(groups) else []
-    if "ppo_perception" in groups:
-        pairs += [(a, "ppo_perception") for a in sorted(groups) if a.startswith("ppo_perception__")]
+    pairs += [(a, base_of(a, groups)) for a in sorted(groups) if base_of(a, groups)]
     return pairs
 
 

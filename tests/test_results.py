@@ -324,6 +324,16 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     # the variant is compared with the default on the one scene it ran
     assert aggregate.comparison_pairs(groups) == [("ppo_perception", "ppo_baseline"),
                                                   ("ppo_perception__masks_box", "ppo_perception")]  # fmt: skip
+    # a variant is compared with the group it modifies: the longest name it extends at a flag boundary
+    names = dict.fromkeys(["ppo_baseline", "ppo_baseline__prev-action", "ppo_perception__detections_gt_masks_gt",
+                           "ppo_perception__detections_gt_masks_gt_prev-action", "ppo_perception__masks_gt", "random"])  # fmt: skip
+    assert aggregate.base_of("ppo_perception__detections_gt_masks_gt_prev-action", names) == (
+        "ppo_perception__detections_gt_masks_gt"
+    )
+    assert aggregate.base_of("ppo_baseline__prev-action", names) == "ppo_baseline"
+    assert aggregate.base_of("ppo_perception__detections_gt_masks_gt", names) is None  # no ppo_perception here
+    assert aggregate.base_of("ppo_perception__masks_gt", dict(names, ppo_perception=None)) == "ppo_perception"
+    assert aggregate.base_of("ppo_baseline", names) is None and aggregate.base_of("random", names) is None
     top = aggregate.headline(groups, reps=200)
     assert len(top) == 2 and "**55.0 %** success vs RGB baseline **25.0 %**" in top[0] and "2 seeds" in top[0]
     assert "+30.0 [" in top[1] and "excludes no difference" in top[1]

@@ -14,8 +14,8 @@ input again and samples the same action; at gamma_c 0.01 it costs almost nothing
     python -m results.floorplan1.launch          # print the commands
     python -m results.floorplan1.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
 
-Budget: 200k steps a run, as Table I. On the 2-core AMX Xeon, two at a time: gt runs 4-8 min, baseline ~11, YOLO+SAM
-~34 (16 runs: ~1.5 h).
+Budget: 200k steps a run, as Table I, and 400k for three FloorPlan1 runs. On the 2-core AMX Xeon, two at a time: gt
+runs 4-10 min (400k: ~20), baseline ~11, YOLO+SAM ~34 (19 runs: ~2 h).
 """
 
 import sys
@@ -37,16 +37,26 @@ STUDY = [
     # baseline and YOLO+SAM perception with the same input, then the rest of gamma_c 0.03
     (f"{GT} --prev-action", "ppo_perception", ["FloorPlan2", "FloorPlan3", "FloorPlan4"], [1]),
     ("--prev-action", "ppo_baseline", ["FloorPlan1"], [1, 2, 3]),
-    (f"{GT} --gamma-c 0.03", "ppo_perception", ["FloorPlan1"], [2, 3]),
+    # FloorPlan1 with --prev-action: 65 / 61 / 74 %, its training success still rising when the learning rate reached
+    # zero at 200k: the same runs at twice the budget
+    (f"{GT} --prev-action", "ppo_perception", ["FloorPlan1"], [1, 2, 3], 400_000),
     ("--prev-action", "ppo_perception", ["FloorPlan1"], [1]),
+    (f"{GT} --gamma-c 0.03", "ppo_perception", ["FloorPlan1"], [2, 3]),
 ]
 
 
 def commands(python="python"):
     out = []
-    for flags, agent, scenes, seeds in STUDY:
+    for flags, agent, scenes, seeds, *budget in STUDY:
         for seed in seeds:
-            if agent == "ppo_perception":
+            if budget:  # a longer run: named by its budget, which comes after EXTRA's (the last flag wins)
+                name = f"{agent}__" + "_".join(flags.replace("--", "").split()) + f"_{budget[0] // 1000}k"
+                for scene in scenes:
+                    out.append(
+                        f"{python} {agent}.py --seed {seed} --scene {scene} {flags} --exp-name {name} {EXTRA} "
+                        f"--total-timesteps {budget[0]}"
+                    )
+            elif agent == "ppo_perception":
                 out += sweep_commands([agent], scenes, [seed], [flags], EXTRA, python, only_ablations=True)
             else:  # the baseline takes no ablation flags in sweep_commands: its variant is named here
                 for scene in scenes:

@@ -423,9 +423,11 @@ def comparison_pairs(groups: dict) -> list[tuple[str, str]]:
     return pairs
 
 
-def compare(groups: dict, x_name: str, y_name: str, reps: int = 2000, seed: int = 0) -> dict | None:
-    """Success of x_name against y_name on the scenes both ran, for the seeds that ran all of them."""
-    scenes = sorted({r["scene"] for r in groups[x_name]} & {r["scene"] for r in groups[y_name]})
+def compare(groups: dict, x_name: str, y_name: str, reps: int = 2000, seed: int = 0, scenes=None) -> dict | None:
+    """Success of x_name against y_name on the scenes both ran (or those of `scenes`), for the seeds that ran all of
+    them."""
+    both = {r["scene"] for r in groups[x_name]} & {r["scene"] for r in groups[y_name]}
+    scenes = sorted(both if scenes is None else both & set(scenes))
     x, y = score_matrix(groups[x_name], scenes), score_matrix(groups[y_name], scenes)
     if not scenes or not len(x) or not len(y):
         return None
@@ -464,6 +466,10 @@ def comparison_sentence(x_name: str, y_name: str, c: dict) -> str:
             f"{fmt_interval(*c['p'], digits=2)}; {verdict}.")  # fmt: skip
 
 
+def seeds_on(groups: dict, name: str, scene: str) -> int:
+    return len({r["seed"] for r in groups[name] if r["scene"] == scene})
+
+
 def comparisons_text(groups: dict, reps: int = 2000) -> str:
     try:
         _rliable()
@@ -472,8 +478,14 @@ def comparisons_text(groups: dict, reps: int = 2000) -> str:
     lines = []
     for x_name, y_name in comparison_pairs(groups):
         c = compare(groups, x_name, y_name, reps)
-        if c is not None:
-            lines.append(comparison_sentence(x_name, y_name, c))
+        if c is None:
+            continue
+        lines.append(comparison_sentence(x_name, y_name, c))
+        # one seed ran all the common scenes, but several ran some (more seeds on one kitchen): compare there too
+        several = [sc for sc in c["scenes"] if min(seeds_on(groups, x_name, sc), seeds_on(groups, y_name, sc)) > 1]
+        if evidence(c) == "single" and several:
+            again = comparison_sentence(x_name, y_name, compare(groups, x_name, y_name, reps, scenes=several))
+            lines.append(f"  - on {', '.join(several)}, where both ran several seeds: {again[2:]}")
     return "\n".join(lines) or "No pair of agents ran a common scene yet."
 
 

@@ -383,3 +383,21 @@ def test_benchmark_speed_takes_the_steady_state(tmp_path):
         w.add_scalar("charts/SPS", 1.0, 1024 * (i + 1), walltime=wall)
     w.close()
     assert benchmark_speed.steady_sps(str(tmp_path)) == pytest.approx(2 * 1024 / 4.0)  # steps 3072 -> 5120
+
+
+def test_a_variant_with_several_seeds_on_one_scene_is_also_compared_there():
+    """One seed ran both scenes, three ran FloorPlan1: the two-scene comparison rests on one seed, so the text adds
+    the FloorPlan1 one, where IQM 75 vs 45 (three values each: nothing trimmed) is +30 and every resample is > 0."""
+
+    def runs(successes, fp2):
+        return [dict(scene="FloorPlan1", seed=s, success_rate=v) for s, v in zip((1, 2, 3), successes)] + [
+            dict(scene="FloorPlan2", seed=1, success_rate=fp2)
+        ]
+
+    groups = {"agent": runs([40.0, 45.0, 50.0], 70.0), "agent_variant": runs([70.0, 75.0, 80.0], 90.0)}
+    first, second = aggregate.comparisons_text(groups, reps=200).splitlines()
+    assert first.startswith("- **agent_variant vs agent** (1 and 1 seeds x 2 scenes)") and "single seed" in first
+    assert second.startswith("  - on FloorPlan1, where both ran several seeds: **agent_variant vs agent** (3 and 3")
+    assert "IQM success +30.0 [" in second and "excludes no difference" in second
+    groups["agent"] = groups["agent"][:1] + groups["agent"][3:]  # one seed everywhere: nothing to add
+    assert len(aggregate.comparisons_text(groups, reps=200).splitlines()) == 1

@@ -36,6 +36,7 @@ sys.path.insert(0, str(ROOT))
 
 from envs import hardware  # noqa: E402
 from envs.thor import ACTIONS, ThorPickupEnv  # noqa: E402
+from ppo_baseline import prev_action_index  # noqa: E402  (ppo_perception's is the same function)
 
 STATES = ["holding", "pickable", "other nearer", "out of reach"]
 
@@ -110,7 +111,7 @@ def count_states(env, logits, seed: int, episodes: int, seed_offset: int):
     successes = 0
     for k in range(episodes):
         obs, info = env.reset(seed=seed_offset + k)
-        done, prev = False, [0]  # the scripts' prev_action_index(): 0 at the first step, then 1 + 2 * action + failed
+        done, prev = False, prev_action_index([0], [0], True)
         while not done:
             if logits is None:  # the random policy: uniform over the actions
                 action = int(torch.randint(len(ACTIONS), (1,), generator=generator))
@@ -120,7 +121,7 @@ def count_states(env, logits, seed: int, episodes: int, seed_offset: int):
             obs, _, terminated, truncated, info = env.step(action)
             counts[state][ACTIONS[action]] += 1
             failures[state][ACTIONS[action]] += info["collision"]
-            prev = [1 + 2 * action + int(info["collision"])]
+            prev = prev_action_index([action], [info["collision"]], False)
             done = terminated or truncated
         successes += info["episode"]["success"]
     return counts, failures, successes

@@ -33,6 +33,11 @@ import submitit
 from envs.thor import scene_list
 
 
+def variant_name(agent: str, flags: str) -> str:
+    """The --exp-name of an agent run with extra flags: "ppo_perception", "--masks box" -> "ppo_perception__masks_box"."""
+    return f"{agent}__" + "_".join(flags.replace("--", "").split())
+
+
 def sweep_commands(agents, scenes, seeds, ablations=(), extra="", python=sys.executable, only_ablations=False):
     """One command per (agent, ablation, scene, seed); ablations only apply to ppo_perception (with only_ablations,
     its default variant is left out, e.g. when it already ran in the main sweep).
@@ -44,7 +49,7 @@ def sweep_commands(agents, scenes, seeds, ablations=(), extra="", python=sys.exe
     for agent in agents:
         variants = [] if only_ablations and agent == "ppo_perception" else [("", "")]
         if agent == "ppo_perception":
-            variants += [(a, f"{agent}__" + "_".join(a.replace("--", "").split())) for a in ablations]
+            variants += [(a, variant_name(agent, a)) for a in ablations]
         for flags, exp_name in variants:
             for scene in scenes:
                 for seed in seeds:

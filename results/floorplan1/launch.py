@@ -1,9 +1,9 @@
 """Why the ground-truth perception agent misses the learning issue's 70 % on FloorPlan1 (44.0 +/- 3.6 % over 3 seeds
 at 200k steps; 71-84 % on FloorPlan2-4), and what fixes it: results/floorplan1/README.md.
 
-`python -m results.agent_states` (privileged state of each evaluation step) shows the seed-1 agent spending 22 % of its
-steps on a pickup cell with the target in reach but another object nearer, pressing MoveAhead into the counter (88 %
-of those steps are blocked moves). A blocked move leaves the frame as it was, so the memoryless policy sees the same
+`python -m results.agent_states` (privileged state of each evaluation step) shows the seed-1 agent spending 20 % of its
+steps on a pickup cell with the target in reach but another object nearer, pressing MoveAhead into the counter (66 %
+of those steps are blocked moves; results/floorplan1/agent_states.md). A blocked move leaves the frame as it was, so the memoryless policy sees the same
 input again and samples the same action; at gamma_c 0.01 it costs almost nothing, and the distance term is flat there
 (delta_d is measured between cells, not headings). Two fixes, each against Table I's runs at the defaults:
 
@@ -20,14 +20,14 @@ runs 4-10 min (400k: ~20), baseline ~11, YOLO+SAM ~34 (19 runs: ~2 h).
 
 import sys
 
-from results.sweep import make_executor, run_sweep, sweep_commands
+from results.sweep import make_executor, run_sweep, sweep_commands, variant_name
 
 EXTRA = (
     "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --eval-episodes 20 "
     "--final-eval-episodes 100"
 )
 GT = "--detections gt --masks gt"
-# (flags, scenes, seeds), in the order they ran; Table I's gt runs have gamma_c 0.01 and no --prev-action. 0.1 came
+# (flags, agent, scenes, seeds[, budget]), in the order they ran; Table I's gt runs have gamma_c 0.01 and no --prev-action. 0.1 came
 # first: by 75k steps its agent had stopped trying pickups and succeeded in no evaluation episode, so one seed, 0.3 none.
 STUDY = [
     (f"{GT} --gamma-c 0.1", "ppo_perception", ["FloorPlan1"], [1]),
@@ -50,7 +50,7 @@ def commands(python="python"):
     for flags, agent, scenes, seeds, *budget in STUDY:
         for seed in seeds:
             if budget:  # a longer run: named by its budget, which comes after EXTRA's (the last flag wins)
-                name = f"{agent}__" + "_".join(flags.replace("--", "").split()) + f"_{budget[0] // 1000}k"
+                name = variant_name(agent, flags) + f"_{budget[0] // 1000}k"
                 for scene in scenes:
                     out.append(
                         f"{python} {agent}.py --seed {seed} --scene {scene} {flags} --exp-name {name} {EXTRA} "
@@ -60,8 +60,10 @@ def commands(python="python"):
                 out += sweep_commands([agent], scenes, [seed], [flags], EXTRA, python, only_ablations=True)
             else:  # the baseline takes no ablation flags in sweep_commands: its variant is named here
                 for scene in scenes:
-                    name = f"{agent}__" + "_".join(flags.replace("--", "").split())
-                    out.append(f"{python} {agent}.py --seed {seed} --scene {scene} {flags} --exp-name {name} {EXTRA}")
+                    out.append(
+                        f"{python} {agent}.py --seed {seed} --scene {scene} {flags} "
+                        f"--exp-name {variant_name(agent, flags)} {EXTRA}"
+                    )
     return out
 
 

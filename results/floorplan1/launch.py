@@ -15,7 +15,8 @@ input again and samples the same action; at gamma_c 0.01 it costs almost nothing
     python -m results.floorplan1.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
 
 Budget: 200k steps a run, as Table I, and 400k for three FloorPlan1 runs. On the 2-core AMX Xeon, two at a time: gt
-runs 4-10 min (400k: ~20), baseline ~11, YOLO+SAM ~34 (19 runs: ~2 h).
+runs 4-10 min (400k: ~20), baseline ~11, YOLO+SAM ~34 (the first 19 runs: ~2 h; the 8 after them: ~2 h, one
+at a time beside Table I's sweep).
 """
 
 import sys
@@ -42,6 +43,9 @@ STUDY = [
     (f"{GT} --prev-action", "ppo_perception", ["FloorPlan1"], [1, 2, 3], 400_000),
     ("--prev-action", "ppo_perception", ["FloorPlan1"], [1]),
     (f"{GT} --gamma-c 0.03", "ppo_perception", ["FloorPlan1"], [2, 3]),
+    # seed 1 met the 70 % on FloorPlan2-4 (88 / 77 / 91 %): seeds 2-3 there, then YOLO+SAM with it on FloorPlan1
+    (f"{GT} --prev-action", "ppo_perception", ["FloorPlan2", "FloorPlan3", "FloorPlan4"], [2, 3]),
+    ("--prev-action", "ppo_perception", ["FloorPlan1"], [2, 3]),
 ]
 
 

@@ -4,6 +4,7 @@ import collections
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -401,3 +402,18 @@ def test_a_variant_with_several_seeds_on_one_scene_is_also_compared_there():
     assert "IQM success +30.0 [" in second and "excludes no difference" in second
     groups["agent"] = groups["agent"][:1] + groups["agent"][3:]  # one seed everywhere: nothing to add
     assert len(aggregate.comparisons_text(groups, reps=200).splitlines()) == 1
+
+
+def test_benchmark_env_workers_steps_every_mode(capsys):
+    """A tiny run: the three modes step the same envs (two, in two worker processes for the groups mode) and print
+    one figure each; a bad --groups is refused with a message."""
+    from results import benchmark_env_workers
+
+    benchmark_env_workers.main(["--num-envs", "2", "--warmup", "1", "--steps", "2", "--rounds", "1"])
+    out = capsys.readouterr().out
+    assert "AMX:" in out
+    for mode in ("sync", "async", "groups (2 processes)"):
+        assert re.search(rf"^{re.escape(mode)}: ms_per_vector_step=\d+\.\d\d$", out, re.M), out
+    with pytest.raises(SystemExit):
+        benchmark_env_workers.main(["--num-envs", "2", "--groups", "3"])
+    assert "--groups must be in 1..2" in capsys.readouterr().err

@@ -46,11 +46,13 @@ COST_TAGS = ("charts/SPS", "perf/perception_ms", "perf/env_step_ms", "perf/forwa
 
 
 def mean_std(values) -> tuple[float, float, int]:
-    """Mean and sample standard deviation of the finite values (std is nan with fewer than two)."""
+    """Mean and sample standard deviation of the finite values (std is nan with fewer than two). The mean is rounded
+    to 9 decimals, so that one value reached by two summation orders (59.4499999 over runs, 59.4500001 over seeds)
+    prints the same in every table."""
     v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
     if len(v) == 0:
         return math.nan, math.nan, 0
-    return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else math.nan, len(v)
+    return round(float(v.mean()), 9), float(v.std(ddof=1)) if len(v) > 1 else math.nan, len(v)
 
 
 def fmt(mean: float, std: float, digits: int = 1) -> str:
@@ -194,7 +196,8 @@ def chance_table(groups: dict) -> str:
     """Each learner's mean final success over the scenes it ran, beside random and the oracle on those same scenes
     (the same evaluation episodes), and its margin over random."""
     ref = {a: {r["scene"]: r["success_rate"] for r in groups[a]} for a in REFERENCES if a in groups}
-    head = ["Agent", "scenes", "success (%)", "random (%)", "oracle (%)", "over random (points)"]
+    head = ["Agent", "scenes", "success (%; the scenes' means over their seeds, averaged)", "random (%)", "oracle (%)",
+            "over random (points)"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for a in sorted(x for x in groups if x not in REFERENCES):
         scenes = sorted({r["scene"] for r in groups[a]})
@@ -277,9 +280,14 @@ def behaviour_table(groups: dict) -> str | None:
     def pct(eps):
         return f"{100 * np.mean([e['success'] for e in eps]):.0f} ({len(eps)})" if eps else "–"
 
-    def per_ep(eps, key):
-        have = [e[key] for e in eps if key in e]
-        return f"{np.mean(have):.1f}" if have else "–"
+    def per_ep(runs, key):  # older runs' records lack newer counters (wrong_pickups): say how many runs have them
+        have = [e[key] for r in runs for e in r["per_episode"] if key in e]
+        counted = sum(any(key in e for e in r["per_episode"]) for r in runs)
+        return (
+            (f"{np.mean(have):.1f}" + (f" ({counted} of {len(runs)} runs)" if counted < len(runs) else ""))
+            if have
+            else "–"
+        )
 
     head = ["Agent", "Scene", "runs", "success, start at a pickup pose (%)", "success, start farther (%)",
             "wrong pickups / episode", "pickup attempts / episode"]  # fmt: skip
@@ -290,8 +298,8 @@ def behaviour_table(groups: dict) -> str | None:
             eps = [e for r in runs for e in r["per_episode"]]
             near = [e for e in eps if e["optimal_path_length"] == 0]
             far = [e for e in eps if e["optimal_path_length"] > 0]
-            cells = [a, scene, str(len(runs)), pct(near), pct(far), per_ep(eps, "wrong_pickups"),
-                     per_ep(eps, "interaction_attempts")]  # fmt: skip
+            cells = [a, scene, str(len(runs)), pct(near), pct(far), per_ep(runs, "wrong_pickups"),
+                     per_ep(runs, "interaction_attempts")]  # fmt: skip
             lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -489,9 +497,9 @@ def comparisons_text(groups: dict, reps: int = 2000) -> str:
     return "\n".join(lines) or "No pair of agents ran a common scene yet."
 
 
-def headline(groups: dict, reps: int = 2000) -> list[str]:
+def headline(groups: dict, reps: int = 2000, link: str | None = None) -> list[str]:
     """Two lines for the top of README.md: Table I's success rates beside chance and the ceiling, and whether the
-    difference is real."""
+    difference is real; with link (the results README's path from the headline's file), where to read more."""
     if not {"ppo_perception", "ppo_baseline"} <= set(groups):
         return []
     agents, scenes = full_scene_agents(groups)
@@ -526,7 +534,7 @@ def headline(groups: dict, reps: int = 2000) -> list[str]:
         f"MiniThor weights): YOLO+SAM perception **{success('ppo_perception'):.1f} %** success vs RGB baseline "
         f"**{success('ppo_baseline'):.1f} %**" + (f" ({refs})." if refs else "."),
         f"Perception minus baseline, IQM success: {fmt_interval(*c['diff'], sign='+')} points (95 % stratified "
-        f"bootstrap, rliable); the interval {verdict}. Details: [results/README.md](results/README.md).",
+        f"bootstrap, rliable); the interval {verdict}." + (f" Details: [{link}]({link})." if link else ""),
     ]
 
 
@@ -780,7 +788,8 @@ def main(argv=None) -> None:
     p.add_argument("--runs", default="runs", help="where the training scripts wrote their runs")
     p.add_argument("--out", default="results", help="where data/, README.md and the plots go")
     p.add_argument("--no-collect", action="store_true", help="only rebuild from <out>/data")
-    p.add_argument("--note", default="", help="a paragraph under the title (what these runs are)")
+    p.add_argument("--note", default=None,
+                   help="a paragraph under the title (what these runs are); default: the text of OUT/note.md, if any")  # fmt: skip
     p.add_argument("--commands-log", default="results/sweep_commands.log", help="the sweep log the README cites")
     p.add_argument("--headline", help="also put the two-line headline between <!-- headline --> markers here")
     args = p.parse_args(argv)
@@ -788,12 +797,17 @@ def main(argv=None) -> None:
     if not args.no_collect:
         print(f"collected {collect(args.runs, data_dir)} runs from {args.runs}/")
     runs = load(data_dir)
-    print(f"wrote {write_readme(runs, args.out, args.note, args.commands_log, with_headline=bool(args.headline))}")
+    note = args.note
+    if note is None:  # the note kept beside the README, so that rerunning the command keeps it
+        note_path = os.path.join(args.out, "note.md")
+        note = open(note_path).read().strip() if os.path.exists(note_path) else ""
+    print(f"wrote {write_readme(runs, args.out, note, args.commands_log, with_headline=bool(args.headline))}")
     if args.headline:
         groups = collections.defaultdict(list)
         for r in runs:
             groups[r["exp_name"]].append(r)
-        lines = headline(groups)
+        link = os.path.relpath(os.path.join(args.out, "README.md"), os.path.dirname(os.path.abspath(args.headline)))
+        lines = headline(groups, link=link)
         print(f"headline {'written to' if write_headline(args.headline, lines) else 'NOT written to'} {args.headline}")
 
 

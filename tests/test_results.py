@@ -137,6 +137,16 @@ def test_mean_std_and_format():
     assert aggregate.fmt(2.0, 1.0) == "2.0 ± 1.0" and aggregate.fmt(2.0, math.nan) == "2.0"
 
 
+def test_mean_prints_alike_whichever_way_it_is_averaged():
+    """5 seeds x 4 scenes whose mean is 61.45: over scenes' means numpy gives 61.449999999999996 (prints 61.4), over
+    seeds' means 61.45 (61.5). Table I (over seeds) and the chance table (over scenes) must print one value."""
+    x = [[43.0, 58.0, 49.0, 43.0], [83.0, 78.0, 38.0, 85.0], [88.0, 45.0, 55.0, 62.0], [69.0, 56.0, 38.0, 85.0],
+         [71.0, 32.0, 78.0, 73.0]]  # fmt: skip
+    over_seeds = aggregate.mean_std(aggregate.mean_std(row)[0] for row in x)[0]
+    over_scenes = aggregate.mean_std(aggregate.mean_std(col)[0] for col in zip(*x))[0]
+    assert f"{over_seeds:.1f}" == f"{over_scenes:.1f}" == "61.5"
+
+
 def make_run(runs, name, exp_name, scene, seed, success, sps, weights=None):
     d = runs / name
     w = SummaryWriter(str(d))
@@ -189,6 +199,12 @@ def test_aggregate_tables(tmp_path):
     os.remove(out / "README.md")
     aggregate.main(["--out", str(out), "--no-collect"])
     assert (out / "README.md").read_text() == readme
+    # the note kept beside the README is its paragraph under the title unless --note says otherwise
+    (out / "note.md").write_text("**What these runs are.** A test.\n")
+    aggregate.main(["--out", str(out), "--no-collect"])
+    assert (out / "README.md").read_text().startswith("# Results\n\n**What these runs are.** A test.\n")
+    aggregate.main(["--out", str(out), "--no-collect", "--note", ""])
+    assert (out / "README.md").read_text() == readme
 
 
 def test_per_target_table_pools_episodes_by_hand():
@@ -213,7 +229,7 @@ def test_per_target_table_pools_episodes_by_hand():
 
 def test_behaviour_table_by_hand():
     """Per agent and scene: success split at start distance 0, wrong pickups and attempts per episode (records
-    without wrong_pickups, from before it was counted, are left out of its mean only)."""
+    without wrong_pickups, from before it was counted, are left out of its mean only, and the cell says so)."""
     ep = lambda d, won, wrong, tries: dict(optimal_path_length=d, success=won, wrong_pickups=wrong,  # noqa: E731
                                            interaction_attempts=tries)  # fmt: skip
     old = dict(optimal_path_length=0.5, success=False, interaction_attempts=4)
@@ -226,7 +242,7 @@ def test_behaviour_table_by_hand():
     }
     table = aggregate.behaviour_table(groups)
     # near: 1 of 2; far: 1 of 2 (one from the old run); wrong: (0 + 3 + 1) / 3; attempts: (1 + 5 + 2 + 4) / 4
-    assert "| ppo_baseline | FloorPlan1 | 2 | 50 (2) | 50 (2) | 1.3 | 3.0 |" in table
+    assert "| ppo_baseline | FloorPlan1 | 2 | 50 (2) | 50 (2) | 1.3 (1 of 2 runs) | 3.0 |" in table
     assert "FloorPlan2" not in table
     assert aggregate.behaviour_table({"ppo_baseline": [dict(scene="FloorPlan1")]}) is None
 
@@ -337,6 +353,9 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     assert aggregate.base_of("ppo_baseline", names) is None and aggregate.base_of("random", names) is None
     top = aggregate.headline(groups, reps=200)
     assert len(top) == 2 and "**55.0 %** success vs RGB baseline **25.0 %**" in top[0] and "2 seeds" in top[0]
+    assert "Details" not in top[1]  # results/README.md's own copy links nowhere; README.md's names the file
+    linked = aggregate.headline(groups, reps=200, link="results/README.md")
+    assert linked[1] == top[1] + " Details: [results/README.md](results/README.md)."
     assert "+30.0 [" in top[1] and "excludes no difference" in top[1]
     one_seed = dict(groups, ppo_perception=[r for r in groups["ppo_perception"] if r["seed"] == 1])
     c1 = aggregate.compare(one_seed, "ppo_perception", "ppo_baseline", reps=200)

@@ -7,7 +7,7 @@ issue's target (>= 70 % on every scene) rests on it.
     python -m results.table1.launch --run    # run them, 2 at a time; run again after an interruption to finish
     python -m results.table1.launch --run --workers 1   # one at a time, leaving a core for other work
 
-    python -m results.aggregate --headline README.md --note "$(cat results/table1/note.md)"   # Table I so far
+    python -m results.aggregate --headline README.md   # Table I so far (its note: results/note.md)
 
 Budget: 200k steps per run (results/README.md: where the 200k-step curves stand). Finished runs are skipped and
 interrupted ones resume from their checkpoint (results.sweep.plan).

@@ -45,15 +45,16 @@ def steady_sps(run_dir: str) -> float:
     return float((steps[-1] - steps[2]) / (walls[-1] - walls[2]))
 
 
-def run_once(tree: Path, script: str, iterations: int, cache_dir: str, seed: int = 1) -> float:
+def run_once(tree: Path, script: str, iterations: int, cache_dir: str, seed: int = 1, extra=()) -> float:
     """Run tree/script.py for `iterations` PPO iterations in a temporary folder, with cache_dir as the perception
-    disk cache (THOR_PICKUP_CACHE); return its steady-state SPS."""
+    disk cache (THOR_PICKUP_CACHE) and extra flags last; return its steady-state SPS."""
     source = (tree / f"{script}.py").read_text()
     flags = ["--backend", "minithor", "--scene", "FloorPlan1", "--seed", str(seed), "--total-timesteps",
              str(iterations * 1024), "--eval-interval", "0", "--eval-episodes", "1",
              "--checkpoint-interval", "0"]  # fmt: skip
     if "final_eval_episodes" in source:  # the newer scripts evaluate 100 episodes at the end by default
         flags += ["--final-eval-episodes", "1"]
+    flags += list(extra)
     with tempfile.TemporaryDirectory(prefix="benchmark_speed_") as cwd:
         env = dict(os.environ, PYTHONUNBUFFERED="1", PYTHONPATH=str(tree), THOR_PICKUP_CACHE=cache_dir)
         result = subprocess.run(

@@ -436,3 +436,27 @@ def test_benchmark_env_workers_steps_every_mode(capsys):
     with pytest.raises(SystemExit):
         benchmark_env_workers.main(["--num-envs", "2", "--groups", "3"])
     assert "--groups must be in 1..2" in capsys.readouterr().err
+
+
+def test_benchmark_threads_times_both_layouts(capsys, monkeypatch):
+    """The layouts' runs, with run_once stubbed (each real run is a training subprocess, minutes under load): the
+    script alone with --threads 2 (seed 1), then two runs at once with --threads 1 (seeds 1 and 2) whose speeds add
+    up; the extra flags reach every run."""
+    from results import benchmark_threads
+
+    calls = []
+
+    def fake_run_once(tree, script, iterations, cache_dir, seed=1, extra=()):
+        calls.append((script, iterations, seed, tuple(extra)))
+        return {"2": 400.0, "1": 260.0 + seed}[extra[1]]
+
+    monkeypatch.setattr(benchmark_threads, "run_once", fake_run_once)
+    benchmark_threads.main(["--scripts", "ppo_baseline", "--iterations", "5", "--extra", "--num-envs 4"])
+    out = capsys.readouterr().out
+    assert sorted(calls) == [("ppo_baseline", 5, 1, ("--threads", "1", "--num-envs", "4")),
+                             ("ppo_baseline", 5, 1, ("--threads", "2", "--num-envs", "4")),
+                             ("ppo_baseline", 5, 2, ("--threads", "1", "--num-envs", "4"))]  # fmt: skip
+    assert "two at once, --threads 1: 261.0 + 262.0 SPS" in out
+    assert out.rstrip().endswith("ppo_baseline: one_run_2_threads_sps=400.0 two_runs_1_thread_sps=523.0 ratio=1.31")
+    with pytest.raises(SystemExit):
+        benchmark_threads.main(["--iterations", "3"])

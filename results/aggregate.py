@@ -376,7 +376,7 @@ def interval_table(groups: dict, reps: int = 2000, seed: int = 0) -> str:
                 lines.append(f"| {a} | {label} | – | – | – | {len(x)} |")
                 continue
             point, ci = interval_estimates({a: x}, aggregate, reps, seed)
-            cells = [f"{point[a][i]:.1f} [{ci[a][0][i]:.1f}, {ci[a][1][i]:.1f}]" for i in range(2)]
+            cells = [fmt_interval(point[a][i], ci[a][0][i], ci[a][1][i]) for i in range(2)]
             p_cell = "–"
             if a != "ppo_baseline" and "ppo_baseline" in agents:
                 y = score_matrix(groups["ppo_baseline"], scenes, key)
@@ -390,6 +390,7 @@ def interval_table(groups: dict, reps: int = 2000, seed: int = 0) -> str:
 
 
 def fmt_interval(point: float, low: float, high: float, digits: int = 1, sign: str = "") -> str:
+    point, low, high = (round(float(v), 9) for v in (point, low, high))  # as mean_std: one value prints one way
     return f"{point:{sign}.{digits}f} [{low:{sign}.{digits}f}, {high:{sign}.{digits}f}]"
 
 

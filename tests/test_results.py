@@ -145,6 +145,8 @@ def test_mean_prints_alike_whichever_way_it_is_averaged():
     over_seeds = aggregate.mean_std(aggregate.mean_std(row)[0] for row in x)[0]
     over_scenes = aggregate.mean_std(aggregate.mean_std(col)[0] for col in zip(*x))[0]
     assert f"{over_seeds:.1f}" == f"{over_scenes:.1f}" == "61.5"
+    # rliable's point estimates come unrounded: numpy's mean over the scenes' means
+    assert aggregate.fmt_interval(61.449999999999996, 60.0, 63.0) == "61.5 [60.0, 63.0]"
 
 
 def make_run(runs, name, exp_name, scene, seed, success, sps, weights=None):

@@ -10,8 +10,9 @@ helps", measured: the scripts' 8 MiniThor envs (FloorPlan1, 128x128, random acti
   over a pipe: one process per core.
 
 Each mode first steps --warmup vector steps (MiniThor's per-process render and pose caches fill), then --rounds
-timed rounds. The output names the CPU and whether it has AMX; its last line per mode is `<mode>: ms_per_vector_step=`
-with the median over rounds.
+timed rounds. For the sync mode it also counts the GetInteractablePoses answers MiniThor had to compute (cache
+misses: a reset needs them) in the timed rounds. The output names the CPU and whether it has AMX; its last line per
+mode is `<mode>: ms_per_vector_step=` with the median over rounds.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from envs import hardware
+from envs import hardware, minithor
 from envs.thor import make_env
 
 SAME_STEP = gym.vector.AutoresetMode.SAME_STEP
@@ -92,6 +93,24 @@ def ms_per_step(envs, rng, steps, num_envs):
     return 1000.0 * (time.perf_counter() - start) / steps
 
 
+def count_pose_misses() -> list:
+    """Wrap MiniThor's GetInteractablePoses computation (what runs on a cache miss) with a counter, in this process
+    and the ones forked after; returns the counter, [calls, seconds]."""
+    counter = [0, 0.0]
+    compute = minithor.Controller._interactable_poses
+
+    def counted(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return compute(self, *args, **kwargs)
+        finally:
+            counter[0] += 1
+            counter[1] += time.perf_counter() - start
+
+    minithor.Controller._interactable_poses = counted
+    return counter
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--num-envs", type=int, default=8)
@@ -106,16 +125,24 @@ def main(argv=None):
     print(f"CPU: {hardware.describe()}; load average before: {os.getloadavg()[0]:.2f}; {args.num_envs} envs "
           f"{args.size}x{args.size}, warm-up {args.warmup} vector steps, rounds of {args.steps}")  # fmt: skip
     modes = ("sync", "async", "groups")
+    misses = count_pose_misses()
     envs = {m: make_envs(m, args.num_envs, args.groups, args.size) for m in modes}
     rngs = {m: np.random.default_rng(0) for m in modes}
     times = {m: [] for m in modes}
     for m in modes:
         envs[m].reset(seed=1)
         ms_per_step(envs[m], rngs[m], args.warmup, args.num_envs)
+    timed_misses = [0, 0.0]
     for r in range(args.rounds):  # in turns, so a slow spell of a shared machine hits every mode
         for m in modes:
+            before = list(misses)
             times[m].append(ms_per_step(envs[m], rngs[m], args.steps, args.num_envs))
+            if m == "sync":  # the other modes' envs count in their own processes
+                timed_misses = [timed_misses[i] + misses[i] - before[i] for i in range(2)]
             print(f"round {r + 1} {m}: {times[m][-1]:.2f} ms per vector step", flush=True)
+    sync_ms = sum(times["sync"]) * args.steps
+    print(f"sync: {timed_misses[0]} GetInteractablePoses misses in {args.rounds * args.steps * args.num_envs} env steps, "
+          f"{1000 * timed_misses[1]:.0f} of {sync_ms:.0f} ms")  # fmt: skip
     for m in modes:
         envs[m].close()
     for m in modes:

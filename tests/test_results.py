@@ -435,6 +435,7 @@ def test_benchmark_env_workers_steps_every_mode(capsys):
     assert "AMX:" in out
     for mode in ("sync", "async", "groups (2 processes)"):
         assert re.search(rf"^{re.escape(mode)}: ms_per_vector_step=\d+\.\d\d$", out, re.M), out
+    assert re.search(r"^sync: \d+ GetInteractablePoses misses in 4 env steps, \d+ of \d+ ms$", out, re.M), out
     with pytest.raises(SystemExit):
         benchmark_env_workers.main(["--num-envs", "2", "--groups", "3"])
     assert "--groups must be in 1..2" in capsys.readouterr().err

@@ -16,8 +16,7 @@ Every step is put in one state, before the action:
 each split by whether the agent stands on a pickup cell (a cell from which some heading and horizon make the target
 pickable: the cells at delta_d distance 0, where the distance term no longer changes). Per state: its share of the
 steps, and the share of each action taken there, with (in brackets) the share of the state's steps in which that
-action failed (a collision in
-the reward's sense). The random policy's row shows what chance does in the same states.
+action failed (a collision in the reward's sense). The random policy's row shows what chance does in the same states.
 """
 
 from __future__ import annotations

@@ -22,6 +22,7 @@ import math
 import os
 import shutil
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -801,7 +802,7 @@ def main(argv=None) -> None:
     note = args.note
     if note is None:  # the note kept beside the README, so that rerunning the command keeps it
         note_path = os.path.join(args.out, "note.md")
-        note = open(note_path).read().strip() if os.path.exists(note_path) else ""
+        note = Path(note_path).read_text().strip() if os.path.exists(note_path) else ""
     print(f"wrote {write_readme(runs, args.out, note, args.commands_log, with_headline=bool(args.headline))}")
     if args.headline:
         groups = collections.defaultdict(list)

@@ -31,9 +31,8 @@ def main(argv=None) -> None:
         p.error(f"--iterations must be >= 4 (the first two are start-up), got {args.iterations}")
     print(f"CPU: {hardware.describe()}; load average before: {os.getloadavg()[0]:.2f}; {args.iterations} iterations")
     with tempfile.TemporaryDirectory(prefix="benchmark_threads_") as tmp:
-        results = {}
+        results, extra = {}, args.extra.split()
         for script in args.scripts:
-            extra = args.extra.split()
             one = run_once(ROOT, script, args.iterations, tempfile.mkdtemp(dir=tmp), 1, ["--threads", "2", *extra])
             print(f"{script} alone, --threads 2: {one:.1f} SPS", flush=True)
             with ThreadPoolExecutor(2) as pool:  # two subprocesses at once

@@ -2,8 +2,8 @@
 at 200k steps; 71-84 % on FloorPlan2-4), and what fixes it: results/floorplan1/README.md.
 
 `python -m results.agent_states` (privileged state of each evaluation step) shows the seed-1 agent spending 20 % of its
-steps on a pickup cell with the target in reach but another object nearer, pressing MoveAhead into the counter (66 %
-of those steps are blocked moves; results/floorplan1/agent_states.md). A blocked move leaves the frame as it was, so the memoryless policy sees the same
+steps on a pickup cell with the target in reach but another object nearer, pressing MoveAhead there (66 % of those
+steps are blocked moves, 97 % of its MoveAheads there; results/floorplan1/agent_states.md). A blocked move leaves the frame as it was, so the memoryless policy sees the same
 input again and samples the same action; at gamma_c 0.01 it costs almost nothing, and the distance term is flat there
 (delta_d is measured between cells, not headings). Two fixes, each against Table I's runs at the defaults:
 

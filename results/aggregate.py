@@ -102,6 +102,10 @@ def collect(runs_dir: str, data_dir: str) -> int:
                 continue  # a run still training: its eval.json is a periodic evaluation
         run_dir = os.path.dirname(eval_path)
         out = os.path.join(data_dir, os.path.basename(run_dir))
+        if not glob.glob(os.path.join(run_dir, "events.out.tfevents.*")) and os.path.isfile(
+            os.path.join(out, "curves.csv")
+        ):
+            continue  # runs/ rebuilt from results/data on a new machine (eval.json only): keep the committed curves
         os.makedirs(out, exist_ok=True)
         shutil.copy(eval_path, os.path.join(out, "eval.json"))
         scalars = read_scalars(run_dir, CURVE_TAGS + COST_TAGS)

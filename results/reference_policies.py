@@ -35,9 +35,11 @@ def step_reward(info) -> float:
     return ALPHA * info["delta_d"] + BETA * float(info["success"]) - GAMMA_C * float(info["collision"])
 
 
-def play(env, policy: str, rng) -> tuple[dict, float]:
-    """One episode of `policy` in env (already reset); returns (the env's episode stats, the return)."""
-    actions = oracle_actions(env) if policy == "oracle" else None
+def play(env, policy: str, rng, actions=None) -> tuple[dict, float]:
+    """One episode of `policy` in env (already reset); returns (the env's episode stats, the return). `actions`: the
+    oracle's plan (default: oracle_actions(env)), for a caller that watches it."""
+    if policy == "oracle" and actions is None:
+        actions = oracle_actions(env)
     ep_return, done, info = 0.0, False, {}
     while not done:
         action = next(actions, None) if actions is not None else None

@@ -21,7 +21,7 @@ import numpy as np
 
 from envs.oracle import ACTION_INDEX, oracle_actions
 from envs.thor import ThorPickupEnv, resolve_backend, scene_list
-from results.reference_policies import EVAL_SEED_OFFSET
+from results.reference_policies import EVAL_SEED_OFFSET, play
 
 
 def episode_facts(env, k: int, rng) -> dict:
@@ -30,17 +30,15 @@ def episode_facts(env, k: int, rng) -> dict:
     meta = env.event.metadata
     start_steps = round(env.distance_m / env.grid_size)
     visible = any(o["visible"] and o["objectType"] == env.target_type for o in meta["objects"])
-    pickups, info, done = 0, {}, False
-    actions = oracle_actions(env)
-    while not done:
-        action = next(actions, None)
-        if action is None:  # no plan left: the episode runs out as reference_policies plays it (uniform actions)
-            action = int(rng.integers(len(ACTION_INDEX)))
-        else:
-            pickups += action == ACTION_INDEX["PickupObject"]  # the oracle's own pickups only
-        _, _, terminated, truncated, info = env.step(action)
-        done = terminated or truncated
-    ep = info["episode"]
+    planned = collections.Counter()
+
+    def watched(plan):  # the oracle's own actions; once its plan runs out, play() takes uniform ones
+        for action in plan:
+            planned[action] += 1
+            yield action
+
+    ep, _ = play(env, "oracle", rng, watched(oracle_actions(env)))
+    pickups = planned[ACTION_INDEX["PickupObject"]]
     return dict(target=env.target_type, start_steps=start_steps, visible_at_start=visible, cleared=pickups > 1,
                 oracle_length=ep["length"], oracle_success=ep["success"])  # fmt: skip
 

@@ -9,7 +9,8 @@ runs/<run_name>/eval.json is its final evaluation is skipped, one with a checkpo
 decides that when it starts (`plan`), so a job that Slurm requeues after a timeout or a preemption resumes too, and one
 whose run is still being finished by an earlier sweep waits for it (a lock per run) instead of doubling it. Each
 command is logged (start, end, exit status, wall time) to --log, so that the sweep can be re-made; the jobs' own
-stdout/stderr are in --jobs-dir. `--print-commands` only prints the commands, one per line.
+stdout/stderr are in --jobs-dir. `--print-commands` only prints the commands, one per line. On a new machine (runs/
+gone), `--restore-from results/data` first puts the committed runs' eval.json back into runs/, so they count as finished.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import json
 import os
 import re
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -92,6 +94,23 @@ def plan(cmd: str, runs_dir: str = "runs"):
     if os.path.isfile(checkpoint):
         return f"{cmd} --resume {shlex.quote(checkpoint)}", "resume"
     return cmd, "new"  # died before its first checkpoint: start again
+
+
+def restore_finished(data_dir: str, runs_dir: str = "runs") -> int:
+    """Copy each final eval.json of data_dir (results/data, where results.aggregate commits them) to
+    runs_dir/<run_name>/eval.json where runs_dir has no such run, so that a sweep continued on a new machine or a
+    fresh clone skips the runs whose results are committed instead of training them again. Returns how many."""
+    restored = 0
+    for eval_path in sorted(glob.glob(os.path.join(data_dir, "*", "eval.json"))):
+        with open(eval_path) as f:
+            if not json.load(f).get("final"):
+                continue
+        run_dir = os.path.join(runs_dir, os.path.basename(os.path.dirname(eval_path)))
+        if not os.path.exists(run_dir):
+            os.makedirs(run_dir)
+            shutil.copy(eval_path, os.path.join(run_dir, "eval.json"))
+            restored += 1
+    return restored
 
 
 def log_line(log_path: str, text: str) -> None:
@@ -223,6 +242,11 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=1, help="runs at a time (local: one per free core is a good start)")
     p.add_argument("--log", default="results/sweep_commands.log", help="where each command and its status go")
     p.add_argument("--print-commands", action="store_true", help="print the commands and exit")
+    p.add_argument(
+        "--restore-from",
+        metavar="DATA_DIR",
+        help="first count the runs committed in DATA_DIR (e.g. results/data) as finished: a new machine goes on",
+    )
     engine = p.add_argument_group("job engine (submitit)")
     engine.add_argument("--cluster", choices=["local", "slurm"], default="local", help="where the jobs run")
     engine.add_argument("--jobs-dir", default="runs/submitit", help="submitit's folder: job pickles, stdout, stderr")
@@ -256,6 +280,8 @@ def main(argv=None) -> int:
         executor = make_executor(args.cluster, args.jobs_dir, args.timeout_min, args.workers, slurm)
     except ValueError as e:
         p.error(str(e))
+    if args.restore_from:
+        print(f"restored {restore_finished(args.restore_from)} finished runs from {args.restore_from}", file=sys.stderr)
     print(f"{len(commands)} runs, {args.workers} at a time ({args.cluster}); status in {args.log}", file=sys.stderr)
     try:
         failed = run_sweep(commands, executor, args.workers, os.path.abspath(args.log))

@@ -281,6 +281,16 @@ def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(tmp_path):
     assert sweep.plan(other_seed, str(tmp_path)) == (other_seed, "new")
     default_variant = "python ppo_perception.py --seed 2 --scene FloorPlan3"  # exp_name ppo_perception: not a prefix
     assert sweep.plan(default_variant, str(tmp_path)) == (default_variant, "new")
+    # a new machine: runs/ is empty, results/data holds the committed runs (a final one and a periodic one)
+    data, fresh = tmp_path / "data", tmp_path / "fresh_runs"
+    for name, final in (("FloorPlan3__ppo_perception__masks_box__minithor__3__300", True),
+                        ("FloorPlan4__ppo_perception__masks_box__minithor__3__400", False)):  # fmt: skip
+        (data / name).mkdir(parents=True)
+        (data / name / "eval.json").write_text(json.dumps(dict(final=final, success_rate=50.0)))
+    assert sweep.plan(other_seed, str(fresh)) == (other_seed, "new")
+    assert sweep.restore_finished(str(data), str(fresh)) == 1
+    assert sweep.plan(other_seed, str(fresh)) == (None, "done")
+    assert sweep.restore_finished(str(data), str(fresh)) == 0  # never overwrites what runs/ has
 
 
 def test_aggregate_puts_chance_and_the_ceiling_beside_the_agents(tmp_path):
@@ -387,6 +397,13 @@ def test_sample_efficiency_is_the_mean_over_seeds_and_scenes(tmp_path):
                      backend="minithor", avg_cumulative_reward=0.0, navigation_efficiency=None,
                      interaction_efficiency=1.0)))  # fmt: skip
     aggregate.collect(str(runs), str(tmp_path / "data"))
+    # runs/ rebuilt on a new machine from results/data (eval.json only, no event files): the curves stay
+    curves = (tmp_path / "data" / "r1FloorPlan1" / "curves.csv").read_text()
+    assert curves.count("eval/success_rate") == 2
+    for f in (runs / "r1FloorPlan1").glob("events.out.tfevents.*"):
+        f.unlink()
+    assert aggregate.collect(str(runs), str(tmp_path / "data")) == 3
+    assert (tmp_path / "data" / "r1FloorPlan1" / "curves.csv").read_text() == curves
     steps, mean, low, high, seeds, scenes = aggregate.sample_efficiency(aggregate.load(str(tmp_path / "data")), 200,
                                                                         points=3)  # fmt: skip
     assert list(steps) == [0.0, 50.0, 100.0] and (seeds, scenes) == (2, 2)

@@ -6,6 +6,7 @@ issue's target (>= 70 % on every scene) rests on it.
     python -m results.table1.launch          # print the commands
     python -m results.table1.launch --run    # run them, 2 at a time; run again after an interruption to finish
     python -m results.table1.launch --run --workers 1   # one at a time, leaving a core for other work
+    python -m results.table1.launch --run --restore-from results/data   # a new machine: skip the committed runs
 
     python -m results.aggregate --headline README.md   # Table I so far (its note: results/note.md)
 
@@ -15,7 +16,7 @@ interrupted ones resume from their checkpoint (results.sweep.plan).
 
 import sys
 
-from results.sweep import make_executor, run_sweep, sweep_commands
+from results.sweep import make_executor, restore_finished, run_sweep, sweep_commands
 
 SCENES = ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
 EXTRA = (
@@ -45,5 +46,8 @@ if __name__ == "__main__":
     print("\n".join(order))
     if "--run" in sys.argv:  # submitit's local executor, as `python -m results.sweep` uses it
         workers = int(sys.argv[sys.argv.index("--workers") + 1]) if "--workers" in sys.argv else 2
+        if "--restore-from" in sys.argv:
+            data_dir = sys.argv[sys.argv.index("--restore-from") + 1]
+            print(f"restored {restore_finished(data_dir)} finished runs from {data_dir}", file=sys.stderr)
         executor = make_executor("local", "runs/submitit", timeout_min=24 * 60, workers=workers)
         sys.exit(run_sweep(order, executor, workers, "results/sweep_commands.log") and 1)

@@ -574,6 +574,7 @@ if __name__ == "__main__":
     device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
     if args.threads:
         torch.set_num_threads(args.threads)
+    allocator = hardware.keep_freed_memory()  # exact; the minibatches' tensors stop page-faulting in
     precision = hardware.resolve_precision(args.policy_precision, device)  # "auto" resolved here, on this machine
     speed_settings = dict(
         policy_input_size=args.policy_input_size,
@@ -582,6 +583,7 @@ if __name__ == "__main__":
         policy_precision=precision,
         device=str(device),
         cpu=hardware.describe(),
+        allocator=allocator,
     )
     writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in speed_settings.items()), start_step)
 

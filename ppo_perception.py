@@ -644,6 +644,7 @@ if __name__ == "__main__":
     device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
     if args.threads:
         torch.set_num_threads(args.threads)
+    allocator = hardware.keep_freed_memory()  # exact; the minibatches' tensors stop page-faulting in
     precision = hardware.resolve_precision(args.policy_precision, device)  # "auto" resolved here, on this machine
     speed_settings = dict(
         policy_input_size=args.policy_input_size,
@@ -655,6 +656,7 @@ if __name__ == "__main__":
         perception_cache_mb=args.perception_cache_mb if perception.cache is not None else 0,
         perception_disk_cache=str(perception.disk_cache.path) if perception.disk_cache is not None else "off",
         cpu=hardware.describe(),
+        allocator=allocator,
     )
     writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in speed_settings.items()), start_step)
     num_channels = perception.num_channels + 3 * (args.obs == "rgb+percept")

@@ -2,11 +2,16 @@
 
 The project's machines differ: on a CPU with AMX (bf16 matrix units) bf16 autocast trains the CNN faster than fp32;
 on one with AVX-512 alone it is about 2x slower. So precision is chosen here, at run time, from the hardware, and
-every benchmark prints `describe()` beside its figures.
+every benchmark prints `describe()` beside its figures. `keep_freed_memory()` sets glibc's allocator up for the
+scripts' many same-sized tensors.
 """
 
+import ctypes
+import ctypes.util
 import os
 import platform
+
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # mallopt() parameters (glibc's malloc.h)
 
 
 def cpu_flags() -> set:
@@ -57,3 +62,20 @@ def resolve_precision(precision: str, device) -> str:
 def describe() -> str:
     """One line for logs and benchmark output, e.g. 'Intel(R) Xeon(R) Processor, 2 cores, AMX: yes'."""
     return f"{cpu_model()}, {os.cpu_count()} cores, AMX: {'yes' if has_amx() else 'no'}"
+
+
+def keep_freed_memory(mmap_threshold: int = 32 << 20, trim_threshold: int = 256 << 20) -> str:
+    """Have glibc's malloc keep the memory torch frees, for the next tensor of the same size; returns what it set.
+
+    By default glibc hands freed memory back to the kernel (a large block's own mmap is unmapped; the heap's top is
+    trimmed once ~2x the mmap threshold is free), so the next minibatch's tensors page-fault in again, 4 KiB at a time.
+    On a 2-core AMD EPYC, `x.float() / 255.0` of a 64x3x64x64 minibatch took 8.3 ms with 1504 minor faults, 0.6 ms
+    with none once both thresholds were raised; a PPO minibatch step of the Nature CNN went from ~57 to ~46 ms.
+    It changes only where memory comes from, not a single value computed. Other C libraries: left as they are."""
+    try:
+        mallopt = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").mallopt
+    except (OSError, AttributeError):  # macOS, musl, Windows: no glibc mallopt
+        return "default allocator (no glibc mallopt here)"
+    if mallopt(M_MMAP_THRESHOLD, mmap_threshold) != 1 or mallopt(M_TRIM_THRESHOLD, trim_threshold) != 1:
+        return "default allocator (mallopt refused the thresholds)"
+    return f"glibc malloc keeps freed memory (mmap threshold {mmap_threshold >> 20} MiB, trim {trim_threshold >> 20} MiB)"

@@ -78,4 +78,6 @@ def keep_freed_memory(mmap_threshold: int = 32 << 20, trim_threshold: int = 256 
         return "default allocator (no glibc mallopt here)"
     if mallopt(M_MMAP_THRESHOLD, mmap_threshold) != 1 or mallopt(M_TRIM_THRESHOLD, trim_threshold) != 1:
         return "default allocator (mallopt refused the thresholds)"
-    return f"glibc malloc keeps freed memory (mmap threshold {mmap_threshold >> 20} MiB, trim {trim_threshold >> 20} MiB)"
+    return (
+        f"glibc malloc keeps freed memory (mmap threshold {mmap_threshold >> 20} MiB, trim {trim_threshold >> 20} MiB)"
+    )

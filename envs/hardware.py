@@ -69,8 +69,9 @@ def keep_freed_memory(mmap_threshold: int = 32 << 20, trim_threshold: int = 256 
 
     By default glibc hands freed memory back to the kernel (a large block's own mmap is unmapped; the heap's top is
     trimmed once ~2x the mmap threshold is free), so the next minibatch's tensors page-fault in again, 4 KiB at a time.
-    On a 2-core AMD EPYC, `x.float() / 255.0` of a 64x3x64x64 minibatch took 8.3 ms with 1504 minor faults, 0.6 ms
-    with none once both thresholds were raised; a PPO minibatch step of the Nature CNN went from ~57 to ~46 ms.
+    On a 2-core AMD EPYC, two 3 MB temporaries (`(x + 0) / 255.0` of a 64x3x64x64 float minibatch) took 8.3 ms with
+    1504 minor faults, 0.6 ms with none once both thresholds were raised; a PPO minibatch step of the Nature CNN went
+    from ~57 to ~46 ms (the fault counts depend on the kernel's transparent huge pages).
     It changes only where memory comes from, not a single value computed. Other C libraries: left as they are."""
     try:
         mallopt = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").mallopt

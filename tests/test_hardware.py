@@ -1,5 +1,7 @@
 """envs/hardware.py: run-time choices from the machine."""
 
+import ctypes
+import ctypes.util
 import subprocess
 import sys
 
@@ -7,36 +9,46 @@ import pytest
 
 from envs import hardware
 
-# Two 3 MB temporaries per round, as `x.float() / 255.0` of a 64x3x64x64 minibatch makes: with glibc's default
-# thresholds each round page-faults their ~1500 pages in again; with keep_freed_memory() they come back from the heap.
-FAULTS_PER_ROUND = """
-import resource, sys, torch
+# A 3 MB block, as `x.float() / 255.0` of a 64x3x64x64 minibatch makes, in a fresh process (glibc's thresholds are
+# per process). glibc's mallinfo2 counts the blocks that have their own mmap (hblks) and the free bytes the heap keeps
+# (fordblks): by default the block is mmapped and unmapped on free (page-faulted in again by the next minibatch); with
+# keep_freed_memory() it comes from the heap, and the heap keeps it once freed. (Page-fault counts say the same, but
+# depend on the kernel's transparent huge pages: 1504 vs 0 a round on one machine, 189 vs 77 on another.)
+BLOCK_FATE = """
+import ctypes, ctypes.util, sys
 from envs import hardware
 setting = hardware.keep_freed_memory() if sys.argv[1] == "keep" else "default"
-x = torch.zeros(64, 3, 64, 64)
-for _ in range(5):
-    (x + 0) / 255.0
-before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-for _ in range(20):
-    (x + 0) / 255.0
+libc = ctypes.CDLL(ctypes.util.find_library("c"))
+class MallInfo2(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_size_t) for name in ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks",
+                                                     "fsmblks", "uordblks", "fordblks", "keepcost")]
+libc.mallinfo2.restype, libc.malloc.restype, libc.free.argtypes = MallInfo2, ctypes.c_void_p, [ctypes.c_void_p]
+before = libc.mallinfo2().hblks
+block = libc.malloc(3 << 20)
+mmapped = libc.mallinfo2().hblks - before
+libc.free(block)
 print(setting)
-print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 20)
+print(mmapped, libc.mallinfo2().fordblks >= 3 << 20)
 """
 
 
-def faults_per_round(mode):
-    out = subprocess.run([sys.executable, "-c", FAULTS_PER_ROUND, mode], capture_output=True, text=True, check=True)
-    setting, faults = out.stdout.strip().splitlines()
-    return setting, float(faults)
+def block_fate(mode):
+    """(the allocator setting, whether a 3 MB block got its own mmap, whether the heap keeps 3 MB free after it)."""
+    out = subprocess.run([sys.executable, "-c", BLOCK_FATE, mode], capture_output=True, text=True, check=True)
+    setting, fate = out.stdout.strip().splitlines()
+    mmapped, kept = fate.split()
+    return setting, mmapped == "1", kept == "True"
 
 
-def test_keep_freed_memory_stops_the_page_faults():
-    setting, kept = faults_per_round("keep")
-    if setting.startswith("default allocator"):
-        pytest.skip(f"no glibc mallopt here: {setting}")
+def test_keep_freed_memory_keeps_a_minibatch_block_in_the_heap():
+    try:
+        ctypes.CDLL(ctypes.util.find_library("c")).mallinfo2
+    except (OSError, AttributeError):
+        pytest.skip("no glibc >= 2.33 (mallinfo2) here")
+    assert block_fate("default")[1:] == (True, False)  # its own mmap, gone when freed
+    setting, mmapped, kept = block_fate("keep")
     assert setting == "glibc malloc keeps freed memory (mmap threshold 32 MiB, trim 256 MiB)"
-    _, default = faults_per_round("default")
-    assert kept <= 16, f"{kept} page faults per round with the freed memory kept (default: {default})"
+    assert (mmapped, kept) == (False, True)
 
 
 def test_resolve_precision():

@@ -480,3 +480,27 @@ def test_benchmark_threads_times_both_layouts(capsys, monkeypatch):
     assert out.rstrip().endswith("ppo_baseline: one_run_2_threads_sps=400.0 two_runs_1_thread_sps=523.0 ratio=1.31")
     with pytest.raises(SystemExit):
         benchmark_threads.main(["--iterations", "3"])
+
+
+def test_benchmark_roofline_counts_each_convolutions_flops(capsys):
+    """The FLOPs of the Nature CNN's convolutions at the 64x64 input, minibatch 64, by hand: output elements x
+    kernel size x 2; the first layer's backward computes the weight gradient only (the frame needs none), the
+    others' also the input gradient (twice the forward). main() prints the bound from them."""
+    import torch.nn as nn
+
+    from results import benchmark_roofline
+
+    conv1, conv2 = nn.Conv2d(3, 32, 8, stride=4), nn.Conv2d(32, 64, 4, stride=2)
+    *_, fwd, bwd = benchmark_roofline.time_conv(conv1, (64, 3, 64, 64), first=True, repeats=1)
+    assert (fwd, bwd) == (2 * 64 * 32 * 15 * 15 * 3 * 8 * 8,) * 2
+    *_, fwd, bwd = benchmark_roofline.time_conv(conv2, (64, 32, 15, 15), first=False, repeats=1)
+    assert (fwd, bwd) == (2 * 64 * 64 * 6 * 6 * 32 * 4 * 4, 4 * 64 * 64 * 6 * 6 * 32 * 4 * 4)
+    threads = torch.get_num_threads()
+    try:
+        benchmark_roofline.main(["--steps", "2", "--repeats", "1"])
+    finally:
+        torch.set_num_threads(threads)
+    out = capsys.readouterr().out
+    assert "AMX:" in out and "conv3 (64, 64, 6, 6) -> (64, 64, 4, 4)" in out
+    assert re.search(r"^bound: step_ms=\d+\.\d\d step_ms_if_convs_at_peak=\d+\.\d\d max_update_speedup=\d+\.\d\d$",
+                     out, re.M), out  # fmt: skip

@@ -41,7 +41,7 @@ from torch.distributions.categorical import Categorical
 from torch.utils.tensorboard import SummaryWriter
 from tqdm import tqdm
 
-from envs import hardware  # isort:skip
+from envs import hardware, pose_store  # isort:skip
 from envs.thor import (  # isort:skip
     DEFAULT_TARGETS,
     BackendUnavailable,
@@ -584,6 +584,7 @@ if __name__ == "__main__":
         device=str(device),
         cpu=hardware.describe(),
         allocator=allocator,
+        env_pose_cache=pose_store.describe() if args.backend == "minithor" else "none (AI2-THOR answers itself)",
     )
     writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in speed_settings.items()), start_step)
 

@@ -35,6 +35,8 @@ from collections import OrderedDict
 import cv2
 import numpy as np
 
+from envs import pose_store
+
 SCENES_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")  # the bundled FloorPlan1-4
 SCENES_DIR_VARIABLE = "MINITHOR_SCENES_DIR"  # a folder of more scene folders (its names hide bundled ones)
 SCENE_FILES = ("layout.npy", "object-poses.json", "objects.json", "openable.json")  # what makes a scene folder
@@ -57,8 +59,9 @@ SPAWN_STATE = (
     "_objects", "_ids", "_n_rec", "_templates", "_obj_faces", "_obj_normals", "_obj_centres", "_obj_rgb", "_centres",
     "_face_inst", "_face_rgb", "_face_seg", "object_id_to_color", "color_to_object_id", "_n_static",
 )  # fmt: skip
-# Per view: (static id buffers by pose, interactable poses by spawn and object). Shared by every Controller of the
-# process, so that the 8 training envs and the eval env of one run fill them once, not each their own copy.
+# Per view: (static id buffers by pose, interactable poses by spawn and object, their file on disk: a
+# pose_store.PoseStore or None). Shared by every Controller of the process, so that the 8 training envs and the eval
+# env of one run fill them once, not each their own copy; the file shares the answers with the machine's other runs.
 _VIEW_CACHES = {}
 
 # pickupable types: (width x, height y, depth z) in metres, RGB, and whether the pose is the box centre (else bottom)
@@ -613,7 +616,10 @@ class Controller:
             self._spawns = {}  # pickled SPAWN_STATE by pose set
         if getattr(self, "_view", None) != view:  # renders and pose answers stay valid across resets of one scene
             self._view = view
-            self._cache, self._interactable_cache = _VIEW_CACHES.setdefault(view, (OrderedDict(), {}))
+            if view not in _VIEW_CACHES:
+                store = pose_store.open_store(view, scene_folders()[scene], SCENE_FILES)
+                _VIEW_CACHES[view] = (OrderedDict(), {}, store)
+            self._cache, self._interactable_cache, self._pose_store = _VIEW_CACHES[view]
             self._cache_size = max(16, CACHE_BYTES // (self.width * self.height * 2))
         f = (self.height / 2) / math.tan(math.radians(self.fieldOfView) / 2)  # fieldOfView is vertical, as Unity
         self._f = f
@@ -826,10 +832,16 @@ class Controller:
         horizons = tuple(horizons if horizons is not None else (-30, 0, 30, 60))
         key = (self._sample, k, rotations, horizons, positions and tuple((p["x"], p["z"]) for p in positions))
         poses = self._interactable_cache.get(key) if not self._moved else None
+        if poses is None and not self._moved and self._pose_store is not None:  # another run's answer, on disk
+            poses = self._pose_store.get(key)
+            if poses is not None:
+                self._interactable_cache[key] = poses
         if poses is None:
             poses = self._interactable_poses(k, positions, rotations, horizons)
             if not self._moved:
                 self._interactable_cache[key] = poses
+                if self._pose_store is not None:
+                    self._pose_store.put(key, poses)
         return True, "", [dict(p) for p in poses]
 
     def _interactable_poses(self, k, positions, rotations, horizons):

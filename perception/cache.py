@@ -18,16 +18,16 @@ hence the CPU model in the namespace. Any edit of perception/yolo_sam.py or this
 import hashlib
 import json
 import os
-import sqlite3
 import struct
-import warnings
 import zlib
 from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
 
-DISK_FORMAT = 1  # bump when pack_detection() changes
+from envs.disk_store import SqliteStore
+
+DISK_FORMAT = 2  # bump when pack_detection() or the file's layout changes (2: envs.disk_store's table)
 
 
 def default_cache_dir() -> Path:
@@ -112,45 +112,24 @@ def unpack_detection(blob: bytes) -> dict:
 
 
 class DiskDetectionCache:
-    """Detection dicts by frame_key() in `directory`/detections-<digest of namespace>.sqlite, shared by concurrent
-    processes (WAL journal; a writer waits up to `timeout` s for another). Entries are never evicted: delete the file
-    to reclaim the space (~0.6 KB a frame:
-    385k frames took 230 MB in the Table I sweep). On a cluster, give each node a local directory: SQLite's locks are not
-    reliable on network file systems."""
+    """Detection dicts by frame_key() in `directory`/detections-<digest of namespace>.sqlite, an envs.disk_store
+    SqliteStore that concurrent runs share (~0.6 KB a frame: 385k frames took 230 MB in the Table I sweep)."""
 
     def __init__(self, directory, namespace: dict, timeout=120.0):
         self.settings = json.dumps(namespace, sort_keys=True, default=str)
         digest = hashlib.blake2b(self.settings.encode(), digest_size=8).hexdigest()
         self.path = Path(directory).expanduser() / f"detections-{digest}.sqlite"
         self.hits = self.lookups = 0
-        self.failed = None  # the error that switched the cache off during a run
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._db = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)  # autocommit; BEGIN below
-            self._db.execute("PRAGMA journal_mode=WAL")
-            self._db.execute("PRAGMA synchronous=NORMAL")  # WAL: a crash may lose the last entries, never corrupt
-            self._db.execute("CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT)")
-            self._db.execute("CREATE TABLE IF NOT EXISTS detections (key BLOB PRIMARY KEY, value BLOB) WITHOUT ROWID")
-            self._db.execute("INSERT OR IGNORE INTO meta VALUES ('settings', ?)", (self.settings,))
-            self._db.execute("INSERT OR IGNORE INTO meta VALUES ('format', ?)", (str(DISK_FORMAT),))
-            stored = dict(self._db.execute("SELECT name, value FROM meta"))
-        except (OSError, sqlite3.Error) as e:
-            raise ValueError(
-                f"perception cache {self.path}: {e} (if it is corrupt: stop the runs that use it, then delete it with "
-                f"its -wal and -shm files; or pass another --perception-cache-dir, or '' to run without one)"
-            ) from None
-        if stored != {"settings": self.settings, "format": str(DISK_FORMAT)}:
-            raise ValueError(
-                f"perception cache {self.path} was written for other settings or by another version of "
-                f"perception/cache.py: stop the runs that use it, then delete it with its -wal and -shm files"
-            )
+        self.store = SqliteStore(
+            self.path, self.settings, DISK_FORMAT, what="perception cache",
+            fix="or pass another --perception-cache-dir, or '' to run without one",
+            fallback="perception goes on without it, with the same results", timeout=timeout,
+        )  # fmt: skip
 
-    def _off(self, error):
-        """A failure mid-run (disk full, a lock held too long, a damaged page or entry) costs the cache, not the run:
-        say so once and compute from then on."""
-        self.failed = f"{type(error).__name__}: {error}"
-        warnings.warn(f"perception cache {self.path} switched off for this run ({self.failed}); perception goes on "
-                      "without it, with the same results")  # fmt: skip
+    @property
+    def failed(self):
+        """The error that switched the cache off during a run, or None."""
+        return self.store.failed
 
     def get_many(self, keys) -> dict:
         """{key: detection dict} for the keys that are stored."""
@@ -159,40 +138,24 @@ class DiskDetectionCache:
             return {}
         self.lookups += len(keys)
         try:
-            rows = self._db.execute(
-                f"SELECT key, value FROM detections WHERE key IN ({','.join('?' * len(keys))})", keys
-            ).fetchall()
-            found = {bytes(k): unpack_detection(v) for k, v in rows}
-        except (sqlite3.Error, zlib.error, struct.error, ValueError) as e:
-            self._off(e)
+            found = {k: unpack_detection(v) for k, v in self.store.get_many(keys).items()}
+        except (zlib.error, struct.error, ValueError) as e:  # a damaged entry
+            self.store.off(e)
             return {}
         self.hits += len(found)
         return found
 
     def put_many(self, items: dict) -> None:
         """Store {key: detection dict} in one transaction (a key another process stored first is kept as it is)."""
-        if not items or self.failed:
-            return
-        rows = [(k, pack_detection(d)) for k, d in items.items()]
-        try:
-            self._db.execute("BEGIN IMMEDIATE")
-            try:
-                self._db.executemany("INSERT OR IGNORE INTO detections VALUES (?, ?)", rows)
-                self._db.execute("COMMIT")
-            except BaseException:
-                self._db.execute("ROLLBACK")
-                raise
-        except sqlite3.Error as e:
-            self._off(e)
-            return
+        if items and not self.failed:
+            self.store.put_many({k: pack_detection(d) for k, d in items.items()})
 
     def __len__(self):
-        return self._db.execute("SELECT COUNT(*) FROM detections").fetchone()[0]
+        return len(self.store)
 
     def size_mb(self) -> float:
         """The file's size with its write-ahead log, MB."""
-        files = [self.path, self.path.with_name(self.path.name + "-wal")]
-        return sum(f.stat().st_size for f in files if f.exists()) / 2**20
+        return self.store.size_mb()
 
     def hit_rate(self):
         return self.hits / self.lookups if self.lookups else 0.0

@@ -11,10 +11,11 @@ its third and last iterations (start-up, the first resets and the cold caches ar
 in a long run, so a 1M-step run gains more than this shows). The output names the CPU and whether it has AMX; the last
 lines are `<script>: old_sps=<x> new_sps=<y> ratio=<y/x>`.
 
-ppo_perception's disk cache of detections (perception/cache.py): `--disk-cache cold` (the default) gives each new run
-an empty one, what the first run on a machine meets; `--disk-cache warm` first fills one with a run of the same length
-and seed 2, then times the run (seed 1) with it, what a later run of a sweep meets; this for both trees where both
-have the disk cache (adecbe2 has none).
+The disk caches that a machine's runs share, ppo_perception's detections (perception/cache.py) and MiniThor's
+GetInteractablePoses answers (envs/pose_store.py, both scripts): `--disk-cache cold` (the default) gives each new run
+empty ones, what the first run on a machine meets; `--disk-cache warm` first fills them with a run of the same length
+and seed 2, then times the run (seed 1) with them, what a later run of a sweep meets; this for each tree that has them
+(adecbe2 has neither).
 """
 
 from __future__ import annotations
@@ -46,8 +47,8 @@ def steady_sps(run_dir: str) -> float:
 
 
 def run_once(tree: Path, script: str, iterations: int, cache_dir: str, seed: int = 1, extra=()) -> float:
-    """Run tree/script.py for `iterations` PPO iterations in a temporary folder, with cache_dir as the perception
-    disk cache (THOR_PICKUP_CACHE) and extra flags last; return its steady-state SPS."""
+    """Run tree/script.py for `iterations` PPO iterations in a temporary folder, with cache_dir as the disk caches'
+    folder (THOR_PICKUP_CACHE, MINITHOR_POSE_CACHE) and extra flags last; return its steady-state SPS."""
     source = (tree / f"{script}.py").read_text()
     flags = ["--backend", "minithor", "--scene", "FloorPlan1", "--seed", str(seed), "--total-timesteps",
              str(iterations * 1024), "--eval-interval", "0", "--eval-episodes", "1",
@@ -56,7 +57,8 @@ def run_once(tree: Path, script: str, iterations: int, cache_dir: str, seed: int
         flags += ["--final-eval-episodes", "1"]
     flags += list(extra)
     with tempfile.TemporaryDirectory(prefix="benchmark_speed_") as cwd:
-        env = dict(os.environ, PYTHONUNBUFFERED="1", PYTHONPATH=str(tree), THOR_PICKUP_CACHE=cache_dir)
+        env = dict(os.environ, PYTHONUNBUFFERED="1", PYTHONPATH=str(tree), THOR_PICKUP_CACHE=cache_dir,
+                   MINITHOR_POSE_CACHE=cache_dir)  # fmt: skip
         result = subprocess.run(
             [sys.executable, str(tree / f"{script}.py"), *flags], cwd=cwd, env=env, capture_output=True, text=True
         )
@@ -73,12 +75,12 @@ def main(argv=None) -> None:
     p.add_argument("--rounds", type=int, default=1, help="old/new pairs per script; the medians are compared")
     p.add_argument("--scripts", nargs="+", default=list(SCRIPTS), choices=SCRIPTS)
     p.add_argument("--disk-cache", choices=("cold", "warm"), default="cold",
-                   help="ppo_perception's disk cache: empty (cold), or filled first by a seed-2 run (warm)")  # fmt: skip
+                   help="the disk caches: empty (cold), or filled first by a seed-2 run (warm)")  # fmt: skip
     args = p.parse_args(argv)
     if args.iterations < 4:
         p.error(f"--iterations must be >= 4 (the first two are start-up), got {args.iterations}")
     print(f"CPU: {hardware.describe()}; torch threads: default; load average before: {os.getloadavg()[0]:.2f}; "
-          f"perception disk cache: {args.disk_cache}")  # fmt: skip
+          f"disk caches: {args.disk_cache}")  # fmt: skip
     with tempfile.TemporaryDirectory(prefix="benchmark_old_") as tmp:
         old = Path(tmp) / "tree"
         subprocess.run(
@@ -92,15 +94,18 @@ def main(argv=None) -> None:
                 for script in args.scripts:
                     for which, tree in (("old", old), ("new", ROOT)):
                         cache_dir = tempfile.mkdtemp(prefix="cache_", dir=tmp)  # a fresh, empty disk cache
-                        has_disk_cache = "perception_cache_dir" in (tree / f"{script}.py").read_text()
+                        has_disk_cache = (
+                            "perception_cache_dir" in (tree / f"{script}.py").read_text()
+                            or (tree / "envs" / "pose_store.py").exists()
+                        )
                         if has_disk_cache and args.disk_cache == "warm":
                             run_once(tree, script, args.iterations, cache_dir, seed=2)  # fills it; not timed
                         sps[script, which].append(run_once(tree, script, args.iterations, cache_dir))
                         print(f"round {r + 1} {script} {which}: {sps[script, which][-1]:.1f} SPS", flush=True)
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)], capture_output=True)
-    print(f"against {args.against}, {args.iterations} iterations per run, {args.rounds} round(s), perception disk "
-          f"cache {args.disk_cache}, medians:")  # fmt: skip
+    print(f"against {args.against}, {args.iterations} iterations per run, {args.rounds} round(s), disk caches "
+          f"{args.disk_cache}, medians:")  # fmt: skip
     for script in args.scripts:
         o, n = float(np.median(sps[script, "old"])), float(np.median(sps[script, "new"]))
         print(f"{script}: old_sps={o:.1f} new_sps={n:.1f} ratio={n / o:.2f}")

@@ -319,6 +319,52 @@ def test_get_interactable_poses_are_exactly_the_poses_that_see_the_object(c):
     assert not bad.metadata["lastActionSuccess"]
 
 
+def pickupable_answers(spawn=3, width=40):
+    """GetInteractablePoses of 12 pickupable objects after a spawn, from a fresh Controller; its PoseStore."""
+    c = Controller(scene="FloorPlan1", width=width, height=width)
+    c.step(action="InitialRandomSpawn", randomSeed=spawn)
+    ids = [o["objectId"] for o in c.last_event.metadata["objects"] if o["pickupable"]][:12]
+    return [c.step(action="GetInteractablePoses", objectId=i, horizons=[-30, 0, 30, 60]).metadata["actionReturn"]
+            for i in ids], c._pose_store  # fmt: skip
+
+
+def test_pose_answers_on_disk_are_exact_and_per_view(tmp_path, monkeypatch):
+    """A second process (here: the process-wide caches emptied) finds every answer the first one computed in the
+    file and computes none; the answers equal those computed without the file; another view gets another file; off
+    means no file; a directory that cannot be used, or a damaged entry, costs the file with a warning, not the
+    answers."""
+    from envs import pose_store
+
+    monkeypatch.setenv(pose_store.VARIABLE, "off")
+    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    computed, store = pickupable_answers()
+    assert store is None and sum(map(bool, computed)) >= 3
+    monkeypatch.setenv(pose_store.VARIABLE, str(tmp_path / "poses"))
+    misses = []
+    compute = minithor.Controller._interactable_poses
+    monkeypatch.setattr(minithor.Controller, "_interactable_poses", lambda *a: misses.append(1) or compute(*a))
+    for run in range(2):
+        monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+        answers, store = pickupable_answers()
+        assert answers == computed
+        assert (store.hits, len(misses)) == ((0, len(computed)) if run == 0 else (len(computed), len(computed)))
+    assert len(store.store) == len(computed) and store.path.parent == tmp_path / "poses"
+    assert pose_store.unpack(pose_store.pack(computed[0])) == computed[0]
+    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    assert pickupable_answers(width=48)[1].path != store.path
+    (tmp_path / "a_file").write_text("")
+    monkeypatch.setenv(pose_store.VARIABLE, str(tmp_path / "a_file"))
+    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    with pytest.warns(UserWarning, match="computes its pose answers instead"):
+        assert pickupable_answers() == (computed, None)
+    monkeypatch.setenv(pose_store.VARIABLE, str(tmp_path / "poses"))
+    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    db = store.store._connection()
+    db.execute("UPDATE entries SET value = ?", (b"12345",))  # 5 bytes: no float64 row
+    with pytest.warns(UserWarning, match="switched off for this run"):
+        assert pickupable_answers()[0] == computed
+
+
 def geometry_digest(scene):
     """sha256 of a scene's sorted keys, its static face arrays, receptacle boxes, structure ids and counter tops
     (floats rounded to 1e-6, so that a reordered sum does not count as a change)."""

@@ -492,7 +492,7 @@ def test_disk_cache_is_shared_exact_and_per_setting(default_perception, tmp_path
     assert ys.Perception(cache_dir=tmp_path, sam_checkpoint=None).disk_cache is None  # random init: no content id
     assert ys.Perception(cache_dir=tmp_path, yolo_weights="yolov5nu.yaml").disk_cache is None
     # a failure mid-run (here: the connection gone) switches the cache off with a warning; perception goes on, exact
-    second.disk_cache._db.close()
+    second.disk_cache.store._db.close()
     with pytest.warns(UserWarning, match="switched off for this run"):
         np.testing.assert_array_equal(second.encode(frames, targets).numpy(), computed)
     assert second.disk_cache.failed and second.computed == first.computed

@@ -23,7 +23,8 @@ SCRIPT = ROOT / "ppo_baseline.py"
 EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes",
              "per_episode", "global_step", "scene", "backend", "seed", "exp_name", "final", "eval_seconds",
              # the speed settings (they change SPS, not the algorithm)
-             "policy_input_size", "render_size", "threads", "policy_precision", "device", "cpu", "allocator"}  # fmt: skip
+             "policy_input_size", "render_size", "threads", "policy_precision", "device", "cpu", "allocator",
+             "env_pose_cache"}  # fmt: skip
 EPISODE_KEYS = {"reset_seed", "episode_return", "target_type", "success", "length", "optimal_path_length",
                 "interaction_attempts", "wrong_pickups", "collisions"}  # fmt: skip
 

@@ -1,0 +1,102 @@
+"""An SQLite file of bytes keys -> bytes values that the runs on one machine share, for exact caches of pure
+functions: perception's detections (perception/cache.py) and MiniThor's GetInteractablePoses answers
+(envs/pose_store.py). The caller packs and unpacks the values and names the file by a digest of what they depend on.
+"""
+
+import os
+import sqlite3
+import warnings
+from pathlib import Path
+
+
+class SqliteStore:
+    """`path`, shared by concurrent processes (WAL journal; a writer waits up to `timeout` s for another). Entries are
+    never evicted: delete the file (with its -wal and -shm files) to reclaim the space. On a cluster, give each node
+    a local directory: SQLite's locks are not reliable on network file systems.
+
+    `settings` and `format` are written into the file when it is created and checked whenever it is opened, so that
+    a file written for other settings, or by another version of the caller's format, is refused. `what` names the
+    store in messages ("perception cache"), `fix` says what else the user can do when it cannot be opened, and
+    `fallback` what happens when it fails mid-run. Opening raises ValueError with that message.
+
+    A failure mid-run (disk full, a lock held too long, a damaged page or entry) costs the cache, not the run: off()
+    says so once, and from then on get_many finds nothing and put_many stores nothing.
+    """
+
+    def __init__(self, path, settings: str, format: int, what: str, fix: str, fallback: str, timeout=120.0):
+        self.path, self.settings, self.format = Path(path).expanduser(), settings, str(format)
+        self.what, self.fix, self.fallback, self.timeout = what, fix, fallback, timeout
+        self.failed = None  # the error that switched the store off during a run
+        self._db, self._pid = None, None
+        self._connection()
+
+    def _connection(self):
+        """The open connection; a new one in a forked child (a connection must not cross a fork)."""
+        if self._pid == os.getpid():
+            return self._db
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._db = sqlite3.connect(self.path, timeout=self.timeout, isolation_level=None)  # autocommit; BEGIN below
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=NORMAL")  # WAL: a crash may lose the last entries, never corrupt
+            self._db.execute("CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT)")
+            self._db.execute("CREATE TABLE IF NOT EXISTS entries (key BLOB PRIMARY KEY, value BLOB) WITHOUT ROWID")
+            self._db.execute("INSERT OR IGNORE INTO meta VALUES ('settings', ?)", (self.settings,))
+            self._db.execute("INSERT OR IGNORE INTO meta VALUES ('format', ?)", (self.format,))
+            stored = dict(self._db.execute("SELECT name, value FROM meta"))
+        except (OSError, sqlite3.Error) as e:
+            raise ValueError(
+                f"{self.what} {self.path}: {e} (if it is corrupt: stop the runs that use it, then delete it with its "
+                f"-wal and -shm files; {self.fix})"
+            ) from None
+        if stored != {"settings": self.settings, "format": self.format}:
+            raise ValueError(
+                f"{self.what} {self.path} was written for other settings or by another version of its code: stop the "
+                f"runs that use it, then delete it with its -wal and -shm files"
+            )
+        self._pid = os.getpid()
+        return self._db
+
+    def off(self, error):
+        self.failed = f"{type(error).__name__}: {error}"
+        warnings.warn(f"{self.what} {self.path} switched off for this run ({self.failed}); {self.fallback}")
+
+    def get_many(self, keys) -> dict:
+        """{key: value} for the keys that are stored."""
+        keys = list(dict.fromkeys(keys))
+        if not keys or self.failed:
+            return {}
+        try:
+            rows = (
+                self._connection()
+                .execute(f"SELECT key, value FROM entries WHERE key IN ({','.join('?' * len(keys))})", keys)
+                .fetchall()
+            )
+        except (sqlite3.Error, ValueError) as e:
+            self.off(e)
+            return {}
+        return {bytes(k): bytes(v) for k, v in rows}
+
+    def put_many(self, items: dict) -> None:
+        """Store {key: value} in one transaction (a key another process stored first is kept as it is)."""
+        if not items or self.failed:
+            return
+        try:
+            db = self._connection()
+            db.execute("BEGIN IMMEDIATE")
+            try:
+                db.executemany("INSERT OR IGNORE INTO entries VALUES (?, ?)", list(items.items()))
+                db.execute("COMMIT")
+            except BaseException:
+                db.execute("ROLLBACK")
+                raise
+        except (sqlite3.Error, ValueError) as e:
+            self.off(e)
+
+    def __len__(self):
+        return self._connection().execute("SELECT COUNT(*) FROM entries").fetchone()[0]
+
+    def size_mb(self) -> float:
+        """The file's size with its write-ahead log, MB."""
+        files = [self.path, self.path.with_name(self.path.name + "-wal")]
+        return sum(f.stat().st_size for f in files if f.exists()) / 2**20

@@ -1,7 +1,9 @@
-"""MiniThor's tools, beside the simulator (envs/minithor.py): pictures of each scene and a speed benchmark.
+"""MiniThor's tools, beside the simulator (envs/minithor.py): pictures of each scene, a speed benchmark, and the
+pose-answer file filled ahead of a sweep.
 
     python -m envs.minithor_tools --pictures docs/images/scenes   # a first-person view and a map per scene
     OMP_NUM_THREADS=1 python -m envs.minithor_tools --benchmark [--steps 10000]   # steps/s of random actions
+    python -m envs.minithor_tools --fill-pose-store FloorPlan1 FloorPlan2   # every answer a reset can ask for
 
 `python -m envs.minithor ...` forwards here, so the older command keeps working. envs/scenes/README.md shows the
 pictures.
@@ -15,6 +17,7 @@ import time
 import cv2
 import numpy as np
 
+from envs import minithor
 from envs.minithor import AGENT_Y, CELL, DEFAULT_OBJECT, OBJECTS, RECEPTACLES, Controller, available_scenes
 
 
@@ -111,6 +114,37 @@ def benchmark(steps=10000, size=128, seed=0):
     print(f"steps_per_s={warm:.0f}")
 
 
+def fill_pose_store(scenes, width=128, height=128, pose_sets=None):
+    """Compute every GetInteractablePoses answer that ThorPickupEnv's resets can ask for (each pose set x each
+    pickupable object of a target type), into MiniThor's pose-answer file (envs/pose_store.py), so that every run of a
+    sweep starts with it full (pose_sets: only the first that many). Returns {scene: (answers, of them computed
+    now)}."""
+    from envs.thor import ThorPickupEnv
+
+    done = {}
+    for scene in scenes:
+        env = ThorPickupEnv(scene=scene, backend="minithor", width=width, height=height)
+        env.reset(seed=0)
+        store = env.controller._pose_store
+        if store is None:
+            raise SystemExit(
+                f"MiniThor's pose-answer file is off ({minithor.pose_store.VARIABLE}=off): nothing to fill"
+            )
+        calls, misses, t0 = 0, store.lookups - store.hits, time.perf_counter()
+        for sample in range(len(env.controller.scene["samples"]))[:pose_sets]:
+            env._step(action="InitialRandomSpawn", randomSeed=sample, forceVisible=True, numPlacementAttempts=5,
+                      placeStationary=True)  # fmt: skip
+            for o in env.event.metadata["objects"]:
+                if o["pickupable"] and o["objectType"] in env.targets:
+                    env._interactable_poses(o["objectId"])
+                    calls += 1
+        done[scene] = (calls, store.lookups - store.hits - misses)  # each key is looked up once per process
+        print(f"{scene}: {calls} answers in {store.path}, {done[scene][1]} computed now "
+              f"({time.perf_counter() - t0:.0f} s)")  # fmt: skip
+        env.close()
+    return done
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(
         prog="python -m envs.minithor_tools", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -118,7 +152,19 @@ def main(argv=None):
     parser.add_argument("--benchmark", action="store_true", help="print steps_per_s of random actions at 128x128")
     parser.add_argument("--steps", type=int, default=10000, help="benchmark steps")
     parser.add_argument("--pictures", metavar="FOLDER", help="write a first-person view and a map per scene")
+    parser.add_argument(
+        "--fill-pose-store",
+        nargs="+",
+        metavar="SCENE",
+        help="compute every pose answer a reset of these scenes can ask for into the pose-answer file",
+    )
+    parser.add_argument("--size", type=int, default=128, help="render size of --fill-pose-store (the scripts' default)")
     args = parser.parse_args(argv)
+    if args.fill_pose_store:
+        unknown = sorted(set(args.fill_pose_store) - set(available_scenes()))
+        if unknown:
+            parser.error(f"unknown scene(s) {unknown}; MiniThor has {available_scenes()}")
+        fill_pose_store(args.fill_pose_store, args.size, args.size)
     if args.pictures:
         write_pictures(args.pictures)
     if args.benchmark:

@@ -340,13 +340,7 @@ class ThorPickupEnv(gym.Env):
         for target_type in candidates:
             goals = set()
             for o in by_type[target_type]:
-                poses = (
-                    self._step(
-                        action="GetInteractablePoses", objectId=o["objectId"], horizons=list(HORIZONS), standings=[True]
-                    ).metadata["actionReturn"]
-                    or []
-                )
-                goals |= {grid_cell(p, self.grid_size) for p in poses}
+                goals |= {grid_cell(p, self.grid_size) for p in self._interactable_poses(o["objectId"])}
             steps_to_goal = geodesic_distances(self.cells, goals)
             if steps_to_goal:
                 return target_type, steps_to_goal
@@ -354,6 +348,11 @@ class ThorPickupEnv(gym.Env):
             f"{scene}: none of the target types {self.targets} is present and reachable; present pickupable "
             f"types: {sorted({o['objectType'] for o in self.event.metadata['objects'] if o['pickupable']})}"
         )
+
+    def _interactable_poses(self, object_id: str) -> list:
+        """The standing poses (on the grid, at the task's horizons) from which object_id can be picked up."""
+        event = self._step(action="GetInteractablePoses", objectId=object_id, horizons=list(HORIZONS), standings=[True])
+        return event.metadata["actionReturn"] or []
 
     def _sample_start_pose(self, rng, agent_y: float) -> None:
         """Teleport the agent to a random cell from which the target can be reached, a random heading, horizon 0."""

@@ -13,9 +13,10 @@ lines are `<script>: old_sps=<x> new_sps=<y> ratio=<y/x>`.
 
 The disk caches that a machine's runs share, ppo_perception's detections (perception/cache.py) and MiniThor's
 GetInteractablePoses answers (envs/pose_store.py, both scripts): `--disk-cache cold` (the default) gives each new run
-empty ones, what the first run on a machine meets; `--disk-cache warm` first fills them with a run of the same length
-and seed 2, then times the run (seed 1) with them, what a later run of a sweep meets; this for each tree that has them
-(adecbe2 has neither).
+empty ones, what the first run on a machine meets; `--disk-cache warm` first fills the detections with a run of the
+same length and seed 2 and the pose answers with `python -m envs.minithor_tools --fill-pose-store FloorPlan1` (once per
+tree: a 200k-step run asks for nearly all of them), then times the run (seed 1) with them, what a later run of a sweep
+meets; this for each tree that has them (adecbe2 has neither).
 """
 
 from __future__ import annotations
@@ -46,9 +47,10 @@ def steady_sps(run_dir: str) -> float:
     return float((steps[-1] - steps[2]) / (walls[-1] - walls[2]))
 
 
-def run_once(tree: Path, script: str, iterations: int, cache_dir: str, seed: int = 1, extra=()) -> float:
-    """Run tree/script.py for `iterations` PPO iterations in a temporary folder, with cache_dir as the disk caches'
-    folder (THOR_PICKUP_CACHE, MINITHOR_POSE_CACHE) and extra flags last; return its steady-state SPS."""
+def run_once(tree: Path, script: str, iterations: int, cache_dir: str, seed: int = 1, extra=(), pose_dir=None) -> float:
+    """Run tree/script.py for `iterations` PPO iterations in a temporary folder, with cache_dir as the detections'
+    disk cache (THOR_PICKUP_CACHE) and pose_dir (default: cache_dir) as MiniThor's pose answers' (MINITHOR_POSE_CACHE),
+    extra flags last; return its steady-state SPS."""
     source = (tree / f"{script}.py").read_text()
     flags = ["--backend", "minithor", "--scene", "FloorPlan1", "--seed", str(seed), "--total-timesteps",
              str(iterations * 1024), "--eval-interval", "0", "--eval-episodes", "1",
@@ -58,7 +60,7 @@ def run_once(tree: Path, script: str, iterations: int, cache_dir: str, seed: int
     flags += list(extra)
     with tempfile.TemporaryDirectory(prefix="benchmark_speed_") as cwd:
         env = dict(os.environ, PYTHONUNBUFFERED="1", PYTHONPATH=str(tree), THOR_PICKUP_CACHE=cache_dir,
-                   MINITHOR_POSE_CACHE=cache_dir)  # fmt: skip
+                   MINITHOR_POSE_CACHE=pose_dir or cache_dir)  # fmt: skip
         result = subprocess.run(
             [sys.executable, str(tree / f"{script}.py"), *flags], cwd=cwd, env=env, capture_output=True, text=True
         )
@@ -89,18 +91,25 @@ def main(argv=None) -> None:
             capture_output=True,
         )
         try:
+            pose_dirs = {}  # warm: per tree, a pose-answer file filled once
+            if args.disk_cache == "warm":
+                for which, tree in (("old", old), ("new", ROOT)):
+                    tools = tree / "envs" / "minithor_tools.py"
+                    if tools.exists() and "fill-pose-store" in tools.read_text():
+                        pose_dirs[which] = tempfile.mkdtemp(prefix="poses_", dir=tmp)
+                        subprocess.run([sys.executable, "-m", "envs.minithor_tools", "--fill-pose-store", "FloorPlan1"],
+                                       cwd=tree, env=dict(os.environ, MINITHOR_POSE_CACHE=pose_dirs[which]),
+                                       check=True, capture_output=True)  # fmt: skip
             sps = {(s, which): [] for s in args.scripts for which in ("old", "new")}
             for r in range(args.rounds):
                 for script in args.scripts:
                     for which, tree in (("old", old), ("new", ROOT)):
                         cache_dir = tempfile.mkdtemp(prefix="cache_", dir=tmp)  # a fresh, empty disk cache
-                        has_disk_cache = (
-                            "perception_cache_dir" in (tree / f"{script}.py").read_text()
-                            or (tree / "envs" / "pose_store.py").exists()
-                        )
+                        has_disk_cache = "perception_cache_dir" in (tree / f"{script}.py").read_text()
                         if has_disk_cache and args.disk_cache == "warm":
                             run_once(tree, script, args.iterations, cache_dir, seed=2)  # fills it; not timed
-                        sps[script, which].append(run_once(tree, script, args.iterations, cache_dir))
+                        pose_dir = pose_dirs.get(which)
+                        sps[script, which].append(run_once(tree, script, args.iterations, cache_dir, pose_dir=pose_dir))
                         print(f"round {r + 1} {script} {which}: {sps[script, which][-1]:.1f} SPS", flush=True)
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)], capture_output=True)

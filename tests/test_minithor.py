@@ -365,6 +365,29 @@ def test_pose_answers_on_disk_are_exact_and_per_view(tmp_path, monkeypatch):
         assert pickupable_answers()[0] == computed
 
 
+def test_fill_pose_store_leaves_nothing_for_a_reset_to_compute(tmp_path, monkeypatch):
+    """After --fill-pose-store, another process (the caches emptied) answers every reset of those pose sets from the
+    file: the task's own calls (ThorPickupEnv._interactable_poses) hit it, and the fill computes nothing again."""
+    from envs import pose_store
+    from envs.thor import ThorPickupEnv
+
+    monkeypatch.setenv(pose_store.VARIABLE, str(tmp_path))
+    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    ((calls, computed),) = minithor_tools.fill_pose_store(["FloorPlan3"], 32, 32, pose_sets=2).values()
+    assert calls == computed > 10
+    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    env = ThorPickupEnv(scene="FloorPlan3", backend="minithor", width=32, height=32)
+    env.reset(seed=0)
+    store = env.controller._pose_store
+    before = store.lookups - store.hits
+    env._step(action="InitialRandomSpawn", randomSeed=26)  # pose set 26 mod 25 = 1
+    for o in env.event.metadata["objects"]:
+        if o["pickupable"] and o["objectType"] in env.targets:
+            env._interactable_poses(o["objectId"])
+    assert store.lookups - store.hits == before and store.hits > 5
+    assert minithor_tools.fill_pose_store(["FloorPlan3"], 32, 32, pose_sets=2) == {"FloorPlan3": (calls, 0)}
+
+
 def geometry_digest(scene):
     """sha256 of a scene's sorted keys, its static face arrays, receptacle boxes, structure ids and counter tops
     (floats rounded to 1e-6, so that a reordered sum does not count as a change)."""

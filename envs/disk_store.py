@@ -9,6 +9,14 @@ import warnings
 from pathlib import Path
 
 
+def cache_dir(kind: str) -> Path:
+    """Where a machine's shared caches live: $THOR_PICKUP_CACHE, else $XDG_CACHE_HOME/thor-pickup/<kind>
+    (~/.cache/thor-pickup/<kind>). The callers name their files apart, so one directory can hold them all."""
+    if os.environ.get("THOR_PICKUP_CACHE"):
+        return Path(os.environ["THOR_PICKUP_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "thor-pickup" / kind
+
+
 class SqliteStore:
     """`path`, shared by concurrent processes (WAL journal; a writer waits up to `timeout` s for another). Entries are
     never evicted: delete the file (with its -wal and -shm files) to reclaim the space. On a cluster, give each node

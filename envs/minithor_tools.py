@@ -132,8 +132,7 @@ def fill_pose_store(scenes, width=128, height=128, pose_sets=None):
             )
         calls, misses, t0 = 0, store.lookups - store.hits, time.perf_counter()
         for sample in range(len(env.controller.scene["samples"]))[:pose_sets]:
-            env._step(action="InitialRandomSpawn", randomSeed=sample, forceVisible=True, numPlacementAttempts=5,
-                      placeStationary=True)  # fmt: skip
+            env._spawn(sample)  # MiniThor: pose set sample mod their number
             for o in env.event.metadata["objects"]:
                 if o["pickupable"] and o["objectType"] in env.targets:
                     env._interactable_poses(o["objectId"])

@@ -27,7 +27,7 @@ import cv2
 import numpy as np
 
 from envs import hardware
-from envs.disk_store import SqliteStore
+from envs.disk_store import SqliteStore, cache_dir
 
 FORMAT = 1  # bump when the stored layout changes
 VARIABLE = "MINITHOR_POSE_CACHE"
@@ -39,9 +39,7 @@ def store_dir():
     chosen = os.environ.get(VARIABLE)
     if chosen is not None:
         return None if chosen.strip().lower() in ("off", "0", "") else Path(chosen)
-    if os.environ.get("THOR_PICKUP_CACHE"):
-        return Path(os.environ["THOR_PICKUP_CACHE"])
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "thor-pickup" / "minithor"
+    return cache_dir("minithor")
 
 
 def describe() -> str:

@@ -305,14 +305,7 @@ class ThorPickupEnv(gym.Env):
             self._start(scene)
         else:  # a reset clears what the last episode moved or held
             self.event = self.controller.reset(scene=scene)
-        # THOR's InitialRandomSpawn re-places objects (and changes their objectIds): read ids only after it.
-        self._step(
-            action="InitialRandomSpawn",
-            randomSeed=int(rng.integers(2**31 - 1)),
-            forceVisible=True,
-            numPlacementAttempts=5,
-            placeStationary=True,
-        )
+        self._spawn(int(rng.integers(2**31 - 1)))
         reachable = self._step(action="GetReachablePositions").metadata["actionReturn"]
         self.cells = {grid_cell(p, self.grid_size) for p in reachable}
         self.target_type, self.steps_to_goal = self._sample_target(scene, rng)
@@ -348,6 +341,11 @@ class ThorPickupEnv(gym.Env):
             f"{scene}: none of the target types {self.targets} is present and reachable; present pickupable "
             f"types: {sorted({o['objectType'] for o in self.event.metadata['objects'] if o['pickupable']})}"
         )
+
+    def _spawn(self, seed: int) -> None:
+        """Re-place the scene's objects. THOR's InitialRandomSpawn changes their objectIds: read ids only after it."""
+        self._step(action="InitialRandomSpawn", randomSeed=seed, forceVisible=True, numPlacementAttempts=5,
+                   placeStationary=True)  # fmt: skip
 
     def _interactable_poses(self, object_id: str) -> list:
         """The standing poses (on the grid, at the task's horizons) from which object_id can be picked up."""

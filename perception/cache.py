@@ -17,7 +17,6 @@ hence the CPU model in the namespace. Any edit of perception/yolo_sam.py or this
 
 import hashlib
 import json
-import os
 import struct
 import zlib
 from collections import OrderedDict
@@ -25,16 +24,14 @@ from pathlib import Path
 
 import numpy as np
 
-from envs.disk_store import SqliteStore
+from envs.disk_store import SqliteStore, cache_dir
 
 DISK_FORMAT = 2  # bump when pack_detection() or the file's layout changes (2: envs.disk_store's table)
 
 
 def default_cache_dir() -> Path:
     """$THOR_PICKUP_CACHE, else $XDG_CACHE_HOME/thor-pickup/perception (~/.cache/thor-pickup/perception)."""
-    if os.environ.get("THOR_PICKUP_CACHE"):
-        return Path(os.environ["THOR_PICKUP_CACHE"])
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "thor-pickup" / "perception"
+    return cache_dir("perception")
 
 
 def frame_key(frame):

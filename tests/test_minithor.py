@@ -380,7 +380,7 @@ def test_fill_pose_store_leaves_nothing_for_a_reset_to_compute(tmp_path, monkeyp
     env.reset(seed=0)
     store = env.controller._pose_store
     before = store.lookups - store.hits
-    env._step(action="InitialRandomSpawn", randomSeed=26)  # pose set 26 mod 25 = 1
+    env._spawn(26)  # pose set 26 mod 25 = 1
     for o in env.event.metadata["objects"]:
         if o["pickupable"] and o["objectType"] in env.targets:
             env._interactable_poses(o["objectId"])

@@ -139,9 +139,12 @@ def main(argv=None) -> None:
         print(f"conv{i + 1} {in_shape} -> {out_shape}: forward {1e3 * fwd_s:.2f} ms "
               f"({fwd_flop / fwd_s / 1e9:.0f} GFLOP/s), backward {1e3 * bwd_s:.2f} ms "
               f"({bwd_flop / max(bwd_s, 1e-9) / 1e9:.0f} GFLOP/s)")  # fmt: skip
-    bound_s = step_s - conv_s + conv_at_peak_s
     print(f"convolutions: {1e3 * conv_s:.2f} ms of the step ({100 * conv_s / step_s:.0f} %); "
           f"at the peak rate {1e3 * conv_at_peak_s:.2f} ms")  # fmt: skip
+    if conv_s > step_s:  # timed alone on a busy machine, they can take longer than the whole step took
+        print("the convolutions alone took longer than the step (a busy machine?): the bound takes them as all of it")
+        conv_s = step_s
+    bound_s = step_s - conv_s + conv_at_peak_s
     print(f"bound: step_ms={1e3 * step_s:.2f} step_ms_if_convs_at_peak={1e3 * bound_s:.2f} "
           f"max_update_speedup={step_s / bound_s:.2f}")  # fmt: skip
 

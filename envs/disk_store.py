@@ -1,8 +1,10 @@
 """An SQLite file of bytes keys -> bytes values that the runs on one machine share, for exact caches of pure
 functions: perception's detections (perception/cache.py) and MiniThor's GetInteractablePoses answers
-(envs/pose_store.py). The caller packs and unpacks the values and names the file by a digest of what they depend on.
+(envs/pose_store.py). The caller packs and unpacks the values; the file is named by a digest of what they depend on.
 """
 
+import hashlib
+import json
 import os
 import sqlite3
 import warnings
@@ -18,12 +20,14 @@ def cache_dir(kind: str) -> Path:
 
 
 class SqliteStore:
-    """`path`, shared by concurrent processes (WAL journal; a writer waits up to `timeout` s for another). Entries are
-    never evicted: delete the file (with its -wal and -shm files) to reclaim the space. On a cluster, give each node
-    a local directory: SQLite's locks are not reliable on network file systems.
+    """The file `directory`/`prefix`-<digest of `namespace`>.sqlite, shared by concurrent processes (WAL journal; a
+    writer waits up to `timeout` s for another). Entries are never evicted: delete the file (with its -wal and -shm
+    files) to reclaim the space. On a cluster, give each node a local directory: SQLite's locks are not reliable on
+    network file systems.
 
-    `settings` and `format` are written into the file when it is created and checked whenever it is opened, so that
-    a file written for other settings, or by another version of the caller's format, is refused. `what` names the
+    `namespace` holds everything the values depend on besides their keys, so that other settings get another file. It
+    and `format` are also written into the file when it is created and checked whenever it is opened, so that a file
+    written for other settings, or by another version of the caller's format, is refused. `what` names the
     store in messages ("perception cache"), `fix` says what else the user can do when it cannot be opened, and
     `fallback` what happens when it fails mid-run. Opening raises ValueError with that message.
 
@@ -31,8 +35,11 @@ class SqliteStore:
     says so once, and from then on get_many finds nothing and put_many stores nothing.
     """
 
-    def __init__(self, path, settings: str, format: int, what: str, fix: str, fallback: str, timeout=120.0):
-        self.path, self.settings, self.format = Path(path).expanduser(), settings, str(format)
+    def __init__(self, directory, prefix: str, namespace: dict, format: int, what: str, fix: str, fallback: str,
+                 timeout=120.0):  # fmt: skip
+        self.settings, self.format = json.dumps(namespace, sort_keys=True, default=str), str(format)
+        digest = hashlib.blake2b(self.settings.encode(), digest_size=8).hexdigest()
+        self.path = Path(directory).expanduser() / f"{prefix}-{digest}.sqlite"
         self.what, self.fix, self.fallback, self.timeout = what, fix, fallback, timeout
         self.failed = None  # the error that switched the store off during a run
         self._db, self._pid = None, None

@@ -18,7 +18,6 @@ locked or broken file, turns it off with one warning: the answers are then compu
 """
 
 import hashlib
-import json
 import os
 import warnings
 from pathlib import Path
@@ -63,15 +62,13 @@ class PoseStore:
     rotations, horizons, positions), a tuple of ints, floats, tuples and None, stored as its repr()."""
 
     def __init__(self, directory, namespace: dict, timeout=120.0):
-        settings = json.dumps(namespace, sort_keys=True)
-        digest = hashlib.blake2b(settings.encode(), digest_size=8).hexdigest()
-        self.path = Path(directory).expanduser() / f"minithor_poses-{digest}.sqlite"
         self.hits = self.lookups = 0
         self.store = SqliteStore(
-            self.path, settings, FORMAT, what="MiniThor's pose answers file",
+            directory, "minithor_poses", namespace, FORMAT, what="MiniThor's pose answers file",
             fix=f"or set {VARIABLE} to another directory, or to off",
             fallback="MiniThor computes them instead, with the same results", timeout=timeout,
         )  # fmt: skip
+        self.path = self.store.path
 
     def get(self, key):
         self.lookups += 1

@@ -16,7 +16,6 @@ hence the CPU model in the namespace. Any edit of perception/yolo_sam.py or this
 """
 
 import hashlib
-import json
 import struct
 import zlib
 from collections import OrderedDict
@@ -113,15 +112,13 @@ class DiskDetectionCache:
     SqliteStore that concurrent runs share (~0.6 KB a frame: 385k frames took 230 MB in the Table I sweep)."""
 
     def __init__(self, directory, namespace: dict, timeout=120.0):
-        self.settings = json.dumps(namespace, sort_keys=True, default=str)
-        digest = hashlib.blake2b(self.settings.encode(), digest_size=8).hexdigest()
-        self.path = Path(directory).expanduser() / f"detections-{digest}.sqlite"
         self.hits = self.lookups = 0
         self.store = SqliteStore(
-            self.path, self.settings, DISK_FORMAT, what="perception cache",
+            directory, "detections", namespace, DISK_FORMAT, what="perception cache",
             fix="or pass another --perception-cache-dir, or '' to run without one",
             fallback="perception goes on without it, with the same results", timeout=timeout,
         )  # fmt: skip
+        self.path = self.store.path
 
     @property
     def failed(self):

@@ -34,9 +34,9 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import ppo_baseline  # noqa: E402  (its load_checkpoint and prev_action_index are ppo_perception's as well)
 from envs import hardware  # noqa: E402
 from envs.thor import ACTIONS, ThorPickupEnv  # noqa: E402
-from ppo_baseline import prev_action_index  # noqa: E402  (ppo_perception's is the same function)
 
 STATES = ["holding", "pickable", "other nearer", "out of reach"]
 
@@ -56,10 +56,9 @@ def state_of(env) -> str:
 def policy_of(run_dir: str):
     """(a function obs, info -> logits, the run's evaluation env, its args, the evaluation's reset seed offset) from a
     run's checkpoint, for either script."""
-    path = os.path.join(run_dir, "checkpoint.pt")
-    exp_name = torch.load(path, map_location="cpu", weights_only=True)["args"]["exp_name"]
+    checkpoint = ppo_baseline.load_checkpoint(os.path.join(run_dir, "checkpoint.pt"))  # either script's: the same
+    exp_name = checkpoint["args"]["exp_name"]
     script = importlib.import_module("ppo_perception" if exp_name.startswith("ppo_perception") else "ppo_baseline")
-    checkpoint = script.load_checkpoint(path)
     args = argparse.Namespace(**{"prev_action": False, **checkpoint["args"]})  # older runs: without the flag
     precision = hardware.resolve_precision(args.policy_precision, torch.device("cpu"))  # as the run resolved it
     env = ThorPickupEnv(
@@ -111,7 +110,7 @@ def count_states(env, logits, seed: int, episodes: int, seed_offset: int):
     successes = 0
     for k in range(episodes):
         obs, info = env.reset(seed=seed_offset + k)
-        done, prev = False, prev_action_index([0], [0], True)
+        done, prev = False, ppo_baseline.prev_action_index([0], [0], True)
         while not done:
             if logits is None:  # the random policy: uniform over the actions
                 action = int(torch.randint(len(ACTIONS), (1,), generator=generator))
@@ -121,7 +120,7 @@ def count_states(env, logits, seed: int, episodes: int, seed_offset: int):
             obs, _, terminated, truncated, info = env.step(action)
             counts[state][ACTIONS[action]] += 1
             failures[state][ACTIONS[action]] += info["collision"]
-            prev = prev_action_index([action], [info["collision"]], False)
+            prev = ppo_baseline.prev_action_index([action], [info["collision"]], False)
             done = terminated or truncated
         successes += info["episode"]["success"]
     return counts, failures, successes

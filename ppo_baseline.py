@@ -680,6 +680,8 @@ if __name__ == "__main__":
             eval_seconds=round(time.perf_counter() - t_eval, 1),
             **speed_settings,
         )
+        if args.backend == "minithor":  # what the envs' pose-answer file did so far, not only where it is
+            metrics["env_pose_cache"] = pose_store.describe()
         with open(f"{run_dir}/eval.json", "w") as f:
             json.dump(metrics, f, indent=2)
         for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):

@@ -8,7 +8,18 @@ import json
 import os
 import sqlite3
 import warnings
+import weakref
 from pathlib import Path
+
+_OPEN = weakref.WeakSet()  # the stores of this process, closed before a fork (see SqliteStore._close)
+
+
+def _close_before_fork():
+    for store in list(_OPEN):
+        store._close()
+
+
+os.register_at_fork(before=_close_before_fork)
 
 
 def cache_dir(kind: str) -> Path:
@@ -44,9 +55,20 @@ class SqliteStore:
         self.failed = None  # the error that switched the store off during a run
         self._db, self._pid = None, None
         self._connection()
+        _OPEN.add(self)
+
+    def _close(self):
+        """Close the connection; the next call opens another. Run before every fork: SQLite's connections and its
+        per-process lock records must not cross one, so parent and child each open their own afterwards."""
+        if self._db is not None and self._pid == os.getpid():
+            try:
+                self._db.close()
+            except sqlite3.Error:  # in use by another thread: leave it to that thread
+                return
+        self._db, self._pid = None, None
 
     def _connection(self):
-        """The open connection; a new one in a forked child (a connection must not cross a fork)."""
+        """The open connection, opened on first use in this process."""
         if self._pid == os.getpid():
             return self._db
         try:
@@ -56,9 +78,11 @@ class SqliteStore:
             self._db.execute("PRAGMA synchronous=NORMAL")  # WAL: a crash may lose the last entries, never corrupt
             self._db.execute("CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT)")
             self._db.execute("CREATE TABLE IF NOT EXISTS entries (key BLOB PRIMARY KEY, value BLOB) WITHOUT ROWID")
-            self._db.execute("INSERT OR IGNORE INTO meta VALUES ('settings', ?)", (self.settings,))
-            self._db.execute("INSERT OR IGNORE INTO meta VALUES ('format', ?)", (self.format,))
             stored = dict(self._db.execute("SELECT name, value FROM meta"))
+            if not stored:  # a new file: its first opener writes the settings (later ones only read: no write lock)
+                self._db.execute("INSERT OR IGNORE INTO meta VALUES ('settings', ?)", (self.settings,))
+                self._db.execute("INSERT OR IGNORE INTO meta VALUES ('format', ?)", (self.format,))
+                stored = dict(self._db.execute("SELECT name, value FROM meta"))
         except (OSError, sqlite3.Error) as e:
             raise ValueError(
                 f"{self.what} {self.path}: {e} (if it is corrupt: stop the runs that use it, then delete it with its "
@@ -74,6 +98,7 @@ class SqliteStore:
 
     def off(self, error):
         self.failed = f"{type(error).__name__}: {error}"
+        self._close()  # releases any lock the failure left held, which would stall the other runs' writers
         warnings.warn(f"{self.what} {self.path} switched off for this run ({self.failed}); {self.fallback}")
 
     def get_many(self, keys) -> dict:
@@ -103,15 +128,26 @@ class SqliteStore:
                 db.executemany("INSERT OR IGNORE INTO entries VALUES (?, ?)", list(items.items()))
                 db.execute("COMMIT")
             except BaseException:
-                db.execute("ROLLBACK")
+                if db.in_transaction:  # after a full disk or an I/O error SQLite may have rolled back already
+                    db.execute("ROLLBACK")
                 raise
         except (sqlite3.Error, ValueError) as e:
             self.off(e)
 
     def __len__(self):
-        return self._connection().execute("SELECT COUNT(*) FROM entries").fetchone()[0]
+        """The number of entries; 0 once the store is off."""
+        if self.failed:
+            return 0
+        try:
+            return self._connection().execute("SELECT COUNT(*) FROM entries").fetchone()[0]
+        except (sqlite3.Error, ValueError) as e:
+            self.off(e)
+            return 0
 
     def size_mb(self) -> float:
-        """The file's size with its write-ahead log, MB."""
-        files = [self.path, self.path.with_name(self.path.name + "-wal")]
-        return sum(f.stat().st_size for f in files if f.exists()) / 2**20
+        """The file's size with its write-ahead log, MB (nan when they cannot be read: a figure to log, not to crash
+        a run on)."""
+        try:
+            return sum(os.path.getsize(f) for f in (self.path, f"{self.path}-wal") if os.path.exists(f)) / 2**20
+        except OSError:  # e.g. the -wal file checkpointed away between exists() and getsize()
+            return float("nan")

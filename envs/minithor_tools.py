@@ -117,31 +117,38 @@ def benchmark(steps=10000, size=128, seed=0):
 def fill_pose_store(scenes, width=128, height=128, pose_sets=None):
     """Compute every GetInteractablePoses answer that ThorPickupEnv's resets can ask for (each pose set x each
     pickupable object of a target type), into MiniThor's pose-answer file (envs/pose_store.py), so that every run of a
-    sweep starts with it full (pose_sets: only the first that many). Returns {scene: (answers, of them computed
-    now)}."""
+    sweep starts with it full (pose_sets: only the first that many). Returns {scene: (answers, answers computed now,
+    the first reset's included)}."""
     from envs.thor import ThorPickupEnv
 
     done = {}
     for scene in scenes:
         env = ThorPickupEnv(scene=scene, backend="minithor", width=width, height=height)
+        before = _pose_misses()  # the reset below may compute some of the answers already
+        t0 = time.perf_counter()
         env.reset(seed=0)
         store = env.controller._pose_store
         if store is None:
-            raise SystemExit(
-                f"MiniThor's pose-answer file is off ({minithor.pose_store.VARIABLE}=off): nothing to fill"
-            )
-        calls, misses, t0 = 0, store.lookups - store.hits, time.perf_counter()
+            raise SystemExit(f"MiniThor's pose-answer file is not used: {minithor.pose_store.describe()}")
+        calls = 0
         for sample in range(len(env.controller.scene["samples"]))[:pose_sets]:
             env._spawn(sample)  # MiniThor: pose set sample mod their number
             for o in env.event.metadata["objects"]:
                 if o["pickupable"] and o["objectType"] in env.targets:
                     env._interactable_poses(o["objectId"])
                     calls += 1
-        done[scene] = (calls, store.lookups - store.hits - misses)  # each key is looked up once per process
+        if store.store.failed:
+            raise SystemExit(f"{scene}: the pose-answer file {store.path} failed during the fill: {store.store.failed}")
+        done[scene] = (calls, _pose_misses() - before)  # each key is looked up once per process
         print(f"{scene}: {calls} answers in {store.path}, {done[scene][1]} computed now "
               f"({time.perf_counter() - t0:.0f} s)")  # fmt: skip
         env.close()
     return done
+
+
+def _pose_misses() -> int:
+    """Pose-file lookups that found nothing (answers computed), over the files this process has opened."""
+    return sum(s.lookups - s.hits for s in minithor.pose_store._OPENED if not isinstance(s, str))
 
 
 def main(argv=None):

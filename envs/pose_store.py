@@ -7,18 +7,21 @@ minithor._VIEW_CACHES fills once per run: ~800 (pose set, object) pairs per kitc
 paid again by every run. This file hands them to the next run instead.
 
 Exactness: the file's name is a digest of everything an answer depends on: the scene's files, the view (scene,
-width, height, fieldOfView, visibilityDistance), the source of minithor.py and of this file, the numpy and OpenCV
-versions and the CPU model (float rounding may differ between CPU kinds), so that an edit of the renderer starts a
-new file. The poses are stored as float64 and rebuilt as the dicts MiniThor returns (tests/test_minithor.py checks
-equality with computed answers).
+width, height, fieldOfView, visibilityDistance), the source of minithor.py (which computes the answers), the Python,
+numpy and OpenCV versions and the CPU model (float rounding may differ between CPU kinds), so that an edit of the
+renderer starts a new file; FORMAT covers the stored layout (pack, unpack), so edits elsewhere in this file keep it.
+The poses are stored as float64 and rebuilt as the dicts MiniThor returns (tests/test_minithor.py checks equality
+with computed answers).
 
-Where: $MINITHOR_POSE_CACHE, else $THOR_PICKUP_CACHE (perception's disk cache directory; the file names differ), else
-~/.cache/thor-pickup/minithor. MINITHOR_POSE_CACHE=off turns it off. A directory that cannot be written, or a
-locked or broken file, turns it off with one warning: the answers are then computed, as without it.
+Where: $MINITHOR_POSE_CACHE, else $THOR_PICKUP_CACHE (the directory perception's disk cache uses by default too; the
+file names differ), else $XDG_CACHE_HOME/thor-pickup/minithor (~/.cache/thor-pickup/minithor).
+MINITHOR_POSE_CACHE=off turns it off. A directory that cannot be written, or a locked or broken file, turns it off
+with one warning: the answers are then computed, as without it. describe() says which of these happened.
 """
 
 import hashlib
 import os
+import platform
 import warnings
 from pathlib import Path
 
@@ -30,7 +33,8 @@ from envs.disk_store import SqliteStore, cache_dir
 
 FORMAT = 1  # bump when the stored layout changes
 VARIABLE = "MINITHOR_POSE_CACHE"
-_SOURCES = (Path(__file__).with_name("minithor.py"), Path(__file__))
+_SOURCES = (Path(__file__).with_name("minithor.py"),)
+_OPENED = []  # what open_store() did in this process, for describe(): PoseStore or the refusal's message
 
 
 def store_dir():
@@ -42,9 +46,22 @@ def store_dir():
 
 
 def describe() -> str:
-    """For the scripts' speed settings: where the answers are kept, or why they are not."""
+    """For the scripts' speed settings: where the answers are kept, or why they are not. Before any env has opened
+    its file, the directory; afterwards, each file this process opened with its hits, or why it is not used."""
     directory = store_dir()
-    return f"MiniThor pose answers in {directory}" if directory else f"MiniThor pose answers not kept ({VARIABLE}=off)"
+    if directory is None:
+        return f"MiniThor pose answers not kept ({VARIABLE}=off)"
+    if not _OPENED:
+        return f"MiniThor pose answers in {directory}"
+    return "; ".join(_state(opened) for opened in _OPENED)
+
+
+def _state(opened) -> str:
+    if isinstance(opened, str):  # open_store() refused the file
+        return opened
+    if opened.store.failed:
+        return f"MiniThor pose answers {opened.path}: off during the run ({opened.store.failed})"
+    return f"MiniThor pose answers {opened.path}: {opened.hits} of {opened.lookups} lookups found"
 
 
 def namespace(view, scene_folder, scene_files) -> dict:
@@ -53,8 +70,8 @@ def namespace(view, scene_folder, scene_files) -> dict:
     for path in [os.path.join(scene_folder, f) for f in scene_files] + [str(p) for p in _SOURCES]:
         with open(path, "rb") as f:
             digest.update(hashlib.sha256(f.read()).digest())
-    return dict(format=FORMAT, view=list(view), files=digest.hexdigest(), numpy=np.__version__,
-                opencv=cv2.__version__, cpu=hardware.cpu_model())  # fmt: skip
+    return dict(format=FORMAT, view=list(view), files=digest.hexdigest(), python=platform.python_version(),
+                numpy=np.__version__, opencv=cv2.__version__, cpu=hardware.cpu_model())  # fmt: skip
 
 
 class PoseStore:
@@ -93,10 +110,13 @@ def open_store(view, scene_folder, scene_files):
     if directory is None:
         return None
     try:
-        return PoseStore(directory, namespace(view, scene_folder, scene_files))
+        store = PoseStore(directory, namespace(view, scene_folder, scene_files))
     except ValueError as e:
+        _OPENED.append(f"MiniThor pose answers not kept: {e}")
         warnings.warn(f"{e}; MiniThor computes its pose answers instead")
         return None
+    _OPENED.append(store)
+    return store
 
 
 # MiniThor's poses: dict(x, y, z, rotation, standing=True, horizon); y is the scene's agent height, kept as well

@@ -12,7 +12,8 @@ file's name is a digest of `namespace`, everything the output depends on (weight
 precision, device, package versions and the source of the perception code), so runs with other settings never share
 entries. The output was checked to be independent of the batch a frame comes in and of the thread count
 at 1 and 2 threads, in fp32 and bf16 (tests/test_perception.py); it can differ at float rounding between CPU kinds,
-hence the CPU model in the namespace. Any edit of perception/yolo_sam.py or this file starts a new cache file.
+hence the CPU model in the namespace. Any edit of perception/yolo_sam.py starts a new cache file, and so does a new
+DISK_FORMAT, the version of this file's stored layout.
 """
 
 import hashlib

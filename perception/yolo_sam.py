@@ -29,6 +29,7 @@ import copy
 import hashlib
 import importlib.metadata
 import os
+import platform
 import time
 import urllib.request
 import warnings
@@ -734,8 +735,8 @@ class Perception:
             else:
                 return None
         code = hashlib.sha256()
-        for module in ("yolo_sam.py", "cache.py"):  # a change to the pipeline's code starts a new cache
-            code.update((Path(__file__).parent / module).read_bytes())
+        code.update(Path(__file__).read_bytes())  # a change to the pipeline's code starts a new cache (cache.py's
+        # stored layout has its own DISK_FORMAT)
         if self.device.type == "cuda":
             device = dict(
                 gpu=torch.cuda.get_device_name(self.device),
@@ -757,6 +758,8 @@ class Perception:
             else None,
             precision=self.precision,
             device=device,
+            python=platform.python_version(),
+            numpy=np.__version__,
             torch=torch.__version__,
             ultralytics=ultralytics.__version__,
             segment_anything=importlib.metadata.version("segment_anything"),

@@ -469,12 +469,12 @@ def comparison_sentence(x_name: str, y_name: str, c: dict) -> str:
         one = x_name if c["seeds"][0] < 2 else y_name
         verdict = f"it rests on a single seed of {one}, so these runs cannot say whether the difference is real"
     elif kind == "iqm only":
-        verdict = (f"the IQM interval excludes no difference ({x_name} {'ahead' if low > 0 else 'behind'}), but the "
+        verdict = (f"the IQM interval excludes 0 ({x_name} {'ahead' if low > 0 else 'behind'}), but the "
                    "P(improvement) interval includes 0.5: not yet a difference that holds run against run")  # fmt: skip
     elif kind == "excludes":
-        verdict = f"the interval excludes no difference: {x_name} is {'better' if low > 0 else 'worse'}"
+        verdict = f"the interval excludes 0 (no difference): {x_name} is {'better' if low > 0 else 'worse'}"
     else:
-        verdict = "the interval includes no difference: these runs cannot tell the two apart"
+        verdict = "the interval includes 0 (no difference): these runs cannot tell the two apart"
     return (f"- **{x_name} vs {y_name}** ({c['seeds'][0]} and {c['seeds'][1]} seeds x {len(c['scenes'])} scenes): "
             f"IQM success {fmt_interval(*c['diff'], sign='+')} points, P(improvement) "
             f"{fmt_interval(*c['p'], digits=2)}; {verdict}.")  # fmt: skip
@@ -531,16 +531,19 @@ def headline(groups: dict, reps: int = 2000, link: str | None = None) -> list[st
         one = "perception" if n_perception < 2 else "the baseline"
         verdict = f"rests on a single seed of {one}, so it cannot say whether the difference is real"
     elif kind == "iqm only":
-        verdict = (f"excludes no difference, but P(improvement) {fmt_interval(*c['p'], digits=2)} includes 0.5: "
+        verdict = (f"excludes 0, but P(improvement) {fmt_interval(*c['p'], digits=2)} includes 0.5: "
                    "perception is ahead on the IQM, not yet run against run")  # fmt: skip
+    elif kind == "excludes":
+        verdict = f"excludes 0 (no difference): perception is {'better' if c['diff'][1] > 0 else 'worse'}"
     else:
-        verdict = f"{kind} no difference"
+        verdict = "includes 0 (no difference): these runs cannot tell the two apart"
     return [
         f"**Table I on MiniThor** ({', '.join(scenes)}; {seeds_text}; {round(steps[-1], -3) // 1000}k steps; committed "
         f"MiniThor weights): YOLO+SAM perception **{success('ppo_perception'):.1f} %** success vs RGB baseline "
         f"**{success('ppo_baseline'):.1f} %**" + (f" ({refs})." if refs else "."),
-        f"Perception minus baseline, IQM success: {fmt_interval(*c['diff'], sign='+')} points (95 % stratified "
-        f"bootstrap, rliable); the interval {verdict}." + (f" Details: [{link}]({link})." if link else ""),
+        f"Perception minus baseline, interquartile mean (IQM) of the runs' success: {fmt_interval(*c['diff'], sign='+')}"
+        " points (95 % stratified bootstrap, rliable; the IQM leaves out each agent's best and worst quarter of runs, "
+        f"so it is not the means' gap); the interval {verdict}." + (f" Details: [{link}]({link})." if link else ""),
     ]
 
 
@@ -733,8 +736,8 @@ def write_readme(
         "",
         f"Training wall-clock of these {len(trained)} training runs: "
         f"{sum(r['cost'].get('wall_clock_s', 0) for r in trained) / 60:.0f} "
-        "minutes in all (sum over runs; they ran one or two at a time on this 2-core CPU machine, shared with other "
-        "jobs). Per-run budgets and times are in the cost table.",
+        "minutes in all (sum over runs; one or two at a time on 2-core CPU machines, shared with other jobs; "
+        "each run's eval.json names its CPU). Per-run budgets and times are in the cost table.",
         "",
         *weights_lines(groups),
         "## Learning beyond chance",
@@ -763,7 +766,7 @@ def write_readme(
         "",
         comparisons_text(groups),
         "",
-        "## Cost (this machine, CPU)",
+        "## Cost (CPU; each run's machine is named in its eval.json)",
         "",
         cost_table(groups) if runs else "No runs yet.",
         "",

@@ -227,6 +227,21 @@ def run_sweep(commands: list[str], executor, workers: int, log_path: str, runs_d
     return failed
 
 
+def launch(commands: list[str], log_path: str, argv: list[str]) -> int:
+    """The study launchers' command line (results/table1, results/floorplan1, results/budget): print the commands;
+    with --run, run them on the local executor (--workers N, 2 by default), first counting the runs committed in
+    --restore-from DIR (results.aggregate's data/) as finished. Returns the exit status."""
+    print("\n".join(commands))
+    if "--run" not in argv:
+        return 0
+    workers = int(argv[argv.index("--workers") + 1]) if "--workers" in argv else 2
+    if "--restore-from" in argv:
+        data_dir = argv[argv.index("--restore-from") + 1]
+        print(f"restored {restore_finished(data_dir)} finished runs from {data_dir}", file=sys.stderr)
+    executor = make_executor("local", "runs/submitit", timeout_min=24 * 60, workers=workers)
+    return run_sweep(commands, executor, workers, log_path) and 1
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--agents", nargs="+", default=["ppo_baseline", "ppo_perception"])

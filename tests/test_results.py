@@ -504,3 +504,20 @@ def test_benchmark_roofline_counts_each_convolutions_flops(capsys):
     assert "AMX:" in out and "conv3 (64, 64, 6, 6) -> (64, 64, 4, 4)" in out
     assert re.search(r"^bound: step_ms=\d+\.\d\d step_ms_if_convs_at_peak=\d+\.\d\d max_update_speedup=\d+\.\d\d$",
                      out, re.M), out  # fmt: skip
+
+
+def test_study_launchers_print_and_run_their_commands(tmp_path, monkeypatch, capsys):
+    """results.sweep.launch, the study launchers' command line: prints the commands; --run hands them to the local
+    executor with --workers, after counting the runs committed in --restore-from as finished."""
+    from results import sweep
+
+    calls = {}
+    monkeypatch.setattr(sweep, "make_executor", lambda cluster, jobs_dir, timeout_min, workers: ("local", workers))
+    monkeypatch.setattr(sweep, "run_sweep", lambda cmds, ex, workers, log: calls.update(cmds=cmds, ex=ex, log=log) or 0)
+    monkeypatch.setattr(sweep, "restore_finished", lambda data_dir: calls.update(restored=data_dir) or 3)
+    assert sweep.launch(["a", "b"], "log.txt", ["launch"]) == 0 and not calls
+    assert capsys.readouterr().out == "a\nb\n"
+    argv = ["launch", "--run", "--workers", "1", "--restore-from", "results/data"]
+    assert sweep.launch(["a"], "log.txt", argv) == 0
+    assert calls == dict(restored="results/data", cmds=["a"], ex=("local", 1), log="log.txt")
+    assert "restored 3 finished runs from results/data" in capsys.readouterr().err

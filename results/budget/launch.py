@@ -20,7 +20,7 @@ Budget: on the 2-core AMD EPYC, two at a time, a 400k baseline run took 26-28 mi
 
 import sys
 
-from results.sweep import make_executor, restore_finished, run_sweep
+from results.sweep import launch
 
 SCENES = ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
 BUDGET = 400_000
@@ -41,12 +41,4 @@ def commands(python="python"):
 
 
 if __name__ == "__main__":
-    order = commands()
-    print("\n".join(order))
-    if "--run" in sys.argv:
-        workers = int(sys.argv[sys.argv.index("--workers") + 1]) if "--workers" in sys.argv else 2
-        if "--restore-from" in sys.argv:
-            data_dir = sys.argv[sys.argv.index("--restore-from") + 1]
-            print(f"restored {restore_finished(data_dir)} finished runs from {data_dir}", file=sys.stderr)
-        executor = make_executor("local", "runs/submitit", timeout_min=24 * 60, workers=workers)
-        sys.exit(run_sweep(order, executor, workers, "results/budget/sweep_commands.log") and 1)
+    sys.exit(launch(commands(), "results/budget/sweep_commands.log", sys.argv))

@@ -21,7 +21,7 @@ at a time beside Table I's sweep).
 
 import sys
 
-from results.sweep import make_executor, run_sweep, sweep_commands, variant_name
+from results.sweep import launch, sweep_commands, variant_name
 
 EXTRA = (
     "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --eval-episodes 20 "
@@ -72,9 +72,4 @@ def commands(python="python"):
 
 
 if __name__ == "__main__":
-    order = commands()
-    print("\n".join(order))
-    if "--run" in sys.argv:
-        workers = int(sys.argv[sys.argv.index("--workers") + 1]) if "--workers" in sys.argv else 2
-        executor = make_executor("local", "runs/submitit", timeout_min=24 * 60, workers=workers)
-        sys.exit(run_sweep(order, executor, workers, "results/floorplan1/sweep_commands.log") and 1)
+    sys.exit(launch(commands(), "results/floorplan1/sweep_commands.log", sys.argv))

@@ -16,7 +16,7 @@ interrupted ones resume from their checkpoint (results.sweep.plan).
 
 import sys
 
-from results.sweep import make_executor, restore_finished, run_sweep, sweep_commands
+from results.sweep import launch, sweep_commands
 
 SCENES = ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
 EXTRA = (
@@ -42,12 +42,4 @@ def commands(python="python"):
 
 
 if __name__ == "__main__":
-    order = commands()
-    print("\n".join(order))
-    if "--run" in sys.argv:  # submitit's local executor, as `python -m results.sweep` uses it
-        workers = int(sys.argv[sys.argv.index("--workers") + 1]) if "--workers" in sys.argv else 2
-        if "--restore-from" in sys.argv:
-            data_dir = sys.argv[sys.argv.index("--restore-from") + 1]
-            print(f"restored {restore_finished(data_dir)} finished runs from {data_dir}", file=sys.stderr)
-        executor = make_executor("local", "runs/submitit", timeout_min=24 * 60, workers=workers)
-        sys.exit(run_sweep(order, executor, workers, "results/sweep_commands.log") and 1)
+    sys.exit(launch(commands(), "results/sweep_commands.log", sys.argv))

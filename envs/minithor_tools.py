@@ -124,7 +124,7 @@ def fill_pose_store(scenes, width=128, height=128, pose_sets=None):
     done = {}
     for scene in scenes:
         env = ThorPickupEnv(scene=scene, backend="minithor", width=width, height=height)
-        before = _pose_misses()  # the reset below may compute some of the answers already
+        before = minithor.pose_store.computed()  # the reset below may compute some of the answers already
         t0 = time.perf_counter()
         env.reset(seed=0)
         store = env.controller._pose_store
@@ -139,16 +139,11 @@ def fill_pose_store(scenes, width=128, height=128, pose_sets=None):
                     calls += 1
         if store.store.failed:
             raise SystemExit(f"{scene}: the pose-answer file {store.path} failed during the fill: {store.store.failed}")
-        done[scene] = (calls, _pose_misses() - before)  # each key is looked up once per process
+        done[scene] = (calls, minithor.pose_store.computed() - before)  # each key is looked up once per process
         print(f"{scene}: {calls} answers in {store.path}, {done[scene][1]} computed now "
               f"({time.perf_counter() - t0:.0f} s)")  # fmt: skip
         env.close()
     return done
-
-
-def _pose_misses() -> int:
-    """Pose-file lookups that found nothing (answers computed), over the files this process has opened."""
-    return sum(s.lookups - s.hits for s in minithor.pose_store._OPENED if not isinstance(s, str))
 
 
 def main(argv=None):

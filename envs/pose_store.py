@@ -56,6 +56,11 @@ def describe() -> str:
     return "; ".join(_state(opened) for opened in _OPENED)
 
 
+def computed() -> int:
+    """How many answers this process has looked up in its files and not found there (so computed), over all of them."""
+    return sum(opened.lookups - opened.hits for opened in _OPENED if not isinstance(opened, str))
+
+
 def _state(opened) -> str:
     if isinstance(opened, str):  # open_store() refused the file
         return opened

@@ -638,13 +638,19 @@ def plot_curves(groups: dict, out_dir: str, references: dict | None = None) -> l
 
 def sample_efficiency(runs: list[dict], reps: int = 2000, seed: int = 0, points: int = 9):
     """Eval success vs environment steps: (steps, mean, low, high), the mean over seeds x scenes with rliable's
-    stratified-bootstrap 95 % interval at each step; each run's curve is interpolated onto steps shared by all runs."""
+    stratified-bootstrap 95 % interval at each step. The steps are the evaluations every run made (runs with one
+    budget and --eval-interval evaluate at the same steps), so each point is measured, not interpolated; runs with
+    no two evaluation steps in common are interpolated onto `points` steps that all of them span."""
     _, metrics = _rliable()
     curves = [(r, read_curve(r["curves_path"], "eval/success_rate")) for r in runs]
     curves = [(r, s, v) for r, (s, v) in curves if len(s) > 1]
     if not curves:
         return None
-    steps = np.linspace(max(s[0] for _, s, _ in curves), min(s[-1] for _, s, _ in curves), points)
+    shared = sorted(set.intersection(*(set(s.tolist()) for _, s, _ in curves)))
+    if len(shared) > 1:
+        steps = np.asarray(shared, dtype=float)
+    else:
+        steps = np.linspace(max(s[0] for _, s, _ in curves), min(s[-1] for _, s, _ in curves), points)
     scenes = sorted({r["scene"] for r, _, _ in curves})
     by_seed = collections.defaultdict(dict)
     for r, s, v in curves:

@@ -404,11 +404,19 @@ def test_sample_efficiency_is_the_mean_over_seeds_and_scenes(tmp_path):
         f.unlink()
     assert aggregate.collect(str(runs), str(tmp_path / "data")) == 3
     assert (tmp_path / "data" / "r1FloorPlan1" / "curves.csv").read_text() == curves
-    steps, mean, low, high, seeds, scenes = aggregate.sample_efficiency(aggregate.load(str(tmp_path / "data")), 200,
-                                                                        points=3)  # fmt: skip
-    assert list(steps) == [0.0, 50.0, 100.0] and (seeds, scenes) == (2, 2)
-    assert mean == pytest.approx([15.0, 35.0, 55.0])
+    loaded = aggregate.load(str(tmp_path / "data"))
+    steps, mean, low, high, seeds, scenes = aggregate.sample_efficiency(loaded, 200, points=3)
+    assert list(steps) == [0.0, 100.0] and (seeds, scenes) == (2, 2)  # the evaluations all runs made, not a grid
+    assert mean == pytest.approx([15.0, 55.0])
     assert (low <= mean).all() and (mean <= high).all() and low[0] >= 5.0 and high[-1] <= 70.0
+    # runs that share no two evaluation steps are interpolated onto a grid they all span
+    for r in loaded:
+        if r["seed"] == 2:
+            path = Path(r["curves_path"])
+            path.write_text(path.read_text().replace(",0,", ",10,").replace(",100,", ",110,"))
+    steps, mean, *_ = aggregate.sample_efficiency(loaded, 200, points=3)
+    assert list(steps) == [10.0, 55.0, 100.0]
+    assert mean == pytest.approx([(4 + 20 + 14 + 30) / 4, (22 + 38 + 32 + 48) / 4, (40 + 56 + 50 + 66) / 4])
 
 
 def test_benchmark_speed_takes_the_steady_state(tmp_path):

@@ -429,10 +429,13 @@ def base_of(name: str, groups) -> str | None:
 
 
 def comparison_pairs(groups: dict) -> list[tuple[str, str]]:
-    """The comparisons the tables answer: perception vs the baseline, then each variant vs the group it modifies
-    (base_of: a perception ablation vs the default perception agent, a variant of an ablation vs that ablation, a
-    baseline variant vs the baseline)."""
-    pairs = [("ppo_perception", "ppo_baseline")] if {"ppo_perception", "ppo_baseline"} <= set(groups) else []
+    """The comparisons the tables answer: perception vs the baseline, also where both ran the same variant
+    ("ppo_perception_400k" vs "ppo_baseline_400k", "ppo_perception__prev-action" vs "ppo_baseline__prev-action"),
+    then each variant vs the group it modifies (base_of: a perception ablation vs the default perception agent, a
+    variant of an ablation vs that ablation, a baseline variant vs the baseline)."""
+    agent, baseline = "ppo_perception", "ppo_baseline"
+    pairs = [(agent + v, baseline + v) for v in [""] + sorted(a[len(agent) :] for a in groups if a.startswith(agent + "_"))
+             if {agent + v, baseline + v} <= set(groups)]  # fmt: skip
     pairs += [(a, base_of(a, groups)) for a in sorted(groups) if base_of(a, groups)]
     return pairs
 

@@ -363,6 +363,14 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     assert aggregate.base_of("ppo_perception__detections_gt_masks_gt", names) is None  # no ppo_perception here
     assert aggregate.base_of("ppo_perception__masks_gt", dict(names, ppo_perception=None)) == "ppo_perception"
     assert aggregate.base_of("ppo_baseline", names) is None and aggregate.base_of("random", names) is None
+    # where both agents ran the same variant, perception is compared with the baseline there too
+    budget = dict.fromkeys(["ppo_baseline", "ppo_baseline_400k", "ppo_perception", "ppo_perception_400k",
+                            "ppo_perception__masks_gt", "oracle"])  # fmt: skip
+    assert aggregate.comparison_pairs(budget) == [
+        ("ppo_perception", "ppo_baseline"), ("ppo_perception_400k", "ppo_baseline_400k"),
+        ("ppo_baseline_400k", "ppo_baseline"), ("ppo_perception_400k", "ppo_perception"),
+        ("ppo_perception__masks_gt", "ppo_perception"),
+    ]  # fmt: skip
     top = aggregate.headline(groups, reps=200)
     assert len(top) == 2 and "**55.0 %** success vs RGB baseline **25.0 %**" in top[0] and "2 seeds" in top[0]
     assert "Details" not in top[1]  # results/README.md's own copy links nowhere; README.md's names the file

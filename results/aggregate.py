@@ -434,8 +434,8 @@ def comparison_pairs(groups: dict) -> list[tuple[str, str]]:
     then each variant vs the group it modifies (base_of: a perception ablation vs the default perception agent, a
     variant of an ablation vs that ablation, a baseline variant vs the baseline)."""
     agent, baseline = "ppo_perception", "ppo_baseline"
-    pairs = [(agent + v, baseline + v) for v in [""] + sorted(a[len(agent) :] for a in groups if a.startswith(agent + "_"))
-             if {agent + v, baseline + v} <= set(groups)]  # fmt: skip
+    variants = [""] + sorted(a[len(agent) :] for a in groups if a.startswith(agent + "_"))
+    pairs = [(agent + v, baseline + v) for v in variants if agent + v in groups and baseline + v in groups]
     pairs += [(a, base_of(a, groups)) for a in sorted(groups) if base_of(a, groups)]
     return pairs
 

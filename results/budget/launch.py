@@ -14,7 +14,7 @@ first (the curve that still rises), then perception.
     python -m results.aggregate --runs runs --out results/budget --commands-log results/budget/sweep_commands.log
         # results/budget/data also holds copies of Table I's 200k runs of seeds 1-3 (from results/data), beside them
 
-Budget: on the 2-core AMD EPYC, two at a time, a 400k baseline run took 26-28 min (266 SPS; 12 runs: ~3 h) and a
+Budget: on the 2-core AMD EPYC, two at a time, a 400k baseline run took 25-31 min (12 runs: ~3 h) and a
 400k YOLO+SAM run should take ~110 min (twice Table I's ~55; 12 runs: ~11 h).
 """
 

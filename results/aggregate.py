@@ -80,6 +80,20 @@ def read_scalars(run_dir: str, tags=None) -> dict:
     return out
 
 
+def running_wall_clock_s(run_dir: str) -> float:
+    """Seconds a run's processes ran: the span of each event file's summaries, summed (nan: none). Every start and
+    every --resume writes its own event file, so the hours a run lay stopped between two of them do not count, as
+    they did in one span over all of its files."""
+    from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
+
+    spans = []
+    for path in glob.glob(os.path.join(run_dir, "events.out.tfevents.*")):
+        walls = [e.wall_time for e in EventFileLoader(path).Load() if e.HasField("summary")]
+        if walls:
+            spans.append(max(walls) - min(walls))
+    return float(sum(spans)) if spans else math.nan
+
+
 def read_text(run_dir: str, tag: str) -> str | None:
     """The first value of a text summary (SummaryWriter.add_text) in a run's event files, or None."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -124,8 +138,7 @@ def collect(runs_dir: str, data_dir: str) -> int:
             order = np.argsort(steps)
             rates = np.diff(steps[order]) / np.maximum(np.diff(walls[order]), 1e-9)
             cost["charts/SPS"] = float(np.median(rates[1:]))  # per-iteration steady state, the first one left out
-        walls = [w for tag in scalars for w in scalars[tag][2]]
-        cost["wall_clock_s"] = float(max(walls) - min(walls)) if walls else math.nan
+        cost["wall_clock_s"] = running_wall_clock_s(run_dir)
         with open(os.path.join(out, "cost.json"), "w") as f:
             json.dump(cost, f, indent=1)
         weights = read_text(run_dir, "perception/weights")

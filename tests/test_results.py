@@ -427,6 +427,24 @@ def test_sample_efficiency_is_the_mean_over_seeds_and_scenes(tmp_path):
     assert mean == pytest.approx([(4 + 20 + 14 + 30) / 4, (22 + 38 + 32 + 48) / 4, (40 + 56 + 50 + 66) / 4])
 
 
+def test_wall_clock_of_a_resumed_run_leaves_out_the_time_it_lay_stopped(tmp_path):
+    """A run trains 100 s (steps 0-100), lies stopped for an hour, then resumes in a new event file and trains 300 s
+    more (steps 100-400): it ran 400 s, not the 4300 s from its first event to its last."""
+    run = tmp_path / "runs" / "r"
+    for suffix, walls in ((".first", {0: 1000.0, 100: 1100.0}), (".resume", {100: 5000.0, 400: 5300.0})):
+        w = SummaryWriter(str(run), filename_suffix=suffix)
+        for step, wall in walls.items():
+            w.add_scalar("charts/SPS", 1.0, step, walltime=wall)
+        w.close()
+    assert len(list(run.glob("events.out.tfevents.*"))) == 2
+    assert aggregate.running_wall_clock_s(str(run)) == pytest.approx(400.0)
+    (run / "eval.json").write_text(json.dumps(dict(exp_name="ppo_baseline", scene="FloorPlan1", seed=1, final=True)))
+    aggregate.collect(str(tmp_path / "runs"), str(tmp_path / "data"))
+    cost = json.loads((tmp_path / "data" / "r" / "cost.json").read_text())
+    assert cost["wall_clock_s"] == pytest.approx(400.0)
+    assert math.isnan(aggregate.running_wall_clock_s(str(tmp_path)))  # no event file
+
+
 def test_benchmark_speed_takes_the_steady_state(tmp_path):
     """Steps over wall time between the third and the last charts/SPS events: 1024-step iterations of 2 s each after
     a slow start (10 s, 5 s) -> 512 SPS, whatever the cumulative SPS values say."""

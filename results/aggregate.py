@@ -81,9 +81,9 @@ def read_scalars(run_dir: str, tags=None) -> dict:
 
 
 def running_wall_clock_s(run_dir: str) -> float:
-    """Seconds a run's processes ran: the span of each event file's summaries, summed (nan: none). Every start and
+    """Seconds a run's processes lived: the span of each event file's summaries, summed (nan: none). Every start and
     every --resume writes its own event file, so the hours a run lay stopped between two of them do not count, as
-    they did in one span over all of its files."""
+    they did in one span over all of its files; a process paused (SIGSTOP) still counts its pause."""
     from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
 
     spans = []

@@ -2,6 +2,7 @@
 
     python -m results.aggregate            # collect from runs/, then write tables and plots
     python -m results.aggregate --no-collect   # rebuild README.md and plots from the committed results/data/ only
+    python -m results.aggregate --recollect    # collect every run again, unchanged ones too (after changing collect)
 
 Tables: the paper's Table I (metric x agent, mean +- std over seeds, each seed first averaged over its scenes), a
 per-scene table, the perception ablations, rliable's interquartile means and probabilities of improvement with 95 %
@@ -106,21 +107,37 @@ def read_text(run_dir: str, tag: str) -> str | None:
     return acc.Tensors(name)[0].tensor_proto.string_val[0].decode()
 
 
-def collect(runs_dir: str, data_dir: str) -> int:
+def collected_unchanged(run_dir: str, out: str, eval_text: str) -> bool:
+    """out already holds the run as it is now: the same eval.json, and no event file written after out's cost.json
+    (reading a run's event files is most of an aggregation's time: ~10 s for a 400k-step run)."""
+    cost_path, eval_path = os.path.join(out, "cost.json"), os.path.join(out, "eval.json")
+    if not (os.path.isfile(cost_path) and os.path.isfile(eval_path)) or Path(eval_path).read_text() != eval_text:
+        return False
+    collected_at = os.path.getmtime(cost_path)
+    return all(os.path.getmtime(p) <= collected_at for p in glob.glob(os.path.join(run_dir, "events.out.tfevents.*")))
+
+
+def collect(runs_dir: str, data_dir: str, recollect: bool = False) -> int:
     """Copy each finished run's eval.json, its curves, its cost figures and (perception runs) the weights it used
-    into data_dir/<run_name>/."""
-    n = 0
+    into data_dir/<run_name>/; a run collected before and unchanged since is left as it is, unless recollect.
+    Returns the number of runs (re)collected."""
+    n = unchanged = 0
     for eval_path in sorted(glob.glob(os.path.join(runs_dir, "*", "eval.json"))):
-        with open(eval_path) as f:
-            if json.load(f).get("final") is False:
-                continue  # a run still training: its eval.json is a periodic evaluation
+        eval_text = Path(eval_path).read_text()
+        if json.loads(eval_text).get("final") is False:
+            continue  # a run still training: its eval.json is a periodic evaluation
         run_dir = os.path.dirname(eval_path)
         out = os.path.join(data_dir, os.path.basename(run_dir))
         if not glob.glob(os.path.join(run_dir, "events.out.tfevents.*")) and os.path.isfile(
             os.path.join(out, "curves.csv")
         ):
             continue  # runs/ rebuilt from results/data on a new machine (eval.json only): keep the committed curves
+        if not recollect and collected_unchanged(run_dir, out, eval_text):
+            unchanged += 1
+            continue
         os.makedirs(out, exist_ok=True)
+        if os.path.exists(os.path.join(out, "cost.json")):  # written last: a collect cut short here redoes the run
+            os.remove(os.path.join(out, "cost.json"))
         shutil.copy(eval_path, os.path.join(out, "eval.json"))
         scalars = read_scalars(run_dir, CURVE_TAGS + COST_TAGS)
         with open(os.path.join(out, "curves.csv"), "w") as f:
@@ -146,6 +163,8 @@ def collect(runs_dir: str, data_dir: str) -> int:
             with open(os.path.join(out, "weights.txt"), "w") as f:
                 f.write(weights + "\n")
         n += 1
+    if unchanged:
+        print(f"{unchanged} runs unchanged since they were collected into {data_dir}/ (--recollect redoes them)")
     return n
 
 
@@ -819,6 +838,8 @@ def main(argv=None) -> None:
     p.add_argument("--runs", default="runs", help="where the training scripts wrote their runs")
     p.add_argument("--out", default="results", help="where data/, README.md and the plots go")
     p.add_argument("--no-collect", action="store_true", help="only rebuild from <out>/data")
+    p.add_argument("--recollect", action="store_true",
+                   help="collect runs again that are unchanged since their last collect (after a change to collect)")  # fmt: skip
     p.add_argument("--note", default=None,
                    help="a paragraph under the title (what these runs are); default: the text of OUT/note.md, if any")  # fmt: skip
     p.add_argument("--commands-log", default="results/sweep_commands.log", help="the sweep log the README cites")
@@ -826,7 +847,7 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     data_dir = os.path.join(args.out, "data")
     if not args.no_collect:
-        print(f"collected {collect(args.runs, data_dir)} runs from {args.runs}/")
+        print(f"collected {collect(args.runs, data_dir, args.recollect)} runs from {args.runs}/")
     runs = load(data_dir)
     note = args.note
     if note is None:  # the note kept beside the README, so that rerunning the command keeps it

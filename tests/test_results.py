@@ -410,7 +410,8 @@ def test_sample_efficiency_is_the_mean_over_seeds_and_scenes(tmp_path):
     assert curves.count("eval/success_rate") == 2
     for f in (runs / "r1FloorPlan1").glob("events.out.tfevents.*"):
         f.unlink()
-    assert aggregate.collect(str(runs), str(tmp_path / "data")) == 3
+    assert aggregate.collect(str(runs), str(tmp_path / "data")) == 0  # nothing changed since the first collect
+    assert aggregate.collect(str(runs), str(tmp_path / "data"), recollect=True) == 3
     assert (tmp_path / "data" / "r1FloorPlan1" / "curves.csv").read_text() == curves
     loaded = aggregate.load(str(tmp_path / "data"))
     steps, mean, low, high, seeds, scenes = aggregate.sample_efficiency(loaded, 200, points=3)
@@ -443,6 +444,35 @@ def test_wall_clock_of_a_resumed_run_leaves_out_the_time_it_lay_stopped(tmp_path
     cost = json.loads((tmp_path / "data" / "r" / "cost.json").read_text())
     assert cost["wall_clock_s"] == pytest.approx(400.0)
     assert math.isnan(aggregate.running_wall_clock_s(str(tmp_path)))  # no event file
+
+
+def test_collect_skips_a_run_unchanged_since_it_was_collected(tmp_path):
+    """A second collect leaves an unchanged run alone; a run that trained on (a newer event file) or whose eval.json
+    changed is collected again, and so is every run with recollect."""
+    run = tmp_path / "runs" / "r"
+    w = SummaryWriter(str(run))
+    w.add_scalar("eval/success_rate", 40.0, 100)
+    w.close()
+    record = dict(exp_name="ppo_baseline", scene="FloorPlan1", seed=1, final=True, success_rate=40.0)
+    (run / "eval.json").write_text(json.dumps(record))
+    data = tmp_path / "data"
+    assert aggregate.collect(str(tmp_path / "runs"), str(data)) == 1
+    curves = data / "r" / "curves.csv"
+    curves.write_text("tag,step,value\n")  # a mark: a skipped run keeps it, a recollected one loses it
+    assert aggregate.collect(str(tmp_path / "runs"), str(data)) == 0 and curves.read_text() == "tag,step,value\n"
+    assert aggregate.collect(str(tmp_path / "runs"), str(data), recollect=True) == 1
+    assert "eval/success_rate,100,40" in curves.read_text()
+    (run / "eval.json").write_text(json.dumps(dict(record, success_rate=45.0)))
+    assert aggregate.collect(str(tmp_path / "runs"), str(data)) == 1
+    assert json.loads((data / "r" / "eval.json").read_text())["success_rate"] == 45.0
+    events = next(run.glob("events.out.tfevents.*"))
+    later = time.time() + 3600
+    os.utime(events, (later, later))  # the run wrote to its event file after it was collected (e.g. a --resume)
+    assert aggregate.collect(str(tmp_path / "runs"), str(data)) == 1
+    assert aggregate.collect(str(tmp_path / "runs"), str(data)) == 1  # its event file is still the newer one
+    (data / "r" / "cost.json").unlink()  # a collect cut short before it wrote cost.json: the run is redone
+    os.utime(events, (0, 0))
+    assert aggregate.collect(str(tmp_path / "runs"), str(data)) == 1
 
 
 def test_benchmark_speed_takes_the_steady_state(tmp_path):

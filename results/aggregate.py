@@ -487,7 +487,7 @@ def compare(groups: dict, x_name: str, y_name: str, reps: int = 2000, seed: int 
 
 def evidence(c: dict) -> str:
     """What compare()'s intervals support: "single" (an agent has one seed: nothing to resample), "iqm only" (the IQM
-    interval excludes 0, the P(improvement) interval still includes 0.5), "excludes" or "includes" (no difference)."""
+    interval excludes 0, the P(improvement) interval still includes 0.5), "excludes" or "includes" (the IQM interval, 0)."""
     if min(c["seeds"]) < 2:
         return "single"
     if c["excludes_zero"]:
@@ -507,9 +507,9 @@ def comparison_sentence(x_name: str, y_name: str, c: dict) -> str:
         verdict = (f"the IQM interval excludes 0 ({x_name} {'ahead' if low > 0 else 'behind'}), but the "
                    "P(improvement) interval includes 0.5: not yet a difference that holds run against run")  # fmt: skip
     elif kind == "excludes":
-        verdict = f"the interval excludes 0 (no difference): {x_name} is {'better' if low > 0 else 'worse'}"
+        verdict = f"the interval excludes 0 (0 = no difference): {x_name} is {'better' if low > 0 else 'worse'}"
     else:
-        verdict = "the interval includes 0 (no difference): these runs cannot tell the two apart"
+        verdict = "the interval includes 0 (0 = no difference): these runs cannot tell the two apart"
     return (f"- **{x_name} vs {y_name}** ({c['seeds'][0]} and {c['seeds'][1]} seeds x {len(c['scenes'])} scenes): "
             f"IQM success {fmt_interval(*c['diff'], sign='+')} points, P(improvement) "
             f"{fmt_interval(*c['p'], digits=2)}; {verdict}.")  # fmt: skip
@@ -569,9 +569,9 @@ def headline(groups: dict, reps: int = 2000, link: str | None = None) -> list[st
         verdict = (f"excludes 0, but P(improvement) {fmt_interval(*c['p'], digits=2)} includes 0.5: "
                    "perception is ahead on the IQM, not yet run against run")  # fmt: skip
     elif kind == "excludes":
-        verdict = f"excludes 0 (no difference): perception is {'better' if c['diff'][1] > 0 else 'worse'}"
+        verdict = f"excludes 0 (0 = no difference): perception is {'better' if c['diff'][1] > 0 else 'worse'}"
     else:
-        verdict = "includes 0 (no difference): these runs cannot tell the two apart"
+        verdict = "includes 0 (0 = no difference): these runs cannot tell the two apart"
     return [
         f"**Table I on MiniThor** ({', '.join(scenes)}; {seeds_text}; {round(steps[-1], -3) // 1000}k steps; committed "
         f"MiniThor weights): YOLO+SAM perception **{success('ppo_perception'):.1f} %** success vs RGB baseline "

@@ -346,10 +346,10 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     assert aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200) == c
     assert c["diff"][0] == pytest.approx(30.0) and c["diff"][1] >= 20.0 and c["excludes_zero"]
     sentence = aggregate.comparison_sentence("ppo_perception", "ppo_baseline", c)
-    assert "IQM success +30.0 [" in sentence and "excludes 0 (no difference): ppo_perception is better" in sentence
+    assert "IQM success +30.0 [" in sentence and "excludes 0 (0 = no difference): ppo_perception is better" in sentence
     same = aggregate.compare({"a": groups["ppo_perception"], "b": groups["ppo_perception"]}, "a", "b", reps=200)
     assert same["diff"][0] == 0.0 and not same["excludes_zero"]
-    assert "includes 0 (no difference)" in aggregate.comparison_sentence("a", "b", same)
+    assert "includes 0 (0 = no difference)" in aggregate.comparison_sentence("a", "b", same)
     # the variant is compared with the default on the one scene it ran
     assert aggregate.comparison_pairs(groups) == [("ppo_perception", "ppo_baseline"),
                                                   ("ppo_perception__masks_box", "ppo_perception")]  # fmt: skip
@@ -376,7 +376,7 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     assert "Details" not in top[1]  # results/README.md's own copy links nowhere; README.md's names the file
     linked = aggregate.headline(groups, reps=200, link="results/README.md")
     assert linked[1] == top[1] + " Details: [results/README.md](results/README.md)."
-    assert "+30.0 [" in top[1] and "excludes 0 (no difference): perception is better" in top[1]
+    assert "+30.0 [" in top[1] and "excludes 0 (0 = no difference): perception is better" in top[1]
     one_seed = dict(groups, ppo_perception=[r for r in groups["ppo_perception"] if r["seed"] == 1])
     c1 = aggregate.compare(one_seed, "ppo_perception", "ppo_baseline", reps=200)
     assert "rests on a single seed of ppo_perception" in aggregate.comparison_sentence(
@@ -501,7 +501,7 @@ def test_a_variant_with_several_seeds_on_one_scene_is_also_compared_there():
     first, second = aggregate.comparisons_text(groups, reps=200).splitlines()
     assert first.startswith("- **agent_variant vs agent** (1 and 1 seeds x 2 scenes)") and "single seed" in first
     assert second.startswith("  - on FloorPlan1, where both ran several seeds: **agent_variant vs agent** (3 and 3")
-    assert "IQM success +30.0 [" in second and "excludes 0 (no difference)" in second
+    assert "IQM success +30.0 [" in second and "excludes 0 (0 = no difference)" in second
     groups["agent"] = groups["agent"][:1] + groups["agent"][3:]  # one seed everywhere: nothing to add
     assert len(aggregate.comparisons_text(groups, reps=200).splitlines()) == 1
 

@@ -258,10 +258,14 @@ def per_scene_table(groups: dict) -> str:
 
 
 def ablation_table(groups: dict) -> str:
-    """The perception variants (and the baseline and its variants, for reference) on the scenes every variant ran."""
+    """The perception variants (and the baseline and its variants, for reference) on the scenes every variant ran.
+    With the default perception agent present, those are its scenes: a variant that has not yet run all of them is
+    named below the table instead of shrinking everyone's scenes to its own (a sweep's partial ablation)."""
     names = sorted(a for a in groups if a.startswith("ppo_perception"))
     names += sorted(a for a in groups if a.startswith("ppo_baseline"))  # the baseline (and its variants), for reference
-    scenes = set.intersection(*({r["scene"] for r in groups[a]} for a in names))
+    ran = {a: {r["scene"] for r in groups[a]} for a in names}
+    scenes = ran["ppo_perception"] if "ppo_perception" in ran else set.intersection(*ran.values())
+    partial = [a for a in names if not scenes <= ran[a]]
     head = ["Variant"] + [label for _, label in METRICS] + ["runs"]
     lines = [
         f"On {', '.join(sorted(scenes))} (the scenes every variant ran); mean ± std over seeds.",
@@ -270,9 +274,14 @@ def ablation_table(groups: dict) -> str:
         "|" + "---|" * len(head),
     ]
     for a in names:
+        if a in partial:
+            continue
         runs = [r for r in groups[a] if r["scene"] in scenes]
         cells = [fmt(*mean_std(per_seed(runs, key))[:2]) for key, _ in METRICS]
         lines.append(f"| {a} | " + " | ".join(cells) + f" | {len(runs)} |")
+    if partial:
+        lines += ["", "Not in the table until they have run every one of these scenes: "
+                  + "; ".join(f"{a} (so far {', '.join(sorted(ran[a]))})" for a in partial) + "."]  # fmt: skip
     return "\n".join(lines)
 
 

@@ -249,6 +249,31 @@ def test_behaviour_table_by_hand():
     assert aggregate.behaviour_table({"ppo_baseline": [dict(scene="FloorPlan1")]}) is None
 
 
+def test_a_partial_ablation_does_not_shrink_the_ablation_table():
+    """The default perception agent ran FloorPlan1-2 (seed 1: 60, 80 -> 70); a variant so far only FloorPlan1: the
+    table stays on FloorPlan1-2, with the baseline's (20 + 40) / 2 = 30, and names the variant below it instead."""
+
+    def run(scene, success):
+        return dict(scene=scene, seed=1, success_rate=success, avg_cumulative_reward=1.0,
+                    navigation_efficiency=50.0, interaction_efficiency=2.0)  # fmt: skip
+
+    groups = {
+        "ppo_perception": [run("FloorPlan1", 60.0), run("FloorPlan2", 80.0)],
+        "ppo_perception__conf_0.25": [run("FloorPlan1", 10.0)],
+        "ppo_baseline": [run("FloorPlan1", 20.0), run("FloorPlan2", 40.0)],
+    }
+    table = aggregate.ablation_table(groups)
+    assert table.startswith("On FloorPlan1, FloorPlan2 (the scenes every variant ran)")
+    assert "| ppo_perception | 70.0 |" in table and "| ppo_baseline | 30.0 |" in table
+    assert "| ppo_perception__conf_0.25 |" not in table
+    assert table.endswith(
+        "until they have run every one of these scenes: ppo_perception__conf_0.25 (so far FloorPlan1)."
+    )
+    groups["ppo_perception__conf_0.25"].append(run("FloorPlan2", 30.0))  # now complete: a row, (10 + 30) / 2
+    table = aggregate.ablation_table(groups)
+    assert "| ppo_perception__conf_0.25 | 20.0 |" in table and "until they have run" not in table
+
+
 @pytest.mark.slow
 def test_compare_sps_runs_both_scripts(capsys):
     """Two tiny runs; --perception-flags reach ppo_perception only (ppo_baseline would exit 2 on --precision)."""

@@ -1,33 +1,19 @@
-# PPO on the YOLO + SAM perception encoding + target type (the paper's agent); usage and tags in README.md
-"""CleanRL-style PPO perception agent: ppo_baseline.py behind the frozen perception/yolo_sam.py (read top to bottom).
+# PPO on the YOLO + SAM perception encoding + target type (the paper's agent); usage, tags and results in README.md
+"""CleanRL-style PPO perception agent: ppo_baseline.py with the frozen perception/yolo_sam.py between the frames and
+the CNN, one file read top to bottom; run_utils.py holds the plumbing the two share.
 
-Batch: 8 envs x 128 steps = 1024 transitions per iteration = 16 minibatches of the paper's 64, 4 epochs each (64
-gradient steps per iteration). 8 envs keep the CNN forward batched and decorrelate the batch; 128 steps is well under
-an episode (200) so advantages are refreshed often, and 1,000,000 steps give 976 iterations.
-
-Where this goes further than CleanRL's ppo_atari.py: time-limit truncations are bootstrapped with V(final_obs)
-(see compute_gae), the reward is computed here from the env's step info (compute_reward), periodic evaluation on
-held-out episode seeds writes runs/<run_name>/eval.json, and runs/<run_name>/checkpoint.pt lets a run go on.
-
-What --resume restores: the model, the optimizer (Adam's moments and step counts), the counters (global_step,
-iteration, the evaluation schedule and early-stopping state) and the RNG states (python, numpy, torch, CUDA). The
-simulators' state is not saved: the episodes in progress are dropped and new ones start from new reset seeds, so a
-resumed run continues the same training, not step for step the run that was not interrupted. Checkpoints hold
-tensors and plain values only and are read with torch.load(weights_only=True): loading one runs no code.
+Batch: 8 envs x 128 steps = 1024 transitions per iteration = 16 minibatches of the paper's 64, 4 epochs each.
+Beyond CleanRL's ppo_atari.py: time-limit truncations are bootstrapped with V(final_obs) (compute_gae), the paper's
+reward is computed here from the env's step info (compute_reward), evaluation on held-out episodes writes
+runs/<run_name>/eval.json, and runs/<run_name>/checkpoint.pt resumes a run (the model, Adam, the counters and the
+RNG states; the episodes in progress are dropped and new ones start from new reset seeds).
 """
 
-import json
 import math
 import os
-import pickle
 import random
-import re
-import resource
-import signal
-import sys
 import time
-import warnings
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Literal, Optional
 
 import gymnasium as gym
@@ -36,29 +22,21 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 import torch.optim as optim
-import tyro
 from torch.distributions.categorical import Categorical
 from torch.utils.tensorboard import SummaryWriter
-from tqdm import tqdm
 
-from envs import hardware, pose_store  # isort:skip
-from envs.thor import (  # isort:skip
-    DEFAULT_TARGETS,
-    BackendUnavailable,
-    ThorPickupEnv,
-    check_scene,
-    check_targets,
-    make_env,
-    resolve_backend,
-)
+import run_utils  # isort:skip
+from envs import pose_store  # isort:skip
+from envs.thor import ThorPickupEnv, make_env  # isort:skip
 from perception.cache import default_cache_dir  # isort:skip
 from perception.yolo_sam import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS, Perception, overlay  # isort:skip
 
-EVAL_SEED_OFFSET = 10**6  # evaluation episodes use reset seeds 10**6 + k; training resets use seed + env index
-# what eval.json's per_episode keeps of each evaluation episode (optimal_path_length: the start's geodesic distance
-# to the nearest pose that can pick the target, metres), beside its reset seed and return
-EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts",
-                    "wrong_pickups", "collisions")  # fmt: skip
+POLICY_INPUT_SIZE = 64  # the CNN sees the frame area-resized to 64x64: 5x cheaper updates than at 128
+MAX_EPISODE_STEPS = 200  # the paper's limit; episodes are truncated (and bootstrapped) there
+EVAL_EPISODES = 20  # episodes of each periodic evaluation (about +/- 10 points of binomial noise)
+CHECKPOINT_INTERVAL = 10  # iterations between checkpoints (and one at the end and on SIGINT/SIGTERM)
+IMAGE_INTERVAL = 25  # iterations between the first-person frames logged to TensorBoard
+PERCEPTION_CACHE_MB = 2048  # exact per-frame detection cache (a 200k-step run at --conf 0.05 fills 512 MB by ~100k)
 
 
 @dataclass
@@ -67,49 +45,37 @@ class Args:
     """the name of this experiment"""
     seed: int = 1
     """seed of the experiment"""
-    torch_deterministic: bool = True
-    """if toggled, `torch.backends.cudnn.deterministic=False`"""
-    cuda: bool = True
-    """if toggled, cuda will be enabled by default"""
     track: bool = False
-    """if toggled, this experiment will be tracked with Weights and Biases (needs `pip install wandb`)"""
-    wandb_project_name: str = "thor-pickup"
-    """the wandb's project name"""
-    wandb_entity: Optional[str] = None
-    """the entity (team) of wandb's project"""
+    """if toggled, this experiment will be tracked with Weights and Biases ($WANDB_PROJECT, default thor-pickup)"""
     capture_video: bool = False
-    """whether to write mp4s of evaluation episodes under videos/<run_name>/"""
-    save_model: bool = False
-    """whether to save the final model weights to runs/<run_name>/<exp_name>.cleanrl_model"""
+    """whether to write an H.264 mp4 of each evaluation's first episode under videos/<run_name>/"""
     resume: Optional[str] = None
     """path of a checkpoint.pt to continue from (same run directory, same global_step)"""
-    checkpoint_interval: int = 10
-    """save runs/<run_name>/checkpoint.pt every this many iterations (0: only at the end and on SIGINT/SIGTERM)"""
-    image_interval: int = 25
-    """log a first-person frame to TensorBoard every this many iterations"""
 
     # Environment specific arguments
     scene: str = "FloorPlan1"
-    """the scene: a MiniThor scene folder (envs/scenes/: FloorPlan1-4, and $MINITHOR_SCENES_DIR), or all (one of them
-    per episode); on --backend thor any iTHOR kitchen FloorPlan1..30"""
+    """the kitchen: a MiniThor scene folder (envs/scenes/), or all (one per episode); on --backend thor FloorPlan1-30"""
     backend: Literal["auto", "thor", "minithor"] = "auto"
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
-    width: int = 128
-    """frame width in pixels (the render and perception size: it decides what is visible, so keep it equal across
-    agents)"""
-    height: int = 128
-    """frame height in pixels"""
-    policy_input_size: int = 64
-    """the CNN's input is the encoding area-resized to this square size (5x cheaper updates at 64 than at 128)"""
+    render_size: int = 128
+    """the square frame's side in pixels (it decides what is visible, so keep it equal across agents)"""
+    prev_action: bool = False
+    """also feed the policy its previous action and whether it failed (a blocked MoveAhead leaves the frame as it was,
+    so a memoryless policy cannot tell that it bumped); off: the paper's agent"""
     obs: Literal["percept", "rgb+percept"] = "percept"
     """the CNN's input: the perception channels alone (the paper), or the RGB frame beside them (sees walls, floor)"""
-    prev_action: bool = False
-    """also feed the policy its previous action and whether it failed: a blocked MoveAhead leaves the frame as it was,
-    so a memoryless policy cannot tell that it bumped (results/floorplan1/README.md); off: the paper's agent"""
-    max_episode_steps: int = 200
-    """episodes are truncated (and bootstrapped) after this many steps"""
-    targets: tuple[str, ...] = DEFAULT_TARGETS
-    """object types the episode target is drawn from (those present in the scene)"""
+
+    # Perception (frozen: not trained, not in the checkpoint; its settings are, with the other args)
+    yolo_weights: str = DEFAULT_YOLO_WEIGHTS
+    """the ultralytics YOLO .pt (default: the project's MiniThor detector; yolov5su.pt = official, when online)"""
+    sam_checkpoint: str = DEFAULT_SAM_CHECKPOINT
+    """the SAM checkpoint: the project's MiniThor SAM, or Meta's sam_vit_b_01ec64.pth / vit_l / vit_h (by file name)"""
+    masks: Literal["sam", "box", "gt"] = "sam"
+    """where the masks come from: sam (prompted by the boxes), box (filled boxes), gt (the simulator's, ablation)"""
+    detections: Literal["yolo", "gt"] = "yolo"
+    """where the boxes come from: yolo, or gt (the simulator's objects of the target types, ablation)"""
+    conf: float = 0.05
+    """the detector's confidence threshold (the CONF channel gives the policy each detection's score)"""
 
     # Reward: alpha * delta_d + beta * success - gamma_c * collision
     alpha: float = 1.0
@@ -117,60 +83,23 @@ class Args:
     beta: float = 10.0
     """beta, reward for picking up the target (ends the episode)"""
     gamma_c: float = 0.01
-    """gamma_c, penalty for a failed action (blocked move, failed pickup/drop, look past its limit); see README"""
+    """gamma_c, penalty for a failed action (blocked move, failed pickup/drop, look past its limit)"""
 
-    # Perception (frozen: not trained, not in the checkpoint; its settings are, with the other args)
-    yolo_weights: str = DEFAULT_YOLO_WEIGHTS
-    """the ultralytics YOLO .pt (default: the project's MiniThor detector; yolov5su.pt = official, when online)"""
-    sam_checkpoint: str = DEFAULT_SAM_CHECKPOINT
-    """the SAM checkpoint (default: the project's MiniThor SAM; sam_vit_b_01ec64.pth etc. = official, when online)"""
-    sam_type: Literal["mini", "vit_b", "vit_l", "vit_h"] = "mini"
-    """the SAM architecture of --sam-checkpoint (mini: the project's small SAM)"""
-    masks: Literal["sam", "box", "gt"] = "sam"
-    """where the masks come from: sam (prompted by the boxes), box (filled boxes), gt (the simulator's, ablation)"""
-    detections: Literal["yolo", "gt"] = "yolo"
-    """where the boxes come from: yolo, or gt (the simulator's objects of the target types, ablation)"""
-    perception_device: Optional[str] = None
-    """the device of the perception models (default: the agent's)"""
-    precision: Literal["auto", "fp32", "bf16", "fp16"] = "auto"
-    """perception precision (auto: bf16 on CUDA or a CPU with AMX, else fp32; fp16 on CUDA only)"""
-    compile: bool = False
-    """torch.compile SAM's image encoder and mask decoder"""
-    conf: float = 0.05
-    """the detector's confidence threshold (0.05, not ultralytics' 0.25: the CONF channel gives the policy each
-    detection's score, and 0.05 doubles the committed detector's target recall, 37-65 % -> 71-87 %, at 5-11 % of
-    target-free frames with a false alarm; `python -m results.target_recall`)"""
-    perception_cache_mb: int = 2048
-    """per-frame detection cache (exact: keyed by a digest of the frame's bytes; YOLO + SAM/box only); 0: off. At
-    --conf 0.05 a 200k-step run fills 512 MB by 75-105k steps (results/README.md runs), hence 2048"""
-    perception_cache_dir: str = str(default_cache_dir())
-    """the disk cache of detections that every run with the same perception settings shares (an SQLite file per
-    setting, ~1-2 KB a frame; exact, like the memory cache); '' : off. On a cluster: a node-local directory"""
-
-    # Evaluation
+    # Evaluation on held-out episodes (reset seeds 10**6 + k, the same for every agent)
     eval_interval: int = 50_000
-    """evaluate every this many environment steps (0: only at the end)"""
-    eval_episodes: int = 20
-    """number of held-out evaluation episodes of the periodic evaluations (reset seeds 10**6 + k, k < this)"""
+    """evaluate on 20 episodes every this many environment steps (0: only at the end)"""
     final_eval_episodes: int = 100
-    """number of held-out episodes of the final evaluation (the same seeds 10**6 + k as results/reference_policies.py;
-    100 episodes give about +/- 5 points of binomial noise, 20 about +/- 10)"""
-    eval_deterministic: bool = False
-    """evaluate the greedy (argmax) policy instead of sampling from it (a memoryless greedy policy can loop forever)"""
-    early_stop_patience: int = 0
-    """stop when eval success has not improved for this many evaluations (0: off)"""
+    """episodes of the final evaluation, written to eval.json (100 give about +/- 5 points of binomial noise)"""
 
     # Algorithm specific arguments
     total_timesteps: int = 1_000_000
     """total timesteps of the experiments"""
     learning_rate: float = 3e-4
-    """the learning rate of the optimizer"""
+    """the learning rate of the optimizer (annealed linearly to 0)"""
     num_envs: int = 8
     """the number of parallel game environments"""
     num_steps: int = 128
     """the number of steps to run in each environment per policy rollout"""
-    anneal_lr: bool = True
-    """Toggle learning rate annealing for policy and value networks"""
     gamma: float = 0.99
     """the discount factor gamma"""
     gae_lambda: float = 0.95
@@ -179,75 +108,20 @@ class Args:
     """the mini-batch size (num_envs * num_steps must be a multiple of it)"""
     update_epochs: int = 4
     """the K epochs to update the policy"""
-    norm_adv: bool = True
-    """Toggles advantages normalization"""
     clip_coef: float = 0.2
-    """the surrogate clipping coefficient"""
-    clip_vloss: bool = True
-    """Toggles whether or not to use a clipped loss for the value function, as per the paper."""
+    """the surrogate clipping coefficient (also clips the value loss)"""
     ent_coef: float = 0.01
     """coefficient of the entropy"""
     vf_coef: float = 0.5
     """coefficient of the value function"""
     max_grad_norm: float = 0.5
     """the maximum norm for the gradient clipping"""
-    target_kl: Optional[float] = None
-    """the target KL divergence threshold"""
 
-    # Speed (recorded in the hyperparameters and eval.json: they change SPS, not the algorithm)
+    # Machine (recorded in perf/settings and eval.json: they change SPS, not the algorithm)
     threads: int = 0
     """torch CPU threads (0: torch's default, one per core); 1 for two runs side by side on two cores"""
-    policy_precision: Literal["auto", "fp32", "bf16"] = "auto"
-    """autocast precision of the CNN's convolutions (auto: bf16 on CUDA or a CPU with AMX, else fp32); the heads,
-    the distribution and the losses always run in fp32"""
-
-    # to be filled in runtime
-    batch_size: int = 0
-    """the batch size (computed in runtime)"""
-    num_minibatches: int = 0
-    """the number of mini-batches (computed in runtime)"""
-    num_iterations: int = 0
-    """the number of iterations (computed in runtime)"""
-
-
-def validate(args: Args) -> Optional[str]:
-    """Return one line saying what is wrong with the arguments, or None. Runs before any environment starts."""
-    positive = ["total_timesteps", "num_envs", "num_steps", "minibatch_size", "update_epochs", "eval_episodes",
-                "final_eval_episodes",
-                "max_episode_steps", "learning_rate", "clip_coef"]  # fmt: skip
-    for name in positive:
-        if not getattr(args, name) > 0:
-            return f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}"
-    for name in ["eval_interval", "early_stop_patience", "checkpoint_interval", "image_interval", "alpha", "beta",
-                 "gamma_c", "ent_coef", "vf_coef", "max_grad_norm"]:  # fmt: skip
-        if not getattr(args, name) >= 0:
-            return f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}"
-    if not (0 < args.gamma <= 1 and 0 <= args.gae_lambda <= 1):
-        return f"need 0 < --gamma <= 1 and 0 <= --gae-lambda <= 1, got {args.gamma} and {args.gae_lambda}"
-    if args.policy_input_size < 36:
-        return f"--policy-input-size must be >= 36 for the Nature CNN, got {args.policy_input_size}"
-    if args.width < 16 or args.height < 16:
-        return f"--width/--height must be >= 16, got {args.width}x{args.height}"
-    if args.threads < 0 or args.perception_cache_mb < 0:
-        return f"--threads and --perception-cache-mb must be >= 0, got {args.threads} and {args.perception_cache_mb}"
-    batch = args.num_envs * args.num_steps
-    if batch % args.minibatch_size:
-        return (
-            f"the batch num_envs * num_steps = {args.num_envs} * {args.num_steps} = {batch} does not split into "
-            f"minibatches of {args.minibatch_size}"
-        )
-    if args.total_timesteps < batch:
-        return f"--total-timesteps {args.total_timesteps} is less than one batch ({batch} = num_envs * num_steps)"
-    if args.target_kl is not None and not args.target_kl > 0:
-        return f"--target-kl must be > 0, got {args.target_kl}"
-    try:
-        check_targets(tuple(args.targets))
-        check_scene(args.scene, args.backend)  # "auto": either backend's scenes; checked again once resolved
-    except ValueError as e:
-        return str(e)
-    if args.resume is not None and not os.path.isfile(args.resume):
-        return f"--resume {args.resume}: no such checkpoint file"
-    return None
+    precision: Literal["auto", "fp32", "bf16"] = "auto"
+    """autocast precision of the CNN's convolutions (auto: bf16 on CUDA or a CPU with AMX, else fp32)"""
 
 
 def compute_reward(info, alpha, beta, gamma_c):
@@ -278,26 +152,6 @@ def step_info(infos, done):
     return out, episodes
 
 
-def prev_action_index(action, failed, first):
-    """The policy's previous-action input per env: 0 at an episode's first step, else 1 + 2 * action + failed."""
-    return np.where(first, 0, 1 + 2 * np.asarray(action, dtype=np.int64) + np.asarray(failed, dtype=np.int64))
-
-
-def perceive(perception, frames, target, gt, size, with_rgb):
-    """The CNN's input: the encoding (computed at the frame's size) area-resized to size x size, with the RGB frame
-    as 3 more channels when with_rgb, as uint8 (B, C, size, size) = round(255 x value): a quarter of float32's
-    storage, plenty for 0/1 masks and a confidence, and the policy reads the same values in rollout and update.
-    Returns (that, the per-frame detections it was made of, for overlay())."""
-    frames = np.asarray(frames)
-    x, dets = perception.encode(frames, np.asarray(target), gt, return_detections=True)
-    x = x.float() * 255.0
-    if with_rgb:
-        x = torch.cat([x, torch.as_tensor(frames, device=x.device).permute(0, 3, 1, 2).float()], dim=1)
-    if tuple(x.shape[-2:]) != (size, size):
-        x = F.interpolate(x, size=(size, size), mode="area")
-    return x.round_().to(torch.uint8), dets
-
-
 def compute_gae(rewards, values, terminations, truncations, final_values, next_value, gamma, gae_lambda):
     """GAE(lambda) over a (num_steps, num_envs) rollout; returns (advantages, returns).
 
@@ -321,10 +175,8 @@ def compute_gae(rewards, values, terminations, truncations, final_values, next_v
     return advantages, returns
 
 
-def ppo_loss(
-    newlogprob, oldlogprob, advantages, newvalue, oldvalue, returns, entropy, clip_coef, clip_vloss=True, norm_adv=True
-):
-    """Clipped surrogate, (clipped) value loss, entropy and the diagnostics, as in CleanRL's update loop.
+def ppo_loss(newlogprob, oldlogprob, advantages, newvalue, oldvalue, returns, entropy, clip_coef):
+    """CleanRL's clipped surrogate with per-minibatch advantage normalisation, clipped value loss and entropy.
 
     Returns pg_loss, v_loss, entropy_loss, old_approx_kl, approx_kl, clipfrac; the loss to minimise is
     pg_loss - ent_coef * entropy_loss + vf_coef * v_loss.
@@ -336,20 +188,35 @@ def ppo_loss(
         old_approx_kl = (-logratio).mean()
         approx_kl = ((ratio - 1) - logratio).mean()
         clipfrac = ((ratio - 1.0).abs() > clip_coef).float().mean()
-    if norm_adv:
-        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+    advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
     pg_loss1 = -advantages * ratio
     pg_loss2 = -advantages * torch.clamp(ratio, 1 - clip_coef, 1 + clip_coef)
     pg_loss = torch.max(pg_loss1, pg_loss2).mean()
     newvalue = newvalue.view(-1)
-    if clip_vloss:
-        v_loss_unclipped = (newvalue - returns) ** 2
-        v_clipped = oldvalue + torch.clamp(newvalue - oldvalue, -clip_coef, clip_coef)
-        v_loss_clipped = (v_clipped - returns) ** 2
-        v_loss = 0.5 * torch.max(v_loss_unclipped, v_loss_clipped).mean()
-    else:
-        v_loss = 0.5 * ((newvalue - returns) ** 2).mean()
+    v_loss_unclipped = (newvalue - returns) ** 2
+    v_clipped = oldvalue + torch.clamp(newvalue - oldvalue, -clip_coef, clip_coef)
+    v_loss_clipped = (v_clipped - returns) ** 2
+    v_loss = 0.5 * torch.max(v_loss_unclipped, v_loss_clipped).mean()
     return pg_loss, v_loss, entropy.mean(), old_approx_kl, approx_kl, clipfrac
+
+
+def prev_action_index(action, failed, first):
+    """The policy's previous-action input per env: 0 at an episode's first step, else 1 + 2 * action + failed."""
+    return np.where(first, 0, 1 + 2 * np.asarray(action, dtype=np.int64) + np.asarray(failed, dtype=np.int64))
+
+
+def perceive(perception, frames, target, gt, size, with_rgb):
+    """The CNN's input: the encoding (computed at the frame's size) area-resized to size x size, with the RGB frame
+    as 3 more channels when with_rgb, as uint8 (B, C, size, size) = round(255 x value): plenty for 0/1 masks and a
+    confidence. Returns (that, the per-frame detections it was made of, for overlay())."""
+    frames = np.asarray(frames)
+    x, dets = perception.encode(frames, np.asarray(target), gt, return_detections=True)
+    x = x.float() * 255.0
+    if with_rgb:
+        x = torch.cat([x, torch.as_tensor(frames, device=x.device).permute(0, 3, 1, 2).float()], dim=1)
+    if tuple(x.shape[-2:]) != (size, size):
+        x = F.interpolate(x, size=(size, size), mode="area")
+    return x.round_().to(torch.uint8), dets
 
 
 def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
@@ -359,7 +226,7 @@ def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
 
 
 class Agent(nn.Module):
-    """Nature CNN over perceive()'s input (C x 64x64 -> 64x4x4) + an embedding of the target type -> policy and
+    """Nature CNN over the policy's C x 64x64 uint8 input (-> 64x4x4) + an embedding of the target type -> policy and
     value. precision "bf16" autocasts the convolutions only. With prev_action, an embedding of prev_action_index()
     joins the target's (without, the prev argument is ignored)."""
 
@@ -386,20 +253,20 @@ class Agent(nn.Module):
         self.actor = layer_init(nn.Linear(512, envs.single_action_space.n), std=0.01)
         self.critic = layer_init(nn.Linear(512, 1), std=1)
 
-    def hidden(self, percept, target, prev=None):
-        """percept: (B, C, S, S) uint8 tensor from perceive(); target, prev: (B,) int64 tensors."""
-        with torch.autocast(percept.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
-            x = self.network(percept.float() / 255.0)
+    def hidden(self, view, target, prev=None):
+        """view: (B, C, S, S) uint8, the policy's input; target, prev: (B,) int64 tensors."""
+        with torch.autocast(view.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
+            x = self.network(view.float() / 255.0)
         x = [x.float(), self.target_embedding(target)]
         if self.prev_embedding is not None:
             x.append(self.prev_embedding(prev))
         return self.trunk(torch.cat(x, dim=1))
 
-    def get_value(self, percept, target, prev=None):
-        return self.critic(self.hidden(percept, target, prev))
+    def get_value(self, view, target, prev=None):
+        return self.critic(self.hidden(view, target, prev))
 
-    def get_action_and_value(self, percept, target, action=None, prev=None):
-        hidden = self.hidden(percept, target, prev)
+    def get_action_and_value(self, view, target, action=None, prev=None):
+        hidden = self.hidden(view, target, prev)
         logits = self.actor(hidden)
         probs = Categorical(logits=logits)
         if action is None:
@@ -407,270 +274,51 @@ class Agent(nn.Module):
         return action, probs.log_prob(action), probs.entropy(), self.critic(hidden)
 
 
-def evaluate(agent, perception, env, args, device, episodes, video_path=None):
-    """Run `episodes` held-out episodes (reset seeds 10**6 + k); return the paper's four metrics.
-
-    The policy is sampled (or argmax with --eval-deterministic) with its own generator, so evaluating does not
-    change the training RNG streams. With video_path the first episode is written there as mp4.
-    """
-    generator = torch.Generator().manual_seed(args.seed)
-    returns, successes, nav_effs, attempts, per_episode = [], [], [], [], []
-    for k in range(episodes):
-        obs, info = env.reset(seed=EVAL_SEED_OFFSET + k)
-        video = None
-        if video_path is not None and k == 0:
-            import cv2
-
-            video = cv2.VideoWriter(
-                video_path, cv2.VideoWriter_fourcc(*"mp4v"), env.metadata["render_fps"], (args.width, args.height)
-            )
-        ep_return, done, prev = 0.0, False, torch.zeros(1, dtype=torch.long, device=device)
-        while not done:
-            if video is not None:
-                video.write(obs["rgb"][:, :, ::-1])  # opencv wants BGR
-            percept, _ = perceive(
-                perception,
-                obs["rgb"][None],
-                [obs["target"]],
-                [info["gt"]] if "gt" in info else None,
-                args.policy_input_size,
-                args.obs == "rgb+percept",
-            )
-            target = torch.as_tensor([obs["target"]], device=device)
-            with torch.no_grad():
-                logits = agent.actor(agent.hidden(percept.to(device), target, prev)).cpu()
-            if args.eval_deterministic:
-                action = int(logits.argmax(dim=1))
-            else:
-                action = int(torch.multinomial(torch.softmax(logits, dim=1), 1, generator=generator))
-            obs, _, terminated, truncated, info = env.step(action)
-            prev = torch.as_tensor(prev_action_index([action], [info["collision"]], False), device=device)
-            ep_return += float(compute_reward(info, args.alpha, args.beta, args.gamma_c))
-            done = terminated or truncated
-        if video is not None:
-            video.write(obs["rgb"][:, :, ::-1])
-            video.release()
-        ep = info["episode"]
-        per_episode.append(
-            dict(
-                reset_seed=EVAL_SEED_OFFSET + k, episode_return=ep_return, **{key: ep[key] for key in EPISODE_LOG_KEYS}
-            )
-        )
-        returns.append(ep_return)
-        successes.append(bool(ep["success"]))
-        if ep["success"]:
-            nav_effs.append(float(ep["navigation_efficiency"]))
-            attempts.append(float(ep["interaction_attempts"]))
-    return dict(
-        success_rate=100.0 * float(np.mean(successes)),
-        avg_cumulative_reward=float(np.mean(returns)),
-        # over successful episodes only; null in eval.json (nan in TensorBoard) when none succeeded
-        navigation_efficiency=float(np.mean(nav_effs)) if nav_effs else None,
-        interaction_efficiency=float(np.mean(attempts)) if attempts else None,
-        episodes=episodes,
-        per_episode=per_episode,  # one record per episode k: which target, whether it was taken, how long it took
-    )
-
-
-def rng_states():
-    """The RNG states as tensors and plain lists (numpy's key array as an int64 tensor), so that
-    torch.load(weights_only=True) reads them back."""
-    version, internal, gauss_next = random.getstate()
-    name, keys, pos, has_gauss, cached_gaussian = np.random.get_state()
-    return dict(
-        python=[version, list(internal), gauss_next],
-        numpy=[name, torch.from_numpy(keys.astype(np.int64)), pos, has_gauss, cached_gaussian],
-        torch=torch.get_rng_state(),
-        cuda=torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None,
-    )
-
-
-def set_rng_states(rng, device):
-    """Undo rng_states(); the CUDA states only where this run is on CUDA."""
-    version, internal, gauss_next = rng["python"]
-    random.setstate((version, tuple(internal), gauss_next))
-    name, keys, pos, has_gauss, cached_gaussian = rng["numpy"]
-    np.random.set_state((name, np.asarray(keys, dtype=np.uint32), pos, has_gauss, cached_gaussian))
-    torch.set_rng_state(rng["torch"])
-    if rng["cuda"] is not None and device.type == "cuda":
-        torch.cuda.set_rng_state_all(rng["cuda"])
-
-
-CHECKPOINT_KEYS = ("model", "optimizer", "global_step", "iteration", "args", "run_name", "rng", "best_success",
-                   "evals_since_best", "next_eval_step")  # fmt: skip
-ZIP_MAGIC = b"PK\x03\x04"  # torch.save writes a zip archive
-# checkpoints written before the RNG states were stored as tensors and lists hold numpy's state as an ndarray
-LEGACY_NUMPY_GLOBALS = [np._core.multiarray._reconstruct, np.ndarray, np.dtype, np.dtypes.UInt32DType]
-
-
-def save_checkpoint(path, agent, optimizer, args, run_name, global_step, iteration, extra):
-    """Everything needed to continue the run: weights, optimizer, counters, RNG states, args (nanoGPT-style)."""
-    checkpoint = dict(
-        model=agent.state_dict(),
-        optimizer=optimizer.state_dict(),
-        global_step=global_step,
-        iteration=iteration,
-        args=asdict(args),
-        run_name=run_name,
-        script=os.path.basename(__file__),
-        rng=rng_states(),
-        **extra,
-    )
-    torch.save(checkpoint, path + ".tmp")
-    os.replace(path + ".tmp", path)  # never leave a half-written checkpoint behind
-
-
-def load_checkpoint(path):
-    """save_checkpoint()'s dict, read with weights_only=True; a ValueError of one line naming the file and what is
-    wrong when it is not one (corrupt, truncated, or a foreign file)."""
-    with open(path, "rb") as f:
-        if f.read(4) != ZIP_MAGIC:
-            raise ValueError(
-                f"--resume {path}: not a checkpoint written by torch.save (corrupt, or another kind of file)"
-            )
-    try:
-        with warnings.catch_warnings(), torch.serialization.safe_globals(LEGACY_NUMPY_GLOBALS):
-            warnings.simplefilter("ignore")  # the weights-only unpickler warns about some foreign pickles
-            checkpoint = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as e:  # a whole archive, but of objects other than tensors and plain values
-        unsupported = re.search(r"Unsupported (global: GLOBAL \S+|operand \d+)", str(e))
-        raise ValueError(
-            f"--resume {path}: holds objects other than tensors and plain values, which "
-            f"torch.load(weights_only=True) refuses ({unsupported[0] if unsupported else 'pickle'})"
-        ) from None
-    except Exception as e:  # the zip reader's RuntimeError, EOFError, ...
-        reason = str(e).split(".")[0] or "the file ends too early"
-        raise ValueError(f"--resume {path}: truncated or corrupt ({type(e).__name__}: {reason})") from None
-    script = os.path.basename(__file__)
-    missing = [key for key in CHECKPOINT_KEYS if not isinstance(checkpoint, dict) or key not in checkpoint]
-    if missing or not isinstance(checkpoint["args"], dict):
-        what = f"missing {', '.join(missing)}" if missing else "its args are not a dict"
-        raise ValueError(f"--resume {path}: not a checkpoint of {script} ({what})")
-    if checkpoint.get("script", script) != script:
-        raise ValueError(f"--resume {path}: written by {checkpoint['script']}, not {script}")
-    return checkpoint
-
-
-def fail(message, status=2):
-    print(f"{os.path.basename(__file__)}: error: {message}", file=sys.stderr)
-    sys.exit(status)
-
-
 if __name__ == "__main__":
-    args = tyro.cli(Args)
-    checkpoint = None
-    if args.resume is not None:
-        if not os.path.isfile(args.resume):
-            fail(f"--resume {args.resume}: no such checkpoint file")
-        try:
-            checkpoint = load_checkpoint(args.resume)
-        except ValueError as e:
-            fail(str(e))
-        # the checkpoint's arguments are the defaults; flags given now (e.g. a larger --total-timesteps) override them
-        saved = {k: v for k, v in checkpoint["args"].items() if k in Args.__dataclass_fields__}
-        saved["targets"] = tuple(saved["targets"])
-        saved.pop("perception_cache_dir", None)  # the machine's own (a resumed run may be on another node)
-        args = tyro.cli(Args, default=Args(**{**saved, "resume": args.resume}))
-    problem = validate(args)
-    if problem:
-        fail(problem)
-    if args.track:
-        try:
-            import wandb
-        except ImportError:
-            fail("--track needs Weights and Biases: pip install wandb")
-    perception_device = args.perception_device or ("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
-    # "auto" resolved on this machine (bf16 costs 2x on a CPU without AMX); recorded in perf/settings and eval.json
-    perception_precision = (
-        hardware.resolve_precision("auto", perception_device) if args.precision == "auto" else args.precision
-    )
-    try:  # frozen (eval mode, no grad, not in the optimizer); a missing weights file stops here, before any env
-        perception = Perception(
-            args.targets,
-            args.yolo_weights,
-            args.sam_checkpoint,
-            args.sam_type,
-            args.masks,
-            args.detections,
-            perception_device,
-            args.conf,
-            precision=perception_precision,
-            compile=args.compile,
-            cache_bytes=args.perception_cache_mb * 2**20,
-            cache_dir=args.perception_cache_dir or None,
-        )
-    except (FileNotFoundError, ValueError, RuntimeError) as e:
-        fail(str(e))
-    args.batch_size = int(args.num_envs * args.num_steps)
-    args.num_minibatches = int(args.batch_size // args.minibatch_size)
-    args.num_iterations = args.total_timesteps // args.batch_size
-    try:
-        args.backend = resolve_backend(args.backend)  # the one that runs, recorded in run_name and hyperparameters
-        check_scene(args.scene, args.backend)
-    except (BackendUnavailable, ValueError) as e:
-        fail(str(e), status=1)
-    if checkpoint is not None:
-        run_name = checkpoint["run_name"]
-    else:
-        run_name = f"{args.scene}__{args.exp_name}__{args.backend}__{args.seed}__{int(time.time())}"
+    script = os.path.basename(__file__)
+    args, checkpoint = run_utils.parse_args(Args, script)  # bad input stops here, in one line
+    batch_size = args.num_envs * args.num_steps
+    num_iterations = args.total_timesteps // batch_size
+    run_name = f"{args.scene}__{args.exp_name}__{args.backend}__{args.seed}__{int(time.time())}"
+    run_name = checkpoint["run_name"] if checkpoint else run_name  # a resumed run goes on in its own directory
     run_dir = f"runs/{run_name}"
     if args.track:
-        wandb.init(
-            project=args.wandb_project_name,
-            entity=args.wandb_entity,
-            sync_tensorboard=True,
-            config=vars(args),
-            name=run_name,
-            id=re.sub(r"[^A-Za-z0-9_-]", "-", run_name)[-64:],
-            resume="allow",
-            save_code=True,
-        )
-    start_step = 0 if checkpoint is None else checkpoint["global_step"]
+        run_utils.init_wandb(args, run_name)
+    start_step = checkpoint["global_step"] if checkpoint else 0
     # purge_step: a resumed run drops whatever the crashed run logged after its checkpoint
-    writer = SummaryWriter(run_dir, purge_step=None if checkpoint is None else start_step + 1)
+    writer = SummaryWriter(run_dir, purge_step=start_step + 1 if checkpoint else None)
     writer.add_text(
         "hyperparameters",
         "|param|value|\n|-|-|\n%s" % ("\n".join([f"|{key}|{value}|" for key, value in vars(args).items()])),
         start_step,
     )
+
+    device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    machine = run_utils.machine_settings(args, device)  # threads, allocator and "auto" precision, on this machine
+    try:  # frozen (eval mode, no grad, not in the optimizer); built before seeding: building draws from torch's RNG
+        perception = Perception(
+            yolo_weights=args.yolo_weights, sam_checkpoint=args.sam_checkpoint, masks=args.masks, conf=args.conf,
+            detections=args.detections, device=device, precision=machine["precision"],
+            cache_bytes=PERCEPTION_CACHE_MB * 2**20, cache_dir=str(default_cache_dir()),
+        )  # fmt: skip
+    except (FileNotFoundError, ValueError, RuntimeError) as e:  # e.g. a missing weights file, before any env starts
+        run_utils.fail(str(e))
     writer.add_text("perception/weights", perception.weights, start_step)  # file names + SHA-256: results' label
+    disk_cache = str(perception.disk_cache.path) if perception.disk_cache is not None else "off"
+    env_cache = pose_store.describe() if args.backend == "minithor" else "none (AI2-THOR answers itself)"
+    settings = dict(machine, env_pose_cache=env_cache, perception_disk_cache=disk_cache)
+    writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in settings.items()), start_step)
 
     # TRY NOT TO MODIFY: seeding
     random.seed(args.seed)
     np.random.seed(args.seed)
     torch.manual_seed(args.seed)
-    torch.backends.cudnn.deterministic = args.torch_deterministic
-
-    device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    allocator = hardware.keep_freed_memory()  # exact; the minibatches' tensors stop page-faulting in
-    precision = hardware.resolve_precision(args.policy_precision, device)  # "auto" resolved here, on this machine
-    speed_settings = dict(
-        policy_input_size=args.policy_input_size,
-        render_size=f"{args.width}x{args.height}",
-        threads=torch.get_num_threads(),
-        policy_precision=precision,
-        device=str(device),
-        perception_precision=perception_precision,
-        perception_cache_mb=args.perception_cache_mb if perception.cache is not None else 0,
-        perception_disk_cache=str(perception.disk_cache.path) if perception.disk_cache is not None else "off",
-        cpu=hardware.describe(),
-        allocator=allocator,
-        env_pose_cache=pose_store.describe() if args.backend == "minithor" else "none (AI2-THOR answers itself)",
-    )
-    writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in speed_settings.items()), start_step)
-    num_channels = perception.num_channels + 3 * (args.obs == "rgb+percept")
+    torch.backends.cudnn.deterministic = True
 
     # env setup. SAME_STEP autoreset: a finished env is reset inside step() and infos["final_obs"] holds the
     # observation the episode ended on, which the truncation bootstrap needs.
-    env_kwargs = dict(
-        width=args.width,
-        height=args.height,
-        max_episode_steps=args.max_episode_steps,
-        targets=args.targets,
-        ground_truth="gt" in (args.masks, args.detections),
-    )
+    env_kwargs = dict(width=args.render_size, height=args.render_size, max_episode_steps=MAX_EPISODE_STEPS)
+    env_kwargs.update(ground_truth="gt" in (args.masks, args.detections))  # info["gt"]: the simulator's objects
     try:
         envs = gym.vector.SyncVectorEnv(
             [make_env(args.scene, args.backend, args.seed, i, **env_kwargs) for i in range(args.num_envs)],
@@ -678,18 +326,16 @@ if __name__ == "__main__":
         )
         eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, **env_kwargs)
     except ValueError as e:
-        fail(str(e))
+        run_utils.fail(str(e))
     assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
 
-    agent = Agent(envs, num_channels, args.policy_input_size, precision, prev_action=args.prev_action).to(device)
+    num_channels = perception.num_channels + 3 * (args.obs == "rgb+percept")
+    agent = Agent(envs, num_channels, POLICY_INPUT_SIZE, machine["precision"], prev_action=args.prev_action).to(device)
     optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
 
     # ALGO Logic: Storage setup
-    obs_percept = torch.zeros(
-        (args.num_steps, args.num_envs, num_channels, args.policy_input_size, args.policy_input_size),
-        dtype=torch.uint8,
-        device=device,
-    )  # uint8: see perceive()
+    view_shape = (num_channels, POLICY_INPUT_SIZE, POLICY_INPUT_SIZE)  # perceive()'s output, uint8
+    obs_view = torch.zeros((args.num_steps, args.num_envs) + view_shape, dtype=torch.uint8, device=device)
     obs_target = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)
     obs_prev = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)  # prev_action_index()
     actions = torch.zeros((args.num_steps, args.num_envs) + envs.single_action_space.shape).to(device)
@@ -700,129 +346,81 @@ if __name__ == "__main__":
     final_values = torch.zeros((args.num_steps, args.num_envs)).to(device)
     values = torch.zeros((args.num_steps, args.num_envs)).to(device)
 
-    global_step, start_iteration = 0, 1
-    best_success, evals_since_best = -1.0, 0
+    global_step, start_iteration, reset_seed = 0, 1, args.seed
     next_eval_step = args.eval_interval if args.eval_interval else math.inf
-    reset_seed = args.seed
-    if checkpoint is not None:
-        try:
-            agent.load_state_dict(checkpoint["model"])
-            optimizer.load_state_dict(checkpoint["optimizer"])
-        except (RuntimeError, ValueError, KeyError) as e:  # right keys, wrong shapes: another agent's checkpoint
-            fail(f"--resume {args.resume}: does not fit this agent ({' '.join(str(e).split())[:300]})")
-        global_step, start_iteration = checkpoint["global_step"], checkpoint["iteration"] + 1
-        best_success, evals_since_best = checkpoint["best_success"], checkpoint["evals_since_best"]
-        next_eval_step = checkpoint["next_eval_step"] if args.eval_interval else math.inf
-        set_rng_states(checkpoint["rng"], device)
-        # the simulators' state is not in the checkpoint: the episodes in progress are dropped and new ones
-        # start from seeds that differ from the first run's
-        reset_seed = args.seed + global_step
-        print(f"resuming {run_name} from global_step={global_step} (iteration {start_iteration})")
+    if checkpoint:
+        global_step, last_iteration, saved_eval_step = run_utils.restore(checkpoint, agent, optimizer, device)
+        start_iteration, next_eval_step = last_iteration + 1, saved_eval_step if args.eval_interval else math.inf
+        reset_seed = args.seed + global_step  # new episodes: the ones in progress were not saved
+    stop = run_utils.StopSignals()
+    shape = dict(size=POLICY_INPUT_SIZE, with_rgb=args.obs == "rgb+percept")  # perceive()'s output shape
 
-    stop_signal = []
-
-    def on_signal(signum, frame):
-        # only set a flag: the checkpoint is written at the end of the iteration, where the state is consistent
-        stop_signal.append(signum)
-        signal.signal(signum, signal.SIG_DFL)  # a second Ctrl-C kills at once
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-
-    def checkpoint_now(iteration):
-        save_checkpoint(
-            f"{run_dir}/checkpoint.pt",
-            agent,
-            optimizer,
-            args,
-            run_name,
-            global_step,
-            iteration,
-            dict(best_success=best_success, evals_since_best=evals_since_best, next_eval_step=next_eval_step),
-        )
+    def policy_logits(obs, info, last_action, last_failed):
+        """The evaluation's policy: one frame -> logits, fed exactly as in the rollout."""
+        prev = prev_action_index([last_action or 0], [last_failed], last_action is None)
+        gt = [info["gt"]] if "gt" in info else None
+        view = perceive(perception, obs["rgb"][None], [obs["target"]], gt, **shape)[0].to(device)
+        target = torch.as_tensor([obs["target"]], device=device)
+        with torch.no_grad():
+            return agent.actor(agent.hidden(view, target, torch.as_tensor(prev, device=device))).cpu()
 
     def run_eval(episodes, final=False):
-        global best_success, evals_since_best
-        video_path = None
-        if args.capture_video:
-            os.makedirs(f"videos/{run_name}", exist_ok=True)
-            video_path = f"videos/{run_name}/eval_step{global_step}.mp4"
-        agent.eval()
+        video_path = f"videos/{run_name}/eval_step{global_step}.mp4" if args.capture_video else None
         t_eval = time.perf_counter()
-        metrics = evaluate(agent, perception, eval_env, args, device, episodes, video_path)
+        agent.eval()
+        reward_fn = lambda info: compute_reward(info, args.alpha, args.beta, args.gamma_c)  # noqa: E731
+        metrics = run_utils.evaluate(eval_env, policy_logits, episodes, args.seed, reward_fn, video_path)
         agent.train()
-        metrics.update(
-            global_step=global_step,
-            scene=args.scene,
-            backend=args.backend,
-            seed=args.seed,
-            exp_name=args.exp_name,
-            final=final,
-            eval_seconds=round(time.perf_counter() - t_eval, 1),
-            **speed_settings,
-        )
-        if args.backend == "minithor":  # what the envs' pose-answer file did so far, not only where it is
-            metrics["env_pose_cache"] = pose_store.describe()
-        with open(f"{run_dir}/eval.json", "w") as f:
-            json.dump(metrics, f, indent=2)
+        eval_seconds = round(time.perf_counter() - t_eval, 1)
+        run_utils.write_eval_json(
+            f"{run_dir}/eval.json", metrics, script=script, exp_name=args.exp_name, scene=args.scene,
+            backend=args.backend, seed=args.seed, global_step=global_step, final=final, eval_seconds=eval_seconds,
+            **dict(settings, env_pose_cache=pose_store.describe() if args.backend == "minithor" else env_cache),
+        )  # fmt: skip
         for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
-            value = metrics[key]
-            writer.add_scalar(f"eval/{key}", math.nan if value is None else value, global_step)
-        writer.add_scalar("perf/eval_s", metrics["eval_seconds"], global_step)  # wall time of this evaluation
-        print(
-            f"eval global_step={global_step}, success_rate={metrics['success_rate']:.1f}%, "
-            f"avg_cumulative_reward={metrics['avg_cumulative_reward']:.2f}"
-        )
-        if metrics["success_rate"] > best_success:
-            best_success, evals_since_best = metrics["success_rate"], 0
-        else:
-            evals_since_best += 1
+            writer.add_scalar(f"eval/{key}", math.nan if metrics[key] is None else metrics[key], global_step)
+        writer.add_scalar("perf/eval_s", eval_seconds, global_step)  # wall time of this evaluation
+        print(f"eval global_step={global_step}, success_rate={metrics['success_rate']:.1f}%")
+
+    def save_checkpoint(iteration):
+        run_utils.save_checkpoint(f"{run_dir}/checkpoint.pt", script, agent, optimizer, args, run_name, global_step,
+                                  iteration, next_eval_step)  # fmt: skip
 
     # TRY NOT TO MODIFY: start the game
     start_time = time.time()
     next_obs, infos = envs.reset(seed=reset_seed)
-    view = dict(size=args.policy_input_size, with_rgb=args.obs == "rgb+percept")  # perceive()'s output shape
-    next_percept, next_dets = perceive(perception, next_obs["rgb"], next_obs["target"], infos.get("gt"), **view)
-    next_percept = next_percept.to(device)  # next_dets[i]: the detections env i's encoding was made of
+    next_view, next_dets = perceive(perception, next_obs["rgb"], next_obs["target"], infos.get("gt"), **shape)
+    next_view = next_view.to(device)  # next_dets[i]: the detections env i's encoding was made of
     next_target = torch.as_tensor(next_obs["target"], device=device)
     next_prev = torch.zeros(args.num_envs, dtype=torch.long, device=device)  # every env at its episode's first step
     ep_return = np.zeros(args.num_envs)
     ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
-    iteration, stopped_early = start_iteration - 1, False
-    # environment steps with an ETA, on a terminal only (quiet in logs and CI, where the print lines below are enough)
-    progress = tqdm(
-        total=args.num_iterations * args.batch_size, initial=global_step, unit="step", disable=not sys.stderr.isatty()
-    )
+    timers = run_utils.Timers()
+    iteration = start_iteration - 1
 
-    for iteration in range(start_iteration, args.num_iterations + 1):
-        # Annealing the rate if instructed to do so.
-        if args.anneal_lr:
-            frac = 1.0 - (iteration - 1.0) / args.num_iterations
-            lrnow = frac * args.learning_rate
-            optimizer.param_groups[0]["lr"] = lrnow
+    for iteration in range(start_iteration, num_iterations + 1):
+        # Annealing the rate
+        frac = 1.0 - (iteration - 1.0) / num_iterations
+        optimizer.param_groups[0]["lr"] = frac * args.learning_rate
 
-        env_time, forward_time, perception_time, perceived, reused, finished = 0.0, 0.0, 0.0, 0, 0, []
+        finished, perceived, reused = [], 0, 0
         for step in range(0, args.num_steps):
             global_step += args.num_envs
-            progress.update(args.num_envs)
-            obs_percept[step] = next_percept
+            obs_view[step] = next_view
             obs_target[step] = next_target
             obs_prev[step] = next_prev
 
             # ALGO LOGIC: action logic
-            t0 = time.perf_counter()
-            with torch.no_grad():
-                action, logprob, _, value = agent.get_action_and_value(next_percept, next_target, prev=next_prev)
+            with timers.time("forward"), torch.no_grad():
+                action, logprob, _, value = agent.get_action_and_value(next_view, next_target, prev=next_prev)
                 values[step] = value.flatten()
             actions[step] = action
-            logprobs[step] = logprob
-            forward_time += time.perf_counter() - t0
             last_obs = next_obs
+            logprobs[step] = logprob
 
             # TRY NOT TO MODIFY: execute the game and log data.
-            t0 = time.perf_counter()
-            next_obs, _, terminated, truncated, infos = envs.step(action.cpu().numpy())
-            env_time += time.perf_counter() - t0
+            with timers.time("env"):
+                next_obs, _, terminated, truncated, infos = envs.step(action.cpu().numpy())
             done = np.logical_or(terminated, truncated)
             info, episodes = step_info(infos, done)
             reward = compute_reward(info, args.alpha, args.beta, args.gamma_c)
@@ -836,39 +434,25 @@ if __name__ == "__main__":
             # bootstrap time-limit truncations: V(final_obs), the observation before the autoreset
             final_values[step] = 0.0
             cut = np.nonzero(truncated & ~terminated)[0]
-            t0 = time.perf_counter()
-            if len(cut):
-                final_target = torch.as_tensor([infos["final_obs"][i]["target"] for i in cut], device=device)
-                final_gt = infos["final_info"]["gt"][cut] if "gt" in infos["final_info"] else None  # the step's gt
-                final_percept = perceive(
-                    perception,
-                    np.stack([o["rgb"] for o in infos["final_obs"][cut]]),
-                    final_target.cpu(),
-                    final_gt,
-                    **view,
-                )[0].to(device)
-                with torch.no_grad():
-                    final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
-                        final_percept, final_target, torch.as_tensor(step_prev[cut], device=device)
-                    ).flatten()
-            # one batched call for the envs whose frame changed (a failed action leaves it, and its encoding, as it was)
-            fresh = np.nonzero(
-                done
-                | (next_obs["target"] != last_obs["target"])
-                | ~np.array([np.array_equal(a, b) for a, b in zip(next_obs["rgb"], last_obs["rgb"])])
-            )[0]
-            if len(fresh):
-                percept, dets = perceive(
-                    perception,
-                    next_obs["rgb"][fresh],
-                    next_obs["target"][fresh],
-                    infos["gt"][fresh] if "gt" in infos else None,
-                    **view,
-                )
-                next_percept[torch.as_tensor(fresh, device=device)] = percept.to(device)
-                for i, det in zip(fresh, dets):
-                    next_dets[i] = det
-            perception_time += time.perf_counter() - t0
+            with timers.time("perception"):
+                if len(cut):
+                    final_target = torch.as_tensor([infos["final_obs"][i]["target"] for i in cut], device=device)
+                    final_rgb = np.stack([o["rgb"] for o in infos["final_obs"][cut]])
+                    final_gt = infos["final_info"]["gt"][cut] if "gt" in infos["final_info"] else None  # the step's
+                    final_view = perceive(perception, final_rgb, final_target.cpu(), final_gt, **shape)[0].to(device)
+                    with torch.no_grad():
+                        final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
+                            final_view, final_target, torch.as_tensor(step_prev[cut], device=device)
+                        ).flatten()
+                # one batched call for the envs whose frame changed (a failed action leaves it, and its encoding)
+                same_frame = np.array([np.array_equal(a, b) for a, b in zip(next_obs["rgb"], last_obs["rgb"])])
+                fresh = np.nonzero(done | (next_obs["target"] != last_obs["target"]) | ~same_frame)[0]
+                if len(fresh):
+                    gt = infos["gt"][fresh] if "gt" in infos else None
+                    view, dets = perceive(perception, next_obs["rgb"][fresh], next_obs["target"][fresh], gt, **shape)
+                    next_view[torch.as_tensor(fresh, device=device)] = view.to(device)
+                    for i, det in zip(fresh, dets):
+                        next_dets[i] = det
             perceived, reused = perceived + len(fresh) + len(cut), reused + args.num_envs - len(fresh)
 
             ep_return += reward
@@ -890,34 +474,24 @@ if __name__ == "__main__":
         if finished:
             successes = [ep for ep in finished if ep["success"]]
             writer.add_scalar("charts/success_rate", 100.0 * len(successes) / len(finished), global_step)
-            writer.add_scalar(
-                "charts/navigation_efficiency",
-                np.mean([ep["navigation_efficiency"] for ep in successes]) if successes else math.nan,
-                global_step,
-            )
-            writer.add_scalar(
-                "charts/interaction_attempts", np.mean([ep["interaction_attempts"] for ep in finished]), global_step
-            )
-            writer.add_scalar("charts/wrong_pickups", np.mean([ep["wrong_pickups"] for ep in finished]), global_step)
-            writer.add_scalar("charts/collisions", np.mean([ep["collisions"] for ep in finished]), global_step)
-        if iteration == start_iteration or (args.image_interval and iteration % args.image_interval == 0):
+            nav_eff = np.mean([ep["navigation_efficiency"] for ep in successes]) if successes else math.nan
+            writer.add_scalar("charts/navigation_efficiency", nav_eff, global_step)
+            for key in ("interaction_attempts", "wrong_pickups", "collisions"):
+                writer.add_scalar(f"charts/{key}", np.mean([ep[key] for ep in finished]), global_step)
+        if iteration == start_iteration or iteration % IMAGE_INTERVAL == 0:
             writer.add_image("images/first_person", next_obs["rgb"][0], global_step, dataformats="HWC")
-            writer.add_image(
-                "perception/overlay",
-                overlay(next_obs["rgb"][0], next_dets[0], next_obs["target"][0]),
-                global_step,
-                dataformats="HWC",
-            )
+            frame_overlay = overlay(next_obs["rgb"][0], next_dets[0], next_obs["target"][0])
+            writer.add_image("perception/overlay", frame_overlay, global_step, dataformats="HWC")
 
         # bootstrap value if not done
         with torch.no_grad():
-            next_value = agent.get_value(next_percept, next_target, next_prev).reshape(1, -1)
+            next_value = agent.get_value(next_view, next_target, next_prev).reshape(1, -1)
             advantages, returns = compute_gae(
                 rewards, values, terminations, truncations, final_values, next_value, args.gamma, args.gae_lambda
             )
 
         # flatten the batch
-        b_percept = obs_percept.reshape((-1,) + obs_percept.shape[2:])
+        b_view = obs_view.reshape((-1,) + view_shape)
         b_target = obs_target.reshape(-1)
         b_prev = obs_prev.reshape(-1)
         b_logprobs = logprobs.reshape(-1)
@@ -927,41 +501,29 @@ if __name__ == "__main__":
         b_values = values.reshape(-1)
 
         # Optimizing the policy and value network
-        t0 = time.perf_counter()
-        b_inds = np.arange(args.batch_size)
+        b_inds = np.arange(batch_size)
         clipfracs = []
-        for epoch in range(args.update_epochs):
-            np.random.shuffle(b_inds)
-            for start in range(0, args.batch_size, args.minibatch_size):
-                end = start + args.minibatch_size
-                mb_inds = b_inds[start:end]
+        with timers.time("update"):
+            for epoch in range(args.update_epochs):
+                np.random.shuffle(b_inds)
+                for start in range(0, batch_size, args.minibatch_size):
+                    end = start + args.minibatch_size
+                    mb_inds = b_inds[start:end]
 
-                _, newlogprob, entropy, newvalue = agent.get_action_and_value(
-                    b_percept[mb_inds], b_target[mb_inds], b_actions.long()[mb_inds], b_prev[mb_inds]
-                )
-                pg_loss, v_loss, entropy_loss, old_approx_kl, approx_kl, clipfrac = ppo_loss(
-                    newlogprob,
-                    b_logprobs[mb_inds],
-                    b_advantages[mb_inds],
-                    newvalue,
-                    b_values[mb_inds],
-                    b_returns[mb_inds],
-                    entropy,
-                    args.clip_coef,
-                    args.clip_vloss,
-                    args.norm_adv,
-                )
-                clipfracs += [clipfrac.item()]
-                loss = pg_loss - args.ent_coef * entropy_loss + v_loss * args.vf_coef
+                    _, newlogprob, entropy, newvalue = agent.get_action_and_value(
+                        b_view[mb_inds], b_target[mb_inds], b_actions.long()[mb_inds], b_prev[mb_inds]
+                    )
+                    pg_loss, v_loss, entropy_loss, old_approx_kl, approx_kl, clipfrac = ppo_loss(
+                        newlogprob, b_logprobs[mb_inds], b_advantages[mb_inds], newvalue, b_values[mb_inds],
+                        b_returns[mb_inds], entropy, args.clip_coef,
+                    )  # fmt: skip
+                    clipfracs += [clipfrac.item()]
+                    loss = pg_loss - args.ent_coef * entropy_loss + v_loss * args.vf_coef
 
-                optimizer.zero_grad()
-                loss.backward()
-                nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
-                optimizer.step()
-
-            if args.target_kl is not None and approx_kl > args.target_kl:
-                break
-        update_time = time.perf_counter() - t0
+                    optimizer.zero_grad()
+                    loss.backward()
+                    nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
+                    optimizer.step()
 
         y_pred, y_true = b_values.cpu().numpy(), b_returns.cpu().numpy()
         var_y = np.var(y_true)
@@ -979,51 +541,28 @@ if __name__ == "__main__":
         sps = int((global_step - start_step) / (time.time() - start_time))
         print("SPS:", sps)
         writer.add_scalar("charts/SPS", sps, global_step)
-        writer.add_scalar("perf/env_step_ms", 1000.0 * env_time / args.num_steps, global_step)
-        writer.add_scalar("perf/forward_ms", 1000.0 * forward_time / args.num_steps, global_step)
-        writer.add_scalar("perf/perception_ms", 1000.0 * perception_time / max(perceived, 1), global_step)
-        writer.add_scalar("perf/perception_reused", reused / args.batch_size, global_step)
-        if perception.cache is not None:  # since the start of this process
-            writer.add_scalar("perf/perception_cache_hit_rate", perception.cache.hit_rate(), global_step)
-            writer.add_scalar("perf/perception_cache_mb", perception.cache.bytes / 2**20, global_step)
-        if perception.disk_cache is not None:  # hits among the memory cache's misses; the file's size
-            writer.add_scalar("perf/perception_disk_hit_rate", perception.disk_cache.hit_rate(), global_step)
-            writer.add_scalar("perf/perception_disk_cache_mb", perception.disk_cache.size_mb(), global_step)
-        if perception.cache is not None or perception.disk_cache is not None:  # what the caches leave to YOLO + SAM
-            writer.add_scalar("perf/perception_computed", perception.computed / max(perception.frames, 1), global_step)
-        writer.add_scalar("perf/update_ms", 1000.0 * update_time, global_step)
-        if device.type == "cuda":
-            peak_mb = torch.cuda.max_memory_allocated(device) / 2**20
-        else:
-            peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
-        writer.add_scalar("perf/peak_memory_mb", peak_mb, global_step)
+        writer.add_scalar("perf/env_step_ms", 1000.0 * timers.pop("env") / args.num_steps, global_step)
+        writer.add_scalar("perf/forward_ms", 1000.0 * timers.pop("forward") / args.num_steps, global_step)
+        writer.add_scalar("perf/update_ms", 1000.0 * timers.pop("update"), global_step)
+        writer.add_scalar("perf/peak_memory_mb", run_utils.peak_memory_mb(device), global_step)
+        writer.add_scalar("perf/perception_ms", 1000.0 * timers.pop("perception") / max(perceived, 1), global_step)
+        writer.add_scalar("perf/perception_reused", reused / batch_size, global_step)  # unchanged frames
+        for tag, value in perception.cache_stats().items():  # hit rates and sizes of the exact detection caches
+            writer.add_scalar(f"perf/{tag}", value, global_step)
 
         if global_step >= next_eval_step:
             while next_eval_step <= global_step:
                 next_eval_step += args.eval_interval
-            run_eval(args.eval_episodes)
-            if args.early_stop_patience and evals_since_best >= args.early_stop_patience:
-                print(f"early stop: eval success has not improved for {evals_since_best} evaluations")
-                stopped_early = True
-        if stop_signal or stopped_early or (args.checkpoint_interval and iteration % args.checkpoint_interval == 0):
-            checkpoint_now(iteration)
-        if stop_signal:
-            print(
-                f"got signal {stop_signal[0]}: saved {run_dir}/checkpoint.pt at global_step={global_step}; "
-                f"continue with --resume {run_dir}/checkpoint.pt"
-            )
-            break
-        if stopped_early:
+            run_eval(EVAL_EPISODES)
+        if stop.received or iteration % CHECKPOINT_INTERVAL == 0:
+            save_checkpoint(iteration)
+        if stop.received:
+            print(f"got signal {stop.received}: saved {run_dir}/checkpoint.pt; continue with --resume <that file>")
             break
 
-    progress.close()
-    if not stop_signal:
+    if not stop.received:
         run_eval(args.final_eval_episodes, final=True)  # always: its eval.json marks the run finished (sweep)
-        checkpoint_now(iteration)
-        if args.save_model:
-            model_path = f"{run_dir}/{args.exp_name}.cleanrl_model"
-            torch.save(agent.state_dict(), model_path)
-            print(f"model saved to {model_path}")
+        save_checkpoint(iteration)
 
     envs.close()
     eval_env.close()

@@ -147,6 +147,13 @@ MINI_SAM_CONFIG = dict(
 )
 
 
+def sam_type_of(checkpoint):
+    """The SAM architecture of a checkpoint from its file name: vit_b / vit_l / vit_h where the name says so (Meta's
+    sam_vit_b_01ec64.pth, ...), else the project's "mini"."""
+    name = Path(checkpoint).name
+    return next((sam_type for sam_type in SAM_CHECKPOINTS if sam_type in name), "mini")
+
+
 def is_online(timeout=2.0):
     if os.environ.get("YOLO_OFFLINE", "").lower() in ("1", "true"):
         return False
@@ -662,7 +669,7 @@ class Perception:
         targets=CLASSES,
         yolo_weights=DEFAULT_YOLO_WEIGHTS,
         sam_checkpoint=DEFAULT_SAM_CHECKPOINT,
-        sam_type=DEFAULT_SAM_TYPE,
+        sam_type=None,
         masks="sam",
         detections="yolo",
         device="cpu",
@@ -682,6 +689,7 @@ class Perception:
             raise ValueError(f"detections must be one of yolo, gt; got '{detections}'")
         if precision not in ("fp32", "bf16", "fp16"):
             raise ValueError(f"precision must be one of fp32, bf16, fp16; got '{precision}'")
+        sam_type = sam_type or sam_type_of(sam_checkpoint)  # None: from the checkpoint's file name
         self.targets, self.masks, self.detections = tuple(targets), masks, detections
         self.device, self.conf, self.iou, self.precision = torch.device(device), conf, iou, precision
         self.num_channels = NUM_CHANNELS
@@ -722,7 +730,7 @@ class Perception:
         None where a weights file cannot be named by its content (random init)."""
         import ultralytics
 
-        from envs import hardware
+        import run_utils
 
         yolo_file = getattr(self.yolo, "ckpt_path", None)  # None for a model built from a .yaml (random init)
         if not (yolo_file and os.path.isfile(yolo_file)):
@@ -744,7 +752,7 @@ class Perception:
                 tf32=(torch.backends.cuda.matmul.allow_tf32, torch.backends.cudnn.allow_tf32),
             )
         else:
-            device = dict(cpu=hardware.cpu_model())
+            device = dict(cpu=run_utils.cpu_model())
         return dict(
             yolo_sha256=file_sha256(yolo_file),
             yolo_imgsz=self.yolo_imgsz,
@@ -766,6 +774,20 @@ class Perception:
             pillow=importlib.metadata.version("pillow"),  # SAM's resize of frames that are not at its input size
             code_sha256=code.hexdigest(),
         )
+
+    def cache_stats(self):
+        """The caches' perf figures since this process started, by perf/ tag name: the memory cache's hit rate and
+        size, the disk cache's hit rate (among the memory cache's misses) and size, and the share of frames that
+        the caches left to YOLO + SAM."""
+        stats = {}
+        if self.cache is not None:
+            stats.update(perception_cache_hit_rate=self.cache.hit_rate(), perception_cache_mb=self.cache.bytes / 2**20)
+        if self.disk_cache is not None:
+            stats.update(perception_disk_hit_rate=self.disk_cache.hit_rate())
+            stats.update(perception_disk_cache_mb=self.disk_cache.size_mb())
+        if stats:
+            stats.update(perception_computed=self.computed / max(self.frames, 1))
+        return stats
 
     def _autocast(self):
         """CUDA: autocast for SAM. CPU: none; bf16 there is the backbones' weight cast (see __init__)."""

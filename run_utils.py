@@ -1,0 +1,382 @@
+"""The plumbing both PPO scripts share, written once: argument checks and the resume merge, checkpoints with their
+RNG states, stop signals, the evaluation loop and eval.json, the machine's settings and the perf timers.
+
+The algorithm (network, rollout, reward, GAE, loss, update) and every TensorBoard line stay in the scripts, the way
+CleanRL keeps cleanrl_utils/ beside its single-file scripts. A forked ppo_*.py imports this module unchanged.
+"""
+
+import ctypes
+import ctypes.util
+import json
+import os
+import platform
+import random
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from contextlib import contextmanager
+from dataclasses import asdict, fields
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parent
+EVAL_SEED_OFFSET = 10**6  # evaluation episodes use reset seeds 10**6 + k; training resets use seed + env index
+# what eval.json's per_episode keeps of each evaluation episode (optimal_path_length: the start's geodesic distance
+# to the nearest pose that can pick the target, metres), beside its reset seed and return
+EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts",
+                    "wrong_pickups", "collisions")  # fmt: skip
+CHECKPOINT_FORMAT = 2  # bumped when the checkpoint's contents change; older checkpoints are refused in one line
+CHECKPOINT_KEYS = ("format", "script", "model", "optimizer", "args", "run_name", "global_step", "iteration",
+                   "next_eval_step", "rng")  # fmt: skip
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # mallopt() parameters (glibc's malloc.h)
+
+
+# ---- arguments -------------------------------------------------------------------------------------------------
+
+
+def fail(message, status=2):
+    """Stop the script with one line on stderr, argparse-style: '<script>: error: <message>'."""
+    print(f"{os.path.basename(sys.argv[0])}: error: {message}", file=sys.stderr)
+    sys.exit(status)
+
+
+def check_args(args):
+    """One line saying what is wrong with the arguments both scripts share, or None. Runs before any env starts."""
+    for name in ("total_timesteps", "num_envs", "num_steps", "minibatch_size", "update_epochs", "final_eval_episodes",
+                 "learning_rate", "clip_coef"):  # fmt: skip
+        if not getattr(args, name) > 0:
+            return f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}"
+    for name in ("eval_interval", "alpha", "beta", "gamma_c", "ent_coef", "vf_coef", "max_grad_norm", "threads"):
+        if not getattr(args, name) >= 0:
+            return f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}"
+    if not (0 < args.gamma <= 1 and 0 <= args.gae_lambda <= 1):
+        return f"need 0 < --gamma <= 1 and 0 <= --gae-lambda <= 1, got {args.gamma} and {args.gae_lambda}"
+    if args.render_size < 16:
+        return f"--render-size must be >= 16, got {args.render_size}"
+    batch = args.num_envs * args.num_steps
+    if batch % args.minibatch_size:
+        return f"the batch num_envs * num_steps = {batch} does not split into minibatches of {args.minibatch_size}"
+    if args.total_timesteps < batch:
+        return f"--total-timesteps {args.total_timesteps} is less than one batch ({batch} = num_envs * num_steps)"
+    return None
+
+
+def parse_args(args_class, script):
+    """tyro.cli(args_class); with --resume, the checkpoint's arguments become the defaults and the flags given now
+    override them (e.g. a larger --total-timesteps). Then the checks, and --backend auto resolved to the simulator
+    that runs here. Returns (args, checkpoint or None); bad input stops the script with one line."""
+    import tyro
+
+    from envs.thor import BackendUnavailable, check_scene, resolve_backend
+
+    args = tyro.cli(args_class)
+    checkpoint = None
+    if args.resume is not None:
+        if not os.path.isfile(args.resume):
+            fail(f"--resume {args.resume}: no such checkpoint file")
+        try:
+            checkpoint = load_checkpoint(args.resume, script)
+        except ValueError as e:
+            fail(str(e))
+        saved = {k: v for k, v in checkpoint["args"].items() if k in {f.name for f in fields(args_class)}}
+        args = tyro.cli(args_class, default=args_class(**{**saved, "resume": args.resume}))
+    problem = check_args(args)
+    if problem:
+        fail(problem)
+    try:
+        check_scene(args.scene, args.backend)  # "auto": either backend's scenes; checked again once resolved
+        args.backend = resolve_backend(args.backend)  # the one that runs, recorded in run_name and hyperparameters
+        check_scene(args.scene, args.backend)
+    except ValueError as e:
+        fail(str(e))
+    except BackendUnavailable as e:
+        fail(str(e), status=1)
+    return args, checkpoint
+
+
+def init_wandb(args, run_name):
+    """--track: Weights and Biases mirrors the TensorBoard logs (project $WANDB_PROJECT, default thor-pickup); a
+    resumed run continues its W&B run, whose id is made from run_name."""
+    try:
+        import wandb
+    except ImportError:
+        fail("--track needs Weights and Biases: pip install wandb")
+    run_id = "".join(c if c.isalnum() or c in "_-" else "-" for c in run_name)[-64:]
+    project = os.environ.get("WANDB_PROJECT", "thor-pickup")
+    wandb.init(project=project, sync_tensorboard=True, config=vars(args), name=run_name, id=run_id, resume="allow",
+               save_code=True)  # fmt: skip
+
+
+# ---- checkpoints ---------------------------------------------------------------------------------------------------
+
+
+def rng_states():
+    """The RNG states as tensors and plain values, so that torch.load(weights_only=True) reads them back."""
+    version, internal, gauss_next = random.getstate()
+    name, keys, pos, has_gauss, cached_gaussian = np.random.get_state()
+    return dict(
+        python=[version, list(internal), gauss_next],
+        numpy=[name, torch.from_numpy(keys.astype(np.int64)), pos, has_gauss, cached_gaussian],
+        torch=torch.get_rng_state(),
+        cuda=torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None,
+    )
+
+
+def set_rng_states(rng, device):
+    """Undo rng_states(); the CUDA states only where this run is on CUDA."""
+    version, internal, gauss_next = rng["python"]
+    random.setstate((version, tuple(internal), gauss_next))
+    name, keys, pos, has_gauss, cached_gaussian = rng["numpy"]
+    np.random.set_state((name, np.asarray(keys, dtype=np.uint32), pos, has_gauss, cached_gaussian))
+    torch.set_rng_state(rng["torch"])
+    if rng["cuda"] is not None and torch.device(device).type == "cuda":
+        torch.cuda.set_rng_state_all(rng["cuda"])
+
+
+def save_checkpoint(path, script, agent, optimizer, args, run_name, global_step, iteration, next_eval_step):
+    """Everything needed to continue the run (nanoGPT-style), written atomically: never half a checkpoint."""
+    checkpoint = dict(
+        format=CHECKPOINT_FORMAT,
+        script=script,
+        model=agent.state_dict(),
+        optimizer=optimizer.state_dict(),
+        args=asdict(args),
+        run_name=run_name,
+        global_step=global_step,
+        iteration=iteration,
+        next_eval_step=next_eval_step,
+        rng=rng_states(),
+    )
+    torch.save(checkpoint, f"{path}.tmp")
+    os.replace(f"{path}.tmp", path)
+
+
+def restore(checkpoint, agent, optimizer, device):
+    """Load a checkpoint's model, optimizer and RNG states; returns its (global_step, iteration, next_eval_step)."""
+    try:
+        agent.load_state_dict(checkpoint["model"])
+        optimizer.load_state_dict(checkpoint["optimizer"])
+    except (RuntimeError, ValueError, KeyError) as e:  # right keys, wrong shapes: another agent's checkpoint
+        fail(f"--resume: the checkpoint does not fit this agent ({' '.join(str(e).split())[:300]})")
+    set_rng_states(checkpoint["rng"], device)
+    print(f"resuming {checkpoint['run_name']} from global_step={checkpoint['global_step']}")
+    return checkpoint["global_step"], checkpoint["iteration"], checkpoint["next_eval_step"]
+
+
+def load_checkpoint(path, script):
+    """save_checkpoint()'s dict, read with weights_only=True (loading runs no code); a ValueError of one line naming
+    the file and the problem when it is not a checkpoint of this format and script."""
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # truncated, corrupt, a foreign file, or objects that weights_only refuses
+        raise ValueError(
+            f"--resume {path}: not a readable checkpoint ({type(e).__name__}; corrupt or foreign)"
+        ) from None
+    if not isinstance(checkpoint, dict) or checkpoint.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(
+            f"--resume {path}: not a checkpoint of format {CHECKPOINT_FORMAT} (checkpoints of older commits do not "
+            "load: start a new run, or resume with the commit that wrote it)"
+        )
+    missing = [key for key in CHECKPOINT_KEYS if key not in checkpoint]
+    if missing:
+        raise ValueError(f"--resume {path}: not a whole checkpoint (missing {', '.join(missing)})")
+    if checkpoint["script"] != script:
+        raise ValueError(f"--resume {path}: written by {checkpoint['script']}, not {script}")
+    return checkpoint
+
+
+class StopSignals:
+    """SIGINT and SIGTERM only set `received`: the script checkpoints at the end of the iteration, where its state is
+    consistent, and exits. A second Ctrl-C kills at once."""
+
+    def __init__(self):
+        self.received = None
+        signal.signal(signal.SIGINT, self._handle)
+        signal.signal(signal.SIGTERM, self._handle)
+
+    def _handle(self, signum, frame):
+        self.received = signum
+        signal.signal(signum, signal.SIG_DFL)
+
+
+# ---- evaluation ----------------------------------------------------------------------------------------------------
+
+
+def evaluate(env, policy_logits, episodes, seed, reward_fn, video_path=None):
+    """Play `episodes` held-out episodes (reset seeds 10**6 + k) and return the paper's four metrics with a record
+    per episode. policy_logits(obs, info, last_action, last_failed) -> (1, n_actions) logits on the CPU; last_action
+    is None at an episode's first step. Actions are sampled with a generator of their own, so evaluating leaves the
+    training RNG streams alone. With video_path the first episode is written there as an H.264 mp4."""
+    generator = torch.Generator().manual_seed(seed)
+    returns, successes, nav_effs, attempts, per_episode = [], [], [], [], []
+    for k in range(episodes):
+        obs, info = env.reset(seed=EVAL_SEED_OFFSET + k)
+        frames = [obs["rgb"]] if video_path and k == 0 else None
+        ep_return, done, action, failed = 0.0, False, None, False
+        while not done:
+            logits = policy_logits(obs, info, action, failed)
+            action = int(torch.multinomial(torch.softmax(logits, dim=1), 1, generator=generator))
+            obs, _, terminated, truncated, info = env.step(action)
+            failed = info["collision"]
+            ep_return += float(reward_fn(info))
+            done = terminated or truncated
+            if frames is not None:
+                frames.append(obs["rgb"])
+        if frames is not None:
+            write_video(video_path, frames, env.metadata["render_fps"])
+        ep = info["episode"]
+        record = {key: ep[key] for key in EPISODE_LOG_KEYS}
+        per_episode.append(dict(reset_seed=EVAL_SEED_OFFSET + k, episode_return=ep_return, **record))
+        returns.append(ep_return)
+        successes.append(bool(ep["success"]))
+        if ep["success"]:
+            nav_effs.append(float(ep["navigation_efficiency"]))
+            attempts.append(float(ep["interaction_attempts"]))
+    return dict(
+        success_rate=100.0 * float(np.mean(successes)),
+        avg_cumulative_reward=float(np.mean(returns)),
+        # over successful episodes only; null in eval.json (nan in TensorBoard) when none succeeded
+        navigation_efficiency=float(np.mean(nav_effs)) if nav_effs else None,
+        interaction_efficiency=float(np.mean(attempts)) if attempts else None,
+        episodes=episodes,
+        per_episode=per_episode,
+    )
+
+
+def write_video(path, frames, fps):
+    """RGB uint8 frames -> an H.264 (yuv420p) mp4 that browsers and W&B play, through PyAV's bundled FFmpeg."""
+    import av
+
+    height, width = frames[0].shape[:2]
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with av.open(str(path), "w") as container:
+        stream = container.add_stream("libx264", rate=int(fps))
+        stream.width, stream.height, stream.pix_fmt = width - width % 2, height - height % 2, "yuv420p"
+        for frame in frames:
+            frame = np.ascontiguousarray(frame[: stream.height, : stream.width])
+            container.mux(stream.encode(av.VideoFrame.from_ndarray(frame, format="rgb24")))
+        container.mux(stream.encode())  # flush the encoder
+
+
+def git_state():
+    """(commit, dirty) of the code this process runs; (None, None) outside a git checkout."""
+    try:
+        run = dict(cwd=ROOT, capture_output=True, text=True, timeout=10, check=True)
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], **run).stdout.strip()
+        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], **run).stdout.strip())
+        return commit, dirty
+    except (OSError, subprocess.SubprocessError):
+        return None, None
+
+
+def write_eval_json(path, metrics, **labels):
+    """eval.json: the metrics with what they are of (script, commit, scene, settings), written atomically."""
+    record = dict(metrics, **labels)
+    with open(f"{path}.tmp", "w") as f:
+        json.dump(record, f, indent=2)
+    os.replace(f"{path}.tmp", path)
+
+
+# ---- the machine ---------------------------------------------------------------------------------------------------
+
+
+def cpu_info(key):
+    """One field of /proc/cpuinfo's first processor ('' where there is none, e.g. macOS)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith(key):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return ""
+
+
+def cpu_model():
+    return cpu_info("model name") or platform.processor() or platform.machine()
+
+
+def has_amx():
+    return "amx_bf16" in cpu_info("flags").split()
+
+
+def resolve_precision(precision, device):
+    """'auto' -> 'bf16' where bf16 autocast pays (CUDA with bf16, or a CPU with AMX; on AVX-512 alone it is ~2x
+    slower than fp32), else 'fp32'. 'fp32' and 'bf16' stay as they are."""
+    if precision not in ("auto", "fp32", "bf16"):
+        raise ValueError(f"unknown precision {precision!r}; valid: auto, fp32, bf16")
+    if precision != "auto":
+        return precision
+    if torch.device(device).type == "cuda":
+        return "bf16" if torch.cuda.is_bf16_supported() else "fp32"
+    return "bf16" if has_amx() else "fp32"
+
+
+def describe_machine():
+    """One line for logs and benchmark output, e.g. 'AMD EPYC, 2 cores, AMX: no'."""
+    return f"{cpu_model()}, {os.cpu_count()} cores, AMX: {'yes' if has_amx() else 'no'}"
+
+
+def keep_freed_memory(mmap_threshold=32 << 20, trim_threshold=256 << 20):
+    """Have glibc's malloc keep the memory torch frees for the next tensor of the same size; returns what it set.
+
+    By default glibc hands large freed blocks back to the kernel, so every minibatch's tensors page-fault in again,
+    4 KiB at a time: on a 2-core AMD EPYC a PPO minibatch step went from ~57 to ~46 ms with these thresholds. It
+    changes where memory comes from, not a value computed. Other C libraries are left as they are."""
+    try:
+        mallopt = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").mallopt
+    except (OSError, AttributeError):  # macOS, musl, Windows: no glibc mallopt
+        return "default allocator (no glibc mallopt here)"
+    if mallopt(M_MMAP_THRESHOLD, mmap_threshold) != 1 or mallopt(M_TRIM_THRESHOLD, trim_threshold) != 1:
+        return "default allocator (mallopt refused the thresholds)"
+    return (
+        f"glibc malloc keeps freed memory (mmap threshold {mmap_threshold >> 20} MiB, trim {trim_threshold >> 20} MiB)"
+    )
+
+
+def machine_settings(args, device):
+    """Set the machine up for a run (torch threads, the allocator, precision resolved here) and return what was set,
+    for perf/settings and eval.json: they change SPS, not the algorithm, and runs that differ in them are not pooled."""
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    commit, dirty = git_state()
+    return dict(
+        precision=resolve_precision(args.precision, device),
+        render_size=f"{args.render_size}x{args.render_size}",
+        threads=torch.get_num_threads(),
+        device=str(device),
+        cpu=describe_machine(),
+        allocator=keep_freed_memory(),
+        torch=torch.__version__,
+        git_commit=commit,
+        git_dirty=dirty,
+    )
+
+
+def peak_memory_mb(device):
+    """Peak memory of this process: CUDA's allocator on a GPU, else the resident set's high-water mark."""
+    if torch.device(device).type == "cuda":
+        return torch.cuda.max_memory_allocated(device) / 2**20
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
+
+
+class Timers:
+    """Wall-clock seconds per named phase, summed until popped: `with timers.time("env"): envs.step(...)`."""
+
+    def __init__(self):
+        self.seconds = defaultdict(float)
+
+    @contextmanager
+    def time(self, name):
+        start = time.perf_counter()
+        yield
+        self.seconds[name] += time.perf_counter() - start
+
+    def pop(self, name):
+        return self.seconds.pop(name, 0.0)

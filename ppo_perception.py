@@ -32,7 +32,6 @@ from perception.cache import default_cache_dir  # isort:skip
 from perception.yolo_sam import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS, Perception, overlay  # isort:skip
 
 POLICY_INPUT_SIZE = 64  # the CNN sees the frame area-resized to 64x64: 5x cheaper updates than at 128
-MAX_EPISODE_STEPS = 200  # the paper's limit; episodes are truncated (and bootstrapped) there
 EVAL_EPISODES = 20  # episodes of each periodic evaluation (about +/- 10 points of binomial noise)
 CHECKPOINT_INTERVAL = 10  # iterations between checkpoints (and one at the end and on SIGINT/SIGTERM)
 IMAGE_INTERVAL = 25  # iterations between the first-person frames logged to TensorBoard
@@ -59,6 +58,8 @@ class Args:
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
     render_size: int = 128
     """the square frame's side in pixels (it decides what is visible, so keep it equal across agents)"""
+    max_episode_steps: int = 200
+    """episodes are truncated (and bootstrapped) after this many steps (the paper's 200)"""
     prev_action: bool = False
     """also feed the policy its previous action and whether it failed (a blocked MoveAhead leaves the frame as it was,
     so a memoryless policy cannot tell that it bumped); off: the paper's agent"""
@@ -279,6 +280,16 @@ if __name__ == "__main__":
     args, checkpoint = run_utils.parse_args(Args, script)  # bad input stops here, in one line
     batch_size = args.num_envs * args.num_steps
     num_iterations = args.total_timesteps // batch_size
+    device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    machine = run_utils.machine_settings(args, device)  # threads, allocator and "auto" precision, on this machine
+    try:  # frozen (eval mode, no grad, not in the optimizer); built before seeding: building draws from torch's RNG
+        perception = Perception(
+            yolo_weights=args.yolo_weights, sam_checkpoint=args.sam_checkpoint, masks=args.masks, conf=args.conf,
+            detections=args.detections, device=device, precision=machine["precision"],
+            cache_bytes=PERCEPTION_CACHE_MB * 2**20, cache_dir=str(default_cache_dir()),
+        )  # fmt: skip
+    except (FileNotFoundError, ValueError, RuntimeError) as e:  # e.g. a missing weights file: before any run directory
+        run_utils.fail(str(e))
     run_name = f"{args.scene}__{args.exp_name}__{args.backend}__{args.seed}__{int(time.time())}"
     run_name = checkpoint["run_name"] if checkpoint else run_name  # a resumed run goes on in its own directory
     run_dir = f"runs/{run_name}"
@@ -293,16 +304,6 @@ if __name__ == "__main__":
         start_step,
     )
 
-    device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    machine = run_utils.machine_settings(args, device)  # threads, allocator and "auto" precision, on this machine
-    try:  # frozen (eval mode, no grad, not in the optimizer); built before seeding: building draws from torch's RNG
-        perception = Perception(
-            yolo_weights=args.yolo_weights, sam_checkpoint=args.sam_checkpoint, masks=args.masks, conf=args.conf,
-            detections=args.detections, device=device, precision=machine["precision"],
-            cache_bytes=PERCEPTION_CACHE_MB * 2**20, cache_dir=str(default_cache_dir()),
-        )  # fmt: skip
-    except (FileNotFoundError, ValueError, RuntimeError) as e:  # e.g. a missing weights file, before any env starts
-        run_utils.fail(str(e))
     writer.add_text("perception/weights", perception.weights, start_step)  # file names + SHA-256: results' label
     disk_cache = str(perception.disk_cache.path) if perception.disk_cache is not None else "off"
     env_cache = pose_store.describe() if args.backend == "minithor" else "none (AI2-THOR answers itself)"
@@ -317,7 +318,7 @@ if __name__ == "__main__":
 
     # env setup. SAME_STEP autoreset: a finished env is reset inside step() and infos["final_obs"] holds the
     # observation the episode ended on, which the truncation bootstrap needs.
-    env_kwargs = dict(width=args.render_size, height=args.render_size, max_episode_steps=MAX_EPISODE_STEPS)
+    env_kwargs = dict(width=args.render_size, height=args.render_size, max_episode_steps=args.max_episode_steps)
     env_kwargs.update(ground_truth="gt" in (args.masks, args.detections))  # info["gt"]: the simulator's objects
     try:
         envs = gym.vector.SyncVectorEnv(

@@ -47,7 +47,7 @@ def fail(message, status=2):
 def check_args(args):
     """One line saying what is wrong with the arguments both scripts share, or None. Runs before any env starts."""
     for name in ("total_timesteps", "num_envs", "num_steps", "minibatch_size", "update_epochs", "final_eval_episodes",
-                 "learning_rate", "clip_coef"):  # fmt: skip
+                 "max_episode_steps", "learning_rate", "clip_coef"):  # fmt: skip
         if not getattr(args, name) > 0:
             return f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}"
     for name in ("eval_interval", "alpha", "beta", "gamma_c", "ent_coef", "vf_coef", "max_grad_norm", "threads"):

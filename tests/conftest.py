@@ -18,8 +18,8 @@ if str(ROOT) not in sys.path:
 os.environ["THOR_PICKUP_CACHE"] = tempfile.mkdtemp(prefix="pytest_thor_pickup_cache_")
 atexit.register(shutil.rmtree, os.environ["THOR_PICKUP_CACHE"], ignore_errors=True)
 
-# ppo_perception.py is a fork of ppo_baseline.py with the same maths: the same hand-computed cases check both.
-PPO_SCRIPTS = [name for name in ("ppo_baseline", "ppo_perception") if (ROOT / f"{name}.py").exists()]
+# every ppo_*.py at the root, a fork included: they share the maths, so the same hand-computed cases check each
+PPO_SCRIPTS = sorted(path.stem for path in ROOT.glob("ppo_*.py"))
 
 
 @pytest.fixture(params=PPO_SCRIPTS)

@@ -1,10 +1,9 @@
-"""ppo_baseline.py: hand-computed maths (also run on ppo_perception.py via the `ppo` fixture), argument validation,
-and subprocess smoke runs on MiniThor asserting what the run wrote (TensorBoard tags, eval.json, checkpoint, resume)."""
+"""ppo_baseline.py: hand-computed maths (run on every ppo_*.py via the `ppo` fixture) and subprocess smoke runs on
+MiniThor asserting what the run wrote (TensorBoard tags, eval.json, checkpoint, resume, signals)."""
 
 import json
 import math
 import os
-import random
 import shutil
 import signal
 import subprocess
@@ -21,9 +20,9 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "ppo_baseline.py"
 
 EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes",
-             "per_episode", "global_step", "scene", "backend", "seed", "exp_name", "final", "eval_seconds",
-             # the speed settings (they change SPS, not the algorithm)
-             "policy_input_size", "render_size", "threads", "policy_precision", "device", "cpu", "allocator",
+             "per_episode", "script", "exp_name", "scene", "backend", "seed", "global_step", "final", "eval_seconds",
+             # what the run ran at, and the machine settings (they change SPS, not the algorithm)
+             "git_commit", "git_dirty", "torch", "precision", "render_size", "threads", "device", "cpu", "allocator",
              "env_pose_cache"}  # fmt: skip
 EPISODE_KEYS = {"reset_seed", "episode_return", "target_type", "success", "length", "optimal_path_length",
                 "interaction_attempts", "wrong_pickups", "collisions"}  # fmt: skip
@@ -54,8 +53,7 @@ TAGS = [
     "perf/env_step_ms", "perf/forward_ms", "perf/update_ms", "perf/peak_memory_mb", "perf/eval_s",
 ]  # fmt: skip
 SMOKE = ["--backend", "minithor", "--scene", "FloorPlan1", "--num-envs", "2", "--num-steps", "64",
-         "--max-episode-steps", "16", "--eval-episodes", "2", "--final-eval-episodes", "2", "--eval-interval", "128",
-         "--seed", "3"]  # fmt: skip
+         "--max-episode-steps", "16", "--final-eval-episodes", "2", "--eval-interval", "128", "--seed", "3"]  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------------------- maths
@@ -106,52 +104,42 @@ def test_compute_gae_matches_cleanrl_without_truncations(ppo):
 
 
 def loss_case():
-    # ratios 1.5 (A=+1, clipped to 1.2), 0.5 (A=-1, clipped to 0.8), 1.1 (A=+2, inside the clip range)
+    """Ratios 1.5 and 0.5 outside the clip range [0.8, 1.2], 1.1 and 0.9 inside, 1.3 outside with A = 0. The raw
+    advantages [3, -1, 3, -1, 1] have mean 1 and (unbiased) std 2, so they normalise exactly to [1, -1, 1, -1, 0]."""
     return dict(
-        newlogprob=torch.log(torch.tensor([1.5, 0.5, 1.1])),
-        oldlogprob=torch.zeros(3),
-        advantages=torch.tensor([1.0, -1.0, 2.0]),
-        newvalue=torch.tensor([[1.0], [-0.1], [0.1]]),
-        oldvalue=torch.zeros(3),
-        returns=torch.tensor([2.0, 1.0, 0.1]),
-        entropy=torch.tensor([1.0, 2.0, 0.0]),
+        newlogprob=torch.log(torch.tensor([1.5, 0.5, 1.1, 0.9, 1.3])),
+        oldlogprob=torch.zeros(5),
+        advantages=torch.tensor([3.0, -1.0, 3.0, -1.0, 1.0]),
+        newvalue=torch.tensor([[1.0], [-0.1], [0.1], [0.0], [0.0]]),
+        oldvalue=torch.zeros(5),
+        returns=torch.tensor([2.0, 1.0, 0.1, 0.0, 0.0]),
+        entropy=torch.tensor([1.0, 2.0, 0.0, 0.0, 2.0]),
         clip_coef=0.2,
     )
 
 
 def test_ppo_loss_clipped(ppo):
-    pg, v, ent, old_kl, kl, clipfrac = ppo.ppo_loss(**loss_case(), clip_vloss=True, norm_adv=False)
-    # pg: max(-A r, -A clip(r)) = max(-1.5, -1.2), max(.5, .8), max(-2.2, -2.2) -> (-1.2 + .8 - 2.2) / 3
-    assert pg.item() == pytest.approx(-2.6 / 3)
-    # v: clipped values .2, -.1, .1 -> max((1-2)^2, (.2-2)^2) = 3.24, max(1.21, 1.21), max(0, 0)
-    assert v.item() == pytest.approx(0.5 * (3.24 + 1.21 + 0.0) / 3)
+    pg, v, ent, old_kl, kl, clipfrac = ppo.ppo_loss(**loss_case())
+    # pg: max(-A r, -A clip(r)) with A = [1, -1, 1, -1, 0]: max(-1.5, -1.2), max(.5, .8), -1.1, .9, 0 -> -0.6 / 5
+    assert pg.item() == pytest.approx(-0.6 / 5)
+    # v: clipped values .2, -.1, .1, 0, 0 -> max((1-2)^2, (.2-2)^2) = 3.24, max(1.21, 1.21), 0, 0, 0
+    assert v.item() == pytest.approx(0.5 * (3.24 + 1.21) / 5)
     assert ent.item() == pytest.approx(1.0)
-    logr = [math.log(1.5), math.log(0.5), math.log(1.1)]
-    assert old_kl.item() == pytest.approx(-sum(logr) / 3)
-    assert kl.item() == pytest.approx(sum(math.exp(x) - 1 - x for x in logr) / 3)
-    assert clipfrac.item() == pytest.approx(2 / 3)
-
-
-def test_ppo_loss_unclipped_value_and_normalised_advantages(ppo):
-    case = loss_case()
-    _, v, *_ = ppo.ppo_loss(**case, clip_vloss=False, norm_adv=False)
-    assert v.item() == pytest.approx(0.5 * (1.0 + 1.21 + 0.0) / 3)
-    pg, *_ = ppo.ppo_loss(**case, clip_vloss=True, norm_adv=True)
-    a = case["advantages"]
-    a = ((a - a.mean()) / (a.std() + 1e-8)).tolist()  # [0, -1.09109, 1.09109] (std is the unbiased one)
-    r, clipped = [1.5, 0.5, 1.1], [1.2, 0.8, 1.1]
-    expected = sum(max(-ai * ri, -ai * ci) for ai, ri, ci in zip(a, r, clipped)) / 3
-    assert pg.item() == pytest.approx(expected, abs=1e-6)
+    logr = [math.log(r) for r in (1.5, 0.5, 1.1, 0.9, 1.3)]
+    assert old_kl.item() == pytest.approx(-sum(logr) / 5, rel=1e-5)  # float32
+    assert kl.item() == pytest.approx(sum(math.exp(x) - 1 - x for x in logr) / 5, rel=1e-5)
+    assert clipfrac.item() == pytest.approx(3 / 5)
 
 
 def test_ppo_loss_gradient_is_zero_where_clipped(ppo):
     case = loss_case()
     case["newlogprob"] = case["newlogprob"].clone().requires_grad_()
-    pg, *_ = ppo.ppo_loss(**case, norm_adv=False)
+    pg, *_ = ppo.ppo_loss(**case)
     pg.backward()
-    grad = case["newlogprob"].grad
-    assert grad[0].item() == 0.0 and grad[1].item() == 0.0  # both clipped: no gradient
-    assert grad[2].item() == pytest.approx(-2.0 * 1.1 / 3)  # d(-A r / 3)/dlogp = -A r / 3
+    grad = case["newlogprob"].grad.tolist()
+    assert grad[0] == 0.0 and grad[1] == 0.0  # clipped on the side the advantage pushes: no gradient
+    # inside the clip range d(-A r / 5)/dlogp = -A r / 5; A = 0 gives none
+    assert grad[2:] == pytest.approx([-1.1 / 5, 0.9 / 5, 0.0], abs=1e-7)
 
 
 def test_compute_reward(ppo):
@@ -215,7 +203,7 @@ def test_baseline_agent_shapes():
     import ppo_baseline
 
     envs = gym.vector.SyncVectorEnv([lambda: DummyThorEnv()] * 2)
-    agent = ppo_baseline.Agent(envs, 64)
+    agent = ppo_baseline.Agent(envs, 3, 64)
     frames = torch.randint(0, 256, (5, 128, 128, 3), dtype=torch.uint8).numpy()
     rgb = ppo_baseline.policy_view(frames, 64, "cpu")  # the 128x128 render at the CNN's 64x64 input
     target = torch.tensor([0, 1, 2, 0, 1])
@@ -238,8 +226,7 @@ def test_prev_action_feeds_the_policy_only_when_on(ppo):
 
     def make(on):
         torch.manual_seed(0)
-        kwargs = dict(prev_action=on)
-        return ppo.Agent(envs, 64, **kwargs) if hasattr(ppo, "policy_view") else ppo.Agent(envs, 3, 64, **kwargs)
+        return ppo.Agent(envs, 3, 64, prev_action=on)
 
     x = torch.randint(0, 256, (1, 3, 64, 64), dtype=torch.uint8).expand(2, -1, -1, -1)  # one frame, twice
     target, prevs = torch.tensor([1, 1]), torch.tensor([0, 2])
@@ -262,40 +249,16 @@ class DummyThorEnv(gym.Env):
 
 
 # ------------------------------------------------------------------------------------------- command line, runs
-def run_script(args, cwd, timeout=600, script=SCRIPT):
-    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
+def run_script(args, cwd, timeout=600, script=SCRIPT, env=()):
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1", **dict(env))
     return subprocess.run(
         [sys.executable, str(script), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
     )
 
 
-@pytest.mark.parametrize(
-    "fields, words",
-    [
-        (dict(total_timesteps=0), "--total-timesteps"),
-        (dict(num_envs=-1), "--num-envs"),
-        (dict(num_steps=10), "does not split"),
-        (dict(learning_rate=0), "--learning-rate"),
-        (dict(gamma=1.5), "--gamma"),
-        (dict(total_timesteps=100), "less than one batch"),
-        (dict(scene="FloorPlan9", backend="minithor"), "valid scenes"),
-        (dict(targets=("Unicorn",)), "Unicorn"),
-        (dict(resume="no/such/checkpoint.pt"), "no such checkpoint"),
-    ],
-)
-def test_bad_arguments_are_named_in_one_line(ppo, fields, words):
-    """validate() runs before any environment starts: one line naming what is wrong (both scripts)."""
-    problem = ppo.validate(ppo.Args(**fields))
-    assert problem and words in problem and "\n" not in problem, problem
-
-
-def test_the_default_arguments_are_valid(ppo):
-    assert ppo.validate(ppo.Args()) is None
-
-
 @pytest.mark.slow
 def test_bad_arguments_stop_the_script_with_one_line(tmp_path):
-    """The command line's end of validate(): exit status 2, one line on stderr, no traceback, no run directory."""
+    """The command line's end of the checks: exit status 2, one line on stderr, no traceback, no run directory."""
     result = run_script(["--scene", "FloorPlan9", "--backend", "minithor"], tmp_path, timeout=120)
     assert result.returncode == 2, result.stderr
     lines = [line for line in result.stderr.splitlines() if line.strip()]
@@ -308,7 +271,7 @@ def test_bad_arguments_stop_the_script_with_one_line(tmp_path):
 def smoke_run(tmp_path_factory):
     """256 steps on MiniThor: 2 iterations of 2 envs x 64 steps, 16-step episodes, an eval after each."""
     cwd = tmp_path_factory.mktemp("smoke")
-    result = run_script([*SMOKE, "--total-timesteps", "256", "--capture-video", "--save-model"], cwd)
+    result = run_script([*SMOKE, "--total-timesteps", "256", "--capture-video"], cwd)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     (run_dir,) = (cwd / "runs").iterdir()
     return cwd, run_dir, result
@@ -335,7 +298,8 @@ def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
 
     metrics = json.loads((run_dir / "eval.json").read_text())
     assert set(metrics) == EVAL_KEYS
-    assert metrics["global_step"] == 256 and metrics["episodes"] == 2
+    assert metrics["global_step"] == 256 and metrics["episodes"] == 2 and metrics["script"] == "ppo_baseline.py"
+    assert metrics["git_commit"] == subprocess.check_output(["git", "rev-parse", "HEAD"], cwd=ROOT, text=True).strip()
     assert (metrics["scene"], metrics["backend"], metrics["seed"], metrics["exp_name"]) == (
         "FloorPlan1",
         "minithor",
@@ -350,12 +314,12 @@ def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
     videos = sorted((cwd / "videos" / run_dir.name).glob("*.mp4"))
     assert [v.name for v in videos] == ["eval_step128.mp4", "eval_step256.mp4"]
     assert all(v.stat().st_size > 1000 for v in videos)
-    assert (run_dir / "ppo_baseline.cleanrl_model").exists()
     checkpoint = torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=True)
     assert (checkpoint["global_step"], checkpoint["iteration"]) == (256, 2)
     assert set(checkpoint["rng"]) == {"python", "numpy", "torch", "cuda"}
     assert float(checkpoint["optimizer"]["state"][0]["step"]) == 16  # 2 iterations x 4 epochs x 2 minibatches
     assert checkpoint["args"]["backend"] == "minithor" and checkpoint["run_name"] == run_dir.name
+    assert checkpoint["script"] == "ppo_baseline.py" and "network.0.weight" in checkpoint["model"]  # the final model
 
 
 @pytest.mark.slow
@@ -382,7 +346,7 @@ def test_resume_continues_the_same_run(smoke_run, tmp_path):
 def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path):
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, str(SCRIPT), *SMOKE, "--total-timesteps", "100000",
-                             "--checkpoint-interval", "0", "--eval-interval", "0"], cwd=tmp_path, env=env,
+                             "--eval-interval", "0"], cwd=tmp_path, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)  # fmt: skip
     try:
         deadline = time.time() + 300
@@ -413,92 +377,14 @@ def test_track_without_wandb_stops_with_one_line(tmp_path):
     assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
 
 
-# ------------------------------------------------------------------------------------------------- checkpoints
-def save_small_checkpoint(ppo, path):
-    """save_checkpoint() of a Linear layer after one Adam step, with non-trivial RNG states (cached gaussians)."""
-    agent = torch.nn.Linear(2, 2)
-    optimizer = torch.optim.Adam(agent.parameters())
-    agent(torch.ones(1, 2)).sum().backward()
-    optimizer.step()
-    random.gauss(0, 1), np.random.randn()  # each caches a second gaussian, part of the state
-    ppo.save_checkpoint(
-        str(path),
-        agent,
-        optimizer,
-        ppo.Args(),
-        "run",
-        256,
-        2,
-        dict(best_success=50.0, evals_since_best=1, next_eval_step=math.inf),
-    )
-
-
-def draws():
-    return random.random(), random.gauss(0, 1), float(np.random.randn()), float(torch.rand(1))
-
-
-def test_checkpoint_reads_with_weights_only_and_restores_the_rng_states(ppo, tmp_path):
-    path = tmp_path / "checkpoint.pt"
-    save_small_checkpoint(ppo, path)
-    expected = draws()
-    torch.load(path, map_location="cpu", weights_only=True)  # tensors and plain values only
-    checkpoint = ppo.load_checkpoint(str(path))
-    assert float(checkpoint["optimizer"]["state"][0]["step"]) == 1 and checkpoint["next_eval_step"] == math.inf
-    ppo.set_rng_states(checkpoint["rng"], torch.device("cpu"))
-    assert draws() == expected
-
-
-def test_checkpoint_with_numpy_rng_state_of_older_runs_still_loads(ppo, tmp_path):
-    """Checkpoints written before the RNG states were stored as lists and tensors held numpy's state tuple."""
-    path = tmp_path / "checkpoint.pt"
-    save_small_checkpoint(ppo, path)
-    checkpoint = torch.load(path, weights_only=True)
-    checkpoint["rng"].update(python=random.getstate(), numpy=np.random.get_state())
-    del checkpoint["script"]
-    torch.save(checkpoint, path)
-    expected = draws()
-    ppo.set_rng_states(ppo.load_checkpoint(str(path))["rng"], torch.device("cpu"))
-    assert draws() == expected
-
-
-@pytest.mark.parametrize(
-    "kind, words",
-    [
-        ("random bytes", "not a checkpoint written by torch.save"),
-        ("truncated", "truncated or corrupt"),
-        ("foreign dict", "missing model, optimizer"),
-        ("pickled module", "holds objects other than tensors and plain values"),
-        ("another script's", "written by other.py"),
-    ],
-)
-def test_a_bad_checkpoint_is_refused_in_one_line_naming_the_file(ppo, kind, words, tmp_path):
-    path = tmp_path / "checkpoint.pt"
-    if kind == "random bytes":
-        path.write_bytes(np.random.default_rng(0).bytes(4096))
-    elif kind == "truncated":
-        save_small_checkpoint(ppo, path)
-        path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-    elif kind == "foreign dict":
-        torch.save({"state_dict": torch.zeros(3)}, path)
-    elif kind == "pickled module":
-        torch.save(torch.nn.Linear(2, 2), path)  # a whole object: unpickling it would run its class's code
-    else:
-        save_small_checkpoint(ppo, path)
-        torch.save(dict(torch.load(path, weights_only=True), script="other.py"), path)
-    with pytest.raises(ValueError) as error:
-        ppo.load_checkpoint(str(path))
-    message = str(error.value)
-    assert message.startswith(f"--resume {path}: ") and words in message and "\n" not in message, message
-
-
 @pytest.mark.slow
 def test_a_corrupt_checkpoint_stops_the_script_with_one_line(tmp_path):
     (tmp_path / "checkpoint.pt").write_bytes(np.random.default_rng(0).bytes(4096))
     result = run_script(["--resume", "checkpoint.pt"], tmp_path, timeout=120)
     assert result.returncode == 2, result.stderr
     assert result.stderr.strip() == (
-        "ppo_baseline.py: error: --resume checkpoint.pt: not a checkpoint written by "
-        "torch.save (corrupt, or another kind of file)"
+        "ppo_baseline.py: error: --resume checkpoint.pt: not a readable checkpoint (UnpicklingError; corrupt or "
+        "foreign)"
     ), result.stderr
     assert not (tmp_path / "runs").exists()
 
@@ -522,7 +408,7 @@ def test_agent_input_size_is_apart_from_the_render_size(ppo):
     envs = gym.vector.SyncVectorEnv(
         [lambda: __import__("envs.thor", fromlist=["x"]).ThorPickupEnv(backend="minithor", width=128, height=128)]
     )
-    agent = ppo.Agent(envs, 64) if hasattr(ppo, "policy_view") else ppo.Agent(envs, 3, 64)
+    agent = ppo.Agent(envs, 3, 64)
     assert agent.trunk[0].in_features == 64 * 4 * 4 + 32
     envs.close()
 

@@ -6,6 +6,7 @@ import difflib
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -16,17 +17,18 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "ppo_perception.py"
 # 2 iterations of 2 envs x 64 steps; 16-step episodes so that truncations (perceived final_obs) happen
 SMOKE = ["--backend", "minithor", "--scene", "FloorPlan1", "--num-envs", "2", "--num-steps", "64",
-         "--max-episode-steps", "16", "--eval-episodes", "1", "--final-eval-episodes", "1", "--seed", "3",
-         "--total-timesteps", "256"]  # fmt: skip
+         "--max-episode-steps", "16", "--final-eval-episodes", "1", "--seed", "3", "--total-timesteps", "256"]  # fmt: skip
 
 
-def run_script(args, cwd, timeout=300):
-    return test_ppo_baseline.run_script(args, cwd, timeout, script=SCRIPT)
+def run_script(args, cwd, timeout=300, cache=None):
+    """The script in a subprocess; cache: the disk cache of detections it uses ($THOR_PICKUP_CACHE)."""
+    env = dict(THOR_PICKUP_CACHE=str(cache)) if cache else {}
+    return test_ppo_baseline.run_script(args, cwd, timeout, script=SCRIPT, env=env)
 
 
 @pytest.mark.slow
 def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
-    result = run_script([*SMOKE, "--eval-interval", "128", "--perception-cache-dir", str(tmp_path / "cache")], tmp_path)
+    result = run_script([*SMOKE, "--eval-interval", "128"], tmp_path, cache=tmp_path / "cache")
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     (run_dir,) = (tmp_path / "runs").iterdir()
     assert run_dir.name.startswith("FloorPlan1__ppo_perception__minithor__3__")
@@ -40,7 +42,7 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert all(e.value > 0 for e in acc.Scalars("perf/perception_ms"))
     assert all(0 <= e.value < 1 for e in acc.Scalars("perf/perception_reused"))
     metrics = json.loads((run_dir / "eval.json").read_text())
-    assert set(metrics) == EVAL_KEYS | {"perception_precision", "perception_cache_mb", "perception_disk_cache"}
+    assert set(metrics) == EVAL_KEYS | {"perception_disk_cache"} and metrics["script"] == "ppo_perception.py"
     assert metrics["perception_disk_cache"].startswith(str(tmp_path / "cache" / "detections-"))
     assert (metrics["global_step"], metrics["exp_name"], metrics["episodes"]) == (256, "ppo_perception", 1)
     check_per_episode(metrics)
@@ -57,13 +59,11 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert checkpoint["model"]["network.0.weight"].shape[1] == 3
     assert (checkpoint["args"]["masks"], checkpoint["args"]["detections"]) == ("sam", "yolo")
 
-    # the same run again, with the first run's disk cache and no memory cache: the same frames, so YOLO and SAM run
-    # on none of them, and the same training, loss for loss
+    # the same run again, with the first run's disk cache: the same frames, so YOLO and SAM run on none of them (the
+    # memory cache starts empty and misses), and the same training, loss for loss
     again = tmp_path / "again"
     again.mkdir()
-    flags = [*SMOKE, "--eval-interval", "128", "--perception-cache-dir", str(tmp_path / "cache"),
-             "--perception-cache-mb", "0"]  # fmt: skip
-    result = run_script(flags, again)
+    result = run_script([*SMOKE, "--eval-interval", "128"], again, cache=tmp_path / "cache")
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     (run_again,) = (again / "runs").iterdir()
     acc_again = scalars(run_again)
@@ -78,13 +78,45 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
 
 @pytest.mark.slow
 def test_ground_truth_ablation_runs(tmp_path):
+    """--detections gt --masks gt trains without the detector (its weights file is not even read) and says so."""
     result = run_script([*SMOKE, "--total-timesteps", "128", "--eval-interval", "0", "--masks", "gt",
                          "--detections", "gt", "--yolo-weights", "not/needed.pt", "--prev-action"], tmp_path)  # fmt: skip
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     (run_dir,) = (tmp_path / "runs").iterdir()
-    assert json.loads((run_dir / "eval.json").read_text())["global_step"] == 128
-    assert "prev_embedding.weight" in torch.load(run_dir / "checkpoint.pt", weights_only=True)["model"]
+    metrics = json.loads((run_dir / "eval.json").read_text())
+    assert metrics["global_step"] == 128 and metrics["perception_disk_cache"] == "off"  # gt depends on more than frames
+    checkpoint = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    assert "prev_embedding.weight" in checkpoint["model"]
+    assert (checkpoint["args"]["detections"], checkpoint["args"]["masks"]) == ("gt", "gt")
     assert "perf/perception_ms" in scalars(run_dir).Tags()["scalars"]
+
+
+def test_ground_truth_perception_is_the_simulators_masks():
+    """With --detections gt --masks gt the CNN's input is the simulator's instance masks, exactly: channel 0 the
+    target's objects, 1 every object of the target types in view, 2 the target's confidence (1); without gt it
+    is the detector's, which differs. The pose is one where the target is in view."""
+    import ppo_perception
+    from envs.thor import ThorPickupEnv
+    from perception.yolo_sam import Perception
+
+    env = ThorPickupEnv(backend="minithor", ground_truth=True)
+    for seed in range(50):
+        obs, info = env.reset(seed=seed)
+        target = env.targets[obs["target"]]
+        if target in info["gt"]["types"]:
+            break
+    gt_perception = Perception(detections="gt", masks="gt")
+    x, _ = ppo_perception.perceive(gt_perception, obs["rgb"][None], [obs["target"]], [info["gt"]], 128, False)
+    types, masks = info["gt"]["types"], info["gt"]["masks"]
+    is_target = np.array([t == target for t in types])
+    kept = np.array([t in gt_perception.targets for t in types])
+    np.testing.assert_array_equal(x[0, 0].numpy(), 255 * masks[is_target].any(0))
+    np.testing.assert_array_equal(x[0, 1].numpy(), 255 * masks[kept].any(0))
+    np.testing.assert_array_equal(x[0, 2].numpy(), 255 * masks[is_target].any(0))
+    yolo = Perception(conf=0.05)
+    y, _ = ppo_perception.perceive(yolo, obs["rgb"][None], [obs["target"]], None, 128, False)
+    assert not torch.equal(x, y)
+    env.close()
 
 
 @pytest.mark.slow
@@ -109,7 +141,8 @@ def test_bad_perception_arguments_stop_with_one_line(args, words, tmp_path):
 
 
 def test_diff_against_the_baseline_is_short():
-    """The fork adds perception and nothing else: ~210 changed lines of ~980 now; a jump means unrelated drift."""
+    """ppo_perception.py is ppo_baseline.py plus perception: at most 150 changed lines (106 at the refactor); the
+    scripts keep CleanRL's proportions (<= 520 and <= 600 lines). A jump means drift that is not perception."""
     baseline = (ROOT / "ppo_baseline.py").read_text().splitlines()
     fork = SCRIPT.read_text().splitlines()
     changed = [
@@ -117,4 +150,5 @@ def test_diff_against_the_baseline_is_short():
         for line in difflib.unified_diff(baseline, fork, lineterm="", n=0)
         if line[:1] in "+-" and not line.startswith(("+++", "---"))
     ]
-    assert len(changed) < 240, f"{len(changed)} changed lines"
+    assert len(changed) <= 150, f"{len(changed)} changed lines"
+    assert len(baseline) <= 520 and len(fork) <= 600, (len(baseline), len(fork))

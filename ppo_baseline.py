@@ -1,12 +1,8 @@
 # PPO on raw RGB + target type for AI2-THOR / MiniThor object pickup; usage, tags and results in README.md
-"""CleanRL-style PPO baseline, one file read top to bottom; run_utils.py holds the plumbing it shares with
-ppo_perception.py (argument checks, checkpoints, the evaluation loop and eval.json, machine settings).
-
-Batch: 8 envs x 128 steps = 1024 transitions per iteration = 16 minibatches of the paper's 64, 4 epochs each.
+"""CleanRL-style PPO baseline read top to bottom; run_utils.py holds the plumbing it shares with ppo_perception.py.
 Beyond CleanRL's ppo_atari.py: time-limit truncations are bootstrapped with V(final_obs) (compute_gae), the paper's
-reward is computed here from the env's step info (compute_reward), evaluation on held-out episodes writes
-runs/<run_name>/eval.json, and runs/<run_name>/checkpoint.pt resumes a run (the model, Adam, the counters and the
-RNG states; the episodes in progress are dropped and new ones start from new reset seeds).
+reward is computed from the env's step info (compute_reward), held-out evaluations write runs/<run_name>/eval.json,
+and runs/<run_name>/checkpoint.pt resumes a run (model, Adam, counters, RNG states; episodes in progress restart).
 """
 
 import math
@@ -190,12 +186,20 @@ def prev_action_index(action, failed, first):
 
 
 def policy_view(rgb, size, device):
-    """(N, H, W, 3) uint8 frames -> (N, 3, size, size) uint8 on device: the CNN's input. Area resize (block means
-    when H and W are multiples of size), rounded back to uint8 so rollout storage stays small."""
-    x = torch.as_tensor(np.asarray(rgb), device=device).permute(0, 3, 1, 2)
-    if tuple(x.shape[-2:]) == (size, size):
-        return x.contiguous()
-    return F.interpolate(x.float(), size=(size, size), mode="area").round_().to(torch.uint8)
+    """(N, H, W, 3) uint8 frames -> (N, 3, size, size) uint8 on device: the CNN's input, area-resized (rounded block
+    means; uint8 keeps rollout storage small). Frames 2x, 4x, ... the size are summed in pairs of rows and columns:
+    the same exact block sums as F.interpolate's area mode, ~3x faster on a CPU."""
+    x = torch.as_tensor(np.asarray(rgb), device=device)
+    factor = x.shape[1] // size
+    if factor == 1 and x.shape[1] == x.shape[2] == size:
+        return x.permute(0, 3, 1, 2).contiguous()
+    if x.shape[1] == x.shape[2] == factor * size and factor & (factor - 1) == 0:
+        x = x.float()
+        while x.shape[1] > size:
+            x = x[:, 0::2] + x[:, 1::2]
+            x = x[:, :, 0::2] + x[:, :, 1::2]
+        return x.mul_(1.0 / factor**2).round_().to(torch.uint8).permute(0, 3, 1, 2)
+    return F.interpolate(x.permute(0, 3, 1, 2).float(), size=(size, size), mode="area").round_().to(torch.uint8)
 
 
 def layer_init(layer, std=np.sqrt(2), bias_const=0.0):

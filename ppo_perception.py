@@ -1,12 +1,9 @@
 # PPO on the YOLO + SAM perception encoding + target type (the paper's agent); usage, tags and results in README.md
-"""CleanRL-style PPO perception agent: ppo_baseline.py with the frozen perception/yolo_sam.py between the frames and
-the CNN, one file read top to bottom; run_utils.py holds the plumbing the two share.
-
-Batch: 8 envs x 128 steps = 1024 transitions per iteration = 16 minibatches of the paper's 64, 4 epochs each.
+"""CleanRL-style PPO perception agent read top to bottom: ppo_baseline.py with the frozen perception/yolo_sam.py
+between the frames and the CNN; run_utils.py holds the plumbing the two share.
 Beyond CleanRL's ppo_atari.py: time-limit truncations are bootstrapped with V(final_obs) (compute_gae), the paper's
-reward is computed here from the env's step info (compute_reward), evaluation on held-out episodes writes
-runs/<run_name>/eval.json, and runs/<run_name>/checkpoint.pt resumes a run (the model, Adam, the counters and the
-RNG states; the episodes in progress are dropped and new ones start from new reset seeds).
+reward is computed from the env's step info (compute_reward), held-out evaluations write runs/<run_name>/eval.json,
+and runs/<run_name>/checkpoint.pt resumes a run (model, Adam, counters, RNG states; episodes in progress restart).
 """
 
 import math

@@ -820,6 +820,16 @@ class Controller:
         self._set_objects(int(randomSeed) % len(self.scene["samples"]))
         return True, "", None
 
+    def _do_RandomizeMaterials(self, useTrainMaterials=None, useValMaterials=None, useTestMaterials=None,
+                               inRoomTypes=None, **_):  # fmt: skip
+        """AI2-THOR's RandomizeMaterials: every object a new material of its kind (v2's look; v1 draws none)."""
+        return True, "", None
+
+    def _do_RandomizeLighting(self, brightness=(0.5, 1.5), randomizeColor=True, hue=(0.0, 1.0),
+                              saturation=(0.5, 1.0), synchronized=False, **_):  # fmt: skip
+        """AI2-THOR's RandomizeLighting: a new brightness and colour per light (v2's look; v1 draws none)."""
+        return True, "", None
+
     def _do_GetInteractablePoses(
         self, objectId=None, positions=None, rotations=None, horizons=None, standings=None, **_
     ):

@@ -23,6 +23,8 @@ import types as types_
 import gymnasium as gym
 import numpy as np
 
+from envs import episodes
+
 BACKENDS = ("auto", "thor", "minithor")
 ACTIONS = ("MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "PickupObject", "DropHandObject")
 DEFAULT_TARGETS = (
@@ -41,7 +43,17 @@ PICKUPABLE_TYPES = frozenset(DEFAULT_TARGETS) | {
 THOR_SETTINGS = dict(gridSize=0.25, rotateStepDegrees=90, visibilityDistance=1.5, fieldOfView=90)
 HORIZONS = (-30, 0, 30, 60)  # LookUp/LookDown move 30 degrees within [-30, 60]
 START_HORIZON = 0
+# v2's RandomizeLighting arguments (AI2-THOR's names): brightness and colour per light, as AI2-THOR's examples use
+# them, with the colour's saturation kept low so a light tints the kitchen rather than floods it with one hue
+LIGHTING = dict(brightness=(0.6, 1.4), randomizeColor=True, hue=(0.0, 1.0), saturation=(0.0, 0.3), synchronized=False)
 ITHOR_KITCHEN = re.compile(r"^FloorPlan([1-9]|[12][0-9]|30)(_physics)?$")  # iTHOR kitchens are FloorPlan1..30
+# The kitchen splits (issue 29): FloorPlan21-25 are never trained or tuned on, by agents or by the detector;
+# FloorPlan1-20 are for training; FloorPlan1-4 are the paper's kitchens (Table I).
+SCENE_SPLITS = {
+    "train": tuple(f"FloorPlan{n}" for n in range(1, 21)),
+    "test": tuple(f"FloorPlan{n}" for n in range(21, 26)),
+    "paper": tuple(f"FloorPlan{n}" for n in range(1, 5)),
+}
 
 
 class BackendUnavailable(RuntimeError):
@@ -106,22 +118,43 @@ def resolve_backend(backend: str) -> str:
 
 def scene_list(backend: str) -> list[str]:
     """The scenes that `scene="all"` draws from: MiniThor's scene folders (envs/scenes/ and $MINITHOR_SCENES_DIR,
-    see envs/minithor.py), on the thor backend those of them that are iTHOR kitchens (the bundled FloorPlan1-4)."""
+    see envs/minithor.py), on the thor backend those of them that are iTHOR kitchens (the bundled FloorPlan1-25)."""
     from envs import minithor
 
     scenes = minithor.available_scenes()
     return [s for s in scenes if ITHOR_KITCHEN.match(s)] if backend == "thor" else scenes
 
 
-def check_scene(scene: str, backend: str) -> None:
-    """A scene of scene_list(backend) or 'all'; on the thor backend also any iTHOR kitchen (FloorPlan1..30); on
-    'auto' what either backend accepts (checked again once it is resolved)."""
+def resolve_scenes(scene: str, backend: str) -> list[str]:
+    """The kitchens an env draws its episodes from: a scene name, a split of SCENE_SPLITS (train, test, paper),
+    'all' (scene_list), or a comma list of those (in order, each once). On the thor backend any iTHOR kitchen
+    (FloorPlan1..30) is a name too; on 'auto' what either backend accepts. A bad name raises one line naming the
+    valid choices."""
     backends = ("thor", "minithor") if backend == "auto" else (backend,)
-    if scene == "all" or any(scene in scene_list(b) or (b == "thor" and ITHOR_KITCHEN.match(scene)) for b in backends):
-        return
-    extra = "" if backend == "minithor" else " (or any iTHOR kitchen FloorPlan1..FloorPlan30 on --backend thor)"
-    listed = scene_list("thor" if backend == "thor" else "minithor")
-    raise ValueError(f"unknown scene {scene!r}; valid scenes: {', '.join(listed)}, all{extra}")
+    resolved = []
+    for name in (part.strip() for part in scene.split(",")):
+        if name == "all":
+            names = scene_list("minithor" if "minithor" in backends else "thor")
+        elif name in SCENE_SPLITS:
+            names = list(SCENE_SPLITS[name])
+        else:
+            names = [name]
+        for s in names:
+            if not any(s in scene_list(b) or (b == "thor" and ITHOR_KITCHEN.match(s)) for b in backends):
+                extra = "" if backend == "minithor" else " (or any iTHOR kitchen FloorPlan1..FloorPlan30 on --backend thor)"
+                listed = ", ".join(scene_list("thor" if backend == "thor" else "minithor"))
+                raise ValueError(
+                    f"unknown scene {s!r}; valid scenes: {listed}, all, a split ({', '.join(SCENE_SPLITS)}), "
+                    f"or a comma list of these{extra}"
+                )
+            if s not in resolved:
+                resolved.append(s)
+    return resolved
+
+
+def check_scene(scene: str, backend: str) -> None:
+    """Raise ValueError (one line naming the valid choices) unless resolve_scenes accepts scene on backend."""
+    resolve_scenes(scene, backend)
 
 
 def check_targets(targets) -> None:
@@ -132,8 +165,11 @@ def check_targets(targets) -> None:
         )
 
 
-def start_controller(backend: str, scene: str, width: int, height: int, ground_truth: bool, timeout_s: float):
-    """Start the simulator with the paper's settings. Both backends take the same arguments."""
+def start_controller(
+    backend: str, scene: str, width: int, height: int, ground_truth: bool, timeout_s: float, task: str = "v1"
+):
+    """Start the simulator with the paper's settings. Both backends take the same arguments; MiniThor also takes
+    the task version, which sets its look (v2: shapes, textures and AI2-THOR's material and lighting actions)."""
     settings = dict(
         scene=scene,
         width=width,
@@ -145,7 +181,7 @@ def start_controller(backend: str, scene: str, width: int, height: int, ground_t
     if backend == "minithor":
         from envs import minithor
 
-        return minithor.Controller(**settings)
+        return minithor.Controller(minithorVersion=task, **settings)
     import ai2thor.controller
     import ai2thor.platform
     import ai2thor.wsgi_server
@@ -222,6 +258,12 @@ class ThorPickupEnv(gym.Env):
     `max_episode_steps` (or when the simulator had to be restarted). render_mode "rgb_array": render() returns the
     frame (it is also the observation's "rgb"); None: render() returns None. Registered with gymnasium as
     "ThorPickup-v0" (envs/__init__.py).
+
+    The episode options (envs/episodes.py): `task` "v2" (default) or "v1" (the committed results' task, its frames,
+    starts and layouts bit for bit); `layouts` "train" | "eval" | "all" (default: v2 "train", v1 "all"), the object
+    layouts an episode may use, disjoint between "train" and "eval"; `min_start_steps` (default: v2 4, v1 0), the
+    fewest grid steps from the start to every pose that can pick the target up; `scene` a kitchen, a comma list, a
+    split of SCENE_SPLITS or "all" (resolve_scenes).
     """
 
     # render_fps: the frame rate of the evaluation videos (the simulators have no clock of their own)
@@ -239,11 +281,15 @@ class ThorPickupEnv(gym.Env):
         timeout_s: float = 60.0,
         max_restarts: int = 10,
         render_mode: str | None = None,
+        task: str = "v2",
+        layouts: str | None = None,
+        min_start_steps: int | None = None,
     ):
         if backend not in ("thor", "minithor"):
             raise ValueError(f"backend must be resolved first (thor or minithor), got {backend!r}; see resolve_backend")
-        check_scene(scene, backend)
+        self.scenes = resolve_scenes(scene, backend)  # what reset() draws from (checks the names)
         check_targets(tuple(targets))
+        episodes.check_task(task, layouts, min_start_steps)
         if width < 16 or height < 16:
             raise ValueError(f"frame size {width}x{height} is too small; use at least 16x16 (e.g. 128x128)")
         if max_episode_steps < 1:
@@ -252,7 +298,9 @@ class ThorPickupEnv(gym.Env):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.scene, self.backend, self.width, self.height = scene, backend, width, height
         self.max_episode_steps, self.targets, self.with_gt = max_episode_steps, tuple(targets), ground_truth
-        self.scenes = scene_list(backend) if scene == "all" else [scene]  # what reset() draws from
+        self.task = task
+        self.layouts = episodes.DEFAULT_LAYOUTS[task] if layouts is None else layouts
+        self.min_start_steps = episodes.DEFAULT_MIN_START_STEPS[task] if min_start_steps is None else min_start_steps
         self.timeout_s, self.max_restarts, self.restarts = timeout_s, max_restarts, 0
         self.grid_size = THOR_SETTINGS["gridSize"]
         self.observation_space = gym.spaces.Dict(
@@ -265,7 +313,9 @@ class ThorPickupEnv(gym.Env):
 
     # -- simulator calls, all through one place so that a crash or a time-out can be survived ---------------------
     def _start(self, scene: str):
-        self.controller = start_controller(self.backend, scene, self.width, self.height, self.with_gt, self.timeout_s)
+        self.controller = start_controller(
+            self.backend, scene, self.width, self.height, self.with_gt, self.timeout_s, self.task
+        )
 
     def _restart(self, error: Exception):
         self.restarts += 1
@@ -300,16 +350,18 @@ class ThorPickupEnv(gym.Env):
         """Load the scene, re-place its objects, then sample the target and the start pose (AllenAct's task-sampler
         split: sampling here, stepping in step())."""
         rng = self.np_random
-        scene = self.scenes[rng.integers(len(self.scenes))] if self.scene == "all" else self.scene
+        scene = self.scenes[rng.integers(len(self.scenes))] if len(self.scenes) > 1 else self.scenes[0]
         if self.controller is None:
             self._start(scene)
-        else:  # a reset clears what the last episode moved or held
+        else:  # a reset clears what the last episode moved or held (and, on AI2-THOR, the materials)
             self.event = self.controller.reset(scene=scene)
-        self._spawn(int(rng.integers(2**31 - 1)))
+        self._spawn(episodes.spawn_seed(self.layouts, rng))
+        if self.task == "v2":
+            self._randomize_appearance()
         reachable = self._step(action="GetReachablePositions").metadata["actionReturn"]
         self.cells = {grid_cell(p, self.grid_size) for p in reachable}
         self.target_type, self.steps_to_goal = self._sample_target(scene, rng)
-        self._sample_start_pose(rng, agent_y=reachable[0]["y"])
+        self.start_steps = self._sample_start_pose(rng, agent_y=reachable[0]["y"])
         self.scene_name = scene
         self.steps = 0
         self.distance_m = self._distance_m()
@@ -322,21 +374,29 @@ class ThorPickupEnv(gym.Env):
         return self._obs(), self._info()
 
     def _sample_target(self, scene: str, rng) -> tuple[str, dict]:
-        """A target type present in the scene out of `targets` with at least one pose it can be picked from, and
-        steps_to_goal: {reachable cell: grid steps to the nearest such pose} (cells that cannot reach one left out)."""
+        """A target type present in the scene out of `targets` with at least one pose it can be picked from and a
+        cell at least min_start_steps from every such pose, and steps_to_goal: {reachable cell: grid steps to the
+        nearest such pose} (cells that cannot reach one left out). Where no type has a cell that far (a small
+        kitchen), the type whose farthest cell is farthest."""
         by_type = collections.defaultdict(list)
         for o in self.event.metadata["objects"]:
             if o["pickupable"] and o["objectType"] in self.targets:
                 by_type[o["objectType"]].append(o)
         candidates = sorted(by_type)
         rng.shuffle(candidates)
+        reachable = []
         for target_type in candidates:
             goals = set()
             for o in by_type[target_type]:
                 goals |= {grid_cell(p, self.grid_size) for p in self._interactable_poses(o["objectId"])}
             steps_to_goal = geodesic_distances(self.cells, goals)
-            if steps_to_goal:
+            if steps_to_goal and max(steps_to_goal.values()) >= self.min_start_steps:
                 return target_type, steps_to_goal
+            if steps_to_goal:
+                reachable.append((max(steps_to_goal.values()), target_type, steps_to_goal))
+        if reachable:
+            _, target_type, steps_to_goal = max(reachable, key=lambda r: r[0])  # the first of the farthest
+            return target_type, steps_to_goal
         raise ValueError(
             f"{scene}: none of the target types {self.targets} is present and reachable; present pickupable "
             f"types: {sorted({o['objectType'] for o in self.event.metadata['objects'] if o['pickupable']})}"
@@ -352,9 +412,16 @@ class ThorPickupEnv(gym.Env):
         event = self._step(action="GetInteractablePoses", objectId=object_id, horizons=list(HORIZONS), standings=[True])
         return event.metadata["actionReturn"] or []
 
-    def _sample_start_pose(self, rng, agent_y: float) -> None:
-        """Teleport the agent to a random cell from which the target can be reached, a random heading, horizon 0."""
-        start_cells = sorted(self.steps_to_goal)
+    def _randomize_appearance(self) -> None:
+        """v2's domain randomization, the same actions on both backends: AI2-THOR's own RandomizeMaterials (each
+        object a material of its kind) and RandomizeLighting (brightness and light colour per light)."""
+        self._step(action="RandomizeMaterials")
+        self._step(action="RandomizeLighting", **LIGHTING)
+
+    def _sample_start_pose(self, rng, agent_y: float) -> int:
+        """Teleport the agent to a random start cell (episodes.start_cells: at least min_start_steps grid steps
+        from where the target can be picked up), a random heading, horizon 0; return its steps to the target."""
+        start_cells = episodes.start_cells(self.steps_to_goal, self.min_start_steps)
         x, z = start_cells[rng.integers(len(start_cells))]
         self._step(
             action="TeleportFull",
@@ -367,6 +434,7 @@ class ThorPickupEnv(gym.Env):
         )
         if not self.event.metadata["lastActionSuccess"]:
             raise RuntimeError(f"TeleportFull to a reachable cell failed: {self.event.metadata['errorMessage']}")
+        return self.steps_to_goal[x, z]
 
     def _distance_m(self) -> float:
         """Geodesic distance (metres) from the agent to the nearest pose from which the target can be picked."""
@@ -454,6 +522,8 @@ class ThorPickupEnv(gym.Env):
             scene=self.scene_name,
             backend=self.backend,
             restarts=self.restarts,
+            start_steps=self.start_steps,
+            task=self.task,
         )
 
     def render(self):
@@ -469,11 +539,15 @@ class ThorPickupEnv(gym.Env):
                 self.controller = None
 
 
-def make_env(scene: str, backend: str, seed: int, idx: int, **env_kwargs):
-    """Thunk for gymnasium.vector.SyncVectorEnv, as in CleanRL (`backend` must be resolved already)."""
+def make_env(
+    scene: str, backend: str, seed: int, idx: int, task: str = "v2", layouts: str | None = None, **env_kwargs
+):
+    """Thunk for gymnasium.vector.SyncVectorEnv, as in CleanRL (`backend` must be resolved already). task: "v2"
+    (default) or "v1" (the committed results' task); layouts: "train" (v2's default), "eval" (the evaluation env's)
+    or "all" (v1's default); scene: a name, a comma list, a split (train, test, paper) or all."""
 
     def thunk():
-        env = ThorPickupEnv(scene=scene, backend=backend, **env_kwargs)
+        env = ThorPickupEnv(scene=scene, backend=backend, task=task, layouts=layouts, **env_kwargs)
         env.action_space.seed(seed + idx)
         return env
 

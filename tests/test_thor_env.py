@@ -96,7 +96,7 @@ class CorridorController:
 def corridor(monkeypatch):
     started = []
 
-    def fake_start(backend, scene, width, height, ground_truth, timeout_s):
+    def fake_start(backend, scene, width, height, ground_truth, timeout_s, task="v1"):
         crash = fake_start.crashes.pop(0) if fake_start.crashes else None
         started.append(CorridorController(crash_at_step=crash))
         return started[-1]
@@ -111,7 +111,7 @@ def run(env, actions):
 
 
 def test_hand_checked_episode(corridor):
-    env = ThorPickupEnv(backend="minithor", targets=("Apple", "Mug"), width=16, height=16)
+    env = ThorPickupEnv(task="v1", backend="minithor", targets=("Apple", "Mug"), width=16, height=16)
     obs, info = env.reset(seed=0)
     # Only the Apple has a pose it can be picked from, so it is the target whatever the seed.
     assert info["target_type"] == "Apple" and obs["target"] == 0 and env.distance_m == 0.75
@@ -135,7 +135,7 @@ def test_hand_checked_episode(corridor):
 
 
 def test_truncation_is_not_termination(corridor):
-    env = ThorPickupEnv(backend="minithor", targets=("Apple",), width=16, height=16, max_episode_steps=3)
+    env = ThorPickupEnv(task="v1", backend="minithor", targets=("Apple",), width=16, height=16, max_episode_steps=3)
     env.reset(seed=1)
     steps = run(env, ["RotateLeft"] * 3)
     assert [(s[2], s[3]) for s in steps] == [(False, False), (False, False), (False, True)]
@@ -159,7 +159,7 @@ def test_geodesic_distances_go_around_walls():
 def test_simulator_crash_is_survived(corridor):
     fake_start, started = corridor
     fake_start.crashes = [None, 3, None]  # the 2nd controller dies during reset (its 3rd call)
-    env = ThorPickupEnv(backend="minithor", targets=("Apple",), width=16, height=16)
+    env = ThorPickupEnv(task="v1", backend="minithor", targets=("Apple",), width=16, height=16)
     env.reset(seed=0)
     started[0].crash_at_step = started[0].calls + 2
     run(env, ["RotateLeft"])
@@ -171,7 +171,7 @@ def test_simulator_crash_is_survived(corridor):
 
 
 def test_ground_truth_in_info(corridor):
-    env = ThorPickupEnv(backend="minithor", targets=("Apple",), width=16, height=16, ground_truth=True)
+    env = ThorPickupEnv(task="v1", backend="minithor", targets=("Apple",), width=16, height=16, ground_truth=True)
     env.reset(seed=0)
     info = env.step(A["MoveAhead"])[4]
     gt = info["gt"]
@@ -419,7 +419,7 @@ EPISODES = {
 
 @pytest.mark.parametrize("scene", ["FloorPlan1", "FloorPlan2"])
 def test_the_episodes_of_seeds_0_to_5_are_unchanged(scene):
-    env = ThorPickupEnv(scene=scene, backend="minithor", width=32, height=32)
+    env = ThorPickupEnv(scene=scene, backend="minithor", width=32, height=32, task="v1")
     for seed in range(6):
         _, info = env.reset(seed=seed)
         agent = env.event.metadata["agent"]

@@ -1,0 +1,61 @@
+"""How an episode of the pickup task is drawn (AllenAct's task-sampler split; envs/thor.py steps it): the task
+version, which object layouts a split may use, and the start cells that keep the target out of reach.
+
+Task versions (issue 29):
+  - "v1": the task of the committed results: any of a kitchen's 25 layouts, a start anywhere the target can be
+    reached from (31 % of v1's evaluation episodes could pick the target up at once), MiniThor's v1 look.
+  - "v2": the default: starts at least `min_start_steps` grid steps from every pose that can pick the target up,
+    training and evaluation layouts disjoint, MiniThor's v2 look (shapes, materials, lighting; envs/appearance.py)
+    with AI2-THOR's RandomizeMaterials / RandomizeLighting sent every episode.
+
+Layouts: a kitchen has LAYOUT_SETS real object placements (ALFRED's pose sets), and InitialRandomSpawn's
+`randomSeed` picks one in MiniThor (seed mod LAYOUT_SETS). A split draws seeds whose residue lies in its range, so
+on real AI2-THOR, where each seed makes its own layout, the training and evaluation seeds are disjoint as well.
+"""
+
+from __future__ import annotations
+
+TASKS = ("v1", "v2")
+LAYOUT_SETS = 25  # ALFRED's pose sets per kitchen (envs/scenes/*/object-poses.json)
+# pose sets per split: evaluation (and the detector's test frames) use layouts that training never sees
+LAYOUT_SPLITS = {"train": range(0, 20), "eval": range(20, 25), "all": range(0, LAYOUT_SETS)}
+DEFAULT_LAYOUTS = {"v1": "all", "v2": "train"}
+# grid steps from the start cell to the nearest cell the target can be picked from; v2's value is chosen in
+# results/minithor_v2/README.md (free-win starts and random's success at 0, 2, 4, 6, 8 steps)
+DEFAULT_MIN_START_STEPS = {"v1": 0, "v2": 4}
+SEED_RANGE = 2**31 - 1  # InitialRandomSpawn seeds are 31-bit, as v1 drew them
+
+
+def check_task(task: str, layouts: str | None, min_start_steps: int | None) -> None:
+    """Raise ValueError naming the valid values when one of the episode options is not one."""
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
+    if layouts is not None and layouts not in LAYOUT_SPLITS:
+        raise ValueError(f"unknown layouts {layouts!r}; valid layouts: {', '.join(LAYOUT_SPLITS)}")
+    if min_start_steps is not None and min_start_steps < 0:
+        raise ValueError(f"min_start_steps must be >= 0, got {min_start_steps}")
+
+
+def spawn_seed(layouts: str, rng) -> int:
+    """InitialRandomSpawn's randomSeed for one episode. "all" draws any seed (as v1 did, the same draw); a split
+    draws a pose set of its range and a seed that picks it (seed mod LAYOUT_SETS)."""
+    if layouts == "all":
+        return int(rng.integers(SEED_RANGE))
+    pose_sets = LAYOUT_SPLITS[layouts]
+    pose_set = pose_sets[int(rng.integers(len(pose_sets)))]
+    return LAYOUT_SETS * int(rng.integers(SEED_RANGE // LAYOUT_SETS)) + pose_set
+
+
+def far_enough(steps_to_goal: dict, min_start_steps: int) -> list:
+    """The reachable cells (sorted) at least min_start_steps grid steps from the nearest pick-up cell."""
+    return sorted(cell for cell, steps in steps_to_goal.items() if steps >= min_start_steps)
+
+
+def start_cells(steps_to_goal: dict, min_start_steps: int) -> list:
+    """Where an episode may start: the cells far_enough from the target, or, where the kitchen has none (a small
+    one), its farthest cells; with min_start_steps 0, every cell that can reach the target (v1)."""
+    cells = far_enough(steps_to_goal, min_start_steps)
+    if cells:
+        return cells
+    farthest = max(steps_to_goal.values())
+    return far_enough(steps_to_goal, farthest)

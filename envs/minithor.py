@@ -37,7 +37,7 @@ import numpy as np
 
 from envs import pose_store
 
-SCENES_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")  # the bundled FloorPlan1-4
+SCENES_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")  # the bundled FloorPlan1-25
 SCENES_DIR_VARIABLE = "MINITHOR_SCENES_DIR"  # a folder of more scene folders (its names hide bundled ones)
 SCENE_FILES = ("layout.npy", "object-poses.json", "objects.json", "openable.json")  # what makes a scene folder
 AGENT_Y = 0.9009992  # agent position y in these kitchens (ALFRED init actions)
@@ -97,6 +97,10 @@ OBJECTS = {
     "PaperTowelRoll": ((0.12, 0.25, 0.12), (235, 235, 255), False),
     "Statue": ((0.10, 0.25, 0.10), (200, 170, 40), False),
     "Book": ((0.20, 0.04, 0.25), (160, 20, 80), False),
+    # in FloorPlan8, 13, 17 and 23 only (so FloorPlan1-4's v1 frames are unchanged)
+    "SprayBottle": ((0.08, 0.25, 0.08), (40, 140, 200), False),
+    "Pen": ((0.015, 0.015, 0.14), (30, 30, 160), True),
+    "Pencil": ((0.01, 0.01, 0.17), (240, 200, 30), True),
 }
 DEFAULT_OBJECT = ((0.10, 0.10, 0.10), (255, 0, 255), True)
 

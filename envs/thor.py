@@ -141,7 +141,9 @@ def resolve_scenes(scene: str, backend: str) -> list[str]:
             names = [name]
         for s in names:
             if not any(s in scene_list(b) or (b == "thor" and ITHOR_KITCHEN.match(s)) for b in backends):
-                extra = "" if backend == "minithor" else " (or any iTHOR kitchen FloorPlan1..FloorPlan30 on --backend thor)"
+                extra = (
+                    "" if backend == "minithor" else " (or any iTHOR kitchen FloorPlan1..FloorPlan30 on --backend thor)"
+                )
                 listed = ", ".join(scene_list("thor" if backend == "thor" else "minithor"))
                 raise ValueError(
                     f"unknown scene {s!r}; valid scenes: {listed}, all, a split ({', '.join(SCENE_SPLITS)}), "
@@ -539,9 +541,7 @@ class ThorPickupEnv(gym.Env):
                 self.controller = None
 
 
-def make_env(
-    scene: str, backend: str, seed: int, idx: int, task: str = "v2", layouts: str | None = None, **env_kwargs
-):
+def make_env(scene: str, backend: str, seed: int, idx: int, task: str = "v2", layouts: str | None = None, **env_kwargs):
     """Thunk for gymnasium.vector.SyncVectorEnv, as in CleanRL (`backend` must be resolved already). task: "v2"
     (default) or "v1" (the committed results' task); layouts: "train" (v2's default), "eval" (the evaluation env's)
     or "all" (v1's default); scene: a name, a comma list, a split (train, test, paper) or all."""

@@ -27,7 +27,7 @@ def teleport(c, x, z, rotation, horizon=0):
 
 
 def test_scenes_are_found_from_the_data_folder():
-    assert available_scenes() == ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
+    assert available_scenes() == [f"FloorPlan{n}" for n in range(1, 26)]
     with pytest.raises(ValueError, match="FloorPlan1"):
         Controller(scene="FloorPlan999")
 

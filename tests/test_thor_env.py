@@ -182,7 +182,13 @@ def test_ground_truth_in_info(corridor):
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        (dict(scene="FloorPlan9"), "valid scenes: FloorPlan1, FloorPlan2, FloorPlan3, FloorPlan4, all"),
+        (dict(scene="FloorPlan29"), "valid scenes: FloorPlan1, FloorPlan2, .*, FloorPlan25, all, a split"),
+        (
+            dict(scene="paper,FloorPlan99"),
+            "unknown scene 'FloorPlan99'; valid scenes: FloorPlan1, .*train, test, paper",
+        ),
+        (dict(task="v3"), "valid tasks: v1, v2"),
+        (dict(layouts="test"), "valid layouts: train, eval, all"),
         (dict(targets=("Unicorn",)), "valid target types: .*Apple"),
         (dict(backend="unity"), "resolve_backend"),
     ],
@@ -305,12 +311,13 @@ def test_minithor_episode_contract():
     assert ends == 1
 
 
-def test_minithor_episodes_are_solvable_and_delta_d_adds_up():
+@pytest.mark.parametrize("task", ["v1", "v2"])
+def test_minithor_episodes_are_solvable_and_delta_d_adds_up(task):
     """The oracle (envs/oracle.py: walk to a pose where the target is the nearest visible object, clearing nearer
-    objects where it must) succeeds in most episodes; delta_d sums to d(0) - d(T)."""
+    objects where it must) succeeds in most episodes of the paper's kitchens; delta_d sums to d(0) - d(T)."""
     successes, episodes = 0, 0
-    for scene in thor.scene_list("minithor"):
-        env = ThorPickupEnv(scene=scene, backend="minithor")
+    for scene in thor.SCENE_SPLITS["paper"]:
+        env = ThorPickupEnv(scene=scene, backend="minithor", task=task)
         for seed in range(4):
             env.reset(seed=seed)
             d0, total, info = env.distance_m, 0.0, {}
@@ -342,7 +349,7 @@ def test_a_scene_folder_from_minithor_scenes_dir_is_a_scene(user_scene, ppo):
     assert thor.scene_list("minithor")[-1] == user_scene and user_scene not in thor.scene_list("thor")
     thor.check_scene(user_scene, "minithor")
     thor.check_scene(user_scene, "auto")  # the default backend: minithor may run it
-    with pytest.raises(ValueError, match="valid scenes: FloorPlan1, FloorPlan2, FloorPlan3, FloorPlan4, all"):
+    with pytest.raises(ValueError, match="valid scenes: FloorPlan1, FloorPlan2, .*, FloorPlan25, all"):
         thor.check_scene(user_scene, "thor")  # not an iTHOR kitchen
     env = ThorPickupEnv(scene=user_scene, backend="minithor", width=32, height=32)
     obs, info = env.reset(seed=0)
@@ -359,7 +366,7 @@ def test_a_folder_without_the_four_files_is_not_a_scene(tmp_path, monkeypatch):
     (tmp_path / "FloorPlan902").mkdir()
     (tmp_path / "FloorPlan902" / "layout.npy").write_bytes(b"")
     monkeypatch.setenv("MINITHOR_SCENES_DIR", str(tmp_path))
-    assert thor.scene_list("minithor") == ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
+    assert thor.scene_list("minithor") == [f"FloorPlan{n}" for n in range(1, 26)]
 
 
 def test_gymnasium_make_and_its_env_checker_pass_without_warnings():

@@ -35,7 +35,7 @@ from collections import OrderedDict
 import cv2
 import numpy as np
 
-from envs import pose_store
+from envs import appearance, pose_store
 
 SCENES_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")  # the bundled FloorPlan1-25
 SCENES_DIR_VARIABLE = "MINITHOR_SCENES_DIR"  # a folder of more scene folders (its names hide bundled ones)
@@ -63,6 +63,12 @@ SPAWN_STATE = (
 # pose_store.PoseStore or None). Shared by every Controller of the process, so that the 8 training envs and the eval
 # env of one run fill them once, not each their own copy; the file shares the answers with the machine's other runs.
 _VIEW_CACHES = {}
+VERSIONS = ("v1", "v2")  # minithorVersion: v1's boxes of one colour each, or v2's look (envs/appearance.py)
+# v2's InitialRandomSpawn: a seed's pose set is seed mod 25 and its placement variant (seed // 25) mod this; variant
+# 0 is the real pose set, the others swap the real positions between objects of a size class (as AI2-THOR's
+# InitialRandomSpawn places the same objects elsewhere for each seed)
+PLACEMENT_VARIANTS = 8
+SIZE_CLASSES = (0.12, 0.22)  # an object's largest side (m) below the first: small, below the second: medium
 
 # pickupable types: (width x, height y, depth z) in metres, RGB, and whether the pose is the box centre (else bottom)
 OBJECTS = {
@@ -422,6 +428,35 @@ def _spawn(scene, sample_index):
     return objects
 
 
+def _vary_placement(objects, pose_set, variant):
+    """v2's placement variant of a pose set: the real positions swapped between objects of one size class
+    (SIZE_CLASSES), each at the new spot's resting height, turned by a multiple of 90 degrees; variant 0 unchanged.
+    The objectIds follow the positions, as in AI2-THOR."""
+    if variant == 0:
+        return objects
+    rng = np.random.default_rng([pose_set, variant])
+    sizes = [OBJECTS.get(o["objectType"], DEFAULT_OBJECT) for o in objects]
+    bottoms = [o["position"][1] - (size[1] / 2 if centred else 0.0) for o, (size, _, centred) in zip(objects, sizes)]
+    classes = [int(np.searchsorted(SIZE_CLASSES, max(size))) for size, _, _ in sizes]
+    moved = [dict(o) for o in objects]
+    for c in set(classes):
+        members = [i for i, k in enumerate(classes) if k == c]
+        for i, j in zip(members, rng.permutation(members)):
+            size, _, centred = sizes[i]
+            x, _, z = objects[j]["position"]
+            moved[i]["position"] = np.array([x, bottoms[j] + (size[1] / 2 if centred else 0.0), z])
+            yaw = (objects[i]["rotation"]["y"] + 90.0 * int(rng.integers(4))) % 360
+            moved[i]["rotation"] = _vec(objects[i]["rotation"]["x"], yaw, objects[i]["rotation"]["z"])
+    seen = set()
+    for o in moved:
+        oid = object_id(o["objectType"], *o["position"])
+        while oid in seen:
+            oid += "|copy"
+        seen.add(oid)
+        o["objectId"] = oid
+    return moved
+
+
 def _object_box(obj):
     size, _, centred = OBJECTS.get(obj["objectType"], DEFAULT_OBJECT)
     centre = obj["position"] + (0.0, 0.0 if centred else size[1] / 2, 0.0)
@@ -578,8 +613,13 @@ class Controller:
         fieldOfView=90,
         renderInstanceSegmentation=False,
         renderDepthImage=False,
+        minithorVersion="v1",
         **ignored,
     ):
+        if minithorVersion not in VERSIONS:
+            raise ValueError(f"unknown minithorVersion {minithorVersion!r}; valid: {', '.join(VERSIONS)}")
+        self.minithorVersion = minithorVersion
+        self._faces_per_object = 6 if minithorVersion == "v1" else appearance.FACES_PER_OBJECT
         self.scene = None
         self.last_event = None
         self.reset(
@@ -615,6 +655,8 @@ class Controller:
                 setattr(self, key, settings[key])
         self.width, self.height = int(self.width), int(self.height)
         view = (scene, self.width, self.height, self.fieldOfView, self.visibilityDistance)
+        if self.minithorVersion != "v1":  # other shapes: other renders and pose answers
+            view += (self.minithorVersion,)
         if self.scene is None or self.scene["name"] != scene:
             self.scene = _load_scene(scene)
             self._spawns = {}  # pickled SPAWN_STATE by pose set
@@ -632,6 +674,8 @@ class Controller:
         self._held = None
         self._horizon, self._yaw, self._standing = 0.0, 0.0, True
         self._constant = self._constant_metadata()
+        self._appearance_rng = np.random.default_rng(0)
+        self._lighting = appearance.DEFAULT_LIGHT  # a reset brings the original light and materials back, as THOR
         self._set_objects(0)
         init = self.scene["samples"][0]["init_action"]
         self._position = self._snap(init["x"], init["z"])
@@ -654,11 +698,16 @@ class Controller:
         self._moved = False  # GetInteractablePoses answers are cached per pose set while no object has moved
         self._objects_changed()
         self._held = None
+        if self.minithorVersion != "v1":
+            self._original_materials()
 
     def _build_spawn(self, sample_index):
-        """Set SPAWN_STATE for one pose set."""
+        """Set SPAWN_STATE for one pose set (v2: a (pose set, placement variant) pair)."""
         scene = self.scene
-        self._objects = _spawn(scene, sample_index)
+        if isinstance(sample_index, tuple):
+            self._objects = _vary_placement(_spawn(scene, sample_index[0]), *sample_index)
+        else:
+            self._objects = _spawn(scene, sample_index)
         recs = scene["receptacles"]
         self._ids = [r["objectId"] for r in recs] + [o["objectId"] for o in self._objects]
         self._n_rec = len(recs)
@@ -685,14 +734,14 @@ class Controller:
         n_static = len(scene["faces"])
         struct = scene["structure"]
         static_inst = np.where(scene["inst"] >= self._n_rec, n, scene["inst"])
-        obj_inst = np.repeat(np.arange(self._n_rec, n), 6)
+        obj_inst = np.repeat(np.arange(self._n_rec, n), self._faces_per_object)
         self._face_inst = np.concatenate([[n], static_inst, obj_inst]).astype(np.int32)
         self._face_rgb = np.concatenate([[[0, 0, 0]], scene["rgb"], self._obj_rgb.reshape(-1, 3)]).astype(np.uint8)
         colours = [_seg_colour(oid) for oid in self._ids] + [(0, 0, 0)]
         struct_colour = {idx: _seg_colour(name) for name, idx in struct.items()}
         seg_static = [struct_colour[i] if i >= self._n_rec else colours[i] for i in scene["inst"]]
         self._face_seg = np.concatenate(
-            [[[0, 0, 0]], seg_static, np.repeat(colours[self._n_rec : n], 6, 0)], axis=0
+            [[[0, 0, 0]], seg_static, np.repeat(colours[self._n_rec : n], self._faces_per_object, 0)], axis=0
         ).astype(np.uint8)
         self.object_id_to_color = {oid: colours[i] for i, oid in enumerate(self._ids)}
         self.object_id_to_color.update({name: struct_colour[idx] for name, idx in struct.items()})
@@ -700,8 +749,13 @@ class Controller:
         self._n_static = n_static
 
     def _object_template(self, o):
-        faces, _ = _object_box(o)
-        corners = np.unique(faces.reshape(-1, 3).round(6), axis=0)
+        if self.minithorVersion == "v1":
+            faces, _ = _object_box(o)
+            corners = np.unique(faces.reshape(-1, 3).round(6), axis=0)
+        else:  # the 8 corners of the shape's box
+            size, _, centred = OBJECTS.get(o["objectType"], DEFAULT_OBJECT)
+            centre = o["position"] + (0.0, 0.0 if centred else size[1] / 2, 0.0)
+            corners = _box_corners(centre, size, o["rotation"]["y"])[0]
         return _meta_template(
             o["objectId"],
             o["objectType"],
@@ -713,13 +767,28 @@ class Controller:
             o["objectType"] in ("Bowl", "Plate", "Pot", "Pan", "Mug", "Cup"),
         )
 
+    def _object_faces(self, obj, centre=None, yaw=None):
+        """An object's faces and normals: v1 its box, v2 its type's shape (appearance.shape_faces) or its padded
+        box; at its pose, or centred at centre with this yaw (the hand)."""
+        size, _, centred = OBJECTS.get(obj["objectType"], DEFAULT_OBJECT)
+        if centre is None:
+            centre = obj["position"] + (0.0, 0.0 if centred else size[1] / 2, 0.0)
+            yaw = obj["rotation"]["y"]
+        if self.minithorVersion == "v1":
+            return _box_faces(centre, size, yaw)
+        return appearance.shape_faces(obj["objectType"], centre, size, yaw) or appearance.pad_box(
+            *_box_faces(centre, size, yaw)
+        )
+
     def _update_object_geometry(self):
-        boxes = [_object_box(o) for o in self._objects]
-        self._obj_faces = np.array([b[0] for b in boxes]).reshape(-1, 6, 4, 3)
-        self._obj_normals = np.array([b[1] for b in boxes]).reshape(-1, 6, 3)
+        fpo = self._faces_per_object
+        boxes = [self._object_faces(o) for o in self._objects]
+        self._obj_faces = np.array([b[0] for b in boxes]).reshape(-1, fpo, 4, 3)
+        self._obj_normals = np.array([b[1] for b in boxes]).reshape(-1, fpo, 3)
         self._obj_centres = np.array([o["position"] for o in self._objects]).reshape(-1, 3)
         rgb = np.array([OBJECTS.get(o["objectType"], DEFAULT_OBJECT)[1] for o in self._objects]).reshape(-1, 1, 3)
-        self._obj_rgb = np.clip(rgb * FACE_SHADE[None, :, None], 0, 255).astype(np.uint8)
+        shade = FACE_SHADE if fpo == 6 else np.ones(fpo)  # v2 lights its faces per render (appearance.face_light)
+        self._obj_rgb = np.clip(rgb * shade[None, :, None], 0, 255).astype(np.uint8)
         rec_pos = np.array([r["position"] for r in self.scene["receptacles"]]).reshape(-1, 3)
         self._centres = np.concatenate([rec_pos, self._obj_centres])
 
@@ -820,18 +889,33 @@ class Controller:
         return True, "", [_vec(round(x, 2), AGENT_Y, round(z, 2)) for x, z in self.scene["layout"]]
 
     def _do_InitialRandomSpawn(self, randomSeed=0, **_):
-        """Re-place the objects: the seed picks one of the scene's real pose sets (seed mod their number)."""
-        self._set_objects(int(randomSeed) % len(self.scene["samples"]))
+        """Re-place the objects: the seed picks one of the scene's real pose sets (seed mod their number); in v2
+        also a placement variant of it ((seed // their number) mod PLACEMENT_VARIANTS; 0: the real one), and the
+        seed seeds the material and lighting draws that follow."""
+        n_sets = len(self.scene["samples"])
+        if self.minithorVersion == "v1":
+            self._set_objects(int(randomSeed) % n_sets)
+        else:
+            self._appearance_rng = np.random.default_rng(int(randomSeed))
+            self._set_objects((int(randomSeed) % n_sets, int(randomSeed) // n_sets % PLACEMENT_VARIANTS))
         return True, "", None
 
     def _do_RandomizeMaterials(self, useTrainMaterials=None, useValMaterials=None, useTestMaterials=None,
                                inRoomTypes=None, **_):  # fmt: skip
-        """AI2-THOR's RandomizeMaterials: every object a new material of its kind (v2's look; v1 draws none)."""
+        """AI2-THOR's RandomizeMaterials: every object a new material of its kind, and the floor, walls and counters
+        new ones (v2's look; v1 has one look). MiniThor's materials are one pool: the split flags are accepted."""
+        if self.minithorVersion != "v1":
+            self._draw_materials(self._appearance_rng)
+            self._objects_changed()
         return True, "", None
 
     def _do_RandomizeLighting(self, brightness=(0.5, 1.5), randomizeColor=True, hue=(0.0, 1.0),
                               saturation=(0.5, 1.0), synchronized=False, **_):  # fmt: skip
-        """AI2-THOR's RandomizeLighting: a new brightness and colour per light (v2's look; v1 draws none)."""
+        """AI2-THOR's RandomizeLighting: a new brightness and colour per light (v2's look; v1 has one light)."""
+        if self.minithorVersion != "v1":
+            args = dict(brightness=brightness, randomizeColor=randomizeColor, hue=hue, saturation=saturation)
+            self._lighting = appearance.draw_lighting(self._appearance_rng, synchronized=synchronized, **args)
+            self._objects_changed()
         return True, "", None
 
     def _do_GetInteractablePoses(
@@ -942,7 +1026,7 @@ class Controller:
         self._held = None
         self._templates[k] = self._object_template(obj)  # its objectId stays, as in AI2-THOR
         i = k - self._n_rec
-        self._obj_faces[i], self._obj_normals[i] = _object_box(obj)
+        self._obj_faces[i], self._obj_normals[i] = self._object_faces(obj)
         self._obj_centres[i] = obj["position"]
         self._centres[k] = obj["position"]
         self._moved = True
@@ -1072,24 +1156,24 @@ class Controller:
         )
         kept = np.flatnonzero(keep)
         faces = obj_faces[kept].reshape(-1, 4, 3)
-        obj_planes = np.zeros((len(self._objects), 6, 3), np.float32)
+        fpo = self._faces_per_object
+        obj_planes = np.zeros((len(self._objects), fpo, 3), np.float32)
         kept_planes, front = _planes(faces, obj_normals[kept].reshape(-1, 3), cam, rot)
-        obj_planes[kept] = kept_planes.reshape(-1, 6, 3)
+        obj_planes[kept] = kept_planes.reshape(-1, fpo, 3)
         polys = self._project_many((faces - cam) @ rot.T, front)
         dist = np.linalg.norm(c, axis=1)
         base = self._n_static + 1
-        order = sorted(polys, key=lambda k: -dist[kept[k // 6]])  # objects far to near
-        return [(polys[k], base + 6 * kept[k // 6] + k % 6) for k in order], obj_planes
+        order = sorted(polys, key=lambda k: -dist[kept[k // fpo]])  # objects far to near
+        return [(polys[k], base + fpo * kept[k // fpo] + k % fpo) for k in order], obj_planes
 
     def _held_in_hand(self, cam, rot):
         """The objects' faces, normals and centres for this render, the held object's moved to the hand."""
         if self._held is None:
             return self._obj_faces, self._obj_normals, self._obj_centres
         i = self._held - self._n_rec
-        size = OBJECTS.get(self._objects[i]["objectType"], DEFAULT_OBJECT)[0]
         hand = cam + HAND_OFFSET @ rot  # rot's rows are the camera's axes in world coordinates
         faces, normals, centres = self._obj_faces.copy(), self._obj_normals.copy(), self._obj_centres.copy()
-        faces[i], normals[i] = _box_faces(hand, size, self._yaw)
+        faces[i], normals[i] = self._object_faces(self._objects[i], hand, self._yaw)
         centres[i] = hand
         return faces, normals, centres
 
@@ -1119,7 +1203,69 @@ class Controller:
             inv = self._inv_depth(buf, planes)
             depth = np.where(inv > 0, 1.0 / np.maximum(inv, 1e-6), FAR).astype(np.float32)
         seg = np.take(self._face_seg, buf, axis=0) if self.renderInstanceSegmentation else None
-        return np.take(self._face_rgb, buf, axis=0), inst, counts, depth, seg, cam
+        frame = np.take(self._face_rgb, buf, axis=0) if self.minithorVersion == "v1" else self._shade(buf, planes, cam)
+        return frame, inst, counts, depth, seg, cam
+
+    # V2'S LOOK (envs/appearance.py): materials per instance and structure, lights, textures
+    def _original_materials(self):
+        """The materials a spawn starts with: drawn per instance from its name, so the same instance looks the same
+        after every reset (AI2-THOR's reset restores the original materials); structures take their first."""
+        self._draw_materials(None)
+
+    def _draw_materials(self, rng):
+        """Per face id: base colour, texture, period and contrast (v2). rng None: the original materials."""
+        scene, n_static, fpo = self.scene, len(self.scene["faces"]), self._faces_per_object
+        n = 1 + n_static + fpo * len(self._objects)
+        base, texture = np.zeros((n, 3), np.float32), np.zeros(n, np.int64)
+        period, contrast = np.ones(n, np.float32), np.zeros(n, np.float32)
+        names = {idx: name for name, idx in scene["structure"].items()}
+        kinds = scene["group_kind"][scene["group"]]
+        drawn = {}
+        for k in range(n_static):
+            inst = int(scene["inst"][k])
+            if kinds[k] == "counter":
+                key = "Counter"
+            elif kinds[k] == "shell":
+                key = names[inst]
+            else:
+                key = inst
+            if key not in drawn:
+                if isinstance(key, str):
+                    drawn[key] = appearance.draw_structure_material(key, rng)
+                else:
+                    r = scene["receptacles"][inst]
+                    rgb = np.array(RECEPTACLES.get(r["objectType"], ((0,), (150, 150, 150)))[1], float)
+                    jitter = 1.0 if rng is None else rng.uniform(0.85, 1.15)
+                    tex, per, con = appearance.RECEPTACLE_TEXTURE
+                    drawn[key] = (rgb * jitter, appearance.TEXTURES.index(tex), per, con)
+            base[1 + k], texture[1 + k], period[1 + k], contrast[1 + k] = drawn[key]
+        for i, o in enumerate(self._objects):
+            own = rng or np.random.default_rng(int(hashlib.md5(o["name"].encode()).hexdigest()[:8], 16))
+            rgb, tex, per, con = appearance.draw_object_material(o["objectType"], own)
+            faces = slice(1 + n_static + fpo * i, 1 + n_static + fpo * (i + 1))
+            base[faces], texture[faces], period[faces], contrast[faces] = rgb, tex, per, con
+        self._materials = dict(base=base, texture=texture, period=period, contrast=contrast)
+
+    def _shade(self, buf, planes, cam):
+        """v2's frame: each pixel its face's material under the lights, times its texture at the surface point
+        (from the same face ids and depth planes as depth and segmentation)."""
+        _, rot = _camera(self._position, self._yaw, self._horizon)
+        obj_faces, obj_normals, obj_centres = self._held_in_hand(cam, rot)
+        normals = np.concatenate([[[0.0, 0.0, 0.0]], self.scene["normals"], obj_normals.reshape(-1, 3)])
+        origins = np.concatenate(
+            [np.zeros((1 + len(self.scene["faces"]), 3)), np.repeat(obj_centres, self._faces_per_object, 0)]
+        )
+        m = self._materials
+        lit = m["base"] * appearance.face_light(normals, self._lighting)
+        ids = buf.ravel()
+        inv = self._inv_depth(buf, planes).ravel()
+        depth = np.where(inv > 0, 1.0 / np.maximum(inv, 1e-6), FAR)
+        xn = np.broadcast_to(self._xn[None, :], buf.shape).ravel()
+        yn = np.broadcast_to(self._yn, buf.shape).ravel()
+        points = cam + (xn * depth)[:, None] * rot[0] + (yn * depth)[:, None] * rot[1] + depth[:, None] * rot[2]
+        t1, t2 = appearance.tangents(normals)
+        rgb = appearance.shade_pixels(lit, m["texture"], m["period"], m["contrast"], ids, points - origins[ids], t1, t2)
+        return rgb.reshape(*buf.shape, 3)
 
     def _objects_changed(self):
         """Forget the pose cache's images: an object was placed, picked up or dropped."""

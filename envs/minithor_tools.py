@@ -114,16 +114,17 @@ def benchmark(steps=10000, size=128, seed=0):
     print(f"steps_per_s={warm:.0f}")
 
 
-def fill_pose_store(scenes, width=128, height=128, pose_sets=None):
-    """Compute every GetInteractablePoses answer that ThorPickupEnv's resets can ask for (each pose set x each
-    pickupable object of a target type), into MiniThor's pose-answer file (envs/pose_store.py), so that every run of a
-    sweep starts with it full (pose_sets: only the first that many). Returns {scene: (answers, answers computed now,
-    the first reset's included)}."""
+def fill_pose_store(scenes, width=128, height=128, pose_sets=None, task="v2"):
+    """Compute every GetInteractablePoses answer that ThorPickupEnv's resets can ask for (each pose set, in v2 each
+    of its placement variants, x each pickupable object of a target type), into MiniThor's pose-answer file
+    (envs/pose_store.py), so that every run of a sweep starts with it full (pose_sets: only the first that many).
+    Returns {scene: (answers, answers computed now, the first reset's included)}."""
     from envs.thor import ThorPickupEnv
 
+    variants = minithor.PLACEMENT_VARIANTS if task == "v2" else 1
     done = {}
     for scene in scenes:
-        env = ThorPickupEnv(scene=scene, backend="minithor", width=width, height=height)
+        env = ThorPickupEnv(scene=scene, backend="minithor", width=width, height=height, task=task)
         before = minithor.pose_store.computed()  # the reset below may compute some of the answers already
         t0 = time.perf_counter()
         env.reset(seed=0)
@@ -131,12 +132,14 @@ def fill_pose_store(scenes, width=128, height=128, pose_sets=None):
         if store is None:
             raise SystemExit(f"MiniThor's pose-answer file is not used: {minithor.pose_store.describe()}")
         calls = 0
-        for sample in range(len(env.controller.scene["samples"]))[:pose_sets]:
-            env._spawn(sample)  # MiniThor: pose set sample mod their number
-            for o in env.event.metadata["objects"]:
-                if o["pickupable"] and o["objectType"] in env.targets:
-                    env._interactable_poses(o["objectId"])
-                    calls += 1
+        n_sets = len(env.controller.scene["samples"])
+        for sample in range(n_sets)[:pose_sets]:
+            for variant in range(variants):
+                env._spawn(sample + n_sets * variant)  # MiniThor: pose set seed mod n_sets, variant seed // n_sets
+                for o in env.event.metadata["objects"]:
+                    if o["pickupable"] and o["objectType"] in env.targets:
+                        env._interactable_poses(o["objectId"])
+                        calls += 1
         if store.store.failed:
             raise SystemExit(f"{scene}: the pose-answer file {store.path} failed during the fill: {store.store.failed}")
         done[scene] = (calls, minithor.pose_store.computed() - before)  # each key is looked up once per process
@@ -160,12 +163,15 @@ def main(argv=None):
         help="compute every pose answer a reset of these scenes can ask for into the pose-answer file",
     )
     parser.add_argument("--size", type=int, default=128, help="render size of --fill-pose-store (the scripts' default)")
+    parser.add_argument(
+        "--task", default="v2", choices=["v1", "v2"], help="the task whose resets --fill-pose-store serves"
+    )
     args = parser.parse_args(argv)
     if args.fill_pose_store:
         unknown = sorted(set(args.fill_pose_store) - set(available_scenes()))
         if unknown:
             parser.error(f"unknown scene(s) {unknown}; MiniThor has {available_scenes()}")
-        fill_pose_store(args.fill_pose_store, args.size, args.size)
+        fill_pose_store(args.fill_pose_store, args.size, args.size, task=args.task)
     if args.pictures:
         write_pictures(args.pictures)
     if args.benchmark:

@@ -59,6 +59,56 @@ def summary(stats: list[dict]) -> dict:
     )
 
 
+MIN_MASK_PIXELS = 25  # an object counts where its mask has this many pixels (the detector targets' threshold)
+VIEWS_PER_RESET = 6
+
+
+def colour_samples(scene: str, task: str, layouts: str, resets: int, size: int = 128, seed: int = 0):
+    """(mean RGB of each pickupable object's instance mask, its type) over random views (a reachable cell, a
+    heading, horizon 30) of `resets` episodes of one kitchen: the colour-only classifier's data."""
+    from envs.thor import ground_truth
+
+    env = ThorPickupEnv(scene=scene, backend="minithor", width=size, height=size, ground_truth=True, task=task,
+                        layouts=layouts)  # fmt: skip
+    rng = np.random.default_rng(seed)
+    features, labels = [], []
+    for k in range(resets):
+        env.reset(seed=seed * 10**5 + k)
+        cells = sorted(env.cells)
+        for _ in range(VIEWS_PER_RESET):
+            x, z = cells[rng.integers(len(cells))]
+            event = env.controller.step(action="TeleportFull", x=x * env.grid_size, y=0.9009992, z=z * env.grid_size,
+                                        rotation=dict(x=0, y=90 * int(rng.integers(4)), z=0), horizon=30, standing=True)  # fmt: skip
+            objects = {o["objectId"]: o for o in event.metadata["objects"] if o["pickupable"]}
+            gt = ground_truth(event, objects)
+            for object_type, mask in zip(gt["types"], gt["masks"]):
+                if mask.sum() >= MIN_MASK_PIXELS:
+                    features.append(event.frame[mask].mean(0))
+                    labels.append(object_type)
+    env.close()
+    return np.array(features, np.float32).reshape(-1, 3), labels
+
+
+def nearest_neighbour_accuracy(train_x, train_y, test_x, test_y) -> float:
+    """Share of test objects whose nearest training object (Euclidean, mean RGB) has their type."""
+    d = ((test_x[:, None, :] - train_x[None, :, :]) ** 2).sum(-1)
+    predicted = np.asarray(train_y)[d.argmin(1)]
+    return float((predicted == np.asarray(test_y)).mean())
+
+
+def colour_classifier(scenes, task: str, resets: int, size: int = 128) -> dict:
+    """The colour-only classifier: nearest neighbour on mean mask RGB, fitted on the training layouts of the
+    kitchens and tested on their evaluation layouts (issue 29's target: <= 50 % on v2)."""
+    train = [colour_samples(s, task, "train", resets, size, seed=1) for s in scenes]
+    test = [colour_samples(s, task, "eval", resets, size, seed=2) for s in scenes]
+    train_x, test_x = np.concatenate([x for x, _ in train]), np.concatenate([x for x, _ in test])
+    train_y, test_y = sum((y for _, y in train), []), sum((y for _, y in test), [])
+    chance = max(test_y.count(t) for t in set(test_y)) / len(test_y)  # always naming the commonest type
+    accuracy = nearest_neighbour_accuracy(train_x, train_y, test_x, test_y)
+    return dict(accuracy=100 * accuracy, majority_baseline=100 * chance, train_objects=len(train_y),
+                test_objects=len(test_y), types=len(set(test_y)))  # fmt: skip
+
+
 def start_steps_study(scenes, steps_list, episodes) -> dict:
     rows = {}
     for scene in scenes:
@@ -83,7 +133,7 @@ def reference_study(scenes, episodes) -> dict:
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("study", choices=["start-steps", "reference"])
+    p.add_argument("study", choices=["start-steps", "reference", "colour"])
     p.add_argument("--scenes", nargs="+", default=["paper"], help="names or splits (envs.thor.resolve_scenes)")
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--steps", type=int, nargs="+", default=[0, 2, 4, 6, 8], help="min_start_steps values")
@@ -92,6 +142,9 @@ def main(argv=None) -> None:
     t0 = time.time()
     if args.study == "start-steps":
         rows = start_steps_study(scenes, args.steps, args.episodes)
+    elif args.study == "colour":
+        rows = {task: colour_classifier(scenes, task, args.episodes) for task in ("v1", "v2")}
+        print(rows)
     else:
         rows = reference_study(scenes, args.episodes)
     os.makedirs(OUT_DIR, exist_ok=True)

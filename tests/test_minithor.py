@@ -11,15 +11,26 @@ import jsonschema
 import numpy as np
 import pytest
 
-from envs import minithor, minithor_tools
+from envs import minithor, minithor_tools, thor
 from envs.minithor import AGENT_Y, Controller, available_scenes
 
 SCHEMA = os.path.join(os.path.dirname(__file__), "..", "envs", "scenes", "ai2thor-metadata-schema.json")
 
 
-@pytest.fixture
-def c():
-    return Controller(scene="FloorPlan1", width=64, height=64, renderInstanceSegmentation=True, renderDepthImage=True)
+def make_controller(version):
+    """FloorPlan1 at 64x64 with depth and segmentation, in one of MiniThor's looks (v2: after AI2-THOR's
+    RandomizeMaterials and RandomizeLighting, as envs/thor.py sends them)."""
+    c = Controller(scene="FloorPlan1", width=64, height=64, renderInstanceSegmentation=True, renderDepthImage=True,
+                   minithorVersion=version)  # fmt: skip
+    if version == "v2":
+        c.step(action="RandomizeMaterials")
+        c.step(action="RandomizeLighting", **thor.LIGHTING)
+    return c
+
+
+@pytest.fixture(params=["v1", "v2"])
+def c(request):
+    return make_controller(request.param)
 
 
 def teleport(c, x, z, rotation, horizon=0):
@@ -163,7 +174,7 @@ def test_a_pose_seen_again_looks_as_when_first_drawn(c, monkeypatch):
 
     cached = run(c)
     monkeypatch.setattr(minithor, "POSE_CACHE_SIZE", 0)
-    fresh = run(Controller("FloorPlan1", width=64, height=64, renderInstanceSegmentation=True, renderDepthImage=True))
+    fresh = run(make_controller(c.minithorVersion))
     for a, b in zip(cached, fresh):
         for image in ("frame", "depth_frame", "instance_segmentation_frame"):
             assert np.array_equal(getattr(a, image), getattr(b, image))

@@ -231,36 +231,38 @@ def face_light(normals, lighting):
 
 
 # -- textures -----------------------------------------------------------------------------------------------------
-def _hash(i, j, salt=0):
-    """A value in [-1, 1] per integer lattice point (i, j)."""
-    h = (i.astype(np.int64) * 73856093) ^ (j.astype(np.int64) * 19349663) ^ (salt * 83492791)
-    h = (h ^ (h >> 13)) * 1274126177
-    return ((h >> 8) & 0xFFFF).astype(np.float32) / 32767.5 - 1.0
+NOISE_TABLE = np.random.default_rng(29).uniform(-1, 1, 256 * 256).astype(np.float32)  # value noise lattice, tiled
 
 
 def _value_noise(u, v):
-    iu, iv = np.floor(u), np.floor(v)
-    fu, fv = u - iu, v - iv
-    iu, iv = iu.astype(np.int64), iv.astype(np.int64)
-    a, b = _hash(iu, iv), _hash(iu + 1, iv)
-    c, d = _hash(iu, iv + 1), _hash(iu + 1, iv + 1)
-    return (a * (1 - fu) + b * fu) * (1 - fv) + (c * (1 - fu) + d * fu) * fv
+    """Smooth noise in [-1, 1]: the lattice values (NOISE_TABLE) at the four corners of (u, v)'s cell, blended."""
+    fu, fv = np.floor(u), np.floor(v)
+    iu, iv = fu.astype(np.int64) & 255, fv.astype(np.int64) & 255
+    fu, fv = u - fu, v - fv
+    row, row1 = iu * 256, ((iu + 1) & 255) * 256
+    iv1 = (iv + 1) & 255
+    a, b = NOISE_TABLE[row + iv], NOISE_TABLE[row1 + iv]
+    c, d = NOISE_TABLE[row + iv1], NOISE_TABLE[row1 + iv1]
+    return (a + (b - a) * fu) * (1 - fv) + (c + (d - c) * fu) * fv
+
+
+SIGNS = np.array([1.0, -1.0], np.float32)
 
 
 def pattern(texture, u, v):
-    """The texture's value in [-1, 1] at surface coordinates (u, v), in periods."""
+    """The texture's value in [-1, 1] (float32) at surface coordinates (u, v), in periods."""
     name = TEXTURES[texture]
     if name == "noise":
-        return 0.65 * _value_noise(u, v) + 0.35 * _value_noise(2.7 * u, 2.7 * v)
+        return _value_noise(u, v)
     if name == "stripes":
-        return np.where(np.sin(2 * math.pi * u) > 0, 1.0, -1.0)
+        return SIGNS[(np.floor(2 * u).astype(np.int64) & 1)]
     if name == "checker":
-        return np.where((np.floor(u) + np.floor(v)) % 2 == 0, 1.0, -1.0)
+        return SIGNS[(np.floor(u).astype(np.int64) + np.floor(v).astype(np.int64)) & 1]
     if name == "dots":
         du, dv = u - np.floor(u) - 0.5, v - np.floor(v) - 0.5
-        return np.where(du * du + dv * dv < 0.09, 1.0, -0.3)
+        return np.where(du * du + dv * dv < 0.09, np.float32(1.0), np.float32(-0.3))
     if name == "grain":
-        return np.sin(2 * math.pi * (u + 0.6 * _value_noise(0.3 * u, 4.0 * v)))
+        return np.sin(2 * math.pi * (u + 0.6 * _value_noise(0.3 * u, 4.0 * v))).astype(np.float32)
     return np.zeros_like(u)
 
 
@@ -272,18 +274,33 @@ def tangents(normals):
     return t1, np.cross(normals, t1)
 
 
-def shade_pixels(face_rgb, face_texture, face_period, face_contrast, ids, local_points, t1, t2):
-    """RGB (m, 3) uint8 of m pixels: their face's lit colour times 1 + contrast x its texture's pattern at the
-    pixel's surface point (local_points (m, 3), relative to the face's object; t1, t2 the face's axes)."""
-    out = face_rgb[ids].astype(np.float32)
-    texture = face_texture[ids]
-    for k in np.unique(texture):
-        if TEXTURES[k] == "plain":
-            continue
-        sel = np.flatnonzero(texture == k)
-        f = ids[sel]
-        p = local_points[sel]
-        u = np.einsum("ij,ij->i", p, t1[f]) / face_period[f]
-        v = np.einsum("ij,ij->i", p, t2[f]) / face_period[f]
-        out[sel] *= (1.0 + face_contrast[f] * pattern(k, u, v))[:, None]
+def texture_coefficients(t1, t2, origins, period, cam, rot):
+    """Per face (n, 8): the texture coordinates (u, v), in periods, as u = k0 + z (k1 xn + k2 yn + k3) of a pixel's
+    normalised coordinates (xn, yn) and depth z: the surface point is cam + z (xn r0 + yn r1 + r2), rot's rows r,
+    and u = (point - origin) . t1 / period (v likewise with t2)."""
+    out = np.empty((len(t1), 8), np.float32)
+    for col, axis in ((0, t1), (4, t2)):
+        out[:, col] = (cam @ axis.T - np.einsum("ij,ij->i", origins, axis)) / period
+        out[:, col + 1 : col + 4] = (axis @ rot.T) / period[:, None]
+    return out
+
+
+def textured_rgb(lit, texture, contrast, coefficients, ids, depth, xn, yn):
+    """RGB (m, 3) uint8 of m pixels of face ids at depth, normalised coordinates (xn, yn): the face's lit colour
+    times 1 + contrast x its texture's pattern at the pixel's surface point."""
+    factor = np.ones(len(ids), np.float32)
+    kinds = np.take(texture, ids)
+    textured = np.flatnonzero(kinds)  # 0 is plain
+    if len(textured):
+        f, z, x, y = np.take(ids, textured), depth[textured], xn[textured], yn[textured]
+        c = np.take(coefficients, f, axis=0)
+        u = c[:, 0] + z * (c[:, 1] * x + c[:, 2] * y + c[:, 3])
+        v = c[:, 4] + z * (c[:, 5] * x + c[:, 6] * y + c[:, 7])
+        kind_of = kinds[textured]
+        value = np.zeros(len(f), np.float32)
+        for k in np.flatnonzero(np.bincount(kind_of, minlength=len(TEXTURES))):
+            sel = np.flatnonzero(kind_of == k)
+            value[sel] = pattern(k, u[sel], v[sel]) if len(sel) < len(f) else pattern(k, u, v)
+        factor[textured] = 1.0 + np.take(contrast, f) * value
+    out = np.take(lit, ids, axis=0) * factor[:, None]
     return np.clip(out, 0, 255).astype(np.uint8)

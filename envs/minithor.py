@@ -669,6 +669,7 @@ class Controller:
             self._cache_size = max(16, CACHE_BYTES // (self.width * self.height * 2))
         f = (self.height / 2) / math.tan(math.radians(self.fieldOfView) / 2)  # fieldOfView is vertical, as Unity
         self._f = f
+        self._xn_flat = self._yn_flat = None  # v2's per-pixel copies, made on first use
         self._xn = ((np.arange(self.width) + 0.5 - self.width / 2) / f).astype(np.float32)
         self._yn = (-(np.arange(self.height) + 0.5 - self.height / 2) / f).astype(np.float32)[:, None]
         self._held = None
@@ -1216,7 +1217,7 @@ class Controller:
         """Per face id: base colour, texture, period and contrast (v2). rng None: the original materials."""
         scene, n_static, fpo = self.scene, len(self.scene["faces"]), self._faces_per_object
         n = 1 + n_static + fpo * len(self._objects)
-        base, texture = np.zeros((n, 3), np.float32), np.zeros(n, np.int64)
+        base, texture = np.zeros((n, 3), np.float32), np.zeros(n, np.int64)  # face id 0 (nothing) stays black
         period, contrast = np.ones(n, np.float32), np.zeros(n, np.float32)
         names = {idx: name for name, idx in scene["structure"].items()}
         kinds = scene["group_kind"][scene["group"]]
@@ -1246,30 +1247,49 @@ class Controller:
             base[faces], texture[faces], period[faces], contrast[faces] = rgb, tex, per, con
         self._materials = dict(base=base, texture=texture, period=period, contrast=contrast)
 
+    def _look_tables(self):
+        """Per face id, for the objects' resting poses: lit colour, tangents and texture origins (v2). Kept until
+        an object, a material or the light changes."""
+        if self._look_state is None:
+            normals = np.concatenate([[[0.0, 0.0, 0.0]], self.scene["normals"], self._obj_normals.reshape(-1, 3)])
+            origins = np.concatenate(
+                [np.zeros((1 + len(self.scene["faces"]), 3)), np.repeat(self._obj_centres, self._faces_per_object, 0)]
+            )
+            lit = (self._materials["base"] * appearance.face_light(normals, self._lighting)).astype(np.float32)
+            self._look_state = (lit, *appearance.tangents(normals), origins)
+        return self._look_state
+
     def _shade(self, buf, planes, cam):
         """v2's frame: each pixel its face's material under the lights, times its texture at the surface point
         (from the same face ids and depth planes as depth and segmentation)."""
         _, rot = _camera(self._position, self._yaw, self._horizon)
-        obj_faces, obj_normals, obj_centres = self._held_in_hand(cam, rot)
-        normals = np.concatenate([[[0.0, 0.0, 0.0]], self.scene["normals"], obj_normals.reshape(-1, 3)])
-        origins = np.concatenate(
-            [np.zeros((1 + len(self.scene["faces"]), 3)), np.repeat(obj_centres, self._faces_per_object, 0)]
-        )
+        lit, t1, t2, origins = self._look_tables()
         m = self._materials
-        lit = m["base"] * appearance.face_light(normals, self._lighting)
+        if self._held is not None:  # the held object's faces are in the hand: lit and textured there
+            i, fpo = self._held - self._n_rec, self._faces_per_object
+            hand = cam + HAND_OFFSET @ rot
+            _, normals = self._object_faces(self._objects[i], hand, self._yaw)
+            rows = slice(1 + len(self.scene["faces"]) + fpo * i, 1 + len(self.scene["faces"]) + fpo * (i + 1))
+            lit, t1, t2, origins = lit.copy(), t1.copy(), t2.copy(), origins.copy()
+            lit[rows] = m["base"][rows] * appearance.face_light(normals, self._lighting)
+            t1[rows], t2[rows] = appearance.tangents(normals)
+            origins[rows] = hand
+        coefficients = appearance.texture_coefficients(t1, t2, origins, m["period"], cam, rot)
         ids = buf.ravel()
         inv = self._inv_depth(buf, planes).ravel()
-        depth = np.where(inv > 0, 1.0 / np.maximum(inv, 1e-6), FAR)
-        xn = np.broadcast_to(self._xn[None, :], buf.shape).ravel()
-        yn = np.broadcast_to(self._yn, buf.shape).ravel()
-        points = cam + (xn * depth)[:, None] * rot[0] + (yn * depth)[:, None] * rot[1] + depth[:, None] * rot[2]
-        t1, t2 = appearance.tangents(normals)
-        rgb = appearance.shade_pixels(lit, m["texture"], m["period"], m["contrast"], ids, points - origins[ids], t1, t2)
+        depth = 1.0 / np.maximum(inv, 1e-6)
+        if self._xn_flat is None or len(self._xn_flat) != len(ids):
+            self._xn_flat = np.broadcast_to(self._xn[None, :], buf.shape).ravel().copy()
+            self._yn_flat = np.broadcast_to(self._yn, buf.shape).ravel().copy()
+        rgb = appearance.textured_rgb(lit, m["texture"], m["contrast"], coefficients, ids, depth, self._xn_flat,
+                                      self._yn_flat)  # fmt: skip
         return rgb.reshape(*buf.shape, 3)
 
     def _objects_changed(self):
-        """Forget the pose cache's images: an object was placed, picked up or dropped."""
+        """Forget the pose cache's images (and v2's lit face tables): an object was placed, picked up or dropped,
+        or a material or the light changed."""
         self._pose_cache = OrderedDict()
+        self._look_state = None
 
     def _event(self, action, success, error, action_return):
         frame, inst, counts, depth, seg, cam = self._images()

@@ -80,11 +80,53 @@ def write_pictures(folder, size=256):
         print(f"{name}: {os.path.join(folder, name)}-view.png, -map.png")
 
 
-def benchmark(steps=10000, size=128, seed=0):
-    """Random actions with RGB + instance segmentation, one thread: cold (cache filling) and warm figures."""
+def busiest_pose(controller, tries=80, seed=0):
+    """Among random reachable cells and headings at horizon 30, the pose that sees the most pickupable objects."""
+    rng = np.random.default_rng(seed)
+    layout, best = controller.scene["layout"], (-1, None)
+    for _ in range(tries):
+        x, z = layout[rng.integers(len(layout))]
+        pose = dict(x=float(x), y=AGENT_Y, z=float(z), rotation=90 * int(rng.integers(4)), horizon=30)
+        seen = sum(
+            o["visible"] and o["pickupable"] for o in controller.step(action="TeleportFull", **pose).metadata["objects"]
+        )
+        best = max(best, (seen, tuple(pose.items())), key=lambda b: b[0])
+    return dict(best[1])
+
+
+def write_v1_v2_pictures(folder, scenes, size=192):
+    """Per scene, <scene>-v1-v2.png: one pose in MiniThor v1, then v2 under three episodes' RandomizeMaterials and
+    RandomizeLighting, then v2's instance segmentation and depth (the same pixels)."""
+    from envs.thor import LIGHTING
+
+    os.makedirs(folder, exist_ok=True)
+    for name in scenes:
+        v1 = Controller(scene=name, width=size, height=size)
+        pose = busiest_pose(v1)
+        panels = [v1.step(action="TeleportFull", **pose).frame]
+        v2 = Controller(scene=name, width=size, height=size, renderDepthImage=True, renderInstanceSegmentation=True,
+                        minithorVersion="v2")  # fmt: skip
+        for seed in (0, 25 * 3, 25 * 5):  # pose set 0: its real placement and two variants
+            v2.step(action="InitialRandomSpawn", randomSeed=seed)
+            v2.step(action="RandomizeMaterials")
+            v2.step(action="RandomizeLighting", **LIGHTING)
+            e = v2.step(action="TeleportFull", **pose)
+            panels.append(e.frame)
+        depth = cv2.applyColorMap(np.clip(e.depth_frame / 5.0 * 255, 0, 255).astype(np.uint8), cv2.COLORMAP_VIRIDIS)
+        panels += [e.instance_segmentation_frame, depth[..., ::-1]]
+        path = os.path.join(folder, f"{name}-v1-v2.png")
+        cv2.imwrite(path, np.concatenate(panels, axis=1)[..., ::-1])
+        print(path)
+
+
+def benchmark(steps=10000, size=128, seed=0, version="v1"):
+    """Random actions with RGB + instance segmentation, one thread: cold (cache filling) and warm figures, in
+    MiniThor's v1 or v2 look (v2 randomizes materials and lighting at each spawn, as the v2 task does)."""
     cv2.setNumThreads(1)
     rng = np.random.default_rng(seed)
-    c = Controller(scene="FloorPlan1", width=size, height=size, renderInstanceSegmentation=True)
+    c = Controller(
+        scene="FloorPlan1", width=size, height=size, renderInstanceSegmentation=True, minithorVersion=version
+    )
     actions = ["MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "PickupObject", "DropHandObject"]
 
     def run(n):
@@ -98,6 +140,9 @@ def benchmark(steps=10000, size=128, seed=0):
                 c.step(action=a)
             if t % 200 == 199:
                 c.step(action="InitialRandomSpawn", randomSeed=int(rng.integers(1 << 30)))
+                if version == "v2":
+                    c.step(action="RandomizeMaterials")
+                    c.step(action="RandomizeLighting", brightness=(0.6, 1.4), hue=(0.0, 1.0), saturation=(0.0, 0.3))
         return n / (time.perf_counter() - start)
 
     cold = run(steps)
@@ -108,10 +153,11 @@ def benchmark(steps=10000, size=128, seed=0):
                 c.step(action="TeleportFull", x=x, y=AGENT_Y, z=z, rotation=yaw, horizon=horizon)
     warm = run(steps)
     print(
-        f"{steps} random steps at {size}x{size}, RGB + instance segmentation, one thread: "
+        f"MiniThor {version}: {steps} random steps at {size}x{size}, RGB + instance segmentation, one thread: "
         f"{cold:.0f} steps/s from a cold start, {warm:.0f} steps/s with the static-scene cache filled"
     )
     print(f"steps_per_s={warm:.0f}")
+    return cold, warm
 
 
 def fill_pose_store(scenes, width=128, height=128, pose_sets=None, task="v2"):
@@ -155,7 +201,10 @@ def main(argv=None):
     )
     parser.add_argument("--benchmark", action="store_true", help="print steps_per_s of random actions at 128x128")
     parser.add_argument("--steps", type=int, default=10000, help="benchmark steps")
+    parser.add_argument("--versions", nargs="+", default=["v1"], choices=minithor.VERSIONS, help="benchmark looks")
     parser.add_argument("--pictures", metavar="FOLDER", help="write a first-person view and a map per scene")
+    parser.add_argument("--v1-v2", metavar="FOLDER", help="write v1 and v2 frames of --scenes side by side")
+    parser.add_argument("--scenes", nargs="+", default=["FloorPlan1"], help="scenes of --v1-v2")
     parser.add_argument(
         "--fill-pose-store",
         nargs="+",
@@ -174,8 +223,11 @@ def main(argv=None):
         fill_pose_store(args.fill_pose_store, args.size, args.size, task=args.task)
     if args.pictures:
         write_pictures(args.pictures)
+    if args.v1_v2:
+        write_v1_v2_pictures(args.v1_v2, args.scenes)
     if args.benchmark:
-        benchmark(args.steps)
+        for version in args.versions:
+            benchmark(args.steps, version=version)
 
 
 if __name__ == "__main__":

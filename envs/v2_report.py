@@ -109,6 +109,22 @@ def colour_classifier(scenes, task: str, resets: int, size: int = 128) -> dict:
                 test_objects=len(test_y), types=len(set(test_y)))  # fmt: skip
 
 
+def env_speed(task: str, steps: int, scene: str = "FloorPlan1", size: int = 128) -> float:
+    """ThorPickupEnv steps per second of uniformly random actions at the scripts' frame size, resets included."""
+    import cv2
+
+    cv2.setNumThreads(1)
+    env = ThorPickupEnv(scene=scene, backend="minithor", width=size, height=size, task=task)
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        *_, terminated, truncated, _ = env.step(int(rng.integers(env.action_space.n)))
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
 def start_steps_study(scenes, steps_list, episodes) -> dict:
     rows = {}
     for scene in scenes:
@@ -133,7 +149,7 @@ def reference_study(scenes, episodes) -> dict:
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("study", choices=["start-steps", "reference", "colour"])
+    p.add_argument("study", choices=["start-steps", "reference", "colour", "speed"])
     p.add_argument("--scenes", nargs="+", default=["paper"], help="names or splits (envs.thor.resolve_scenes)")
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--steps", type=int, nargs="+", default=[0, 2, 4, 6, 8], help="min_start_steps values")
@@ -142,6 +158,11 @@ def main(argv=None) -> None:
     t0 = time.time()
     if args.study == "start-steps":
         rows = start_steps_study(scenes, args.steps, args.episodes)
+    elif args.study == "speed":  # --episodes: thousands of steps per task, the two tasks one after the other
+        rows = {}
+        for task in ("v1", "v2", "v1", "v2"):  # twice each, so a drift of the machine shows
+            rows.setdefault(task, []).append(round(env_speed(task, 1000 * args.episodes), 1))
+            print(task, rows[task], flush=True)
     elif args.study == "colour":
         rows = {task: colour_classifier(scenes, task, args.episodes) for task in ("v1", "v2")}
         print(rows)

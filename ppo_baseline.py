@@ -46,16 +46,15 @@ class Args:
 
     # Environment specific arguments
     scene: str = "FloorPlan1"
-    """the kitchen: a MiniThor scene folder (envs/scenes/), or all (one per episode); on --backend thor FloorPlan1-30"""
+    """the kitchen(s): FloorPlanN, a comma list, or a split: train (FloorPlan1-20, one per episode) or paper (1-4)"""
+    task: Literal["v1", "v2"] = "v2"
+    """MiniThor v2 (no free wins, varied looks, held-out evaluation layouts), or v1, the committed v1 results' task"""
     backend: Literal["auto", "thor", "minithor"] = "auto"
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
-    render_size: int = 128
-    """the square frame's side in pixels (it decides what is visible, so keep it equal across agents)"""
     max_episode_steps: int = 200
     """episodes are truncated (and bootstrapped) after this many steps (the paper's 200)"""
     prev_action: bool = False
-    """also feed the policy its previous action and whether it failed (a blocked MoveAhead leaves the frame as it was,
-    so a memoryless policy cannot tell that it bumped); off: the paper's agent"""
+    """also feed the policy its last action and whether it failed (a bump leaves the frame as it was); off: the paper's"""
 
     # Reward: alpha * delta_d + beta * success - gamma_c * collision
     alpha: float = 1.0
@@ -288,15 +287,16 @@ if __name__ == "__main__":
     torch.manual_seed(args.seed)
     torch.backends.cudnn.deterministic = True
 
-    # env setup. SAME_STEP autoreset: a finished env is reset inside step() and infos["final_obs"] holds the
-    # observation the episode ended on, which the truncation bootstrap needs.
-    env_kwargs = dict(width=args.render_size, height=args.render_size, max_episode_steps=args.max_episode_steps)
+    # env setup (the env's 128x128 render, as every agent's). SAME_STEP autoreset: a finished env is reset inside
+    # step() and infos["final_obs"] holds the observation the episode ended on, which the truncation bootstrap needs.
+    env_kwargs = dict(task=args.task, max_episode_steps=args.max_episode_steps)
     try:
         envs = gym.vector.SyncVectorEnv(
             [make_env(args.scene, args.backend, args.seed, i, **env_kwargs) for i in range(args.num_envs)],
             autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
         )
-        eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, **env_kwargs)
+        eval_layouts = "eval" if args.task == "v2" else "all"  # v2 evaluates on layouts that training never sees
+        eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, layouts=eval_layouts, **env_kwargs)
     except ValueError as e:
         run_utils.fail(str(e))
     assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
@@ -343,7 +343,7 @@ if __name__ == "__main__":
         agent.train()
         eval_seconds = round(time.perf_counter() - t_eval, 1)
         run_utils.write_eval_json(
-            f"{run_dir}/eval.json", metrics, script=script, exp_name=args.exp_name, scene=args.scene,
+            f"{run_dir}/eval.json", metrics, script=script, exp_name=args.exp_name, scene=args.scene, task=args.task,
             backend=args.backend, seed=args.seed, global_step=global_step, final=final, eval_seconds=eval_seconds,
             **dict(settings, env_pose_cache=pose_store.describe() if args.backend == "minithor" else env_cache),
         )  # fmt: skip

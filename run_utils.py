@@ -7,6 +7,7 @@ CleanRL keeps cleanrl_utils/ beside its single-file scripts. A forked ppo_*.py i
 
 import ctypes
 import ctypes.util
+import importlib.util
 import json
 import os
 import platform
@@ -55,8 +56,6 @@ def check_args(args):
             return f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}"
     if not (0 < args.gamma <= 1 and 0 <= args.gae_lambda <= 1):
         return f"need 0 < --gamma <= 1 and 0 <= --gae-lambda <= 1, got {args.gamma} and {args.gae_lambda}"
-    if args.render_size < 16:
-        return f"--render-size must be >= 16, got {args.render_size}"
     batch = args.num_envs * args.num_steps
     if batch % args.minibatch_size:
         return f"the batch num_envs * num_steps = {batch} does not split into minibatches of {args.minibatch_size}"
@@ -71,7 +70,7 @@ def parse_args(args_class, script):
     that runs here. Returns (args, checkpoint or None); bad input stops the script with one line."""
     import tyro
 
-    from envs.thor import BackendUnavailable, check_scene, resolve_backend
+    from envs.thor import SCENE_SPLITS, BackendUnavailable, check_scene, resolve_backend, resolve_scenes
 
     args = tyro.cli(args_class)
     checkpoint = None
@@ -87,24 +86,27 @@ def parse_args(args_class, script):
     problem = check_args(args)
     if problem:
         fail(problem)
+    if args.track and importlib.util.find_spec("wandb") is None:
+        fail("--track needs Weights and Biases: pip install wandb")
     try:
         check_scene(args.scene, args.backend)  # "auto": either backend's scenes; checked again once resolved
         args.backend = resolve_backend(args.backend)  # the one that runs, recorded in run_name and hyperparameters
-        check_scene(args.scene, args.backend)
+        held_out = sorted(set(resolve_scenes(args.scene, args.backend)) & set(SCENE_SPLITS["test"]))
     except ValueError as e:
         fail(str(e))
     except BackendUnavailable as e:
         fail(str(e), status=1)
+    if held_out:  # the zero-shot kitchens: training or tuning on them would void every test-split result
+        fail(f"--scene {args.scene}: {', '.join(held_out)} are the test split, never trained on; use --scene train "
+             "(FloorPlan1-20) or name kitchens of it")  # fmt: skip
     return args, checkpoint
 
 
 def init_wandb(args, run_name):
     """--track: Weights and Biases mirrors the TensorBoard logs (project $WANDB_PROJECT, default thor-pickup); a
     resumed run continues its W&B run, whose id is made from run_name."""
-    try:
-        import wandb
-    except ImportError:
-        fail("--track needs Weights and Biases: pip install wandb")
+    import wandb  # parse_args() checked that it is installed
+
     run_id = "".join(c if c.isalnum() or c in "_-" else "-" for c in run_name)[-64:]
     project = os.environ.get("WANDB_PROJECT", "thor-pickup")
     wandb.init(project=project, sync_tensorboard=True, config=vars(args), name=run_name, id=run_id, resume="allow",
@@ -346,7 +348,6 @@ def machine_settings(args, device):
     commit, dirty = git_state()
     return dict(
         precision=resolve_precision(args.precision, device),
-        render_size=f"{args.render_size}x{args.render_size}",
         threads=torch.get_num_threads(),
         device=str(device),
         cpu=describe_machine(),

@@ -22,7 +22,7 @@ SCRIPT = ROOT / "ppo_baseline.py"
 EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes",
              "per_episode", "script", "exp_name", "scene", "backend", "seed", "global_step", "final", "eval_seconds",
              # what the run ran at, and the machine settings (they change SPS, not the algorithm)
-             "git_commit", "git_dirty", "torch", "precision", "render_size", "threads", "device", "cpu", "allocator",
+             "git_commit", "git_dirty", "torch", "precision", "task", "threads", "device", "cpu", "allocator",
              "env_pose_cache"}  # fmt: skip
 EPISODE_KEYS = {"reset_seed", "episode_return", "target_type", "success", "length", "optimal_path_length",
                 "interaction_attempts", "wrong_pickups", "collisions"}  # fmt: skip
@@ -258,13 +258,15 @@ def run_script(args, cwd, timeout=600, script=SCRIPT, env=()):
 
 @pytest.mark.slow
 def test_bad_arguments_stop_the_script_with_one_line(tmp_path):
-    """The command line's end of the checks: exit status 2, one line on stderr, no traceback, no run directory."""
-    result = run_script(["--scene", "FloorPlan9", "--backend", "minithor"], tmp_path, timeout=120)
-    assert result.returncode == 2, result.stderr
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("ppo_baseline.py: error: ") and "valid scenes" in lines[0], lines
-    assert "Traceback" not in result.stderr + result.stdout
-    assert not (tmp_path / "runs").exists()  # stopped before any run directory or env
+    """The command line's end of the checks (an unknown kitchen; a kitchen of the test split, never trained on): exit
+    status 2, one line on stderr, no traceback, no run directory."""
+    for scene, words in (("FloorPlan99", "valid scenes"), ("FloorPlan1,FloorPlan22", "FloorPlan22 are the test split")):
+        result = run_script(["--scene", scene, "--backend", "minithor"], tmp_path, timeout=120)
+        assert result.returncode == 2, result.stderr
+        lines = [line for line in result.stderr.splitlines() if line.strip()]
+        assert len(lines) == 1 and lines[0].startswith("ppo_baseline.py: error: ") and words in lines[0], lines
+        assert "Traceback" not in result.stderr + result.stdout
+        assert not (tmp_path / "runs").exists()  # stopped before any run directory or env
 
 
 @pytest.fixture(scope="module")

@@ -74,7 +74,6 @@ def test_resolve_precision():
         (dict(learning_rate=0), "--learning-rate"),
         (dict(gamma=1.5), "--gamma"),
         (dict(total_timesteps=100), "less than one batch"),
-        (dict(render_size=8), "--render-size"),
         (dict(threads=-1), "--threads"),
         (dict(max_episode_steps=0), "--max-episode-steps"),
     ],

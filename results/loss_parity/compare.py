@@ -1,7 +1,7 @@
 """Does a code change change what the scripts compute? Train each script at a fixed seed with the code of an older
 commit and with the working tree, side by side on this machine, and compare every logged loss, step for step.
 
-    python -m results.loss_parity.compare --old b8ec604 --out results/loss_parity/README.md
+    python -m results.loss_parity.compare --old b8ec604 --new-flags "--task v1" --out results/loss_parity/README.md
 
 The older commit's tree comes from `git archive` into a temporary folder; each run gets its own working directory and
 a fresh perception disk cache, so nothing is shared between the two. Exact equality is the test: a refactor that
@@ -37,10 +37,11 @@ def train(tree, script, flags, workdir):
     return {tag: [(e.step, e.value) for e in events.Scalars(tag)] for tag in TAGS if tag in events.Tags()["scalars"]}
 
 
-def compare(old_commit, scripts, flags):
+def compare(old_commit, scripts, flags, new_flags=""):
     """Markdown lines: per script and tag, the number of logged values and whether old and new are equal."""
     lines = [f"Old code: {old_commit}; new code: {run_utils.git_state()[0]} (dirty: {run_utils.git_state()[1]}).",
-             f"Machine: {run_utils.describe_machine()}; flags: `{flags}`.", "",
+             f"Machine: {run_utils.describe_machine()}; flags: `{flags}`" + (f", new code also `{new_flags}`." if new_flags else "."),
+             "",
              "| script | tag | values | equal | max abs difference |", "|---|---|---|---|---|"]  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         old_tree = Path(tmp) / "old"
@@ -49,15 +50,17 @@ def compare(old_commit, scripts, flags):
         subprocess.run(["tar", "-x", "-C", str(old_tree)], input=archive, check=True)
         for script in scripts:
             runs = {}
-            for name, tree in (("old", old_tree), ("new", ROOT)):
+            for name, tree, more in (("old", old_tree, ""), ("new", ROOT, new_flags)):
                 workdir = Path(tmp) / f"{script}_{name}"
                 workdir.mkdir()
-                runs[name] = train(tree, script, flags, workdir)
+                runs[name] = train(tree, script, f"{flags} {more}", workdir)
             for tag in TAGS:
                 old, new = runs["old"].get(tag, []), runs["new"].get(tag, [])
                 equal = old == new and len(old) > 0
                 diff = max((abs(a[1] - b[1]) for a, b in zip(old, new)), default=float("nan"))
-                lines.append(f"| {script} | {tag} | {len(old)} / {len(new)} | {'yes' if equal else 'NO'} | {diff:.3g} |")
+                lines.append(
+                    f"| {script} | {tag} | {len(old)} / {len(new)} | {'yes' if equal else 'NO'} | {diff:.3g} |"
+                )
     return lines
 
 
@@ -66,11 +69,14 @@ if __name__ == "__main__":
     p.add_argument("--old", required=True, help="the older commit to compare against, e.g. b8ec604")
     p.add_argument("--scripts", nargs="+", default=["ppo_baseline", "ppo_perception"])
     p.add_argument("--flags", default=FLAGS, help="flags both versions accept")
+    p.add_argument("--new-flags", default="", help="flags for the new code alone, e.g. '--task v1' (the old task)")
     p.add_argument("--out", help="also write the table to this markdown file")
     args = p.parse_args()
-    lines = compare(args.old, args.scripts, args.flags)
+    lines = compare(args.old, args.scripts, args.flags, args.new_flags)
     print("\n".join(lines))
     if args.out:
-        command = f"python -m results.loss_parity.compare --old {args.old}"
+        command = f"python -m results.loss_parity.compare --old {args.old}" + (
+            f" --new-flags '{args.new_flags}'" if args.new_flags else ""
+        )
         Path(args.out).write_text("\n".join(["# Does the refactor change what the scripts compute?", "",
                                              f"`{command} --out {args.out}`", "", *lines, ""]))  # fmt: skip

@@ -14,7 +14,6 @@ update's allocations left out), from the TensorBoard wall times (ppo_baseline) o
 
 import argparse
 import glob
-import json
 import os
 import subprocess
 import sys
@@ -112,11 +111,10 @@ if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--steps", type=int, default=16384, help="environment steps per run (16 iterations)")
     p.add_argument("--rounds", type=int, default=2, help="alternating rounds: SB3, then ppo_baseline")
-    p.add_argument("--baseline-flags", default="", help="extra flags for ppo_baseline.py, e.g. '--task v1'")
+    p.add_argument("--task", default="v2", choices=["v1", "v2"], help="the MiniThor task both train on")
     p.add_argument("--sb3-worker", action="store_true", help=argparse.SUPPRESS)
-    p.add_argument("--env-kwargs", default="{}", help="ThorPickupEnv keywords for SB3's envs, as JSON")
     args = p.parse_args()
-    env_kwargs = dict(backend="minithor", scene="FloorPlan1", **json.loads(args.env_kwargs))
+    env_kwargs = dict(backend="minithor", scene="FloorPlan1", task=args.task)
     if args.sb3_worker:
         print(sb3_steady_sps(args.steps, env_kwargs))
         sys.exit(0)
@@ -126,10 +124,10 @@ if __name__ == "__main__":
     results = {"sb3": [], "ppo_baseline": []}
     for round_ in range(args.rounds):
         worker = [sys.executable, "-m", "results.speed.benchmark_sb3", "--sb3-worker", "--steps", str(args.steps),
-                  "--env-kwargs", args.env_kwargs]  # fmt: skip
+                  "--task", args.task]  # fmt: skip
         out = subprocess.run(worker, cwd=ROOT, check=True, capture_output=True, text=True).stdout
         results["sb3"].append(float(out.strip().splitlines()[-1]))
-        results["ppo_baseline"].append(baseline_steady_sps(args.steps, args.baseline_flags.split()))
+        results["ppo_baseline"].append(baseline_steady_sps(args.steps, ["--task", args.task]))
         print(
             f"round {round_ + 1}: sb3_sps={results['sb3'][-1]:.1f} ppo_baseline_sps={results['ppo_baseline'][-1]:.1f}"
         )

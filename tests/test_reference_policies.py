@@ -1,4 +1,4 @@
-"""results/reference_policies.py and envs/oracle.py: the metrics of chance and the ceiling, checked by hand."""
+"""results/tools/reference_policies.py and envs/oracle.py: the metrics of chance and the ceiling, checked by hand."""
 
 import json
 import math
@@ -7,7 +7,7 @@ import pytest
 
 from envs.oracle import ACTION_INDEX, plan_pickup, shortest_plan
 from envs.thor import ThorPickupEnv
-from results import reference_policies as rp
+from results.tools import reference_policies as rp
 
 from test_ppo_baseline import check_per_episode
 
@@ -84,12 +84,12 @@ def test_reference_policies_play_the_scripts_evaluation_episodes(ppo):
 
 
 def test_scene_difficulty_facts_of_a_clean_and_a_cluttered_episode():
-    """results/scene_difficulty.py on FloorPlan1's first evaluation episodes: where the oracle's first plan takes the
+    """results/tools/scene_difficulty.py on FloorPlan1's first evaluation episodes: where the oracle's first plan takes the
     target, it walks that plan and clears nothing; where it does not, the oracle clears (a second pickup). The start
     distance counts grid steps to the nearest pose that can pick the target, so it is at most the plan's moves."""
     import numpy as np
 
-    from results.scene_difficulty import episode_facts
+    from results.tools.scene_difficulty import episode_facts
 
     env = ThorPickupEnv(scene="FloorPlan1", backend="minithor")
     seen = set()
@@ -109,7 +109,7 @@ def test_scene_difficulty_facts_of_a_clean_and_a_cluttered_episode():
 
 
 def test_scene_difficulty_cli(capsys):
-    from results import scene_difficulty
+    from results.tools import scene_difficulty
 
     scene_difficulty.main(["--scenes", "FloorPlan2", "--episodes", "2", "--out", "-"])
     out = capsys.readouterr().out

@@ -1,4 +1,4 @@
-"""results/sweep.py commands and results/aggregate.py tables, on hand-made runs."""
+"""results/tools/sweep.py commands and results/tools/aggregate.py tables, on hand-made runs."""
 
 import collections
 import json
@@ -16,7 +16,7 @@ import pytest
 import torch
 from torch.utils.tensorboard import SummaryWriter
 
-from results import aggregate, sweep
+from results.tools import aggregate, sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -61,7 +61,7 @@ def tiny_run(seed, total_timesteps, script=ROOT / "ppo_baseline.py"):
 @pytest.mark.slow
 def test_sweep_runs_jobs_on_submitit_and_logs_them(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv("PYTHONPATH", str(ROOT))  # the jobs unpickle results.sweep.SweepJob (the sweep runs from ROOT)
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))  # the jobs unpickle results.tools.sweep.SweepJob (the sweep runs from ROOT)
     log = tmp_path / "log.txt"
     executor = sweep.make_executor("local", str(tmp_path / "jobs"), timeout_min=10, workers=2)
     assert sweep.run_sweep(["true", "false"], executor, workers=2, log_path=str(log)) == 1
@@ -94,7 +94,7 @@ def test_sweep_skips_a_finished_run_and_resumes_an_interrupted_one(tmp_path):
     its first checkpoint; the same sweep, run again, skips the first and resumes the second to its full budget."""
     commands = [tiny_run(1, 128), tiny_run(2, 128 * 10)]
     driver = (
-        "import sys; from results import sweep; "
+        "import sys; from results.tools import sweep; "
         f"sys.exit(sweep.run_sweep({commands!r}, sweep.make_executor('local', 'jobs', 10, 1), 1, 'log.txt'))"
     )
     env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1")
@@ -277,7 +277,7 @@ def test_a_partial_ablation_does_not_shrink_the_ablation_table():
 @pytest.mark.slow
 def test_compare_sps_runs_both_scripts(capsys):
     """Two tiny runs; --perception-flags reach ppo_perception only (ppo_baseline would exit 2 on --precision)."""
-    from results import compare_sps
+    from results.speed import compare_sps
 
     compare_sps.main(
         ["--total-timesteps", "256", "--num-envs", "2", "--num-steps", "64", "--perception-flags", "--precision bf16"]
@@ -306,7 +306,7 @@ def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(tmp_path):
     assert sweep.plan(other_seed, str(tmp_path)) == (other_seed, "new")
     default_variant = "python ppo_perception.py --seed 2 --scene FloorPlan3"  # exp_name ppo_perception: not a prefix
     assert sweep.plan(default_variant, str(tmp_path)) == (default_variant, "new")
-    # a new machine: runs/ is empty, results/data holds the committed runs (a final one and a periodic one)
+    # a new machine: runs/ is empty, results/table1/data holds the committed runs (a final one and a periodic one)
     data, fresh = tmp_path / "data", tmp_path / "fresh_runs"
     for name, final in (("FloorPlan3__ppo_perception__masks_box__minithor__3__300", True),
                         ("FloorPlan4__ppo_perception__masks_box__minithor__3__400", False)):  # fmt: skip
@@ -319,7 +319,7 @@ def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(tmp_path):
 
 
 def test_aggregate_puts_chance_and_the_ceiling_beside_the_agents(tmp_path):
-    """random / oracle eval.json (results/reference_policies.py: no TensorBoard events) become Table I columns and
+    """random / oracle eval.json (results/tools/reference_policies.py: no TensorBoard events) become Table I columns and
     per-scene columns, and stay out of the cost table."""
     runs = tmp_path / "runs"
     make_run(runs, "a", "ppo_baseline", "FloorPlan1", 1, 40.0, 100)
@@ -430,7 +430,7 @@ def test_sample_efficiency_is_the_mean_over_seeds_and_scenes(tmp_path):
                      backend="minithor", avg_cumulative_reward=0.0, navigation_efficiency=None,
                      interaction_efficiency=1.0)))  # fmt: skip
     aggregate.collect(str(runs), str(tmp_path / "data"))
-    # runs/ rebuilt on a new machine from results/data (eval.json only, no event files): the curves stay
+    # runs/ rebuilt on a new machine from results/table1/data (eval.json only, no event files): the curves stay
     curves = (tmp_path / "data" / "r1FloorPlan1" / "curves.csv").read_text()
     assert curves.count("eval/success_rate") == 2
     for f in (runs / "r1FloorPlan1").glob("events.out.tfevents.*"):
@@ -503,7 +503,7 @@ def test_collect_skips_a_run_unchanged_since_it_was_collected(tmp_path):
 def test_benchmark_speed_takes_the_steady_state(tmp_path):
     """Steps over wall time between the third and the last charts/SPS events: 1024-step iterations of 2 s each after
     a slow start (10 s, 5 s) -> 512 SPS, whatever the cumulative SPS values say."""
-    from results import benchmark_speed
+    from results.speed import benchmark_speed
 
     w = SummaryWriter(str(tmp_path))
     walls = [10.0, 15.0, 17.0, 19.0, 21.0]
@@ -534,7 +534,7 @@ def test_a_variant_with_several_seeds_on_one_scene_is_also_compared_there():
 def test_benchmark_env_workers_steps_every_mode(capsys):
     """A tiny run: the three modes step the same envs (two, in two worker processes for the groups mode) and print
     one figure each; a bad --groups is refused with a message."""
-    from results import benchmark_env_workers
+    from results.speed import benchmark_env_workers
 
     benchmark_env_workers.main(["--num-envs", "2", "--warmup", "1", "--steps", "2", "--rounds", "1"])
     out = capsys.readouterr().out
@@ -551,7 +551,7 @@ def test_benchmark_threads_times_both_layouts(capsys, monkeypatch):
     """The layouts' runs, with run_once stubbed (each real run is a training subprocess, minutes under load): the
     script alone with --threads 2 (seed 1), then two runs at once with --threads 1 (seeds 1 and 2) whose speeds add
     up; the extra flags reach every run."""
-    from results import benchmark_threads
+    from results.speed import benchmark_threads
 
     calls = []
 
@@ -577,7 +577,7 @@ def test_benchmark_roofline_counts_each_convolutions_flops(capsys):
     others' also the input gradient (twice the forward). main() prints the bound from them."""
     import torch.nn as nn
 
-    from results import benchmark_roofline
+    from results.speed import benchmark_roofline
 
     conv1, conv2 = nn.Conv2d(3, 32, 8, stride=4), nn.Conv2d(32, 64, 4, stride=2)
     *_, fwd, bwd = benchmark_roofline.time_conv(conv1, (64, 3, 64, 64), first=True, repeats=1)
@@ -596,9 +596,9 @@ def test_benchmark_roofline_counts_each_convolutions_flops(capsys):
 
 
 def test_study_launchers_print_and_run_their_commands(tmp_path, monkeypatch, capsys):
-    """results.sweep.launch, the study launchers' command line: prints the commands; --run hands them to the local
+    """results.tools.sweep.launch, the study launchers' command line: prints the commands; --run hands them to the local
     executor with --workers, after counting the runs committed in --restore-from as finished."""
-    from results import sweep
+    from results.tools import sweep
 
     calls = {}
     monkeypatch.setattr(sweep, "make_executor", lambda cluster, jobs_dir, timeout_min, workers: ("local", workers))
@@ -606,7 +606,7 @@ def test_study_launchers_print_and_run_their_commands(tmp_path, monkeypatch, cap
     monkeypatch.setattr(sweep, "restore_finished", lambda data_dir: calls.update(restored=data_dir) or 3)
     assert sweep.launch(["a", "b"], "log.txt", ["launch"]) == 0 and not calls
     assert capsys.readouterr().out == "a\nb\n"
-    argv = ["launch", "--run", "--workers", "1", "--restore-from", "results/data"]
+    argv = ["launch", "--run", "--workers", "1", "--restore-from", "results/table1/data"]
     assert sweep.launch(["a"], "log.txt", argv) == 0
-    assert calls == dict(restored="results/data", cmds=["a"], ex=("local", 1), log="log.txt")
-    assert "restored 3 finished runs from results/data" in capsys.readouterr().err
+    assert calls == dict(restored="results/table1/data", cmds=["a"], ex=("local", 1), log="log.txt")
+    assert "restored 3 finished runs from results/table1/data" in capsys.readouterr().err

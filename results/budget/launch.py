@@ -11,8 +11,8 @@ first (the curve that still rises), then perception.
     python -m results.budget.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
     python -m results.budget.launch --run --restore-from results/budget/data   # a new machine: skip committed runs
 
-    python -m results.aggregate --runs runs --out results/budget --commands-log results/budget/sweep_commands.log
-        # results/budget/data also holds copies of Table I's 200k runs of seeds 1-3 (from results/data), beside them
+    python -m results.tools.aggregate --runs runs --out results/budget --commands-log results/budget/sweep_commands.log
+        # results/budget/data also holds copies of Table I's 200k runs of seeds 1-3 (from results/table1/data), beside them
 
 Budget: on the 2-core AMD EPYC, two at a time, a 400k baseline run took 25-31 min (12 runs: ~3 h) and a
 400k YOLO+SAM run should take ~110 min (twice Table I's ~55; 12 runs: ~11 h).
@@ -20,7 +20,7 @@ Budget: on the 2-core AMD EPYC, two at a time, a 400k baseline run took 25-31 mi
 
 import sys
 
-from results.sweep import launch
+from results.tools.sweep import launch
 
 SCENES = ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
 BUDGET = 400_000

@@ -1,7 +1,7 @@
 """Why the ground-truth perception agent misses the learning issue's 70 % on FloorPlan1 (44.0 +/- 3.6 % over 3 seeds
 at 200k steps; 71-84 % on FloorPlan2-4), and what fixes it: results/floorplan1/README.md.
 
-`python -m results.agent_states` (privileged state of each evaluation step) shows the seed-1 agent spending 20 % of its
+`python -m results.tools.agent_states` (privileged state of each evaluation step) shows the seed-1 agent spending 20 % of its
 steps on a pickup cell with the target in reach but another object nearer, pressing MoveAhead there (66 % of those
 steps are blocked moves, 97 % of its MoveAheads there; results/floorplan1/agent_states.md). A blocked move leaves the frame as it was, so the memoryless policy sees the same
 input again and samples the same action; at gamma_c 0.01 it costs almost nothing, and the distance term is flat there
@@ -21,7 +21,7 @@ at a time beside Table I's sweep).
 
 import sys
 
-from results.sweep import launch, sweep_commands, variant_name
+from results.tools.sweep import launch, sweep_commands, variant_name
 
 EXTRA = (
     "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --eval-episodes 20 "

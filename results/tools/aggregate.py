@@ -1,8 +1,8 @@
-"""Collect every runs/*/eval.json (and its TensorBoard curves) into results/data/, then write results/README.md.
+"""Collect every runs/*/eval.json (and its TensorBoard curves) into results/table1/data/, then write results/README.md.
 
-    python -m results.aggregate            # collect from runs/, then write tables and plots
-    python -m results.aggregate --no-collect   # rebuild README.md and plots from the committed results/data/ only
-    python -m results.aggregate --recollect    # collect every run again, unchanged ones too (after changing collect)
+    python -m results.tools.aggregate            # collect from runs/, then write tables and plots
+    python -m results.tools.aggregate --no-collect   # rebuild README.md and plots from the committed results/table1/data/ only
+    python -m results.tools.aggregate --recollect    # collect every run again, unchanged ones too (after changing collect)
 
 Tables: the paper's Table I (metric x agent, mean +- std over seeds, each seed first averaged over its scenes), a
 per-scene table, the perception ablations, rliable's interquartile means and probabilities of improvement with 95 %
@@ -10,7 +10,7 @@ stratified-bootstrap intervals, one sentence per comparison, and a cost table; a
 success vs steps, 95 % intervals) and learning curves (mean +- std over runs) as PNGs. The paper's numbers stand
 beside ours, labelled as AI2-THOR results from the paper; random and the oracle beside both.
 
-    python -m results.aggregate --runs /path/to/runs --headline README.md   # and README.md's two-line headline
+    python -m results.tools.aggregate --runs /path/to/runs --headline README.md   # and README.md's two-line headline
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ PAPER = {
                          navigation_efficiency=(61.7, 3.1), interaction_efficiency=(2.1, 0.3)),
 }  # fmt: skip
 CURVE_TAGS = ("charts/success_rate", "charts/episodic_return", "eval/success_rate")
-# results/reference_policies.py: chance and the ceiling on the agents' evaluation episodes (no training, no curves)
+# results/tools/reference_policies.py: chance and the ceiling on the agents' evaluation episodes (no training, no curves)
 REFERENCES = ("random", "oracle")
 COST_TAGS = ("charts/SPS", "perf/perception_ms", "perf/env_step_ms", "perf/forward_ms", "perf/update_ms",
              "perf/peak_memory_mb")  # fmt: skip
@@ -131,7 +131,7 @@ def collect(runs_dir: str, data_dir: str, recollect: bool = False) -> int:
         if not glob.glob(os.path.join(run_dir, "events.out.tfevents.*")) and os.path.isfile(
             os.path.join(out, "curves.csv")
         ):
-            continue  # runs/ rebuilt from results/data on a new machine (eval.json only): keep the committed curves
+            continue  # runs/ rebuilt from results/table1/data on a new machine (eval.json only): keep the committed curves
         if not recollect and collected_unchanged(run_dir, out, eval_text):
             unchanged += 1
             continue
@@ -751,7 +751,7 @@ def write_readme(
     runs: list[dict],
     out_dir: str,
     note: str = "",
-    commands_log: str = "results/sweep_commands.log",
+    commands_log: str = "results/table1/sweep_commands.log",
     with_headline: bool = False,
 ) -> str:
     groups = collections.defaultdict(list)
@@ -775,7 +775,7 @@ def write_readme(
         "",
         *(["  \n".join(top), ""] if top else []),
         *([note, ""] if note else []),
-        f"Made by `python -m results.aggregate` from the runs in `{os.path.join(out_dir, 'data')}/` (each run's "
+        f"Made by `python -m results.tools.aggregate` from the runs in `{os.path.join(out_dir, 'data')}/` (each run's "
         "eval.json, its curves "
         "and its cost figures, copied from `runs/`). The commands that produced the runs are in "
         f"`{commands_log}`.",
@@ -792,7 +792,7 @@ def write_readme(
         *weights_lines(groups),
         "## Learning beyond chance",
         "",
-        chance_table(groups) if references else "No reference runs yet (python -m results.reference_policies).",
+        chance_table(groups) if references else "No reference runs yet (python -m results.tools.reference_policies).",
         "",
         "## Table I",
         "",
@@ -851,7 +851,7 @@ def main(argv=None) -> None:
                    help="collect runs again that are unchanged since their last collect (after a change to collect)")  # fmt: skip
     p.add_argument("--note", default=None,
                    help="a paragraph under the title (what these runs are); default: the text of OUT/note.md, if any")  # fmt: skip
-    p.add_argument("--commands-log", default="results/sweep_commands.log", help="the sweep log the README cites")
+    p.add_argument("--commands-log", default="results/table1/sweep_commands.log", help="the sweep log the README cites")
     p.add_argument("--headline", help="also put the two-line headline between <!-- headline --> markers here")
     args = p.parse_args(argv)
     data_dir = os.path.join(args.out, "data")

@@ -1,7 +1,7 @@
 """How close is the PPO update to what this CPU can compute? A roofline check of the Nature CNN's minibatch step.
 
-    python -m results.benchmark_roofline                  # one thread, as the sweeps run
-    python -m results.benchmark_roofline --threads 2 --steps 64
+    python -m results.speed.benchmark_roofline                  # one thread, as the sweeps run
+    python -m results.speed.benchmark_roofline --threads 2 --steps 64
 
 It times, on this CPU:
 - the practical peak: a 2048^3 fp32 matrix product (torch.mm), in GFLOP/s;

@@ -1,8 +1,8 @@
 """Run seeds x scenes x agents (x ablations) as jobs of submitit (local processes here, a Slurm array on a cluster).
 
-    python -m results.sweep --agents ppo_baseline ppo_perception --scenes FloorPlan1 FloorPlan2 FloorPlan3 FloorPlan4 \
+    python -m results.tools.sweep --agents ppo_baseline ppo_perception --scenes FloorPlan1 FloorPlan2 FloorPlan3 FloorPlan4 \
         --seeds 1 2 3 --workers 2 --extra "--total-timesteps 50000 --backend minithor"
-    python -m results.sweep ... --cluster slurm --slurm-partition gpu --timeout-min 720 --cpus-per-task 8 --gpus-per-node 1
+    python -m results.tools.sweep ... --cluster slurm --slurm-partition gpu --timeout-min 720 --cpus-per-task 8 --gpus-per-node 1
 
 Every agent gets the same seeds. Run again after an interruption, the same command finishes the sweep: a run whose
 runs/<run_name>/eval.json is its final evaluation is skipped, one with a checkpoint.pt continues with --resume. Each job
@@ -10,7 +10,7 @@ decides that when it starts (`plan`), so a job that Slurm requeues after a timeo
 whose run is still being finished by an earlier sweep waits for it (a lock per run) instead of doubling it. Each
 command is logged (start, end, exit status, wall time) to --log, so that the sweep can be re-made; the jobs' own
 stdout/stderr are in --jobs-dir. `--print-commands` only prints the commands, one per line. On a new machine (runs/
-gone), `--restore-from results/data` first puts the committed runs' eval.json back into runs/, so they count as finished.
+gone), `--restore-from results/table1/data` first puts the committed runs' eval.json back into runs/, so they count as finished.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ def sweep_commands(agents, scenes, seeds, ablations=(), extra="", python=sys.exe
     its default variant is left out, e.g. when it already ran in the main sweep).
 
     An ablation is a space-separated flag string such as "--masks box" or "--detections gt --masks gt"; its run is
-    named by --exp-name so that results/aggregate.py can tell the variants apart.
+    named by --exp-name so that results/tools/aggregate.py can tell the variants apart.
     """
     commands = []
     for agent in agents:
@@ -97,7 +97,7 @@ def plan(cmd: str, runs_dir: str = "runs"):
 
 
 def restore_finished(data_dir: str, runs_dir: str = "runs") -> int:
-    """Copy each final eval.json of data_dir (results/data, where results.aggregate commits them) to
+    """Copy each final eval.json of data_dir (results/table1/data, where results.tools.aggregate commits them) to
     runs_dir/<run_name>/eval.json where runs_dir has no such run, so that a sweep continued on a new machine or a
     fresh clone skips the runs whose results are committed instead of training them again. Returns how many."""
     restored = 0
@@ -230,7 +230,7 @@ def run_sweep(commands: list[str], executor, workers: int, log_path: str, runs_d
 def launch(commands: list[str], log_path: str, argv: list[str]) -> int:
     """The study launchers' command line (results/table1, results/floorplan1, results/budget): print the commands;
     with --run, run them on the local executor (--workers N, 2 by default), first counting the runs committed in
-    --restore-from DIR (results.aggregate's data/) as finished. Returns the exit status."""
+    --restore-from DIR (results.tools.aggregate's data/) as finished. Returns the exit status."""
     print("\n".join(commands))
     if "--run" not in argv:
         return 0
@@ -255,12 +255,12 @@ def main(argv=None) -> int:
     p.add_argument("--only-ablations", action="store_true", help="leave out ppo_perception's default variant")
     p.add_argument("--extra", default="", help="flags passed to every run, e.g. '--total-timesteps 50000'")
     p.add_argument("--workers", type=int, default=1, help="runs at a time (local: one per free core is a good start)")
-    p.add_argument("--log", default="results/sweep_commands.log", help="where each command and its status go")
+    p.add_argument("--log", default="results/table1/sweep_commands.log", help="where each command and its status go")
     p.add_argument("--print-commands", action="store_true", help="print the commands and exit")
     p.add_argument(
         "--restore-from",
         metavar="DATA_DIR",
-        help="first count the runs committed in DATA_DIR (e.g. results/data) as finished: a new machine goes on",
+        help="first count the runs committed in DATA_DIR (e.g. results/table1/data) as finished: a new machine goes on",
     )
     engine = p.add_argument_group("job engine (submitit)")
     engine.add_argument("--cluster", choices=["local", "slurm"], default="local", help="where the jobs run")

@@ -1,12 +1,12 @@
 """Chance and the ceiling on exactly the agents' evaluation episodes: a uniformly random policy and the oracle.
 
-    python -m results.reference_policies                                   # both, every scene, 100 episodes each
-    python -m results.reference_policies --policies oracle --scenes FloorPlan2 --episodes 20
+    python -m results.tools.reference_policies                                   # both, every scene, 100 episodes each
+    python -m results.tools.reference_policies --policies oracle --scenes FloorPlan2 --episodes 20
 
 Episodes are the ones every agent's final evaluation plays: ThorPickupEnv(scene, width=128, height=128,
 max_episode_steps=200) reset with seeds 10**6 + k, k < --episodes (EVAL_SEED_OFFSET of the PPO scripts). Each policy
 and scene writes runs/<scene>__<policy>__<backend>__<seed>__<time>/eval.json with the keys of a training run's final
-eval.json (exp_name "random" or "oracle", global_step 0), which `python -m results.aggregate` collects beside the
+eval.json (exp_name "random" or "oracle", global_step 0), which `python -m results.tools.aggregate` collects beside the
 agents. The reward is the scripts' default alpha * delta_d + beta * success - gamma_c * collision (1, 10, 0.01).
 """
 

@@ -1,9 +1,9 @@
 """One run with both cores, or two runs with one core each? The sweep's layout, measured on this machine.
 
-    python -m results.benchmark_threads                       # both scripts, 16 iterations per run
-    python -m results.benchmark_threads --scripts ppo_baseline --iterations 8
+    python -m results.speed.benchmark_threads                       # both scripts, 16 iterations per run
+    python -m results.speed.benchmark_threads --scripts ppo_baseline --iterations 8
 
-Per script (MiniThor, FloorPlan1, defaults otherwise, as `results.benchmark_speed` runs them): one run with
+Per script (MiniThor, FloorPlan1, defaults otherwise, as `results.speed.benchmark_speed` runs them): one run with
 `--threads 2` alone, then two runs with `--threads 1` at the same time (seeds 1 and 2, each with its own empty
 perception disk cache). Each run's speed is its steady state (`benchmark_speed.steady_sps`); the pair's throughput is
 the sum of its two runs'. The output names the CPU and whether it has AMX; the last line per script is
@@ -18,7 +18,7 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 
 from envs import hardware
-from results.benchmark_speed import ROOT, SCRIPTS, run_once
+from results.speed.benchmark_speed import ROOT, SCRIPTS, run_once
 
 
 def main(argv=None) -> None:

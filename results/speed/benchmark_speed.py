@@ -1,7 +1,7 @@
 """Training speed of this checkout against an older commit, both scripts at their defaults, side by side in one run.
 
-    python -m results.benchmark_speed                       # against adecbe2 (before the speed work), 16 iterations
-    python -m results.benchmark_speed --against HEAD~3 --iterations 8 --rounds 1
+    python -m results.speed.benchmark_speed                       # against adecbe2 (before the speed work), 16 iterations
+    python -m results.speed.benchmark_speed --against HEAD~3 --iterations 8 --rounds 1
 
 The old commit is checked out with `git worktree` into a temporary folder. Each round runs, one after another,
 old ppo_baseline, new ppo_baseline, old ppo_perception, new ppo_perception (MiniThor, FloorPlan1, seed 1, no periodic
@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from envs import hardware
-from results.aggregate import read_scalars
+from results.tools.aggregate import read_scalars
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ("ppo_baseline", "ppo_perception")
 
 

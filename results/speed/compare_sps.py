@@ -1,8 +1,8 @@
 """ppo_perception vs ppo_baseline training speed, measured back to back on the same machine (issue 4, Performance).
 
-    nice -n 5 python -m results.compare_sps            # defaults below; extra flags go to both scripts
-    python -m results.compare_sps --total-timesteps 8192 -- --scene FloorPlan2
-    python -m results.compare_sps --perception-flags "--precision bf16"   # flags for ppo_perception alone
+    nice -n 5 python -m results.speed.compare_sps            # defaults below; extra flags go to both scripts
+    python -m results.speed.compare_sps --total-timesteps 8192 -- --scene FloorPlan2
+    python -m results.speed.compare_sps --perception-flags "--precision bf16"   # flags for ppo_perception alone
 
 Both scripts run as subprocesses on MiniThor with the same budget, seed, scene and OMP_NUM_THREADS=1, each in its
 own temporary directory; charts/SPS is read from each run's event file and averaged over the iterations after the
@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from results.aggregate import read_scalars
+from results.tools.aggregate import read_scalars
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def run_sps(script, flags):

@@ -1,10 +1,10 @@
 """What makes a kitchen hard, on exactly the agents' evaluation episodes: distances, clutter and the oracle's effort.
 
-    python -m results.scene_difficulty                          # every scene, 100 episodes, -> results/scene_difficulty.md
-    python -m results.scene_difficulty --scenes FloorPlan1 --episodes 20 --out -
+    python -m results.tools.scene_difficulty                          # every scene, 100 episodes, -> results/table1/scene_difficulty.md
+    python -m results.tools.scene_difficulty --scenes FloorPlan1 --episodes 20 --out -
 
 Per scene, over the episodes reset with seeds 10**6 + k (those of the agents' final evaluation and of
-results/reference_policies.py): the reachable cells; the start's distance to the nearest pose from which the target
+results/tools/reference_policies.py): the reachable cells; the start's distance to the nearest pose from which the target
 can be picked up (grid steps of 0.25 m); how often the target is visible at the start; the oracle's episode length
 and how often it must first clear an object that stands nearer than the target (the env's PickupObject takes the
 nearest visible pickupable object, so a cluttered target needs pick up, turn, drop, turn back); the oracle's success;
@@ -21,7 +21,7 @@ import numpy as np
 
 from envs.oracle import ACTION_INDEX, oracle_actions
 from envs.thor import ThorPickupEnv, resolve_backend, scene_list
-from results.reference_policies import EVAL_SEED_OFFSET, play
+from results.tools.reference_policies import EVAL_SEED_OFFSET, play
 
 
 def episode_facts(env, k: int, rng) -> dict:
@@ -84,13 +84,13 @@ def main(argv=None) -> None:
     p.add_argument("--scenes", nargs="+", help="default: every scene of the backend (envs.thor.scene_list)")
     p.add_argument("--episodes", type=int, default=100, help="evaluation episodes per scene (seeds 10**6 + k)")
     p.add_argument("--backend", default="minithor", choices=["auto", "thor", "minithor"])
-    p.add_argument("--out", default="results/scene_difficulty.md", help="markdown file, or - for stdout")
+    p.add_argument("--out", default="results/table1/scene_difficulty.md", help="markdown file, or - for stdout")
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     backend = resolve_backend(args.backend)
     rows = [scene_row(scene, backend, args.episodes) for scene in args.scenes or scene_list(backend)]
-    command = "python -m results.scene_difficulty " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python -m results.tools.scene_difficulty " + " ".join(argv if argv is not None else sys.argv[1:])
     text = (
         f"# Scene difficulty\n\n`{command.strip()}` ({backend}, {args.episodes} evaluation episodes per scene, "
         "reset seeds 10^6 + k, 128x128, 200-step episodes).\n\n" + table(rows) + "\n"

@@ -1,8 +1,8 @@
 """Replay finished runs' final evaluation from their checkpoints, to add what newer code records (eval.json's
 per_episode) and to check that the evaluation reproduces.
 
-    python -m results.reevaluate --runs runs --scenes FloorPlan1            # every finished run there without it
-    python -m results.reevaluate --runs runs --exp-names ppo_baseline --dry-run
+    python -m results.tools.reevaluate --runs runs --scenes FloorPlan1            # every finished run there without it
+    python -m results.tools.reevaluate --runs runs --exp-names ppo_baseline --dry-run
 
 Each run's checkpoint.pt (written after its final evaluation) is copied into a temporary folder and the run's script
 resumes from it with nothing left to train, so it only plays the final evaluation again (same agent, same episodes,
@@ -24,7 +24,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SUMMARY = ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes")
 
 

@@ -1,4 +1,4 @@
-"""Target recall of the committed MiniThor detector on the frames an agent sees (`python -m results.target_recall`).
+"""Target recall of the committed MiniThor detector on the frames an agent sees (`python -m results.tools.target_recall`).
 
 Among the frames of random walks (12 evaluation episodes x 60 moves per scene) where the episode's target is in view
 (>= 20 pixels of the simulator's mask), how often a detection of the target type overlaps it (box IoU > 0.3), at each
@@ -11,7 +11,7 @@ import numpy as np
 
 from envs.thor import ThorPickupEnv, scene_list
 from perception.yolo_sam import Perception, box_iou
-from results.reference_policies import EVAL_SEED_OFFSET
+from results.tools.reference_policies import EVAL_SEED_OFFSET
 
 MIN_PIXELS, MIN_IOU, EPISODES, STEPS = 20, 0.3, 12, 60
 THRESHOLDS = (0.01, 0.05, 0.1, 0.25)

@@ -1,4 +1,5 @@
-"""results/tools/sweep.py commands and results/tools/aggregate.py tables, on hand-made runs."""
+"""results/tools/sweep.py commands and logs, results/tools/aggregate.py tables and READMEs, on hand-made runs; the
+benchmarks of results/speed/; the study folders' parts."""
 
 import collections
 import json
@@ -61,13 +62,13 @@ def tiny_run(seed, total_timesteps, script=ROOT / "ppo_baseline.py"):
 @pytest.mark.slow
 def test_sweep_runs_jobs_on_submitit_and_logs_them(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv("PYTHONPATH", str(ROOT))  # the jobs unpickle results.tools.sweep.SweepJob (the sweep runs from ROOT)
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))  # the jobs unpickle sweep.SweepJob (the sweep runs from ROOT)
     log = tmp_path / "log.txt"
     executor = sweep.make_executor("local", str(tmp_path / "jobs"), timeout_min=10, workers=2)
     assert sweep.run_sweep(["true", "false"], executor, workers=2, log_path=str(log)) == 1
     text = log.read_text()
-    assert "START (new) true" in text and "START (new) false" in text
-    assert "END rc=0" in text and "END rc=1 (stderr: " in text  # the failed job's log is named
+    assert text.startswith(sweep.LOG_HEADER) and "START (new) · " in text and "`true`" in text and "`false`" in text
+    assert "END rc=0 · " in text and "END rc=1 (stderr: " in text  # the failed job's log is named
 
 
 def test_sweep_on_slurm_writes_the_flags_into_the_sbatch_script(tmp_path, monkeypatch):
@@ -182,7 +183,7 @@ def test_aggregate_tables(tmp_path):
     make_run(runs, "c", "ppo_baseline", "FloorPlan1", 2, 50.0, 300)
     make_run(runs, "d", "ppo_perception", "FloorPlan1", 1, 60.0, 50, weights="yolo y.pt sha256:abc; sam mini s.pt")
     out = tmp_path / "results"
-    aggregate.main(["--runs", str(runs), "--out", str(out)])
+    aggregate.main([str(out), "--runs", str(runs)])
     readme = (out / "README.md").read_text()
     assert "- ppo_perception (1 runs): yolo y.pt sha256:abc; sam mini s.pt" in readme
     assert (out / "data" / "d" / "weights.txt").read_text() == "yolo y.pt sha256:abc; sam mini s.pt\n"
@@ -199,14 +200,21 @@ def test_aggregate_tables(tmp_path):
     assert os.path.exists(out / "charts_success_rate.png") and os.path.exists(out / "data" / "a" / "curves.csv")
     # rebuilt from the committed data alone
     os.remove(out / "README.md")
-    aggregate.main(["--out", str(out), "--no-collect"])
+    aggregate.main([str(out), "--no-collect"])
     assert (out / "README.md").read_text() == readme
-    # the note kept beside the README is its paragraph under the title unless --note says otherwise
-    (out / "note.md").write_text("**What these runs are.** A test.\n")
-    aggregate.main(["--out", str(out), "--no-collect"])
-    assert (out / "README.md").read_text().startswith("# Results\n\n**What these runs are.** A test.\n")
-    aggregate.main(["--out", str(out), "--no-collect", "--note", ""])
+    # the note's first line is the README's title (the study's question), the rest follows it
+    (out / "note.md").write_text("# Does it learn?\n\n**Answer:** Yes,\nat once.\n\nMore.\n")
+    aggregate.main([str(out), "--no-collect"])
+    assert (out / "README.md").read_text().startswith("# Does it learn?\n\n**Answer:** Yes,\nat once.\n\nMore.\n")
+    # the index beside the studies: no Table I study here, one line for this one, its answer on one line
+    index = (tmp_path / "README.md").read_text()
+    assert index.startswith("# Results\n") and "No Table I runs yet." in index
+    assert index.rstrip().endswith("## Studies\n\n- [Does it learn?](results/README.md): Yes, at once.")
+    (out / "note.md").unlink()
+    aggregate.main([str(out), "--no-collect"])
     assert (out / "README.md").read_text() == readme
+    with pytest.raises(SystemExit):  # collecting runs/ needs the study they belong to
+        aggregate.main(["--runs", str(runs)])
 
 
 def test_per_target_table_pools_episodes_by_hand():
@@ -334,44 +342,70 @@ def test_aggregate_puts_chance_and_the_ceiling_beside_the_agents(tmp_path):
     unfinished.mkdir()
     (unfinished / "eval.json").write_text(json.dumps(dict(final=False)))
     out = tmp_path / "results"
-    aggregate.main(["--runs", str(runs), "--out", str(out)])
+    aggregate.main([str(out), "--runs", str(runs)])
     readme = (out / "README.md").read_text()
     assert "| random (same episodes) | oracle (same episodes) |" in readme
     assert "| Success rate (%) | 40.0 | 73.5 ± 2.1 | 48.2 ± 4.5 | 30.0 | 98.0 |" in readme
     assert "| FloorPlan1 | 40.0 (n=1) | 30.0 (n=1) | 98.0 (n=1) |" in readme
-    assert "| random |" not in readme.split("## Cost")[1]
+    assert "| random |" not in readme.split("## Cost")[1].split("## Provenance")[0]
+    assert "| random | not recorded | not recorded | not recorded | not recorded | 1 |" in readme
     assert "| ppo_baseline | 1 | 40.0 | 30.0 | 98.0 | +10.0 |" in readme  # learning beyond chance, same scene
     assert not (out / "data" / unfinished.name).exists()
 
 
+# Four seeds on a hard kitchen and an easy one, so that the IQM, the mean and each kitchen's gap all differ. Perception
+# has one lucky seed on FloorPlan1 (90). Each agent's IQM is the mean of its middle 4 of 8 scores.
+HARD_AND_EASY = {
+    "ppo_perception": {"FloorPlan1": (30.0, 34.0, 38.0, 90.0), "FloorPlan2": (62.0, 64.0, 66.0, 68.0)},
+    "ppo_baseline": {"FloorPlan1": (10.0, 12.0, 14.0, 16.0), "FloorPlan2": (60.0, 62.0, 64.0, 70.0)},
+}
+
+
 def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
-    """Two seeds x two scenes per agent: IQM of 4 scores is the mean of the middle two; P(improvement) of an agent
-    that beats the baseline on every seed and scene is 1."""
+    """By hand, from HARD_AND_EASY. IQM: perception (38 + 62 + 64 + 66) / 4 = 57.5, baseline (14 + 16 + 60 + 62) / 4 =
+    38.0, a gap of +19.5; mean: 56.5 and 38.5, a gap of +18.0; per kitchen, the means' gap is +35.0 on FloorPlan1 and
+    +1.0 on FloorPlan2, the IQMs' (middle two of four) 36 - 13 = +23.0 and 65 - 63 = +2.0. P(improvement): 1 on
+    FloorPlan1 (every perception run beats every baseline run), 10 / 16 on FloorPlan2 (62 ties 62, 64 ties 64), so
+    (1 + 0.625) / 2 = 0.8125."""
     runs = tmp_path / "runs"
-    for seed, scores in ((1, (40.0, 60.0)), (2, (50.0, 70.0))):
-        for scene, success in zip(("FloorPlan1", "FloorPlan2"), scores):
-            make_run(runs, f"p{seed}{scene}", "ppo_perception", scene, seed, success, 100)
-            make_run(runs, f"b{seed}{scene}", "ppo_baseline", scene, seed, success - 30.0, 100)
+    for agent, scenes in HARD_AND_EASY.items():
+        for scene, successes in scenes.items():
+            for seed, success in enumerate(successes, 1):
+                make_run(runs, f"{agent}{scene}{seed}", agent, scene, seed, success, 100)
     make_run(runs, "x", "ppo_perception__masks_box", "FloorPlan1", 1, 90.0, 100)  # fewer scenes: left out
     groups = collections.defaultdict(list)
     aggregate.collect(str(runs), str(tmp_path / "data"))
     for r in aggregate.load(str(tmp_path / "data")):
         groups[r["exp_name"]].append(r)
     table = aggregate.interval_table(groups, reps=200)
-    row = next(line for line in table.splitlines() if line.startswith("| ppo_perception | Success rate (%) |"))
-    assert row.startswith("| ppo_perception | Success rate (%) | 55.0 [") and "| 1.00 [1.00, 1.00] | 2 |" in row
+    rows = {line.split(" | ")[0][2:]: line for line in table.splitlines() if "| Success rate (%) |" in line}
+    assert rows["ppo_perception"].startswith("| ppo_perception | Success rate (%) | 57.5 [")
+    assert "] | 56.5 [" in rows["ppo_perception"] and "| 0.81 [" in rows["ppo_perception"]
+    assert rows["ppo_baseline"].startswith("| ppo_baseline | Success rate (%) | 38.0 [")
+    assert "] | 38.5 [" in rows["ppo_baseline"] and rows["ppo_baseline"].endswith("| – | 4 |")
     assert "masks_box" not in table and "On FloorPlan1, FloorPlan2" in table
+    # Table I averages each seed over the kitchens first: perception 46, 49, 52, 79; the baseline 35, 37, 39, 43
+    assert "| Success rate (%) | 56.5 ± 15.2 | 38.5 ± 3.4 |" in aggregate.table_one(groups)
+    per_scene = aggregate.per_scene_table(groups)
+    assert "| FloorPlan1 | 13.0 ± 2.6 (n=4) | 48.0 ± 28.2 (n=4) |" in per_scene
+    assert "| FloorPlan2 | 64.0 ± 4.3 (n=4) | 65.0 ± 2.6 (n=4) |" in per_scene
 
-    # IQM 55 vs 25: +30 points. Resampled within each scene, perception's IQM is at least 50 (40, 40, 60, 60) and
-    # the baseline's at most 30, so the whole interval lies above zero.
     c = aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200)
+    assert c["diff"][0] == pytest.approx(19.5) and c["p"][0] == pytest.approx(0.8125)
+    # Resampled within each kitchen, perception's IQM is at least (30 + 30 + 62 + 62) / 4 = 46 and the baseline's at
+    # most (16 + 16 + 70 + 70) / 4 = 43, so the interval lies above 3 (and below 79 - 35 = 44).
+    assert 3.0 <= c["diff"][1] <= 19.5 <= c["diff"][2] <= 44.0 and c["excludes_zero"]
+    hard = aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200, scenes=["FloorPlan1"])
+    easy = aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200, scenes=["FloorPlan2"])
+    assert (hard["diff"][0], hard["p"][0]) == (pytest.approx(23.0), pytest.approx(1.0))
+    assert (easy["diff"][0], easy["p"][0]) == (pytest.approx(2.0), pytest.approx(0.625))
     mixed = dict(c, diff=(15.2, 7.0, 24.0), p=(0.62, 0.38, 0.88))  # IQM apart, P(improvement) not clear of 0.5
     assert "but the P(improvement) interval includes 0.5" in aggregate.comparison_sentence("a", "b", mixed)
     np.random.seed(12345)  # rliable draws from numpy's global RNG: compare() seeds it, so the interval is the same
     assert aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200) == c
-    assert c["diff"][0] == pytest.approx(30.0) and c["diff"][1] >= 20.0 and c["excludes_zero"]
     sentence = aggregate.comparison_sentence("ppo_perception", "ppo_baseline", c)
-    assert "IQM success +30.0 [" in sentence and "excludes 0 (0 = no difference): ppo_perception is better" in sentence
+    assert "(4 and 4 seeds x 2 scenes): IQM success +19.5 [" in sentence and "P(improvement) 0.81 [" in sentence
+    assert "excludes 0 (0 = no difference): ppo_perception is better" in sentence
     same = aggregate.compare({"a": groups["ppo_perception"], "b": groups["ppo_perception"]}, "a", "b", reps=200)
     assert same["diff"][0] == 0.0 and not same["excludes_zero"]
     assert "includes 0 (0 = no difference)" in aggregate.comparison_sentence("a", "b", same)
@@ -397,18 +431,18 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
         ("ppo_perception__masks_gt", "ppo_perception"),
     ]  # fmt: skip
     top = aggregate.headline(groups, reps=200)
-    assert len(top) == 2 and "**55.0 %** success vs RGB baseline **25.0 %**" in top[0] and "2 seeds" in top[0]
+    assert len(top) == 2 and "**56.5 %** success vs RGB baseline **38.5 %**" in top[0] and "4 seeds" in top[0]
     assert "Details" not in top[1]  # results/README.md's own copy links nowhere; README.md's names the file
-    linked = aggregate.headline(groups, reps=200, link="results/README.md")
-    assert linked[1] == top[1] + " Details: [results/README.md](results/README.md)."
-    assert "+30.0 [" in top[1] and "excludes 0 (0 = no difference): perception is better" in top[1]
+    linked = aggregate.headline(groups, reps=200, link="results/table1/README.md")
+    assert linked[1] == top[1] + " Details: [results/table1/README.md](results/table1/README.md)."
+    assert "+19.5 [" in top[1] and "excludes 0 (0 = no difference): perception is better" in top[1]
     one_seed = dict(groups, ppo_perception=[r for r in groups["ppo_perception"] if r["seed"] == 1])
     c1 = aggregate.compare(one_seed, "ppo_perception", "ppo_baseline", reps=200)
     assert "rests on a single seed of ppo_perception" in aggregate.comparison_sentence(
         "ppo_perception", "ppo_baseline", c1
     )
     top1 = aggregate.headline(one_seed, reps=200)
-    assert "1 seed of perception, 2 of the baseline" in top1[0] and "single seed of perception" in top1[1]
+    assert "1 seed of perception, 4 of the baseline" in top1[0] and "single seed of perception" in top1[1]
     readme = tmp_path / "README.md"
     readme.write_text("# Title\n<!-- headline -->\nold\n<!-- /headline -->\nrest\n")
     assert aggregate.write_headline(str(readme), top)
@@ -610,3 +644,104 @@ def test_study_launchers_print_and_run_their_commands(tmp_path, monkeypatch, cap
     assert sweep.launch(["a"], "log.txt", argv) == 0
     assert calls == dict(restored="results/table1/data", cmds=["a"], ex=("local", 1), log="log.txt")
     assert "restored 3 finished runs from results/table1/data" in capsys.readouterr().err
+
+
+def test_a_forked_script_goes_through_the_sweep_and_the_aggregation(tmp_path, monkeypatch, capsys):
+    """The fork recipe: `cp ppo_perception.py ppo_perception_depth.py` (and a fork of neither, ppo_lstm.py) needs no
+    other edit. The sweep takes any ppo_*.py at the repository root (the perception fork also takes the ablations)
+    and refuses a missing one in one line; the aggregation makes each exp_name an agent: the perception fork is
+    compared with ppo_perception, the other with ppo_baseline, each with its own ablation row and provenance."""
+    for name in ("ppo_baseline", "ppo_perception", "ppo_perception_depth", "ppo_lstm"):
+        (tmp_path / f"{name}.py").write_text("")
+    monkeypatch.setattr(sweep, "ROOT", tmp_path)
+    argv = ["--agents", "ppo_perception_depth", "ppo_lstm.py", "--scenes", "FloorPlan1", "--seeds", "1",
+            "--ablations", "--masks box", "--extra", "--total-timesteps 256", "--print-commands"]  # fmt: skip
+    assert sweep.main(argv) == 0
+    python = sys.executable
+    assert capsys.readouterr().out.splitlines() == [
+        f"{python} ppo_perception_depth.py --seed 1 --scene FloorPlan1 --total-timesteps 256",
+        f"{python} ppo_perception_depth.py --seed 1 --scene FloorPlan1 --masks box "
+        "--exp-name ppo_perception_depth__masks_box --total-timesteps 256",
+        f"{python} ppo_lstm.py --seed 1 --scene FloorPlan1 --total-timesteps 256",
+    ]
+    # the sweep finds a fork's runs by its file name, the exp_name a fork defaults to
+    done = tmp_path / "sweep_runs" / "FloorPlan1__ppo_lstm__minithor__1__100"
+    done.mkdir(parents=True)
+    (done / "eval.json").write_text(json.dumps(dict(final=True)))
+    assert sweep.plan("python ppo_lstm.py --seed 1 --scene FloorPlan1", str(done.parent)) == (None, "done")
+    with pytest.raises(SystemExit) as stop:
+        sweep.main(["--agents", "ppo_nope", "--print-commands"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.endswith(f"agent 'ppo_nope': there is no ppo_nope.py in {tmp_path}")
+    with pytest.raises(SystemExit):
+        sweep.main(["--agents", "train", "--print-commands"])  # not a ppo_*.py name
+    assert "an agent is the name of a ppo_*.py script" in capsys.readouterr().err
+
+    commit = "0123456789abcdef0123456789abcdef01234567"
+    runs = tmp_path / "runs"
+    for agent, success, script in (("ppo_baseline", 40.0, "ppo_baseline.py"), ("ppo_perception", 50.0, None),
+                                   ("ppo_perception_depth", 70.0, "ppo_perception_depth.py"),
+                                   ("ppo_lstm", 60.0, "ppo_lstm.py")):  # fmt: skip
+        for seed in (1, 2):
+            d = runs / f"FloorPlan1__{agent}__minithor__{seed}__1"
+            d.mkdir(parents=True, exist_ok=True)
+            ev = dict(success_rate=success + seed, avg_cumulative_reward=1.0, navigation_efficiency=50.0,
+                      interaction_efficiency=2.0, episodes=10, global_step=256, scene="FloorPlan1", backend="minithor",
+                      seed=seed, exp_name=agent, final=True, cpu="Test CPU, 2 cores, AMX: no")  # fmt: skip
+            if script:  # ppo_perception's runs are from before eval.json carried its provenance
+                ev.update(script=script, git_commit=commit, git_dirty=agent == "ppo_lstm")
+            (d / "eval.json").write_text(json.dumps(ev))
+    aggregate.collect(str(runs), str(tmp_path / "data"))
+    groups = aggregate.group_runs(aggregate.load(str(tmp_path / "data")))
+    assert aggregate.comparison_pairs(groups) == [("ppo_perception", "ppo_baseline"),
+                                                  ("ppo_perception_depth", "ppo_perception"),
+                                                  ("ppo_lstm", "ppo_baseline")]  # fmt: skip
+    table = aggregate.ablation_table(groups)
+    rows = [line.split(" | ")[0][2:] for line in table.splitlines() if line.startswith("| ppo_")]
+    assert rows == ["ppo_perception", "ppo_perception_depth", "ppo_lstm", "ppo_baseline"]
+    assert "| ppo_lstm | 61.5 ± 0.7 |" in table and "| ppo_perception_depth | 71.5 ± 0.7 |" in table
+    provenance = aggregate.provenance_table(groups)
+    assert "| ppo_lstm | ppo_lstm.py | 0123456789ab | dirty | Test CPU, 2 cores, AMX: no | 2 |" in provenance
+    assert "| ppo_perception_depth | ppo_perception_depth.py | 0123456789ab | clean | Test CPU" in provenance
+    old_run = "| ppo_perception | not recorded | not recorded | not recorded | Test CPU, 2 cores, AMX: no | 2 |"
+    assert old_run in provenance
+    assert "- ppo_perception_depth (2 runs): not recorded" in aggregate.weights_lines(groups)  # a perception agent
+
+
+def test_the_sweep_log_names_the_commit_the_tree_and_the_cpu(tmp_path, monkeypatch):
+    """A job's start and end go to LOG.md under its header, with the commit (40 hex digits, clean or dirty) of the
+    checkout it starts in and the machine's CPU; outside a git checkout the commit is "not recorded"."""
+    from envs.hardware import describe
+
+    log = tmp_path / "study" / "LOG.md"
+    assert sweep.SweepJob()("true", str(log), str(tmp_path / "runs")) == "done"
+    assert sweep.SweepJob()("true", str(log), str(tmp_path / "runs")) == "done"
+    text = log.read_text()
+    assert text.startswith(sweep.LOG_HEADER) and text.count("# Sweep log") == 1
+    events = text[len(sweep.LOG_HEADER) :].splitlines()
+    assert len(events) == 4
+    start = re.fullmatch(r"- (\S+) START \(new\) · commit ([0-9a-f]{40}) \((clean|dirty)\) · (.+) · `true`", events[0])
+    assert start and start.group(4) == describe(), events[0]
+    assert re.fullmatch(r"- \S+ END rc=0 · wall_s=\d+ · `true`", events[1]), events[1]
+    assert start.group(1).endswith("+00:00")  # UTC
+    monkeypatch.chdir(tmp_path)
+    assert sweep.git_state() == "commit not recorded (not a git checkout)"
+
+
+def test_every_study_folder_has_its_parts():
+    """Each study in results/: a launcher, a note whose first line is its question, a README the aggregation titled by
+    it, its data; results/README.md, the index, stays within 8 KB and links every study."""
+    from results.tools.study import read_note, studies_in
+
+    studies = studies_in(str(ROOT / "results"))
+    assert {os.path.basename(s) for s in studies} >= {"table1", "budget", "budget_10k", "floorplan1", "learning",
+                                                       "sam_v1"}  # fmt: skip
+    index = (ROOT / "results" / "README.md").read_text()
+    assert len(index.encode()) <= 8192
+    for study in studies:
+        title, _, _ = read_note(study)
+        assert title.endswith("?") or "?" in title, f"{study}/note.md: its first line is the study's question"
+        assert (Path(study) / "README.md").read_text().startswith(f"# {title}\n"), study
+        assert (Path(study) / "launch.py").is_file() and (Path(study) / "data").is_dir(), study
+        assert f"]({os.path.basename(study)}/README.md)" in index

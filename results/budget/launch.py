@@ -11,7 +11,7 @@ first (the curve that still rises), then perception.
     python -m results.budget.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
     python -m results.budget.launch --run --restore-from results/budget/data   # a new machine: skip committed runs
 
-    python -m results.tools.aggregate --runs runs --out results/budget --commands-log results/budget/sweep_commands.log
+    python -m results.tools.aggregate results/budget --runs runs
         # results/budget/data also holds copies of Table I's 200k runs of seeds 1-3 (from results/table1/data), beside them
 
 Budget: on the 2-core AMD EPYC, two at a time, a 400k baseline run took 25-31 min (12 runs: ~3 h) and a
@@ -41,4 +41,4 @@ def commands(python="python"):
 
 
 if __name__ == "__main__":
-    sys.exit(launch(commands(), "results/budget/sweep_commands.log", sys.argv))
+    sys.exit(launch(commands(), "results/budget/LOG.md", sys.argv))

@@ -72,4 +72,4 @@ def commands(python="python"):
 
 
 if __name__ == "__main__":
-    sys.exit(launch(commands(), "results/floorplan1/sweep_commands.log", sys.argv))
+    sys.exit(launch(commands(), "results/floorplan1/LOG.md", sys.argv))

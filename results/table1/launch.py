@@ -8,7 +8,7 @@ issue's target (>= 70 % on every scene) rests on it.
     python -m results.table1.launch --run --workers 1   # one at a time, leaving a core for other work
     python -m results.table1.launch --run --restore-from results/table1/data   # a new machine: skip the committed runs
 
-    python -m results.tools.aggregate --headline README.md   # Table I so far (its note: results/table1/note.md)
+    python -m results.tools.aggregate results/table1 --headline README.md   # Table I so far, and results/README.md
 
 Budget: 200k steps per run (results/README.md: where the 200k-step curves stand). Finished runs are skipped and
 interrupted ones resume from their checkpoint (results.tools.sweep.plan).
@@ -42,4 +42,4 @@ def commands(python="python"):
 
 
 if __name__ == "__main__":
-    sys.exit(launch(commands(), "results/table1/sweep_commands.log", sys.argv))
+    sys.exit(launch(commands(), "results/table1/LOG.md", sys.argv))

@@ -1,16 +1,20 @@
-"""Collect every runs/*/eval.json (and its TensorBoard curves) into results/table1/data/, then write results/README.md.
+"""Collect a study's runs (runs/*/eval.json and their TensorBoard curves) into results/<study>/data/, then write the
+study's README.md and plots, and the index results/README.md.
 
-    python -m results.tools.aggregate            # collect from runs/, then write tables and plots
-    python -m results.tools.aggregate --no-collect   # rebuild README.md and plots from the committed results/table1/data/ only
-    python -m results.tools.aggregate --recollect    # collect every run again, unchanged ones too (after changing collect)
+    python -m results.tools.aggregate results/table1               # collect from runs/, then write tables and plots
+    python -m results.tools.aggregate results/table1 --headline README.md   # and README.md's two-line headline
+    python -m results.tools.aggregate --no-collect                 # every study rebuilt from its committed data/
+    python -m results.tools.aggregate --no-collect results/budget  # one study (and the index)
+    python -m results.tools.aggregate results/table1 --recollect   # collect every run again (after changing collect)
 
-Tables: the paper's Table I (metric x agent, mean +- std over seeds, each seed first averaged over its scenes), a
-per-scene table, the perception ablations, rliable's interquartile means and probabilities of improvement with 95 %
-stratified-bootstrap intervals, one sentence per comparison, and a cost table; a sample-efficiency plot (eval
-success vs steps, 95 % intervals) and learning curves (mean +- std over runs) as PNGs. The paper's numbers stand
-beside ours, labelled as AI2-THOR results from the paper; random and the oracle beside both.
-
-    python -m results.tools.aggregate --runs /path/to/runs --headline README.md   # and README.md's two-line headline
+A study's README is titled by the question on the first line of its note.md, and the note follows. Tables: the paper's
+Table I (metric x agent, mean +- std over seeds, each seed first averaged over its scenes), a per-scene table, the
+perception ablations and other agents (any exp_name is an agent: a fork's file name gets its own row), rliable's
+interquartile means and probabilities of improvement with 95 % stratified-bootstrap intervals, one sentence per
+comparison, a cost table and a provenance table (the script, commit and CPU each run's eval.json names); a
+sample-efficiency plot (eval success vs steps, 95 % intervals) and learning curves (mean +- std over runs) as PNGs.
+The paper's numbers stand beside ours, labelled as AI2-THOR results from the paper; random and the oracle beside both.
+results/README.md is the index: Table I's headline and table (results/table1), and one line per study.
 """
 
 from __future__ import annotations
@@ -26,6 +30,8 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+
+from results.tools.study import is_perception, launcher_command, logs_of, read_note, studies_in
 
 METRICS = (  # eval.json key, row label
     ("success_rate", "Success rate (%)"),
@@ -43,6 +49,8 @@ PAPER = {
 CURVE_TAGS = ("charts/success_rate", "charts/episodic_return", "eval/success_rate")
 # results/tools/reference_policies.py: chance and the ceiling on the agents' evaluation episodes (no training, no curves)
 REFERENCES = ("random", "oracle")
+TABLE_ONE_STUDY = "table1"  # the study whose runs are Table I: results/README.md's headline and table
+NOT_RECORDED = "not recorded"  # provenance a run's eval.json lacks (runs from before it carried its commit)
 COST_TAGS = ("charts/SPS", "perf/perception_ms", "perf/env_step_ms", "perf/forward_ms", "perf/update_ms",
              "perf/peak_memory_mb")  # fmt: skip
 
@@ -261,7 +269,8 @@ def ablation_table(groups: dict) -> str:
     """The perception variants (and the baseline and its variants, for reference) on the scenes every variant ran.
     With the default perception agent present, those are its scenes: a variant that has not yet run all of them is
     named below the table instead of shrinking everyone's scenes to its own (a sweep's partial ablation)."""
-    names = sorted(a for a in groups if a.startswith("ppo_perception"))
+    names = sorted(a for a in groups if is_perception(a))
+    names += sorted(a for a in groups if is_other_agent(a))  # a fork of neither script: its own row
     names += sorted(a for a in groups if a.startswith("ppo_baseline"))  # the baseline (and its variants), for reference
     ran = {a: {r["scene"] for r in groups[a]} for a in names}
     scenes = ran["ppo_perception"] if "ppo_perception" in ran else set.intersection(*ran.values())
@@ -461,6 +470,11 @@ def iqm_difference(x: np.ndarray, y: np.ndarray, reps: int, seed: int = 0):
     return float(d["d"][0]), float(ci["d"][0][0]), float(ci["d"][1][0])
 
 
+def is_other_agent(name: str) -> bool:
+    """A learner that is neither a perception agent nor the baseline or a variant of it (e.g. a fork ppo_lstm)."""
+    return name not in REFERENCES and not is_perception(name) and not name.startswith("ppo_baseline")
+
+
 def base_of(name: str, groups) -> str | None:
     """The group a variant modifies: the longest other group name that `name` extends at a flag boundary
     ("ppo_perception__detections_gt_masks_gt_prev-action" -> "ppo_perception__detections_gt_masks_gt" where it ran,
@@ -473,11 +487,14 @@ def comparison_pairs(groups: dict) -> list[tuple[str, str]]:
     """The comparisons the tables answer: perception vs the baseline, also where both ran the same variant
     ("ppo_perception_400k" vs "ppo_baseline_400k", "ppo_perception__prev-action" vs "ppo_baseline__prev-action"),
     then each variant vs the group it modifies (base_of: a perception ablation vs the default perception agent, a
-    variant of an ablation vs that ablation, a baseline variant vs the baseline)."""
+    variant of an ablation vs that ablation, a baseline variant vs the baseline), then any other agent (a fork such as
+    ppo_lstm) vs the baseline."""
     agent, baseline = "ppo_perception", "ppo_baseline"
     variants = [""] + sorted(a[len(agent) :] for a in groups if a.startswith(agent + "_"))
     pairs = [(agent + v, baseline + v) for v in variants if agent + v in groups and baseline + v in groups]
     pairs += [(a, base_of(a, groups)) for a in sorted(groups) if base_of(a, groups)]
+    if baseline in groups:  # a fork of neither script is compared with the baseline, as perception is
+        pairs += [(a, baseline) for a in sorted(groups) if is_other_agent(a) and not base_of(a, groups)]
     return pairs
 
 
@@ -747,16 +764,31 @@ def plot_sample_efficiency(groups: dict, out_dir: str, references: dict | None =
     return path
 
 
-def write_readme(
-    runs: list[dict],
-    out_dir: str,
-    note: str = "",
-    commands_log: str = "results/table1/sweep_commands.log",
-    with_headline: bool = False,
-) -> str:
+def group_runs(runs: list[dict]) -> dict:
+    """{exp_name: [runs]}: every exp_name is an agent (a fork's too: its file name)."""
     groups = collections.defaultdict(list)
     for r in runs:
         groups[r["exp_name"]].append(r)
+    return groups
+
+
+def sources_text(study_dir: str) -> str:
+    """Where a study's runs and commands come from: its data/, its launcher, its logs."""
+    launcher, logs = launcher_command(study_dir), logs_of(study_dir)
+    text = (f"Made by `python -m results.tools.aggregate {study_dir}` from the runs in `{study_dir}/data/` (each run's "
+            "eval.json, its curves and its cost figures, copied from `runs/`); do not edit it, edit note.md.")  # fmt: skip
+    if launcher:
+        text += f" The commands: `{launcher}` prints them, `--run` runs them."
+    if logs:
+        text += " Starts, resumes and ends of the runs: " + ", ".join(f"[{os.path.basename(p)}]({os.path.basename(p)})"
+                                                                   for p in logs) + "."  # fmt: skip
+    return text
+
+
+def write_readme(runs: list[dict], out_dir: str, with_headline: bool = False) -> str:
+    """out_dir/README.md and its plots: titled by the question of out_dir/note.md, the note below the title."""
+    groups = group_runs(runs)
+    title, _, note = read_note(out_dir)
     main_groups = {a: groups[a] for a in ("ppo_perception", "ppo_baseline") if a in groups}
     learners = {a: g for a, g in groups.items() if a not in REFERENCES}
     references = {a: groups[a] for a in REFERENCES if a in groups}
@@ -771,14 +803,11 @@ def write_readme(
     top = headline(groups) if trained and with_headline else []
     targets, behaviour = per_target_table(groups), behaviour_table(groups)
     text = [
-        "# Results",
+        f"# {title or 'Results'}",
         "",
         *(["  \n".join(top), ""] if top else []),
         *([note, ""] if note else []),
-        f"Made by `python -m results.tools.aggregate` from the runs in `{os.path.join(out_dir, 'data')}/` (each run's "
-        "eval.json, its curves "
-        "and its cost figures, copied from `runs/`). The commands that produced the runs are in "
-        f"`{commands_log}`.",
+        sources_text(out_dir),
         "",
         f"Backend of our runs: {', '.join(backends) or 'none yet'}. The paper's numbers are AI2-THOR results from "
         "the paper (1M steps, 5 runs, FloorPlan1-4), not reproduced here; ours use the budgets in the cost table, "
@@ -804,9 +833,9 @@ def write_readme(
         "",
         *(["## Success per target type", "", targets, ""] if targets else []),
         *(["## How the episodes are won and lost", "", behaviour, ""] if behaviour else []),
-        "## Perception ablations",
+        "## Perception ablations and other agents",
         "",
-        ablation_table(groups) if any(a.startswith("ppo_perception") for a in groups) else "No perception runs yet.",
+        ablation_table(groups) if len(learners) > 1 or any(is_perception(a) for a in learners) else "No ablations yet.",
         "",
         "## Interquartile mean and probability of improvement (rliable)",
         "",
@@ -820,6 +849,10 @@ def write_readme(
         "",
         cost_table(groups) if runs else "No runs yet.",
         "",
+        "## Provenance (each run's eval.json)",
+        "",
+        provenance_table(groups) if runs else "No runs yet.",
+        "",
         "## Learning curves",
         "",
     ]
@@ -830,12 +863,54 @@ def write_readme(
     return path
 
 
+def provenance_table(groups: dict) -> str:
+    """Per agent, the script, commit, tree state and CPU its runs' eval.json name, with the run count: the
+    provenance that no one keeps by hand. A run from before eval.json carried them says "not recorded"."""
+    rows = collections.Counter()
+    for a in sorted(a for a in groups if a not in REFERENCES) + [a for a in REFERENCES if a in groups]:
+        for r in groups[a]:
+            commit, dirty = r.get("git_commit"), r.get("git_dirty")
+            tree = NOT_RECORDED if dirty is None else "dirty" if dirty else "clean"
+            rows[(a, r.get("script") or NOT_RECORDED, commit[:12] if commit else NOT_RECORDED, tree,
+                  r.get("cpu") or NOT_RECORDED)] += 1  # fmt: skip
+    lines = ["| Agent | script | commit | tree | CPU | runs |", "|---|---|---|---|---|---|"]
+    lines += ["| " + " | ".join(key) + f" | {n} |" for key, n in rows.items()]
+    return "\n".join(lines)
+
+
+def index_text(results_dir: str, reps: int = 2000) -> str:
+    """results/README.md: the headline and Table I (from the study TABLE_ONE_STUDY), and one line per study: its
+    question, linked to its README, and its answer where its note gives one."""
+    table_dir = os.path.join(results_dir, TABLE_ONE_STUDY)
+    groups = group_runs(load(os.path.join(table_dir, "data")))
+    top = headline(groups, reps=reps, link=f"{TABLE_ONE_STUDY}/README.md") if groups else []
+    text = [
+        "# Results",
+        "",
+        "Made by `python -m results.tools.aggregate` from each study's data/ (do not edit: each study's note.md and "
+        "data/ are its sources). One folder per study: its question, launcher, note, data, plots and sweep log.",
+        "",
+        *(["  \n".join(top), ""] if top else []),
+        f"## Table I ([{TABLE_ONE_STUDY}/]({TABLE_ONE_STUDY}/README.md))",
+        "",
+        table_one(groups) if {"ppo_perception", "ppo_baseline"} & set(groups) else "No Table I runs yet.",
+        "",
+        "## Studies",
+        "",
+    ]
+    for study_dir in studies_in(results_dir):
+        title, answer, _ = read_note(study_dir)
+        name = os.path.basename(study_dir)
+        text.append(f"- [{title or name}]({name}/README.md)" + (f": {answer}" if answer else ""))
+    return "\n".join(text) + "\n"
+
+
 def weights_lines(groups: dict) -> list[str]:
     """Which perception weights each perception agent's runs used (their weights.txt), one bullet per distinct
     set, with the run count."""
     lines = []
     for agent, runs in sorted(groups.items()):
-        if not agent.startswith("ppo_perception"):
+        if not is_perception(agent):
             continue
         for weights, n in collections.Counter(r.get("weights") or "not recorded" for r in runs).most_common():
             lines.append(f"- {agent} ({n} runs): {weights}")
@@ -844,31 +919,31 @@ def weights_lines(groups: dict) -> list[str]:
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("studies", nargs="*",
+                   help="study folders, e.g. results/table1 (default with --no-collect: every study in results/)")  # fmt: skip
     p.add_argument("--runs", default="runs", help="where the training scripts wrote their runs")
-    p.add_argument("--out", default="results", help="where data/, README.md and the plots go")
-    p.add_argument("--no-collect", action="store_true", help="only rebuild from <out>/data")
+    p.add_argument("--no-collect", action="store_true", help="only rebuild from each study's data/")
     p.add_argument("--recollect", action="store_true",
                    help="collect runs again that are unchanged since their last collect (after a change to collect)")  # fmt: skip
-    p.add_argument("--note", default=None,
-                   help="a paragraph under the title (what these runs are); default: the text of OUT/note.md, if any")  # fmt: skip
-    p.add_argument("--commands-log", default="results/table1/sweep_commands.log", help="the sweep log the README cites")
-    p.add_argument("--headline", help="also put the two-line headline between <!-- headline --> markers here")
+    p.add_argument("--headline", help="also put Table I's two-line headline between <!-- headline --> markers here")
     args = p.parse_args(argv)
-    data_dir = os.path.join(args.out, "data")
-    if not args.no_collect:
-        print(f"collected {collect(args.runs, data_dir, args.recollect)} runs from {args.runs}/")
-    runs = load(data_dir)
-    note = args.note
-    if note is None:  # the note kept beside the README, so that rerunning the command keeps it
-        note_path = os.path.join(args.out, "note.md")
-        note = Path(note_path).read_text().strip() if os.path.exists(note_path) else ""
-    print(f"wrote {write_readme(runs, args.out, note, args.commands_log, with_headline=bool(args.headline))}")
+    if not args.studies and not args.no_collect:
+        p.error("name the study the runs of --runs belong to (e.g. results/table1), or pass --no-collect")
+    studies = [os.path.normpath(s) for s in args.studies] or studies_in("results")
+    for study_dir in studies:
+        data_dir = os.path.join(study_dir, "data")
+        if not args.no_collect:
+            print(f"collected {collect(args.runs, data_dir, args.recollect)} runs from {args.runs}/ into {data_dir}/")
+        is_table_one = os.path.basename(study_dir) == TABLE_ONE_STUDY
+        print(f"wrote {write_readme(load(data_dir), study_dir, with_headline=is_table_one)}")
+    results_dir = os.path.dirname(studies[0]) if studies else "results"
+    with open(os.path.join(results_dir, "README.md"), "w") as f:  # the index, whichever studies changed
+        f.write(index_text(results_dir))
+    print(f"wrote {os.path.join(results_dir, 'README.md')}")
     if args.headline:
-        groups = collections.defaultdict(list)
-        for r in runs:
-            groups[r["exp_name"]].append(r)
-        link = os.path.relpath(os.path.join(args.out, "README.md"), os.path.dirname(os.path.abspath(args.headline)))
-        lines = headline(groups, link=link)
+        table_dir = os.path.join(results_dir, TABLE_ONE_STUDY)
+        link = os.path.relpath(os.path.join(table_dir, "README.md"), os.path.dirname(os.path.abspath(args.headline)))
+        lines = headline(group_runs(load(os.path.join(table_dir, "data"))), link=link)
         print(f"headline {'written to' if write_headline(args.headline, lines) else 'NOT written to'} {args.headline}")
 
 

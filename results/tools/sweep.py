@@ -1,15 +1,18 @@
 """Run seeds x scenes x agents (x ablations) as jobs of submitit (local processes here, a Slurm array on a cluster).
 
-    python -m results.tools.sweep --agents ppo_baseline ppo_perception --scenes FloorPlan1 FloorPlan2 FloorPlan3 FloorPlan4 \
-        --seeds 1 2 3 --workers 2 --extra "--total-timesteps 50000 --backend minithor"
-    python -m results.tools.sweep ... --cluster slurm --slurm-partition gpu --timeout-min 720 --cpus-per-task 8 --gpus-per-node 1
+    python -m results.tools.sweep --agents ppo_baseline ppo_perception --scenes FloorPlan1 FloorPlan2 FloorPlan3 \
+        FloorPlan4 --seeds 1 2 3 --workers 2 --extra "--total-timesteps 50000 --backend minithor" \
+        --log results/my_study/LOG.md
+    python -m results.tools.sweep ... --cluster slurm --slurm-partition gpu --timeout-min 720 --cpus-per-task 8 \
+        --gpus-per-node 1
 
-Every agent gets the same seeds. Run again after an interruption, the same command finishes the sweep: a run whose
+An agent is any ppo_*.py script at the repository root: a fork (`cp ppo_perception.py ppo_perception_depth.py`) is
+`--agents ppo_perception_depth`, its exp_name its file name. Every agent gets the same seeds. Run again after an interruption, the same command finishes the sweep: a run whose
 runs/<run_name>/eval.json is its final evaluation is skipped, one with a checkpoint.pt continues with --resume. Each job
 decides that when it starts (`plan`), so a job that Slurm requeues after a timeout or a preemption resumes too, and one
 whose run is still being finished by an earlier sweep waits for it (a lock per run) instead of doubling it. Each
-command is logged (start, end, exit status, wall time) to --log, so that the sweep can be re-made; the jobs' own
-stdout/stderr are in --jobs-dir. `--print-commands` only prints the commands, one per line. On a new machine (runs/
+run's start or resume (with the git commit, whether the tree was dirty, and the CPU), its end (exit status, wall time)
+or interruption, and a stopped sweep go to --log, a study's LOG.md; the jobs' own stdout/stderr are in --jobs-dir. `--print-commands` only prints the commands, one per line. On a new machine (runs/
 gone), `--restore-from results/table1/data` first puts the committed runs' eval.json back into runs/, so they count as finished.
 """
 
@@ -29,10 +32,32 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import submitit
 
+from envs.hardware import describe  # the CPU line of LOG.md (the one import of the machine description here)
 from envs.thor import scene_list
+from results.tools.study import is_perception
+
+ROOT = Path(__file__).resolve().parents[2]  # the repository root, where the ppo_*.py scripts are
+LOG_HEADER = """# Sweep log
+
+Written by results/tools/sweep.py as the runs go, one line per event, not by hand: each run's start or resume, with
+the git commit of the checkout it ran from (dirty: with uncommitted changes to tracked files) and the CPU; its end,
+with the exit status and the wall time, or its interruption (checkpoint saved); a stopped sweep. A pause (kill -STOP)
+is invisible to the sweep and so is not here.
+
+"""
+
+
+def agent_error(agent: str) -> str | None:
+    """Why `agent` cannot be swept (one line), or None: it must name a ppo_*.py script at the repository root."""
+    if not re.fullmatch(r"ppo_\w+", agent):
+        return f"agent {agent!r}: an agent is the name of a ppo_*.py script at the repository root (e.g. ppo_baseline)"
+    if not (ROOT / f"{agent}.py").is_file():
+        return f"agent {agent!r}: there is no {agent}.py in {ROOT}"
+    return None
 
 
 def variant_name(agent: str, flags: str) -> str:
@@ -41,16 +66,16 @@ def variant_name(agent: str, flags: str) -> str:
 
 
 def sweep_commands(agents, scenes, seeds, ablations=(), extra="", python=sys.executable, only_ablations=False):
-    """One command per (agent, ablation, scene, seed); ablations only apply to ppo_perception (with only_ablations,
-    its default variant is left out, e.g. when it already ran in the main sweep).
+    """One command per (agent, ablation, scene, seed); ablations only apply to ppo_perception and its forks (with
+    only_ablations, their default variant is left out, e.g. when it already ran in the main sweep).
 
     An ablation is a space-separated flag string such as "--masks box" or "--detections gt --masks gt"; its run is
     named by --exp-name so that results/tools/aggregate.py can tell the variants apart.
     """
     commands = []
     for agent in agents:
-        variants = [] if only_ablations and agent == "ppo_perception" else [("", "")]
-        if agent == "ppo_perception":
+        variants = [] if only_ablations and is_perception(agent) else [("", "")]
+        if is_perception(agent):
             variants += [(a, variant_name(agent, a)) for a in ablations]
         for flags, exp_name in variants:
             for scene in scenes:
@@ -113,11 +138,30 @@ def restore_finished(data_dir: str, runs_dir: str = "runs") -> int:
     return restored
 
 
+def now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
 def log_line(log_path: str, text: str) -> None:
-    """Append one line to the sweep log (jobs on several nodes may write at once: lock the file)."""
+    """Append one event to the sweep's LOG.md, as a list item stamped with the UTC time; a new log gets its header
+    first (jobs on several nodes may write at once: lock the file)."""
+    os.makedirs(os.path.dirname(os.path.abspath(log_path)), exist_ok=True)
     with open(log_path, "a") as log:
         fcntl.flock(log, fcntl.LOCK_EX)
-        log.write(text.rstrip("\n") + "\n")
+        if log.tell() == 0:
+            log.write(LOG_HEADER)
+        log.write(f"- {now()} {text.rstrip()}\n")
+
+
+def git_state(cwd: str = ".") -> str:
+    """The commit of the checkout in cwd and whether its tracked files have uncommitted changes, for LOG.md."""
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, check=True)
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=cwd,
+                                capture_output=True, text=True, check=True)  # fmt: skip
+    except (OSError, subprocess.CalledProcessError):
+        return "commit not recorded (not a git checkout)"
+    return f"commit {commit.stdout.strip()} ({'dirty' if status.stdout.strip() else 'clean'})"
 
 
 class SweepJob(submitit.helpers.Checkpointable):
@@ -139,7 +183,7 @@ class SweepJob(submitit.helpers.Checkpointable):
             if run is None:
                 return "done"
             start = time.time()
-            log_line(log_path, f"{datetime.datetime.now().isoformat(timespec='seconds')} START ({status}) {run}")
+            log_line(log_path, f"START ({status}) · {git_state()} · {describe()} · `{run}`")
             # the training process inherits the lock: it is held until the run exits, even if this job is killed
             self.process = subprocess.Popen(shlex.split(run), pass_fds=(lock.fileno(),))
             try:
@@ -152,7 +196,7 @@ class SweepJob(submitit.helpers.Checkpointable):
             outcome = "interrupted (checkpoint saved; run the sweep again to resume)"
         else:
             outcome = f"rc={rc}" + ("" if rc == 0 else f" (stderr: {submitit.JobEnvironment().paths.stderr})")
-        log_line(log_path, f"END {outcome} wall_s={time.time() - start:.0f} {run}")
+        log_line(log_path, f"END {outcome} · wall_s={time.time() - start:.0f} · `{run}`")
         if rc != 0:
             raise RuntimeError(f"{run} exited with {rc}; its stderr is in this job's log")
         return "interrupted" if interrupted else "done"
@@ -219,7 +263,7 @@ def run_sweep(commands: list[str], executor, workers: int, log_path: str, runs_d
         for job in running:
             if not job.done():
                 job.cancel()  # local: SIGINT to the job, which hands SIGTERM on to the training script
-        log_line(log_path, f"{datetime.datetime.now().isoformat(timespec='seconds')} SWEEP INTERRUPTED")
+        log_line(log_path, "SWEEP INTERRUPTED (Ctrl-C or SIGTERM): the running scripts were told to save checkpoints")
         raise
     finally:
         for sig, handler in zip((signal.SIGINT, signal.SIGTERM), previous):
@@ -228,9 +272,9 @@ def run_sweep(commands: list[str], executor, workers: int, log_path: str, runs_d
 
 
 def launch(commands: list[str], log_path: str, argv: list[str]) -> int:
-    """The study launchers' command line (results/table1, results/floorplan1, results/budget): print the commands;
-    with --run, run them on the local executor (--workers N, 2 by default), first counting the runs committed in
-    --restore-from DIR (results.tools.aggregate's data/) as finished. Returns the exit status."""
+    """The study launchers' command line (results/<study>/launch.py): print the commands; with --run, run them on the
+    local executor (--workers N, 2 by default), logging to log_path (the study's LOG.md), first counting the runs
+    committed in --restore-from DIR (a study's data/) as finished. Returns the exit status."""
     print("\n".join(commands))
     if "--run" not in argv:
         return 0
@@ -244,18 +288,21 @@ def launch(commands: list[str], log_path: str, argv: list[str]) -> int:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--agents", nargs="+", default=["ppo_baseline", "ppo_perception"])
+    p.add_argument("--agents", nargs="+", default=["ppo_baseline", "ppo_perception"],
+                   help="ppo_*.py scripts at the repository root, without .py (a fork: its file name)")  # fmt: skip
     p.add_argument(
         "--scenes",
         nargs="+",
         help="default: every MiniThor scene (envs.thor.scene_list: envs/scenes/ and $MINITHOR_SCENES_DIR)",
     )
     p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
-    p.add_argument("--ablations", nargs="*", default=[], help='perception variants, e.g. "--masks box" "--masks gt"')
-    p.add_argument("--only-ablations", action="store_true", help="leave out ppo_perception's default variant")
+    p.add_argument("--ablations", nargs="*", default=[],
+                   help='perception variants, e.g. "--masks box" "--masks gt" (for ppo_perception and its forks)')  # fmt: skip
+    p.add_argument("--only-ablations", action="store_true", help="leave out the perception agents' default variant")
     p.add_argument("--extra", default="", help="flags passed to every run, e.g. '--total-timesteps 50000'")
     p.add_argument("--workers", type=int, default=1, help="runs at a time (local: one per free core is a good start)")
-    p.add_argument("--log", default="results/table1/sweep_commands.log", help="where each command and its status go")
+    p.add_argument("--log", default="runs/LOG.md",
+                   help="the log of starts, resumes and ends: a study's results/<study>/LOG.md")  # fmt: skip
     p.add_argument("--print-commands", action="store_true", help="print the commands and exit")
     p.add_argument(
         "--restore-from",
@@ -278,9 +325,10 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.workers < 1:
         p.error(f"--workers must be >= 1, got {args.workers}")
-    unknown = [a for a in args.agents if a not in ("ppo_baseline", "ppo_perception")]
-    if unknown:
-        p.error(f"unknown agent(s) {unknown}; valid: ppo_baseline, ppo_perception")
+    for agent in args.agents:
+        if agent_error(agent.removesuffix(".py")):
+            p.error(agent_error(agent.removesuffix(".py")))
+    args.agents = [agent.removesuffix(".py") for agent in args.agents]
     scenes = args.scenes or scene_list("minithor")
     commands = sweep_commands(
         args.agents, scenes, args.seeds, args.ablations, args.extra, only_ablations=args.only_ablations

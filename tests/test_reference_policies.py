@@ -1,15 +1,20 @@
 """results/tools/reference_policies.py and envs/oracle.py: the metrics of chance and the ceiling, checked by hand."""
 
+import glob
 import json
 import math
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from envs.oracle import ACTION_INDEX, plan_pickup, shortest_plan
-from envs.thor import ThorPickupEnv
+from envs.thor import ACTIONS, ThorPickupEnv
 from results.tools import reference_policies as rp
 
 from test_ppo_baseline import check_per_episode
+
+ROOT = Path(__file__).resolve().parents[1]
 
 EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes",
              "global_step", "scene", "backend", "seed", "exp_name", "final"}  # fmt: skip
@@ -77,10 +82,98 @@ def test_cli_writes_eval_json_like_a_run(tmp_path, capsys):
     assert "oracle FloorPlan2: success" in capsys.readouterr().out
 
 
-def test_reference_policies_play_the_scripts_evaluation_episodes(ppo):
-    """The scripts keep their own copy of the offset (one file per variant): it must stay the one the references use."""
-    assert ppo.EVAL_SEED_OFFSET == rp.EVAL_SEED_OFFSET == 10**6
+class RecordingEnv:
+    """A stand-in for ThorPickupEnv that records how it was built, its resets and the actions it is given; each
+    episode lasts `length` steps with no reward."""
+
+    built, resets, actions = [], [], []
+
+    def __init__(self, length=1, **kwargs):
+        RecordingEnv.built.append(kwargs)
+        self.length, self.steps = length, 0
+
+    def reset(self, seed=None):
+        RecordingEnv.resets.append(seed)
+        self.steps = 0
+        return {}, {}
+
+    def step(self, action):
+        RecordingEnv.actions.append(action)
+        self.steps += 1
+        done = self.steps == self.length
+        episode = {key: 0 for key in rp.EPISODE_LOG_KEYS} | dict(success=False, navigation_efficiency=math.nan)
+        return {}, 0.0, False, done, dict(delta_d=0.0, success=False, collision=False, episode=episode)
+
+    def close(self):
+        pass
+
+
+def chi_square(counts) -> float:
+    """Pearson's statistic of action counts against the uniform distribution."""
+    expected = sum(counts) / len(counts)
+    return sum((c - expected) ** 2 / expected for c in counts)
+
+
+# chi-square's 0.999 quantile with 6 degrees of freedom (7 actions): a uniform sampler exceeds it 1 time in 1000
+CHI2_6_999 = 22.458
+
+
+def test_random_draws_every_action_uniformly():
+    """4200 actions of `random` from a fixed seed: each of the 7 actions about 600 times, the chi-square statistic
+    well under its 0.999 quantile; the same test rejects a policy that draws the first action twice as often."""
+    RecordingEnv.actions.clear()
+    rp.play(RecordingEnv(length=4200), "random", np.random.default_rng(0))
+    counts = np.bincount(RecordingEnv.actions, minlength=len(ACTIONS))
+    assert len(RecordingEnv.actions) == 4200 and len(counts) == len(ACTIONS) == 7
+    assert chi_square(counts) < CHI2_6_999, counts
+    rng = np.random.default_rng(0)
+    biased = np.bincount(rng.choice(7, size=4200, p=[2 / 8] + [1 / 8] * 6), minlength=7)
+    assert chi_square(biased) > CHI2_6_999, biased
+
+
+def test_oracle_succeeds_on_a_hand_checked_episode():
+    """FloorPlan1, reset seed 10**6 + 2 (the agents' third evaluation episode): the target is a Bread 2.0 m (8 grid
+    steps) away with nothing nearer in the way. The oracle looks up, walks 6 cells, turns left, walks 2 and picks it
+    up: 11 actions, 2.0 m walked (navigation efficiency 100 %), one attempt, no collision, and the return
+    alpha * 2.0 + beta = 12.0."""
+    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", **rp.EVAL_ENV)
+    env.reset(seed=rp.EVAL_SEED_OFFSET + 2)
+    assert env.target_type == "Bread" and env.optimal_path_length == 2.0
+    plan, takes_target = plan_pickup(env)
+    assert takes_target and plan == ["LookUp"] + ["MoveAhead"] * 6 + ["RotateLeft"] + ["MoveAhead"] * 2 + [
+        "PickupObject"
+    ]
+    ep, ep_return = rp.play(env, "oracle", rng=None)
+    assert ep["success"] and ep["length"] == 11 and ep["path_length"] == 2.0 and ep["navigation_efficiency"] == 100.0
+    assert (ep["interaction_attempts"], ep["wrong_pickups"], ep["collisions"]) == (1, 0, 0)
+    assert ep_return == pytest.approx(rp.ALPHA * 2.0 + rp.BETA)
+
+
+def test_reference_policies_play_the_scripts_evaluation_episodes(ppo, monkeypatch):
+    """The references build the env the scripts evaluate in (their Args' defaults: frame size, episode length,
+    targets) and reset it with the scripts' evaluation seeds 10**6 + k, so they play the agents' episodes."""
+    args = ppo.Args()
+    monkeypatch.setattr(rp, "ThorPickupEnv", RecordingEnv)
+    RecordingEnv.built.clear()
+    RecordingEnv.resets.clear()
+    rp.evaluate_policy("random", "FloorPlan3", "minithor", 3)
+    script_env = dict(width=args.width, height=args.height, max_episode_steps=args.max_episode_steps,
+                      targets=tuple(args.targets))  # fmt: skip
+    assert RecordingEnv.built == [dict(scene="FloorPlan3", backend="minithor", **script_env)]
+    assert RecordingEnv.resets == [ppo.EVAL_SEED_OFFSET + k for k in range(3)] == [10**6, 10**6 + 1, 10**6 + 2]
     assert ppo.EPISODE_LOG_KEYS == rp.EPISODE_LOG_KEYS  # and each eval.json records its episodes alike
+
+
+def test_reference_episodes_are_those_a_committed_agent_run_played():
+    """The first evaluation episodes of a committed Table I baseline run (its eval.json's per_episode: reset seed,
+    target, start distance) are the episodes the references' env draws today."""
+    (run,) = glob.glob(str(ROOT / "results/table1/data/FloorPlan1__ppo_baseline__minithor__1__*/eval.json"))
+    played = json.loads(Path(run).read_text())["per_episode"][:4]
+    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", **rp.EVAL_ENV)
+    for k, ep in enumerate(played):
+        assert ep["reset_seed"] == rp.EVAL_SEED_OFFSET + k
+        env.reset(seed=ep["reset_seed"])
+        assert (env.target_type, env.optimal_path_length) == (ep["target_type"], ep["optimal_path_length"])
 
 
 def test_scene_difficulty_facts_of_a_clean_and_a_cluttered_episode():

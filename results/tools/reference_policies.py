@@ -3,8 +3,9 @@
     python -m results.tools.reference_policies                                   # both, every scene, 100 episodes each
     python -m results.tools.reference_policies --policies oracle --scenes FloorPlan2 --episodes 20
 
-Episodes are the ones every agent's final evaluation plays: ThorPickupEnv(scene, width=128, height=128,
-max_episode_steps=200) reset with seeds 10**6 + k, k < --episodes (EVAL_SEED_OFFSET of the PPO scripts). Each policy
+Episodes are the ones every agent's final evaluation plays: ThorPickupEnv(scene, **EVAL_ENV), the scripts' default
+frame size, episode length and targets, reset with seeds 10**6 + k, k < --episodes (EVAL_SEED_OFFSET of the PPO
+scripts). Each policy
 and scene writes runs/<scene>__<policy>__<backend>__<seed>__<time>/eval.json with the keys of a training run's final
 eval.json (exp_name "random" or "oracle", global_step 0), which `python -m results.tools.aggregate` collects beside the
 agents. The reward is the scripts' default alpha * delta_d + beta * success - gamma_c * collision (1, 10, 0.01).
@@ -23,9 +24,11 @@ import numpy as np
 from tqdm import tqdm
 
 from envs.oracle import oracle_actions
-from envs.thor import ACTIONS, ThorPickupEnv, resolve_backend, scene_list
+from envs.thor import ACTIONS, DEFAULT_TARGETS, ThorPickupEnv, resolve_backend, scene_list
 
 EVAL_SEED_OFFSET = 10**6  # as in ppo_baseline.py / ppo_perception.py
+# the evaluation env of the scripts at their defaults (Args' width, height, max_episode_steps, targets)
+EVAL_ENV = dict(width=128, height=128, max_episode_steps=200, targets=DEFAULT_TARGETS)
 ALPHA, BETA, GAMMA_C = 1.0, 10.0, 0.01  # the scripts' default reward weights
 EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts",
                     "wrong_pickups", "collisions")  # fmt: skip
@@ -64,7 +67,7 @@ def metrics(episodes: list[dict], returns: list[float]) -> dict:
 
 
 def evaluate_policy(policy: str, scene: str, backend: str, num_episodes: int, seed: int = 0, **env_kwargs) -> dict:
-    env = ThorPickupEnv(scene=scene, backend=backend, **env_kwargs)
+    env = ThorPickupEnv(scene=scene, backend=backend, **(EVAL_ENV | env_kwargs))
     rng = np.random.default_rng(seed)
     episodes, returns, per_episode = [], [], []
     for k in tqdm(

@@ -741,7 +741,7 @@ def test_every_study_folder_has_its_parts():
     assert len(index.encode()) <= 8192
     for study in studies:
         title, _, _ = read_note(study)
-        assert title.endswith("?") or "?" in title, f"{study}/note.md: its first line is the study's question"
+        assert "?" in title, f"{study}/note.md: its first line is the study's question"
         assert (Path(study) / "README.md").read_text().startswith(f"# {title}\n"), study
         assert (Path(study) / "launch.py").is_file() and (Path(study) / "data").is_dir(), study
         assert f"]({os.path.basename(study)}/README.md)" in index

@@ -10,7 +10,7 @@ issue's target (>= 70 % on every scene) rests on it.
 
     python -m results.tools.aggregate results/table1 --headline README.md   # Table I so far, and results/README.md
 
-Budget: 200k steps per run (results/README.md: where the 200k-step curves stand). Finished runs are skipped and
+Budget: 200k steps per run (results/learning/README.md: the agents learn by 200k). Finished runs are skipped and
 interrupted ones resume from their checkpoint (results.tools.sweep.plan).
 """
 

@@ -28,8 +28,11 @@ ROOT = Path(__file__).resolve().parents[2]
 SUMMARY = ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes")
 
 
-def script_of(exp_name: str) -> str:
-    return "ppo_perception.py" if exp_name.startswith("ppo_perception") else "ppo_baseline.py"
+def script_of(run: dict) -> str:
+    """The script a run's eval.json names (a fork's own file), else the one its exp_name comes from."""
+    if run.get("script"):
+        return run["script"]
+    return "ppo_perception.py" if run["exp_name"].startswith("ppo_perception") else "ppo_baseline.py"
 
 
 def same_summary(old: dict, new: dict) -> list[str]:
@@ -70,7 +73,7 @@ def reevaluate(run_dir: str, python: str = sys.executable) -> tuple[bool, str]:
         os.makedirs(copy)
         shutil.copy(os.path.join(run_dir, "checkpoint.pt"), copy)
         result = subprocess.run(
-            [python, str(ROOT / script_of(old["exp_name"])), "--resume", f"runs/{name}/checkpoint.pt"],
+            [python, str(ROOT / script_of(old)), "--resume", f"runs/{name}/checkpoint.pt"],
             cwd=tmp,
             capture_output=True,
             text=True,

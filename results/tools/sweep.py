@@ -12,8 +12,9 @@ runs/<run_name>/eval.json is its final evaluation is skipped, one with a checkpo
 decides that when it starts (`plan`), so a job that Slurm requeues after a timeout or a preemption resumes too, and one
 whose run is still being finished by an earlier sweep waits for it (a lock per run) instead of doubling it. Each
 run's start or resume (with the git commit, whether the tree was dirty, and the CPU), its end (exit status, wall time)
-or interruption, and a stopped sweep go to --log, a study's LOG.md; the jobs' own stdout/stderr are in --jobs-dir. `--print-commands` only prints the commands, one per line. On a new machine (runs/
-gone), `--restore-from results/table1/data` first puts the committed runs' eval.json back into runs/, so they count as finished.
+or interruption, and a stopped sweep go to --log, a study's LOG.md; the jobs' own stdout/stderr are in --jobs-dir.
+`--print-commands` only prints the commands, one per line. On a new machine (runs/ gone), `--restore-from
+results/table1/data` first puts a study's committed eval.json files back into runs/, so they count as finished.
 """
 
 from __future__ import annotations
@@ -122,7 +123,7 @@ def plan(cmd: str, runs_dir: str = "runs"):
 
 
 def restore_finished(data_dir: str, runs_dir: str = "runs") -> int:
-    """Copy each final eval.json of data_dir (results/table1/data, where results.tools.aggregate commits them) to
+    """Copy each final eval.json of data_dir (a study's data/, where results.tools.aggregate commits them) to
     runs_dir/<run_name>/eval.json where runs_dir has no such run, so that a sweep continued on a new machine or a
     fresh clone skips the runs whose results are committed instead of training them again. Returns how many."""
     restored = 0

@@ -203,13 +203,15 @@ def test_aggregate_tables(tmp_path):
     aggregate.main([str(out), "--no-collect"])
     assert (out / "README.md").read_text() == readme
     # the note's first line is the README's title (the study's question), the rest follows it
-    (out / "note.md").write_text("# Does it learn?\n\n**Answer:** Yes,\nat once.\n\nMore.\n")
+    note = "# Does it learn?\n\n**Answer:** Yes,\nat once ([why](../why/README.md)).\n\nMore.\n"
+    (out / "note.md").write_text(note)
     aggregate.main([str(out), "--no-collect"])
-    assert (out / "README.md").read_text().startswith("# Does it learn?\n\n**Answer:** Yes,\nat once.\n\nMore.\n")
-    # the index beside the studies: no Table I study here, one line for this one, its answer on one line
+    assert (out / "README.md").read_text().startswith(note)
+    # the index beside the studies: no Table I study here; one line for this one, its answer on one line, its links
+    # made relative to the index
     index = (tmp_path / "README.md").read_text()
     assert index.startswith("# Results\n") and "No Table I runs yet." in index
-    assert index.rstrip().endswith("## Studies\n\n- [Does it learn?](results/README.md): Yes, at once.")
+    assert index.rstrip().endswith("- [Does it learn?](results/README.md): Yes, at once ([why](why/README.md)).")
     (out / "note.md").unlink()
     aggregate.main([str(out), "--no-collect"])
     assert (out / "README.md").read_text() == readme

@@ -25,6 +25,7 @@ import glob
 import json
 import math
 import os
+import re
 import shutil
 import warnings
 from pathlib import Path
@@ -898,11 +899,21 @@ def index_text(results_dir: str, reps: int = 2000) -> str:
         "## Studies",
         "",
     ]
-    for study_dir in studies_in(results_dir):
+    studies = sorted(studies_in(results_dir), key=lambda d: os.path.basename(d) != TABLE_ONE_STUDY)  # Table I first
+    for study_dir in studies:
         title, answer, _ = read_note(study_dir)
         name = os.path.basename(study_dir)
-        text.append(f"- [{title or name}]({name}/README.md)" + (f": {answer}" if answer else ""))
+        text.append(f"- [{title or name}]({name}/README.md)" + (f": {rebase_links(answer, name)}" if answer else ""))
     return "\n".join(text) + "\n"
+
+
+def rebase_links(markdown: str, study: str) -> str:
+    """The relative links of a study's note, made relative to results/ (where the index is)."""
+
+    def rebase(m):
+        return f"]({os.path.normpath(os.path.join(study, m.group(1)))})"
+
+    return re.sub(r"\]\((?!https?:|/|#)([^)\s]+)\)", rebase, markdown)
 
 
 def weights_lines(groups: dict) -> list[str]:

@@ -714,8 +714,6 @@ def test_a_forked_script_goes_through_the_sweep_and_the_aggregation(tmp_path, mo
 def test_the_sweep_log_names_the_commit_the_tree_and_the_cpu(tmp_path, monkeypatch):
     """A job's start and end go to LOG.md under its header, with the commit (40 hex digits, clean or dirty) of the
     checkout it starts in and the machine's CPU; outside a git checkout the commit is "not recorded"."""
-    from envs.hardware import describe
-
     log = tmp_path / "study" / "LOG.md"
     assert sweep.SweepJob()("true", str(log), str(tmp_path / "runs")) == "done"
     assert sweep.SweepJob()("true", str(log), str(tmp_path / "runs")) == "done"
@@ -724,7 +722,7 @@ def test_the_sweep_log_names_the_commit_the_tree_and_the_cpu(tmp_path, monkeypat
     events = text[len(sweep.LOG_HEADER) :].splitlines()
     assert len(events) == 4
     start = re.fullmatch(r"- (\S+) START \(new\) · commit ([0-9a-f]{40}) \((clean|dirty)\) · (.+) · `true`", events[0])
-    assert start and start.group(4) == describe(), events[0]
+    assert start and start.group(4) == sweep.describe(), events[0]  # the CPU line of envs/hardware.py
     assert re.fullmatch(r"- \S+ END rc=0 · wall_s=\d+ · `true`", events[1]), events[1]
     assert start.group(1).endswith("+00:00")  # UTC
     monkeypatch.chdir(tmp_path)

@@ -1,8 +1,8 @@
 """Replay finished runs' final evaluation from their checkpoints, to add what newer code records (eval.json's
 per_episode) and to check that the evaluation reproduces.
 
-    python -m results.reevaluate --runs runs --scenes FloorPlan1            # every finished run there without it
-    python -m results.reevaluate --runs runs --exp-names ppo_baseline --dry-run
+    python -m results.tools.reevaluate --runs runs --scenes FloorPlan1            # every finished run there without it
+    python -m results.tools.reevaluate --runs runs --exp-names ppo_baseline --dry-run
 
 Each run's checkpoint.pt (written after its final evaluation) is copied into a temporary folder and the run's script
 resumes from it with nothing left to train, so it only plays the final evaluation again (same agent, same episodes,
@@ -24,12 +24,15 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SUMMARY = ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes")
 
 
-def script_of(exp_name: str) -> str:
-    return "ppo_perception.py" if exp_name.startswith("ppo_perception") else "ppo_baseline.py"
+def script_of(run: dict) -> str:
+    """The script a run's eval.json names (a fork's own file), else the one its exp_name comes from."""
+    if run.get("script"):
+        return run["script"]
+    return "ppo_perception.py" if run["exp_name"].startswith("ppo_perception") else "ppo_baseline.py"
 
 
 def same_summary(old: dict, new: dict) -> list[str]:
@@ -70,7 +73,7 @@ def reevaluate(run_dir: str, python: str = sys.executable) -> tuple[bool, str]:
         os.makedirs(copy)
         shutil.copy(os.path.join(run_dir, "checkpoint.pt"), copy)
         result = subprocess.run(
-            [python, str(ROOT / script_of(old["exp_name"])), "--resume", f"runs/{name}/checkpoint.pt"],
+            [python, str(ROOT / script_of(old)), "--resume", f"runs/{name}/checkpoint.pt"],
             cwd=tmp,
             capture_output=True,
             text=True,

@@ -169,9 +169,9 @@ def restore(checkpoint, agent, optimizer, device):
     return checkpoint["global_step"], checkpoint["iteration"], checkpoint["next_eval_step"]
 
 
-def load_checkpoint(path, script):
+def load_checkpoint(path, script=None):
     """save_checkpoint()'s dict, read with weights_only=True (loading runs no code); a ValueError of one line naming
-    the file and the problem when it is not a checkpoint of this format and script."""
+    the file and the problem when it is not a checkpoint of this format (and of `script`, unless None)."""
     try:
         checkpoint = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # truncated, corrupt, a foreign file, or objects that weights_only refuses
@@ -186,7 +186,7 @@ def load_checkpoint(path, script):
     missing = [key for key in CHECKPOINT_KEYS if key not in checkpoint]
     if missing:
         raise ValueError(f"--resume {path}: not a whole checkpoint (missing {', '.join(missing)})")
-    if checkpoint["script"] != script:
+    if script is not None and checkpoint["script"] != script:
         raise ValueError(f"--resume {path}: written by {checkpoint['script']}, not {script}")
     return checkpoint
 

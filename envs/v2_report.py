@@ -34,7 +34,7 @@ def cpu_model() -> str:
 
 def play_episodes(policy: str, scene: str, episodes: int, seed: int = 0, **env_kwargs) -> list[dict]:
     """Episodes of `policy` ("random" or "oracle") on reset seeds EVAL_SEED_OFFSET + k; the env's episode stats."""
-    from results.reference_policies import play  # the reference policies' own episode loop
+    from results.tools.reference_policies import play  # the reference policies' own episode loop
 
     env = ThorPickupEnv(scene=scene, backend="minithor", **env_kwargs)
     rng = np.random.default_rng(seed)

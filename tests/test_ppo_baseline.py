@@ -440,7 +440,7 @@ def test_reevaluate_replays_the_final_evaluation_from_the_checkpoint(smoke_run, 
     """results/reevaluate.py on a copy of the smoke run with its per_episode records removed: the replay from
     checkpoint.pt reproduces the summary and puts back the same records; a summary it cannot reproduce is left as it
     was, with the difference named."""
-    from results import reevaluate
+    from results.tools import reevaluate
 
     _, run_dir, _ = smoke_run
     copy = tmp_path / "runs" / run_dir.name
@@ -465,12 +465,12 @@ def test_reevaluate_replays_the_final_evaluation_from_the_checkpoint(smoke_run, 
 def test_agent_states_replays_the_final_evaluation(smoke_run):
     """results/agent_states.py plays the run's final-evaluation episodes as evaluate() did: the steps, pickups and
     failed actions it counts add up to the per_episode records in eval.json."""
-    from results import agent_states
+    from results.tools import agent_states
 
     _, run_dir, _ = smoke_run
     per_episode = json.loads((run_dir / "eval.json").read_text())["per_episode"]
-    logits, env, args, offset = agent_states.policy_of(str(run_dir))
-    counts, failures, successes = agent_states.count_states(env, logits, args.seed, len(per_episode), offset)
+    logits, env, args, script = agent_states.policy_of(str(run_dir))
+    counts, failures, successes = agent_states.count_states(env, logits, args.seed, len(per_episode), script)
     env.close()
     assert sum(sum(c.values()) for c in counts.values()) == sum(e["length"] for e in per_episode)
     assert sum(c["PickupObject"] for c in counts.values()) == sum(e["interaction_attempts"] for e in per_episode)

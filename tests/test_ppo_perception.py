@@ -46,7 +46,7 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert metrics["perception_disk_cache"].startswith(str(tmp_path / "cache" / "detections-"))
     assert (metrics["global_step"], metrics["exp_name"], metrics["episodes"]) == (256, "ppo_perception", 1)
     check_per_episode(metrics)
-    from results.aggregate import read_text  # the weights label the run carries into results/
+    from results.tools.aggregate import read_text  # the weights label the run carries into results/
 
     assert read_text(str(run_dir), "perception/weights").startswith("yolo yolov5nu_minithor.pt sha256:")
     # periodic evaluations at 128 and 256, then the final one (always run: its eval.json marks the run finished)

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import run_utils
 from envs.oracle import ACTION_INDEX, plan_pickup, shortest_plan
 from envs.thor import ACTIONS, ThorPickupEnv
 from results.tools import reference_policies as rp
@@ -136,7 +137,7 @@ def test_oracle_succeeds_on_a_hand_checked_episode():
     steps) away with nothing nearer in the way. The oracle looks up, walks 6 cells, turns left, walks 2 and picks it
     up: 11 actions, 2.0 m walked (navigation efficiency 100 %), one attempt, no collision, and the return
     alpha * 2.0 + beta = 12.0."""
-    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", **rp.EVAL_ENV)
+    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", **rp.eval_env_kwargs("v1"))
     env.reset(seed=rp.EVAL_SEED_OFFSET + 2)
     assert env.target_type == "Bread" and env.optimal_path_length == 2.0
     plan, takes_target = plan_pickup(env)
@@ -150,18 +151,17 @@ def test_oracle_succeeds_on_a_hand_checked_episode():
 
 
 def test_reference_policies_play_the_scripts_evaluation_episodes(ppo, monkeypatch):
-    """The references build the env the scripts evaluate in (their Args' defaults: frame size, episode length,
-    targets) and reset it with the scripts' evaluation seeds 10**6 + k, so they play the agents' episodes."""
+    """The references build the env the scripts evaluate in (their Args' defaults: task, episode length; v2's held-out
+    layouts) and reset it with the scripts' evaluation seeds 10**6 + k, so they play the agents' episodes."""
     args = ppo.Args()
     monkeypatch.setattr(rp, "ThorPickupEnv", RecordingEnv)
     RecordingEnv.built.clear()
     RecordingEnv.resets.clear()
-    rp.evaluate_policy("random", "FloorPlan3", "minithor", 3)
-    script_env = dict(width=args.width, height=args.height, max_episode_steps=args.max_episode_steps,
-                      targets=tuple(args.targets))  # fmt: skip
-    assert RecordingEnv.built == [dict(scene="FloorPlan3", backend="minithor", **script_env)]
-    assert RecordingEnv.resets == [ppo.EVAL_SEED_OFFSET + k for k in range(3)] == [10**6, 10**6 + 1, 10**6 + 2]
-    assert ppo.EPISODE_LOG_KEYS == rp.EPISODE_LOG_KEYS  # and each eval.json records its episodes alike
+    rp.evaluate_policy("random", "FloorPlan3", "minithor", 3, task=args.task)
+    script_env = dict(max_episode_steps=args.max_episode_steps, task=args.task, layouts="eval")  # the scripts' eval_env
+    assert args.task == "v2" and RecordingEnv.built == [dict(scene="FloorPlan3", backend="minithor", **script_env)]
+    assert RecordingEnv.resets == [run_utils.EVAL_SEED_OFFSET + k for k in range(3)] == [10**6, 10**6 + 1, 10**6 + 2]
+    assert run_utils.EPISODE_LOG_KEYS == rp.EPISODE_LOG_KEYS  # and each eval.json records its episodes alike
 
 
 def test_reference_episodes_are_those_a_committed_agent_run_played():
@@ -169,7 +169,7 @@ def test_reference_episodes_are_those_a_committed_agent_run_played():
     target, start distance) are the episodes the references' env draws today."""
     (run,) = glob.glob(str(ROOT / "results/table1/data/FloorPlan1__ppo_baseline__minithor__1__*/eval.json"))
     played = json.loads(Path(run).read_text())["per_episode"][:4]
-    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", **rp.EVAL_ENV)
+    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", **rp.eval_env_kwargs("v1"))
     for k, ep in enumerate(played):
         assert ep["reset_seed"] == rp.EVAL_SEED_OFFSET + k
         env.reset(seed=ep["reset_seed"])

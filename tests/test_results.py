@@ -55,7 +55,7 @@ def test_sweep_only_ablations():
 def tiny_run(seed, total_timesteps, script=ROOT / "ppo_baseline.py"):
     """A training command that ends in seconds (its runs/ directory goes to the current directory)."""
     flags = "--scene FloorPlan1 --backend minithor --num-envs 2 --num-steps 64 --max-episode-steps 16 --threads 1"
-    flags += " --eval-interval 0 --eval-episodes 2 --final-eval-episodes 2 --checkpoint-interval 1"
+    flags += " --eval-interval 0 --final-eval-episodes 2"  # checkpoints every 10 iterations
     return f"{sys.executable} {script} --seed {seed} {flags} --total-timesteps {total_timesteps}"
 
 
@@ -93,7 +93,7 @@ def test_sweep_on_slurm_writes_the_flags_into_the_sbatch_script(tmp_path, monkey
 def test_sweep_skips_a_finished_run_and_resumes_an_interrupted_one(tmp_path):
     """Two runs on the local executor, one after the other; the sweep is stopped (SIGTERM) during the second, after
     its first checkpoint; the same sweep, run again, skips the first and resumes the second to its full budget."""
-    commands = [tiny_run(1, 128), tiny_run(2, 128 * 10)]
+    commands = [tiny_run(1, 128), tiny_run(2, 128 * 20)]  # the second checkpoints at 10 of its 20 iterations
     driver = (
         "import sys; from results.tools import sweep; "
         f"sys.exit(sweep.run_sweep({commands!r}, sweep.make_executor('local', 'jobs', 10, 1), 1, 'log.txt'))"
@@ -722,7 +722,7 @@ def test_the_sweep_log_names_the_commit_the_tree_and_the_cpu(tmp_path, monkeypat
     events = text[len(sweep.LOG_HEADER) :].splitlines()
     assert len(events) == 4
     start = re.fullmatch(r"- (\S+) START \(new\) · commit ([0-9a-f]{40}) \((clean|dirty)\) · (.+) · `true`", events[0])
-    assert start and start.group(4) == sweep.describe(), events[0]  # the CPU line of envs/hardware.py
+    assert start and start.group(4) == sweep.describe(), events[0]  # the CPU line of run_utils.describe_machine
     assert re.fullmatch(r"- \S+ END rc=0 · wall_s=\d+ · `true`", events[1]), events[1]
     assert start.group(1).endswith("+00:00")  # UTC
     monkeypatch.chdir(tmp_path)

@@ -28,7 +28,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 import ppo_baseline
-from envs import hardware
+import run_utils
 
 
 def best_seconds(fn, repeats: int) -> float:
@@ -113,8 +113,10 @@ def main(argv=None) -> None:
     if min(args.threads, args.steps, args.repeats) < 1:
         p.error("--threads, --steps and --repeats must be >= 1")
     torch.set_num_threads(args.threads)
-    allocator = hardware.keep_freed_memory()  # as the scripts run
-    print(f"CPU: {hardware.describe()}; torch {torch.__version__}, {torch.get_num_threads()} thread(s); {allocator}")
+    allocator = run_utils.keep_freed_memory()  # as the scripts run
+    print(
+        f"CPU: {run_utils.describe_machine()}; torch {torch.__version__}, {torch.get_num_threads()} thread(s); {allocator}"
+    )
     peak = matmul_gflops()
     print(f"practical peak: torch.mm 2048^3 fp32 at {peak:.1f} GFLOP/s")
 
@@ -124,7 +126,7 @@ def main(argv=None) -> None:
         single_action_space=gym.spaces.Discrete(7),
     )  # fmt: skip
     torch.manual_seed(0)
-    agent = ppo_baseline.Agent(spaces, args.input_size)  # ppo_perception's Agent is the same network on 3 channels
+    agent = ppo_baseline.Agent(spaces, 3, args.input_size)  # ppo_perception's Agent is the same network on 3 channels
     channels, size, batch = 3, args.input_size, args.minibatch_size
     step_s = minibatch_step_seconds(agent, channels, size, batch, args.steps)
     print(f"minibatch step ({batch} x {channels}x{size}x{size}, forward + loss + backward + clip + Adam): "

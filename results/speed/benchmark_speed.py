@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from envs import hardware
+import run_utils
 from results.tools.aggregate import read_scalars
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -53,8 +53,9 @@ def run_once(tree: Path, script: str, iterations: int, cache_dir: str, seed: int
     extra flags last; return its steady-state SPS."""
     source = (tree / f"{script}.py").read_text()
     flags = ["--backend", "minithor", "--scene", "FloorPlan1", "--seed", str(seed), "--total-timesteps",
-             str(iterations * 1024), "--eval-interval", "0", "--eval-episodes", "1",
-             "--checkpoint-interval", "0"]  # fmt: skip
+             str(iterations * 1024), "--eval-interval", "0"]  # fmt: skip
+    if "checkpoint_interval" in source:  # older scripts: a 1-episode periodic evaluation, no checkpoints
+        flags += ["--eval-episodes", "1", "--checkpoint-interval", "0"]
     if "final_eval_episodes" in source:  # the newer scripts evaluate 100 episodes at the end by default
         flags += ["--final-eval-episodes", "1"]
     flags += list(extra)
@@ -81,7 +82,7 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     if args.iterations < 4:
         p.error(f"--iterations must be >= 4 (the first two are start-up), got {args.iterations}")
-    print(f"CPU: {hardware.describe()}; torch threads: default; load average before: {os.getloadavg()[0]:.2f}; "
+    print(f"CPU: {run_utils.describe_machine()}; torch threads: default; load average before: {os.getloadavg()[0]:.2f}; "
           f"disk caches: {args.disk_cache}")  # fmt: skip
     with tempfile.TemporaryDirectory(prefix="benchmark_old_") as tmp:
         old = Path(tmp) / "tree"

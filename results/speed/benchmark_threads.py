@@ -17,7 +17,7 @@ import os
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 
-from envs import hardware
+import run_utils
 from results.speed.benchmark_speed import ROOT, SCRIPTS, run_once
 
 
@@ -29,7 +29,9 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     if args.iterations < 4:
         p.error(f"--iterations must be >= 4 (the first two are start-up), got {args.iterations}")
-    print(f"CPU: {hardware.describe()}; load average before: {os.getloadavg()[0]:.2f}; {args.iterations} iterations")
+    print(
+        f"CPU: {run_utils.describe_machine()}; load average before: {os.getloadavg()[0]:.2f}; {args.iterations} iterations"
+    )
     with tempfile.TemporaryDirectory(prefix="benchmark_threads_") as tmp:
         results, extra = {}, args.extra.split()
         for script in args.scripts:

@@ -52,7 +52,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     flags = ["--backend", "minithor", "--scene", args.scene, "--seed", str(args.seed), "--total-timesteps",
              str(args.total_timesteps), "--num-envs", str(args.num_envs), "--num-steps", str(args.num_steps),
-             "--eval-interval", "0", "--eval-episodes", "1", "--final-eval-episodes", "1", "--checkpoint-interval", "0",
+             "--eval-interval", "0", "--final-eval-episodes", "1",
              *args.extra]  # fmt: skip
     print("flags:", " ".join(flags))
     means = {}

@@ -34,8 +34,7 @@ import torch
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-import ppo_baseline  # noqa: E402  (its load_checkpoint and prev_action_index are ppo_perception's as well)
-from envs import hardware  # noqa: E402
+import run_utils  # noqa: E402
 from envs.thor import ACTIONS, ThorPickupEnv  # noqa: E402
 
 STATES = ["holding", "pickable", "other nearer", "out of reach"]
@@ -54,44 +53,41 @@ def state_of(env) -> str:
 
 
 def policy_of(run_dir: str):
-    """(a function obs, info -> logits, the run's evaluation env, its args, the evaluation's reset seed offset) from a
-    run's checkpoint, for either script."""
-    checkpoint = ppo_baseline.load_checkpoint(os.path.join(run_dir, "checkpoint.pt"))  # either script's: the same
-    exp_name = checkpoint["args"]["exp_name"]
-    script = importlib.import_module("ppo_perception" if exp_name.startswith("ppo_perception") else "ppo_baseline")
-    args = argparse.Namespace(**{"prev_action": False, **checkpoint["args"]})  # older runs: without the flag
-    precision = hardware.resolve_precision(args.policy_precision, torch.device("cpu"))  # as the run resolved it
+    """(a function obs, info, prev -> logits, the run's evaluation env, its args, the script's module) from a run's
+    checkpoint, for either script or a fork of one."""
+    checkpoint = run_utils.load_checkpoint(os.path.join(run_dir, "checkpoint.pt"))
+    script = importlib.import_module(checkpoint["script"][: -len(".py")])
+    args = argparse.Namespace(**checkpoint["args"])
+    precision = run_utils.resolve_precision(args.precision, torch.device("cpu"))  # as the run resolved it
     env = ThorPickupEnv(
-        scene=args.scene, backend="minithor", width=args.width, height=args.height,
-        max_episode_steps=args.max_episode_steps, targets=args.targets,
+        scene=args.scene, backend="minithor", task=args.task, layouts="eval" if args.task == "v2" else "all",
+        max_episode_steps=args.max_episode_steps,
         ground_truth="gt" in (getattr(args, "masks", ""), getattr(args, "detections", "")),
     )  # fmt: skip
 
     class Spaces:  # what the Agents read from a vector env
         single_observation_space, single_action_space = env.observation_space, env.action_space
 
-    if script.__name__ == "ppo_perception":
+    size = script.POLICY_INPUT_SIZE
+    if hasattr(script, "perceive"):
         from perception.yolo_sam import Perception
 
-        perception = Perception(
-            args.targets, args.yolo_weights, args.sam_checkpoint, args.sam_type, args.masks, args.detections,
-            "cpu", args.conf, cache_bytes=0,
-        )  # fmt: skip
+        perception = Perception(yolo_weights=args.yolo_weights, sam_checkpoint=args.sam_checkpoint, masks=args.masks,
+                                detections=args.detections, conf=args.conf, cache_bytes=0)  # fmt: skip
         channels = perception.num_channels + 3 * (args.obs == "rgb+percept")
-        agent = script.Agent(Spaces, channels, args.policy_input_size, precision, prev_action=args.prev_action)
 
         def view(obs, info):
             gt = [info["gt"]] if "gt" in info else None
-            percept, _ = script.perceive(
-                perception, obs["rgb"][None], [obs["target"]], gt, args.policy_input_size, args.obs == "rgb+percept"
-            )
-            return percept
+            return script.perceive(perception, obs["rgb"][None], [obs["target"]], gt, size, args.obs == "rgb+percept")[
+                0
+            ]
     else:
-        agent = script.Agent(Spaces, args.policy_input_size, precision, prev_action=args.prev_action)
+        channels = 3
 
         def view(obs, info):
-            return script.policy_view(obs["rgb"][None], args.policy_input_size, "cpu")
+            return script.policy_view(obs["rgb"][None], size, "cpu")
 
+    agent = script.Agent(Spaces, channels, size, precision, prev_action=args.prev_action)
     agent.load_state_dict(checkpoint["model"])
     agent.eval()
 
@@ -99,18 +95,18 @@ def policy_of(run_dir: str):
         with torch.no_grad():
             return agent.actor(agent.hidden(view(obs, info), torch.as_tensor([obs["target"]]), torch.as_tensor(prev)))
 
-    return logits, env, args, script.EVAL_SEED_OFFSET
+    return logits, env, args, script
 
 
-def count_states(env, logits, seed: int, episodes: int, seed_offset: int):
+def count_states(env, logits, seed: int, episodes: int, script):
     """(counts[state][action], failures[state][action], successes) over `episodes` evaluation episodes."""
     generator = torch.Generator().manual_seed(seed)
     counts = collections.defaultdict(collections.Counter)
     failures = collections.defaultdict(collections.Counter)
     successes = 0
     for k in range(episodes):
-        obs, info = env.reset(seed=seed_offset + k)
-        done, prev = False, ppo_baseline.prev_action_index([0], [0], True)
+        obs, info = env.reset(seed=run_utils.EVAL_SEED_OFFSET + k)
+        done, prev = False, script.prev_action_index([0], [0], True)
         while not done:
             if logits is None:  # the random policy: uniform over the actions
                 action = int(torch.randint(len(ACTIONS), (1,), generator=generator))
@@ -120,7 +116,7 @@ def count_states(env, logits, seed: int, episodes: int, seed_offset: int):
             obs, _, terminated, truncated, info = env.step(action)
             counts[state][ACTIONS[action]] += 1
             failures[state][ACTIONS[action]] += info["collision"]
-            prev = ppo_baseline.prev_action_index([action], [info["collision"]], False)
+            prev = script.prev_action_index([action], [info["collision"]], False)
             done = terminated or truncated
         successes += info["episode"]["success"]
     return counts, failures, successes
@@ -152,14 +148,16 @@ def main(argv=None):
     for run in [r for pattern in args.runs for r in (sorted(glob.glob(pattern)) or [pattern])]:
         if run.startswith("random:"):
             scene = run.split(":", 1)[1]
-            env = ThorPickupEnv(scene=scene, backend="minithor")
-            logits, seed, offset, name = None, 0, 10**6, f"random, {scene}"
+            env = ThorPickupEnv(scene=scene, backend="minithor", layouts="eval")  # v2's evaluation episodes
+            import ppo_baseline as script  # its prev_action_index, which random ignores
+
+            logits, seed, name = None, 0, f"random, {scene}"
         else:
             if not os.path.isfile(os.path.join(run, "checkpoint.pt")):
                 parser.error(f"{run}: no checkpoint.pt there (pass a run directory of ppo_perception/ppo_baseline)")
-            logits, env, run_args, offset = policy_of(run)
+            logits, env, run_args, script = policy_of(run)
             seed, name = run_args.seed, os.path.basename(os.path.normpath(run))
-        counts, failures, successes = count_states(env, logits, seed, args.episodes, offset)
+        counts, failures, successes = count_states(env, logits, seed, args.episodes, script)
         out.append(table(name, counts, failures, successes, args.episodes))
         print(out[-1], flush=True)
         env.close()

@@ -587,6 +587,8 @@ def headline(groups: dict, reps: int = 2000, link: str | None = None) -> list[st
         return mean_std(per_seed([r for r in groups[name] if r["scene"] in scenes], "success_rate"))[0]
 
     steps = sorted({r["global_step"] for a in ("ppo_perception", "ppo_baseline") for r in groups[a]})
+    # the task version (eval.json's task; runs from before MiniThor v2 have none and ran v1)
+    task = "/".join(sorted({r.get("task") or "v1" for a in ("ppo_perception", "ppo_baseline") for r in groups[a]}))
     refs = ", ".join(f"{a} {success(a):.1f} %" for a in REFERENCES if a in groups)
     kind = evidence(c)
     if kind == "single":
@@ -600,7 +602,7 @@ def headline(groups: dict, reps: int = 2000, link: str | None = None) -> list[st
     else:
         verdict = "includes 0 (0 = no difference): these runs cannot tell the two apart"
     return [
-        f"**Table I on MiniThor** ({', '.join(scenes)}; {seeds_text}; {round(steps[-1], -3) // 1000}k steps; committed "
+        f"**Table I on MiniThor {task}** ({', '.join(scenes)}; {seeds_text}; {round(steps[-1], -3) // 1000}k steps; committed "
         f"MiniThor weights): YOLO+SAM perception **{success('ppo_perception'):.1f} %** success vs RGB baseline "
         f"**{success('ppo_baseline'):.1f} %**" + (f" ({refs})." if refs else "."),
         f"Perception minus baseline, interquartile mean (IQM) of the runs' success: {fmt_interval(*c['diff'], sign='+')}"
@@ -954,7 +956,9 @@ def main(argv=None) -> None:
     if args.headline:
         table_dir = os.path.join(results_dir, TABLE_ONE_STUDY)
         link = os.path.relpath(os.path.join(table_dir, "README.md"), os.path.dirname(os.path.abspath(args.headline)))
-        lines = headline(group_runs(load(os.path.join(table_dir, "data"))), link=link)
+        groups = group_runs(load(os.path.join(table_dir, "data")))
+        lines = headline(groups, link=link)
+        lines = lines and [*lines, "", table_one(groups)]  # README.md shows Table I itself, not only its headline
         print(f"headline {'written to' if write_headline(args.headline, lines) else 'NOT written to'} {args.headline}")
 
 

@@ -24,11 +24,18 @@ import numpy as np
 from tqdm import tqdm
 
 from envs.oracle import oracle_actions
-from envs.thor import ACTIONS, DEFAULT_TARGETS, ThorPickupEnv, resolve_backend, scene_list
+from envs.thor import ACTIONS, ThorPickupEnv, resolve_backend, scene_list
 
 EVAL_SEED_OFFSET = 10**6  # as in ppo_baseline.py / ppo_perception.py
 # the evaluation env of the scripts at their defaults (Args' width, height, max_episode_steps, targets)
-EVAL_ENV = dict(width=128, height=128, max_episode_steps=200, targets=DEFAULT_TARGETS)
+EVAL_ENV = dict(max_episode_steps=200)  # the scripts' default episode length; their render is the env's default
+
+
+def eval_env_kwargs(task: str = "v2") -> dict:
+    """ThorPickupEnv's keywords for the scripts' evaluation of `task`: v2 evaluates on the held-out layouts."""
+    return dict(EVAL_ENV, task=task, layouts="eval" if task == "v2" else "all")
+
+
 ALPHA, BETA, GAMMA_C = 1.0, 10.0, 0.01  # the scripts' default reward weights
 EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts",
                     "wrong_pickups", "collisions")  # fmt: skip
@@ -66,8 +73,10 @@ def metrics(episodes: list[dict], returns: list[float]) -> dict:
     )
 
 
-def evaluate_policy(policy: str, scene: str, backend: str, num_episodes: int, seed: int = 0, **env_kwargs) -> dict:
-    env = ThorPickupEnv(scene=scene, backend=backend, **(EVAL_ENV | env_kwargs))
+def evaluate_policy(
+    policy: str, scene: str, backend: str, num_episodes: int, seed: int = 0, task: str = "v2", **env_kwargs
+) -> dict:
+    env = ThorPickupEnv(scene=scene, backend=backend, **(eval_env_kwargs(task) | env_kwargs))
     rng = np.random.default_rng(seed)
     episodes, returns, per_episode = [], [], []
     for k in tqdm(
@@ -94,6 +103,9 @@ def main(argv=None) -> None:
     p.add_argument("--episodes", type=int, default=100, help="evaluation episodes per scene (seeds 10**6 + k)")
     p.add_argument("--backend", default="minithor", choices=["auto", "thor", "minithor"])
     p.add_argument("--seed", type=int, default=0, help="seed of the random policy's actions")
+    p.add_argument(
+        "--task", default="v2", choices=["v1", "v2"], help="the MiniThor task (v1: the committed v1 results')"
+    )
     p.add_argument("--runs-dir", default="runs")
     args = p.parse_args(argv)
     if args.episodes < 1:
@@ -102,11 +114,12 @@ def main(argv=None) -> None:
     for policy in args.policies:
         for scene in args.scenes or scene_list(backend):
             t0 = time.time()
-            m = evaluate_policy(policy, scene, backend, args.episodes, args.seed)
+            m = evaluate_policy(policy, scene, backend, args.episodes, args.seed, task=args.task)
             m.update(
                 global_step=0,
                 scene=scene,
                 backend=backend,
+                task=args.task,
                 seed=args.seed,
                 exp_name=policy,
                 final=True,

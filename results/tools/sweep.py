@@ -37,9 +37,9 @@ from pathlib import Path
 
 import submitit
 
-from envs.hardware import describe  # the CPU line of LOG.md (the one import of the machine description here)
-from envs.thor import scene_list
+from envs.thor import SCENE_SPLITS
 from results.tools.study import is_perception
+from run_utils import describe_machine as describe  # the CPU line of LOG.md (the one import of it here)
 
 ROOT = Path(__file__).resolve().parents[2]  # the repository root, where the ppo_*.py scripts are
 LOG_HEADER = """# Sweep log
@@ -294,7 +294,7 @@ def main(argv=None) -> int:
     p.add_argument(
         "--scenes",
         nargs="+",
-        help="default: every MiniThor scene (envs.thor.scene_list: envs/scenes/ and $MINITHOR_SCENES_DIR)",
+        help="default: the paper's kitchens FloorPlan1-4 (envs.thor.SCENE_SPLITS; the test split is never trained on)",
     )
     p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     p.add_argument("--ablations", nargs="*", default=[],
@@ -330,7 +330,7 @@ def main(argv=None) -> int:
         if agent_error(agent.removesuffix(".py")):
             p.error(agent_error(agent.removesuffix(".py")))
     args.agents = [agent.removesuffix(".py") for agent in args.agents]
-    scenes = args.scenes or scene_list("minithor")
+    scenes = args.scenes or list(SCENE_SPLITS["paper"])
     commands = sweep_commands(
         args.agents, scenes, args.seeds, args.ablations, args.extra, only_ablations=args.only_ablations
     )

@@ -67,6 +67,9 @@ def test_oracle_episode_by_hand():
 
 
 def test_cli_writes_eval_json_like_a_run(tmp_path, capsys):
+    """Two FloorPlan2 evaluation episodes (reset seeds 10**6, 10**6 + 1: a Bread 1.0 m away, a Pan at the start
+    pose). The oracle wins both, in 5 and 3 steps, with returns 1.0 + 10 and 0 + 10; the summary is the episodes'
+    mean, as a run's eval.json is."""
     rp.main(
         ["--policies", "random", "oracle", "--scenes", "FloorPlan2", "--episodes", "2", "--runs-dir", str(tmp_path)]
     )
@@ -79,6 +82,14 @@ def test_cli_writes_eval_json_like_a_run(tmp_path, capsys):
         m = json.loads(path.read_text())
         assert set(m) >= EVAL_KEYS and m["episodes"] == 2 and m["global_step"] == 0 and m["final"] is True
         check_per_episode(m)
+        episodes = m["per_episode"]
+        assert [ep["reset_seed"] for ep in episodes] == [10**6, 10**6 + 1]
+        assert [(ep["target_type"], ep["optimal_path_length"]) for ep in episodes] == [("Bread", 1.0), ("Pan", 0.0)]
+        assert m["success_rate"] == 50.0 * sum(ep["success"] for ep in episodes)
+        assert m["avg_cumulative_reward"] == pytest.approx(sum(ep["episode_return"] for ep in episodes) / 2)
+    oracle = json.loads(written[0].read_text())
+    assert oracle["success_rate"] == 100.0 and oracle["avg_cumulative_reward"] == pytest.approx(10.5)
+    assert [(ep["length"], ep["episode_return"]) for ep in oracle["per_episode"]] == [(5, 11.0), (3, 10.0)]
     assert "oracle FloorPlan2: success" in capsys.readouterr().out
 
 

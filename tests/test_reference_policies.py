@@ -188,11 +188,9 @@ def test_reference_episodes_are_those_a_committed_agent_run_played():
 
 
 def test_scene_difficulty_facts_of_a_clean_and_a_cluttered_episode():
-    """results/tools/scene_difficulty.py on FloorPlan1's first evaluation episodes: where the oracle's first plan takes the
-    target, it walks that plan and clears nothing; where it does not, the oracle clears (a second pickup). The start
-    distance counts grid steps to the nearest pose that can pick the target, so it is at most the plan's moves."""
-    import numpy as np
-
+    """results/tools/scene_difficulty.py on FloorPlan1's first evaluation episodes: where the oracle's first plan takes
+    the target, it walks that plan and clears nothing; where it does not, the oracle clears (a second pickup). The
+    start distance counts grid steps to the nearest pose that can pick the target, so it is at most the plan's moves."""
     from results.tools.scene_difficulty import episode_facts
 
     env = ThorPickupEnv(scene="FloorPlan1", backend="minithor")

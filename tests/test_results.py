@@ -721,7 +721,8 @@ def test_the_sweep_log_names_the_commit_the_tree_and_the_cpu(tmp_path, monkeypat
     assert text.startswith(sweep.LOG_HEADER) and text.count("# Sweep log") == 1
     events = text[len(sweep.LOG_HEADER) :].splitlines()
     assert len(events) == 4
-    start = re.fullmatch(r"- (\S+) START \(new\) · commit ([0-9a-f]{40}) \((clean|dirty)\) · (.+) · `true`", events[0])
+    start_line = r"- (\S+) START \(new\) · commit ([0-9a-f]{40}) \((clean|dirty)\) · (.+) · `true`"
+    start = re.fullmatch(start_line, events[0])
     assert start and start.group(4) == sweep.describe(), events[0]  # the CPU line of envs/hardware.py
     assert re.fullmatch(r"- \S+ END rc=0 · wall_s=\d+ · `true`", events[1]), events[1]
     assert start.group(1).endswith("+00:00")  # UTC

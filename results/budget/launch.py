@@ -12,7 +12,7 @@ first (the curve that still rises), then perception.
     python -m results.budget.launch --run --restore-from results/budget/data   # a new machine: skip committed runs
 
     python -m results.tools.aggregate results/budget --runs runs
-        # results/budget/data also holds copies of Table I's 200k runs of seeds 1-3 (from results/table1/data), beside them
+        # results/budget/data also holds copies of Table I's 200k runs of seeds 1-3 (from results/table1/data)
 
 Budget: on the 2-core AMD EPYC, two at a time, a 400k baseline run took 25-31 min (12 runs: ~3 h) and a
 400k YOLO+SAM run should take ~110 min (twice Table I's ~55; 12 runs: ~11 h).

@@ -1,7 +1,7 @@
 """Does stepping the envs in worker processes pay on this machine? The learning issue's lever "AsyncVectorEnv where it
 helps", measured: the scripts' 8 MiniThor envs (FloorPlan1, 128x128, random actions) stepped three ways, in turns.
 
-    python -m results.speed.benchmark_env_workers                 # 3 rounds of 512 vector steps per mode, after a warm-up
+    python -m results.speed.benchmark_env_workers           # 3 rounds of 512 vector steps per mode, after a warm-up
     python -m results.speed.benchmark_env_workers --rounds 5 --steps 1024
 
 - sync: gymnasium's SyncVectorEnv in this process, what the scripts use;

@@ -1,6 +1,6 @@
 """Training speed of this checkout against an older commit, both scripts at their defaults, side by side in one run.
 
-    python -m results.speed.benchmark_speed                       # against adecbe2 (before the speed work), 16 iterations
+    python -m results.speed.benchmark_speed                 # against adecbe2 (before the speed work), 16 iterations
     python -m results.speed.benchmark_speed --against HEAD~3 --iterations 8 --rounds 1
 
 The old commit is checked out with `git worktree` into a temporary folder. Each round runs, one after another,

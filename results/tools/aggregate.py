@@ -48,7 +48,7 @@ PAPER = {
                          navigation_efficiency=(61.7, 3.1), interaction_efficiency=(2.1, 0.3)),
 }  # fmt: skip
 CURVE_TAGS = ("charts/success_rate", "charts/episodic_return", "eval/success_rate")
-# results/tools/reference_policies.py: chance and the ceiling on the agents' evaluation episodes (no training, no curves)
+# results/tools/reference_policies.py: chance and the ceiling on the agents' evaluation episodes (no training, curves)
 REFERENCES = ("random", "oracle")
 TABLE_ONE_STUDY = "table1"  # the study whose runs are Table I: results/README.md's headline and table
 NOT_RECORDED = "not recorded"  # provenance a run's eval.json lacks (runs from before it carried its commit)
@@ -140,7 +140,7 @@ def collect(runs_dir: str, data_dir: str, recollect: bool = False) -> int:
         if not glob.glob(os.path.join(run_dir, "events.out.tfevents.*")) and os.path.isfile(
             os.path.join(out, "curves.csv")
         ):
-            continue  # runs/ rebuilt from results/table1/data on a new machine (eval.json only): keep the committed curves
+            continue  # runs/ rebuilt from a study's data/ on a new machine (eval.json only): keep the committed curves
         if not recollect and collected_unchanged(run_dir, out, eval_text):
             unchanged += 1
             continue
@@ -776,8 +776,8 @@ def group_runs(runs: list[dict]) -> dict:
 def sources_text(study_dir: str) -> str:
     """Where a study's runs and commands come from: its data/, its launcher, its logs."""
     launcher, logs = launcher_command(study_dir), logs_of(study_dir)
-    text = (f"Made by `python -m results.tools.aggregate {study_dir}` from the runs in `{study_dir}/data/` (each run's "
-            "eval.json, its curves and its cost figures, copied from `runs/`); do not edit it, edit note.md.")  # fmt: skip
+    text = (f"Made by `python -m results.tools.aggregate {study_dir}` from the runs in `{study_dir}/data/` (each "
+            "run's eval.json, its curves and its cost figures, copied from `runs/`); do not edit it, edit note.md.")  # fmt: skip
     if launcher:
         text += f" The commands: `{launcher}` prints them, `--run` runs them."
     if logs:
@@ -930,8 +930,11 @@ def weights_lines(groups: dict) -> list[str]:
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("studies", nargs="*",
-                   help="study folders, e.g. results/table1 (default with --no-collect: every study in results/)")  # fmt: skip
+    p.add_argument(
+        "studies",
+        nargs="*",
+        help="study folders, e.g. results/table1 (with --no-collect, default: every study in results/)",
+    )
     p.add_argument("--runs", default="runs", help="where the training scripts wrote their runs")
     p.add_argument("--no-collect", action="store_true", help="only rebuild from each study's data/")
     p.add_argument("--recollect", action="store_true",

@@ -1,12 +1,12 @@
 """What makes a kitchen hard, on exactly the agents' evaluation episodes: distances, clutter and the oracle's effort.
 
-    python -m results.tools.scene_difficulty                          # every scene, 100 episodes, -> results/table1/scene_difficulty.md
+    python -m results.tools.scene_difficulty        # every scene, 100 episodes, -> results/table1/scene_difficulty.md
     python -m results.tools.scene_difficulty --scenes FloorPlan1 --episodes 20 --out -
 
 Per scene, over the episodes reset with seeds 10**6 + k (those of the agents' final evaluation and of
-results/tools/reference_policies.py): the reachable cells; the start's distance to the nearest pose from which the target
-can be picked up (grid steps of 0.25 m); how often the target is visible at the start; the oracle's episode length
-and how often it must first clear an object that stands nearer than the target (the env's PickupObject takes the
+results/tools/reference_policies.py): the reachable cells; the start's distance to the nearest pose from which the
+target can be picked up (grid steps of 0.25 m); how often the target is visible at the start; the oracle's episode
+length and how often it must first clear an object that stands nearer than the target (the env's PickupObject takes the
 nearest visible pickupable object, so a cluttered target needs pick up, turn, drop, turn back); the oracle's success;
 which target types the episodes draw. Nothing here trains: it reads the simulator's privileged state.
 """

@@ -7,12 +7,14 @@
         --gpus-per-node 1
 
 An agent is any ppo_*.py script at the repository root: a fork (`cp ppo_perception.py ppo_perception_depth.py`) is
-`--agents ppo_perception_depth`, its exp_name its file name. Every agent gets the same seeds. Run again after an interruption, the same command finishes the sweep: a run whose
-runs/<run_name>/eval.json is its final evaluation is skipped, one with a checkpoint.pt continues with --resume. Each job
-decides that when it starts (`plan`), so a job that Slurm requeues after a timeout or a preemption resumes too, and one
-whose run is still being finished by an earlier sweep waits for it (a lock per run) instead of doubling it. Each
-run's start or resume (with the git commit, whether the tree was dirty, and the CPU), its end (exit status, wall time)
-or interruption, and a stopped sweep go to --log, a study's LOG.md; the jobs' own stdout/stderr are in --jobs-dir.
+`--agents ppo_perception_depth`, its exp_name its file name. Every agent gets the same seeds.
+
+Run again after an interruption, the same command finishes the sweep: a run whose runs/<run_name>/eval.json is its
+final evaluation is skipped, one with a checkpoint.pt continues with --resume. Each job decides that when it starts
+(`plan`), so a job that Slurm requeues after a timeout or a preemption resumes too, and one whose run is still being
+finished by an earlier sweep waits for it (a lock per run) instead of doubling it. Each run's start or resume (with
+the git commit, whether the tree was dirty, and the CPU), its end (exit status, wall time) or interruption, and a
+stopped sweep go to --log, a study's LOG.md; the jobs' own stdout/stderr are in --jobs-dir.
 `--print-commands` only prints the commands, one per line. On a new machine (runs/ gone), `--restore-from
 results/table1/data` first puts a study's committed eval.json files back into runs/, so they count as finished.
 """
@@ -298,7 +300,7 @@ def main(argv=None) -> int:
     )
     p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     p.add_argument("--ablations", nargs="*", default=[],
-                   help='perception variants, e.g. "--masks box" "--masks gt" (for ppo_perception and its forks)')  # fmt: skip
+                   help='perception variants (ppo_perception and its forks), e.g. "--masks box" "--masks gt"')  # fmt: skip
     p.add_argument("--only-ablations", action="store_true", help="leave out the perception agents' default variant")
     p.add_argument("--extra", default="", help="flags passed to every run, e.g. '--total-timesteps 50000'")
     p.add_argument("--workers", type=int, default=1, help="runs at a time (local: one per free core is a good start)")

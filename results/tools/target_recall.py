@@ -1,4 +1,4 @@
-"""Target recall of the committed MiniThor detector on the frames an agent sees (`python -m results.tools.target_recall`).
+"""Target recall of the committed MiniThor detector on an agent's frames: `python -m results.tools.target_recall`.
 
 Among the frames of random walks (12 evaluation episodes x 60 moves per scene) where the episode's target is in view
 (>= 20 pixels of the simulator's mask), how often a detection of the target type overlaps it (box IoU > 0.3), at each

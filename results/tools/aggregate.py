@@ -48,7 +48,7 @@ PAPER = {
                          navigation_efficiency=(61.7, 3.1), interaction_efficiency=(2.1, 0.3)),
 }  # fmt: skip
 CURVE_TAGS = ("charts/success_rate", "charts/episodic_return", "eval/success_rate")
-# results/tools/reference_policies.py: chance and the ceiling on the agents' evaluation episodes (no training, curves)
+# results/tools/reference_policies.py: chance and the ceiling on the agents' episodes (no training, no curves)
 REFERENCES = ("random", "oracle")
 TABLE_ONE_STUDY = "table1"  # the study whose runs are Table I: results/README.md's headline and table
 NOT_RECORDED = "not recorded"  # provenance a run's eval.json lacks (runs from before it carried its commit)

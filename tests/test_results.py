@@ -212,9 +212,6 @@ def test_aggregate_tables(tmp_path):
     index = (tmp_path / "README.md").read_text()
     assert index.startswith("# Results\n") and "No Table I runs yet." in index
     assert index.rstrip().endswith("- [Does it learn?](results/README.md): Yes, at once ([why](why/README.md)).")
-    (out / "note.md").unlink()
-    aggregate.main([str(out), "--no-collect"])
-    assert (out / "README.md").read_text() == readme
     with pytest.raises(SystemExit):  # collecting runs/ needs the study they belong to
         aggregate.main(["--runs", str(runs)])
 

@@ -19,6 +19,7 @@ function of the same face-id buffer as depth and instance segmentation: they agr
 from __future__ import annotations
 
 import colorsys
+import functools
 import math
 
 import numpy as np
@@ -168,16 +169,22 @@ def cylinder_quads(size):
     return np.array(quads)
 
 
+@functools.lru_cache(maxsize=None)
+def _local_shape(shape, size):
+    """A shape's quads and outward normals around the origin, padded to FACES_PER_OBJECT (kept per shape, size)."""
+    local = ellipsoid_quads(size) if shape == "ellipsoid" else cylinder_quads(size)
+    return _pad(local, _quad_normals(local, np.zeros(3)))
+
+
 def shape_faces(object_type, centre, size, yaw):
     """The FACES_PER_OBJECT quads (F, 4, 3) and outward normals (F, 3) of an object of this type, size and yaw
     (degrees) centred at centre; None for a box (the caller draws its box, padded)."""
     shape = SHAPES.get(object_type)
     if shape is None:
         return None
-    local = ellipsoid_quads(size) if shape == "ellipsoid" else cylinder_quads(size)
-    quads, _ = _place(local.reshape(-1, 3), centre, yaw)
-    quads = quads.reshape(-1, 4, 3)
-    return _pad(quads, _quad_normals(quads, np.asarray(centre, float)))
+    quads, normals = _local_shape(shape, tuple(float(x) for x in size))
+    placed, rot = _place(quads.reshape(-1, 3), centre, yaw)
+    return placed.reshape(-1, 4, 3), normals @ rot.T
 
 
 def pad_box(corners, normals):

@@ -21,6 +21,11 @@ are looked up, so they agree pixel for pixel. The static scene's buffer is cache
 over it. As in AI2-THOR, a held object is drawn in the hand (heldObjectPose's localPosition, in front of the
 camera): the agent sees what it holds, and it blocks part of the view.
 
+Two looks (`minithorVersion`): "v1", the boxes of one colour per type that the committed results ran on (kept bit
+for bit), and "v2" (issue 29; envs/appearance.py), where round types are round, every instance draws its colour and
+texture, floor, walls and counters are textured, AI2-THOR's RandomizeMaterials / RandomizeLighting redraw them, and
+InitialRandomSpawn also varies where the real objects stand.
+
 Pictures, maps and the speed benchmark live beside it in envs/minithor_tools.py.
 """
 

@@ -131,7 +131,8 @@ def start_steps_study(scenes, steps_list, episodes) -> dict:
         for steps in steps_list:
             t0 = time.time()
             stats = play_episodes("random", scene, episodes, task="v2", layouts="eval", min_start_steps=steps)
-            rows[f"{scene} {steps}"] = summary(stats) | dict(seconds=round(time.time() - t0, 1))
+            below = 100.0 * float(np.mean([s["start_steps"] < steps for s in stats]))  # a small kitchen's farthest
+            rows[f"{scene} {steps}"] = summary(stats) | dict(starts_below_min=below, seconds=round(time.time() - t0, 1))
             print(scene, steps, rows[f"{scene} {steps}"], flush=True)
     return rows
 
@@ -147,13 +148,74 @@ def reference_study(scenes, episodes) -> dict:
     return rows
 
 
+def _fmt(value, digits=1):
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def tables() -> str:
+    """Markdown tables of the studies' JSON files in OUT_DIR (for results/minithor_v2/README.md)."""
+    out = []
+
+    def load(name):
+        path = os.path.join(OUT_DIR, f"{name}.json")
+        return json.load(open(path)) if os.path.exists(path) else None
+
+    steps = load("start-steps")
+    if steps:
+        by_n = {}
+        for key, row in steps["rows"].items():
+            by_n.setdefault(int(key.split()[1]), []).append(row)
+        out += ["| min_start_steps | random success % | free-win starts % | mean start steps | episodes |",
+                "|---|---|---|---|---|"]  # fmt: skip
+        for n, rows in sorted(by_n.items()):
+            k = sum(r["episodes"] for r in rows)
+            mean = {
+                f: sum(r[f] * r["episodes"] for r in rows) / k
+                for f in ("success", "free_win_starts", "mean_start_steps")
+            }
+            out.append(
+                f"| {n} | {mean['success']:.1f} | {mean['free_win_starts']:.1f} | {mean['mean_start_steps']:.2f} | {k} |"
+            )
+        out += ["", f"`{steps['meta']['command']}` ({steps['meta']['seconds']:.0f} s, {steps['meta']['cpu']})", ""]
+    reference = load("reference")
+    if reference:
+        out += ["| kitchen | split | policy | success % | free-win starts % | attempts per success | wrong pickups per episode | episodes |",
+                "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        from envs.thor import SCENE_SPLITS
+
+        totals = {}
+        for key, row in reference["rows"].items():
+            scene, policy = key.split()
+            split = "test" if scene in SCENE_SPLITS["test"] else "train"
+            out.append(f"| {scene} | {split} | {policy} | {row['success']:.1f} | {row['free_win_starts']:.1f} | "
+                       f"{_fmt(row['attempts_per_success'])} | {row['wrong_pickups_per_episode']:.2f} | {row['episodes']} |")  # fmt: skip
+            totals.setdefault((split, policy), []).append(row)
+        out += ["", "| split | policy | success % | attempts per success | wrong pickups per episode | kitchens |",
+                "|---|---|---|---|---|---|"]  # fmt: skip
+        for (split, policy), rows in sorted(totals.items()):
+            won = sum(r["success"] * r["episodes"] / 100 for r in rows)
+            attempts = sum((r["attempts_per_success"] or 0) * r["success"] * r["episodes"] / 100 for r in rows)
+            k = sum(r["episodes"] for r in rows)
+            out.append(f"| {split} | {policy} | {100 * won / k:.1f} | {_fmt(attempts / won if won else None)} | "
+                       f"{sum(r['wrong_pickups_per_episode'] * r['episodes'] for r in rows) / k:.2f} | {len(rows)} |")  # fmt: skip
+        out += [
+            "",
+            f"`{reference['meta']['command']}` ({reference['meta']['seconds']:.0f} s, {reference['meta']['cpu']})",
+            "",
+        ]
+    return "\n".join(out)
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("study", choices=["start-steps", "reference", "colour", "speed"])
+    p.add_argument("study", choices=["start-steps", "reference", "colour", "speed", "tables"])
     p.add_argument("--scenes", nargs="+", default=["paper"], help="names or splits (envs.thor.resolve_scenes)")
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--steps", type=int, nargs="+", default=[0, 2, 4, 6, 8], help="min_start_steps values")
     args = p.parse_args(argv)
+    if args.study == "tables":
+        print(tables())
+        return
     scenes = resolve_scenes(",".join(args.scenes), "minithor")
     t0 = time.time()
     if args.study == "start-steps":

@@ -211,3 +211,16 @@ def test_the_colour_only_classifier_cannot_name_v2_types():
     v2 = colour_classifier(["FloorPlan1"], "v2", resets=4, size=128)
     assert v1["accuracy"] >= 85 and v2["accuracy"] <= 50, (v1, v2)
     assert v2["test_objects"] >= 60
+
+
+@pytest.mark.parametrize("scene", [f"FloorPlan{n}" for n in range(5, 26)])
+def test_every_new_kitchen_loads_and_plays_a_v2_episode(scene):
+    """FloorPlan5-25: the scene loads, a v2 evaluation episode starts far enough from a present target type, and
+    its metadata's types are MiniThor's (no unknown type drawn as the default box)."""
+    env = ThorPickupEnv(scene=scene, backend="minithor", width=32, height=32, layouts="eval", max_episode_steps=3)
+    _, info = env.reset(seed=0)
+    assert info["target_type"] in thor.DEFAULT_TARGETS and env.start_steps >= min(4, max(env.steps_to_goal.values()))
+    types = {o["objectType"] for o in env.event.metadata["objects"] if o["pickupable"]}
+    assert types <= set(minithor.OBJECTS), types - set(minithor.OBJECTS)
+    for _ in range(3):
+        env.step(env.action_space.sample())

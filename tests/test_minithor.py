@@ -385,10 +385,10 @@ def test_fill_pose_store_leaves_nothing_for_a_reset_to_compute(tmp_path, monkeyp
 
     monkeypatch.setenv(pose_store.VARIABLE, str(tmp_path))
     monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
-    ((calls, computed),) = minithor_tools.fill_pose_store(["FloorPlan3"], 32, 32, pose_sets=2).values()
+    ((calls, computed),) = minithor_tools.fill_pose_store(["FloorPlan3"], 32, 32, pose_sets=2, task="v1").values()
     assert computed >= calls > 10  # the fill's first reset may compute answers of a pose set beyond the first two
     monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
-    env = ThorPickupEnv(scene="FloorPlan3", backend="minithor", width=32, height=32)
+    env = ThorPickupEnv(scene="FloorPlan3", backend="minithor", width=32, height=32, task="v1")
     env.reset(seed=0)
     store = env.controller._pose_store
     before = store.lookups - store.hits
@@ -398,7 +398,7 @@ def test_fill_pose_store_leaves_nothing_for_a_reset_to_compute(tmp_path, monkeyp
             env._interactable_poses(o["objectId"])
     assert store.lookups - store.hits == before and store.hits > 5
     monkeypatch.setattr(minithor, "_VIEW_CACHES", {})  # a fresh process: every answer must come from the file
-    assert minithor_tools.fill_pose_store(["FloorPlan3"], 32, 32, pose_sets=2) == {"FloorPlan3": (calls, 0)}
+    assert minithor_tools.fill_pose_store(["FloorPlan3"], 32, 32, pose_sets=2, task="v1") == {"FloorPlan3": (calls, 0)}
     assert re.search(rf"{re.escape(str(store.path))}: (\d+) of \1 lookups found$", pose_store.describe())
 
 

@@ -110,7 +110,7 @@ STRUCTURE_COLOURS = {
              ((225, 200, 185), "noise", 0.2, 0.05)],
     "Ceiling": [((235, 235, 235), "plain", 1.0, 0.0)],
     "Counter": [((225, 225, 220), "noise", 0.03, 0.18), ((60, 60, 65), "noise", 0.02, 0.35),
-                ((175, 130, 85), "grain", 0.05, 0.25), ((200, 185, 160), "plain", 1.0, 0.0),
+                ((175, 130, 85), "grain", 0.1, 0.2), ((200, 185, 160), "plain", 1.0, 0.0),
                 ((120, 125, 120), "noise", 0.025, 0.3)],
 }  # fmt: skip
 RECEPTACLE_TEXTURE = ("noise", 0.05, 0.08)  # receptacles keep their colour, with a faint texture
@@ -269,7 +269,7 @@ def pattern(texture, u, v):
         du, dv = u - np.floor(u) - 0.5, v - np.floor(v) - 0.5
         return np.where(du * du + dv * dv < 0.09, np.float32(1.0), np.float32(-0.3))
     if name == "grain":
-        return np.sin(2 * math.pi * (u + 0.6 * _value_noise(0.3 * u, 4.0 * v))).astype(np.float32)
+        return np.sin(2 * math.pi * (u + 0.8 * _value_noise(0.25 * u, 0.5 * v))).astype(np.float32)
     return np.zeros_like(u)
 
 

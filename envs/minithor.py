@@ -1220,37 +1220,38 @@ class Controller:
 
     def _draw_materials(self, rng):
         """Per face id: base colour, texture, period and contrast (v2). rng None: the original materials."""
-        scene, n_static, fpo = self.scene, len(self.scene["faces"]), self._faces_per_object
+        n_static, fpo = len(self.scene["faces"]), self._faces_per_object
         n = 1 + n_static + fpo * len(self._objects)
         base, texture = np.zeros((n, 3), np.float32), np.zeros(n, np.int64)  # face id 0 (nothing) stays black
         period, contrast = np.ones(n, np.float32), np.zeros(n, np.float32)
+        for k, material in enumerate(self._static_materials(rng)):
+            base[1 + k], texture[1 + k], period[1 + k], contrast[1 + k] = material
+        for i, o in enumerate(self._objects):
+            own = rng or np.random.default_rng(int(hashlib.md5(o["name"].encode()).hexdigest()[:8], 16))
+            faces = slice(1 + n_static + fpo * i, 1 + n_static + fpo * (i + 1))
+            base[faces], texture[faces], period[faces], contrast[faces] = appearance.draw_object_material(
+                o["objectType"], own
+            )
+        self._materials = dict(base=base, texture=texture, period=period, contrast=contrast)
+
+    def _static_materials(self, rng):
+        """The material of each static face: one per structure (floor, walls, ceiling, counters) and per drawn
+        receptacle (its v1 colour, jittered, faintly textured)."""
+        scene = self.scene
         names = {idx: name for name, idx in scene["structure"].items()}
         kinds = scene["group_kind"][scene["group"]]
         drawn = {}
-        for k in range(n_static):
+        for k in range(len(scene["faces"])):
             inst = int(scene["inst"][k])
-            if kinds[k] == "counter":
-                key = "Counter"
-            elif kinds[k] == "shell":
-                key = names[inst]
-            else:
-                key = inst
-            if key not in drawn:
-                if isinstance(key, str):
-                    drawn[key] = appearance.draw_structure_material(key, rng)
-                else:
-                    r = scene["receptacles"][inst]
-                    rgb = np.array(RECEPTACLES.get(r["objectType"], ((0,), (150, 150, 150)))[1], float)
-                    jitter = 1.0 if rng is None else rng.uniform(0.85, 1.15)
-                    tex, per, con = appearance.RECEPTACLE_TEXTURE
-                    drawn[key] = (rgb * jitter, appearance.TEXTURES.index(tex), per, con)
-            base[1 + k], texture[1 + k], period[1 + k], contrast[1 + k] = drawn[key]
-        for i, o in enumerate(self._objects):
-            own = rng or np.random.default_rng(int(hashlib.md5(o["name"].encode()).hexdigest()[:8], 16))
-            rgb, tex, per, con = appearance.draw_object_material(o["objectType"], own)
-            faces = slice(1 + n_static + fpo * i, 1 + n_static + fpo * (i + 1))
-            base[faces], texture[faces], period[faces], contrast[faces] = rgb, tex, per, con
-        self._materials = dict(base=base, texture=texture, period=period, contrast=contrast)
+            key = "Counter" if kinds[k] == "counter" else names[inst] if kinds[k] == "shell" else inst
+            if key not in drawn and isinstance(key, str):
+                drawn[key] = appearance.draw_structure_material(key, rng)
+            elif key not in drawn:
+                rgb = np.array(RECEPTACLES[scene["receptacles"][inst]["objectType"]][1], float)
+                jitter = 1.0 if rng is None else rng.uniform(0.85, 1.15)
+                texture, period, contrast = appearance.RECEPTACLE_TEXTURE
+                drawn[key] = (rgb * jitter, appearance.TEXTURES.index(texture), period, contrast)
+            yield drawn[key]
 
     def _look_tables(self):
         """Per face id, for the objects' resting poses: lit colour, tangents and texture origins (v2). Kept until

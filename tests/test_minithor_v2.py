@@ -224,3 +224,15 @@ def test_every_new_kitchen_loads_and_plays_a_v2_episode(scene):
     assert types <= set(minithor.OBJECTS), types - set(minithor.OBJECTS)
     for _ in range(3):
         env.step(env.action_space.sample())
+
+
+def test_make_env_passes_the_task_and_the_layouts():
+    env = thor.make_env("paper", "minithor", 0, 0, task="v1", width=32, height=32)()
+    assert (env.task, env.layouts, env.min_start_steps, env.scenes) == (
+        "v1",
+        "all",
+        0,
+        list(thor.SCENE_SPLITS["paper"]),
+    )
+    env = thor.make_env("FloorPlan2,FloorPlan21", "minithor", 0, 0, layouts="eval", width=32, height=32)()
+    assert (env.task, env.layouts, env.min_start_steps, env.scenes) == ("v2", "eval", 4, ["FloorPlan2", "FloorPlan21"])

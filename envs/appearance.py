@@ -19,6 +19,7 @@ function of the same face-id buffer as depth and instance segmentation: they agr
 from __future__ import annotations
 
 import colorsys
+import functools
 import math
 
 import numpy as np
@@ -109,7 +110,7 @@ STRUCTURE_COLOURS = {
              ((225, 200, 185), "noise", 0.2, 0.05)],
     "Ceiling": [((235, 235, 235), "plain", 1.0, 0.0)],
     "Counter": [((225, 225, 220), "noise", 0.03, 0.18), ((60, 60, 65), "noise", 0.02, 0.35),
-                ((175, 130, 85), "grain", 0.05, 0.25), ((200, 185, 160), "plain", 1.0, 0.0),
+                ((175, 130, 85), "grain", 0.1, 0.2), ((200, 185, 160), "plain", 1.0, 0.0),
                 ((120, 125, 120), "noise", 0.025, 0.3)],
 }  # fmt: skip
 RECEPTACLE_TEXTURE = ("noise", 0.05, 0.08)  # receptacles keep their colour, with a faint texture
@@ -168,16 +169,22 @@ def cylinder_quads(size):
     return np.array(quads)
 
 
+@functools.lru_cache(maxsize=None)
+def _local_shape(shape, size):
+    """A shape's quads and outward normals around the origin, padded to FACES_PER_OBJECT (kept per shape, size)."""
+    local = ellipsoid_quads(size) if shape == "ellipsoid" else cylinder_quads(size)
+    return _pad(local, _quad_normals(local, np.zeros(3)))
+
+
 def shape_faces(object_type, centre, size, yaw):
     """The FACES_PER_OBJECT quads (F, 4, 3) and outward normals (F, 3) of an object of this type, size and yaw
     (degrees) centred at centre; None for a box (the caller draws its box, padded)."""
     shape = SHAPES.get(object_type)
     if shape is None:
         return None
-    local = ellipsoid_quads(size) if shape == "ellipsoid" else cylinder_quads(size)
-    quads, _ = _place(local.reshape(-1, 3), centre, yaw)
-    quads = quads.reshape(-1, 4, 3)
-    return _pad(quads, _quad_normals(quads, np.asarray(centre, float)))
+    quads, normals = _local_shape(shape, tuple(float(x) for x in size))
+    placed, rot = _place(quads.reshape(-1, 3), centre, yaw)
+    return placed.reshape(-1, 4, 3), normals @ rot.T
 
 
 def pad_box(corners, normals):
@@ -262,7 +269,7 @@ def pattern(texture, u, v):
         du, dv = u - np.floor(u) - 0.5, v - np.floor(v) - 0.5
         return np.where(du * du + dv * dv < 0.09, np.float32(1.0), np.float32(-0.3))
     if name == "grain":
-        return np.sin(2 * math.pi * (u + 0.6 * _value_noise(0.3 * u, 4.0 * v))).astype(np.float32)
+        return np.sin(2 * math.pi * (u + 0.8 * _value_noise(0.25 * u, 0.5 * v))).astype(np.float32)
     return np.zeros_like(u)
 
 

@@ -44,6 +44,7 @@ from segment_anything import sam_model_registry
 from segment_anything.modeling import ImageEncoderViT, MaskDecoder, PromptEncoder, Sam, TwoWayTransformer
 from segment_anything.utils.transforms import ResizeLongestSide
 
+from perception import runtime as rt
 from perception.cache import DetectionCache, DiskDetectionCache, frame_key
 
 # the project's object types (envs.thor.DEFAULT_TARGETS); the MiniThor detector's class list, in this order
@@ -474,8 +475,17 @@ def _decode(mask_decoder, image_embeddings, image_pe, sparse, dense, multimask_o
     return masks[:, sl], iou_pred[:, sl]
 
 
-def sam_embed(sam, frames, transform=None):
-    """One image-encoder call for a list/array of equally sized uint8 RGB frames -> (F, C, h, w), input size."""
+def sam_prompt_decode(sam, embeddings, model_boxes, mask_prompt, multimask_output):
+    """SAM's prompt encoder and mask decoder for N box prompts (xyxy in the model's input frame, (N, 4)), each with its
+    own image embedding (N, C, h, w) and optional mask prompt (N, 1, 4h, 4w) -> low-res logits, iou; the graph that
+    perception/runtime.py exports."""
+    sparse, dense = sam.prompt_encoder(points=None, boxes=model_boxes, masks=mask_prompt)
+    return _decode(sam.mask_decoder, embeddings, sam.prompt_encoder.get_dense_pe(), sparse, dense, multimask_output)
+
+
+def sam_embed(sam, frames, transform=None, onnx=None):
+    """One image-encoder call for a list/array of equally sized uint8 RGB frames -> (F, C, h, w), input size;
+    onnx: a runtime.OnnxSam to run the encoder instead of torch."""
     transform = transform or ResizeLongestSide(sam.image_encoder.img_size)
     if frames[0].shape[0] == frames[0].shape[1] == sam.image_encoder.img_size:
         imgs = np.ascontiguousarray(np.stack(frames))  # what apply_image returns at the same size
@@ -483,6 +493,8 @@ def sam_embed(sam, frames, transform=None):
         imgs = np.stack([transform.apply_image(f) for f in frames])  # the predictor's exact (PIL) resize
     x = torch.as_tensor(imgs, device=sam.device).permute(0, 3, 1, 2).contiguous()
     input_size = tuple(x.shape[-2:])
+    if onnx is not None:
+        return onnx.embed(sam.preprocess(x)), input_size
     dtype = sam.image_encoder.patch_embed.proj.weight.dtype  # bf16 when Perception cast the encoder (CPU)
     emb = sam.image_encoder(sam.preprocess(x).to(dtype))
     return (emb if dtype == torch.float32 else emb.float()), input_size
@@ -507,46 +519,64 @@ def add_box_logit_prior(sam, logits, boxes, H, W):
     prior = float(getattr(sam, "config", {}).get("box_logit_prior", 0.0))
     if not prior:
         return logits
-    b = boxes.detach().float().cpu().numpy() if torch.is_tensor(boxes) else np.asarray(boxes, np.float32)
-    inside = torch.as_tensor(box_masks(b, H, W), dtype=logits.dtype, device=logits.device)
-    return logits + (prior * (2 * inside - 1))[:, None]
+    # box_masks in torch, as two per-axis masks broadcast: +-prior exactly as prior * (2 * inside - 1) (tested)
+    b = torch.as_tensor(boxes, dtype=torch.float32).to(logits.device).reshape(-1, 1, 4)
+    xc = torch.arange(W, dtype=torch.float32, device=logits.device) + 0.5
+    yc = torch.arange(H, dtype=torch.float32, device=logits.device) + 0.5
+    inx = (xc >= b[..., 0]) & (xc <= b[..., 2])  # (N, W)
+    iny = (yc >= b[..., 1]) & (yc <= b[..., 3])  # (N, H)
+    inside = iny[:, None, :, None] & inx[:, None, None, :]  # (N, 1, H, W)
+    return logits + torch.where(inside, prior, -prior).to(logits.dtype)
 
 
-def sam_decode(sam, embeddings, frame_of_box, boxes, input_size, original_size, multimask_output=False):
+def upscale_masks(sam, low_res, input_size, original_size):
+    """`Sam.postprocess_masks` without its second resize where the frame is at SAM's input size (bilinear to the same
+    size is a copy): the same logits, bit for bit (tested)."""
+    s = sam.image_encoder.img_size
+    masks = F.interpolate(low_res, (s, s), mode="bilinear", align_corners=False)
+    masks = masks[..., : input_size[0], : input_size[1]]
+    if tuple(masks.shape[-2:]) != tuple(original_size):
+        masks = F.interpolate(masks, original_size, mode="bilinear", align_corners=False)
+    return masks
+
+
+def sam_decode(sam, embeddings, frame_of_box, boxes, input_size, original_size, multimask_output=False, onnx=None):
     """One prompt-encoder + mask-decoder call for all boxes (xyxy pixels of the original frames, (N, 4) tensor);
     frame_of_box (N,) indexes `embeddings`. Returns mask logits at the original size (N, M, H, W) (with the mini
-    SAM's box prior added, `add_box_logit_prior`), iou (N, M), the decoder's own low-res logits (N, M, h, w)."""
+    SAM's box prior added, `add_box_logit_prior`), iou (N, M), the decoder's own low-res logits (N, M, h, w).
+    onnx: a runtime.OnnxSam to run the prompt encoder and decoder instead of torch (single-mask output only)."""
     transform = ResizeLongestSide(sam.image_encoder.img_size)
     model_boxes = transform.apply_boxes_torch(boxes.to(sam.device, torch.float32), original_size)
     masks = box_mask_prompt(sam, model_boxes) if uses_box_mask_prompt(sam) else None
-    sparse, dense = sam.prompt_encoder(points=None, boxes=model_boxes, masks=masks)
-    low_res, iou = _decode(
-        sam.mask_decoder, embeddings[frame_of_box], sam.prompt_encoder.get_dense_pe(), sparse, dense, multimask_output
-    )
-    logits = sam.postprocess_masks(low_res.float(), input_size, original_size)
+    if onnx is not None and not multimask_output:
+        low_res, iou = onnx.decode(embeddings[frame_of_box], model_boxes, masks)
+    else:
+        low_res, iou = sam_prompt_decode(sam, embeddings[frame_of_box], model_boxes, masks, multimask_output)
+    logits = upscale_masks(sam, low_res.float(), input_size, original_size)
     return add_box_logit_prior(sam, logits, boxes, *original_size), iou, low_res
 
 
 @torch.no_grad()
-def sam_predict_batched(sam, frames, boxes, multimask_output=False, times=None):
+def sam_predict_batched(sam, frames, boxes, multimask_output=False, times=None, onnx=None):
     """Masks for every box of every frame with one encoder and one decoder call.
     frames: (B, H, W, 3) uint8 RGB; boxes: list of B arrays (Ni, 4) xyxy pixels.
     Returns a list of B tuples (mask logits (Ni, M, H, W), iou (Ni, M), low-res logits), as SamPredictor.predict_torch
     (return_logits=True) gives per image; threshold the logits at sam.mask_threshold (0) for masks.
-    times: a dict that receives sam_encoder_ms and sam_decoder_ms (CPU wall clock; unsynchronised on CUDA)."""
+    times: a dict that receives sam_encoder_ms and sam_decoder_ms (CPU wall clock; unsynchronised on CUDA).
+    onnx: a runtime.OnnxSam that runs the encoder and (single-mask) decoder instead of torch."""
     B, H, W = len(frames), frames[0].shape[0], frames[0].shape[1]
     m = 3 if multimask_output else 1
     out = [None] * B
     with_boxes = [b for b in range(B) if len(boxes[b])]
     if with_boxes:
         t0 = time.perf_counter()
-        emb, input_size = sam_embed(sam, [frames[b] for b in with_boxes])
+        emb, input_size = sam_embed(sam, [frames[b] for b in with_boxes], onnx=onnx)
         t1 = time.perf_counter()
         frame_of_box = torch.cat(
             [torch.full((len(boxes[b]),), j, dtype=torch.long) for j, b in enumerate(with_boxes)]
         ).to(sam.device)
         flat = torch.as_tensor(np.concatenate([np.asarray(boxes[b], np.float32) for b in with_boxes]))
-        logits, iou, low_res = sam_decode(sam, emb, frame_of_box, flat, input_size, (H, W), multimask_output)
+        logits, iou, low_res = sam_decode(sam, emb, frame_of_box, flat, input_size, (H, W), multimask_output, onnx)
         if times is not None:
             times["sam_encoder_ms"] = (t1 - t0) * 1000
             times["sam_decoder_ms"] = (time.perf_counter() - t1) * 1000
@@ -662,7 +692,10 @@ class Perception:
     and decoder; sam_img_size: official SAM encoder input size (1024 by default); cache_bytes: the size of the
     per-frame DetectionCache (0: none), used where the detections depend on the frame alone (YOLO + SAM or box);
     cache_dir: where the DiskDetectionCache that every run with these settings shares lives (None: none; also off
-    for random-init weights, whose output is not a function of the settings)."""
+    for random-init weights, whose output is not a function of the settings).
+    runtime: "torch" | "onnxruntime" | "auto" (perception/runtime.py): where the YOLO network of the direct path and
+    SAM's encoder and decoder run; "auto" is onnxruntime on CPU in fp32 where it is installed, else torch. The
+    resolved name is `self.runtime`, the ONNX files `self.export_paths` (exported on first use, cached by content)."""
 
     def __init__(
         self,
@@ -682,6 +715,7 @@ class Perception:
         yolo_fast=True,
         cache_bytes=0,
         cache_dir=None,
+        runtime="torch",
     ):
         if masks not in ("sam", "box", "gt"):
             raise ValueError(f"masks must be one of sam, box, gt; got '{masks}'")
@@ -689,6 +723,7 @@ class Perception:
             raise ValueError(f"detections must be one of yolo, gt; got '{detections}'")
         if precision not in ("fp32", "bf16", "fp16"):
             raise ValueError(f"precision must be one of fp32, bf16, fp16; got '{precision}'")
+        self.runtime = rt.resolve_runtime(runtime, device, precision)
         sam_type = sam_type or sam_type_of(sam_checkpoint)  # None: from the checkpoint's file name
         self.targets, self.masks, self.detections = tuple(targets), masks, detections
         self.device, self.conf, self.iou, self.precision = torch.device(device), conf, iou, precision
@@ -713,6 +748,10 @@ class Perception:
             if compile:
                 self.sam.image_encoder = torch.compile(self.sam.image_encoder)
                 self.sam.mask_decoder.transformer = torch.compile(self.sam.mask_decoder.transformer)
+        self.onnx_yolo = self.onnx_sam = None
+        self.export_paths = {}
+        if self.runtime == "onnxruntime":
+            self._load_onnx()
         self.weights = describe_weights(
             yolo_weights if self.yolo else None, sam_type if self.sam else None, sam_checkpoint if self.sam else None
         )
@@ -724,6 +763,23 @@ class Perception:
             self.disk_cache = DiskDetectionCache(cache_dir, namespace) if namespace is not None else None
         self.times = {}  # per-stage wall-clock ms of the last encode() call (detect, segment = SAM encoder+decoder)
         self.frames, self.computed = 0, 0  # frames encoded / of those, run through YOLO and SAM (with a cache)
+
+    def _load_onnx(self):
+        """Export (or find in the cache) the networks as loaded and open their ONNX Runtime sessions."""
+        if self.yolo is not None and isinstance(self.yolo_imgsz, int) and self.yolo_imgsz % 32 == 0:
+            path = rt.export_yolo(self._fused_yolo(), self.yolo_imgsz)
+            self.onnx_yolo, self.export_paths["yolo"] = rt.OnnxModel(path), str(path)
+        if self.sam is not None:
+            enc, dec = rt.export_sam(self.sam, sam_prompt_decode)
+            self.onnx_sam = rt.OnnxSam(enc, dec)
+            self.export_paths.update(sam_encoder=str(enc), sam_decoder=str(dec))
+
+    def _fused_yolo(self):
+        """The ultralytics model with Conv+BN fused, as the predictor's AutoBackend runs it, fp32, frozen."""
+        net = copy.deepcopy(self.yolo.model).to(self.device).float().fuse(verbose=False).eval()
+        for q in net.parameters():
+            q.requires_grad_(False)
+        return net
 
     def _cache_namespace(self, yolo_weights, sam_type, sam_checkpoint, sam_img_size, compile):
         """Everything the detections depend on besides the frame (the disk cache's file name is its digest), or
@@ -745,6 +801,7 @@ class Perception:
         code = hashlib.sha256()
         code.update(Path(__file__).read_bytes())  # a change to the pipeline's code starts a new cache (cache.py's
         # stored layout has its own DISK_FORMAT)
+        code.update(Path(rt.__file__).read_bytes())
         if self.device.type == "cuda":
             device = dict(
                 gpu=torch.cuda.get_device_name(self.device),
@@ -765,6 +822,9 @@ class Perception:
             if self.masks == "sam"
             else None,
             precision=self.precision,
+            # ONNX Runtime's boxes and masks differ from torch's at float rounding (a score at the threshold or a
+            # logit at 0 can flip), so each runtime (and version) keeps its own cache file
+            runtime=self.runtime if self.runtime == "torch" else rt.versions(),
             device=device,
             python=platform.python_version(),
             numpy=np.__version__,
@@ -867,19 +927,12 @@ class Perception:
         frame an (N, 6) tensor xyxy, conf, cls like `Results.boxes.data`."""
         from ultralytics.utils import nms, ops
 
-        if self._yolo_net is None:  # Conv+BN fused, as the predictor's AutoBackend does; channels_last: ~1.5x
-            # faster convolutions on CPU (oneDNN), same result up to float rounding
-            net = copy.deepcopy(self.yolo.model).to(self.device).float().fuse(verbose=False).eval()
-            self._yolo_net = net.to(self._yolo_dtype(), memory_format=torch.channels_last)
-            for q in self._yolo_net.parameters():
-                q.requires_grad_(False)
         x = torch.from_numpy(np.ascontiguousarray(frames)).to(self.device).permute(0, 3, 1, 2).float().div_(255)
-        dtype = self._yolo_dtype()  # bf16 on CPU: ~1.8x faster at B = 8 with AMX, slower at B = 1 (README)
-        x = x.to(dtype).contiguous(memory_format=torch.channels_last)
         with torch.inference_mode():
-            net = self._yolo_net
-            preds = net(x)
-            preds = (preds[0] if isinstance(preds, (list, tuple)) else preds).float()
+            if self.onnx_yolo is not None:
+                preds = self.onnx_yolo(images=x)[0]
+            else:
+                preds = self._torch_yolo(x)
             out = nms.non_max_suppression(
                 preds,
                 self.conf,
@@ -887,11 +940,23 @@ class Perception:
                 self.keep_classes,
                 False,
                 max_det=300,
-                end2end=getattr(net, "end2end", False),
+                end2end=getattr(self.yolo.model, "end2end", False),
             )
-            for p in out:
-                p[:, :4] = ops.scale_boxes(x.shape[2:], p[:, :4], frames.shape[1:3])
+            for p in out:  # at the input size scale_boxes divides by 1 and subtracts 0: its clipping is all it does
+                if tuple(x.shape[2:]) == tuple(frames.shape[1:3]):
+                    ops.clip_boxes(p[:, :4], frames.shape[1:3])
+                else:
+                    p[:, :4] = ops.scale_boxes(x.shape[2:], p[:, :4], frames.shape[1:3])
         return out
+
+    def _torch_yolo(self, x):
+        """The fused network's raw predictions (B, 4 + classes, anchors) in fp32 for float frames x (B, 3, S, S)."""
+        if self._yolo_net is None:  # channels_last: ~1.5x faster convolutions on CPU (oneDNN), same result up to
+            # float rounding
+            self._yolo_net = self._fused_yolo().to(self._yolo_dtype(), memory_format=torch.channels_last)
+        dtype = self._yolo_dtype()  # bf16 on CPU: ~1.8x faster at B = 8 with AMX, slower at B = 1 (README)
+        preds = self._yolo_net(x.to(dtype).contiguous(memory_format=torch.channels_last))
+        return (preds[0] if isinstance(preds, (list, tuple)) else preds).float()
 
     def segment(self, frames, dets, gt=None):
         """Adds masks (N, H, W) bool to every detection dict."""
@@ -915,7 +980,8 @@ class Perception:
                             d["masks"][i] = gm[j]
         else:
             with self._autocast():
-                out = sam_predict_batched(self.sam, frames, [d["boxes"] for d in dets], times=self.times)
+                boxes = [d["boxes"] for d in dets]
+                out = sam_predict_batched(self.sam, frames, boxes, times=self.times, onnx=self.onnx_sam)
             for d, (logits, _, _) in zip(dets, out):
                 d["masks"] = (logits[:, 0] > self.sam.mask_threshold).cpu().numpy()
         return dets

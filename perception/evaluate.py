@@ -7,7 +7,8 @@
   `match_predictions`), then ultralytics' own `ap_per_class`; ground-truth boxes are the mask extents (the labels);
 - mask IoU: SAM prompted with the ground-truth boxes, mean IoU with the ground-truth masks over all objects, beside
   the IoU of the filled boxes themselves.
-Both go through the same code as RL (detect, sam_predict_batched), so `--precision bf16` measures what bf16 costs.
+Both go through the same code as RL (detect, sam_predict_batched), so `--precision bf16` measures what bf16 costs
+and `--runtime onnxruntime` what ONNX Runtime does.
 """
 
 from dataclasses import dataclass
@@ -53,6 +54,8 @@ class Args:
     """frames per call (the RL's number of envs)"""
     threads: int = 1
     """torch threads"""
+    runtime: str = "torch"
+    """torch | onnxruntime | auto (as Perception)"""
 
 
 def load_split(root, split):
@@ -103,15 +106,16 @@ def map50(tp, conf, pred_cls, target_cls):
 
 
 @torch.no_grad()
-def mask_iou(sam, frames, masks, batch=32):
+def mask_iou(sam, frames, masks, batch=32, onnx=None):
     """Mean IoU with the ground-truth masks of SAM prompted with the ground-truth boxes, and of those filled boxes,
-    over all objects (masks: per frame (Ni, H, W) bool); returns (sam IoU, box IoU, objects)."""
+    over all objects (masks: per frame (Ni, H, W) bool); returns (sam IoU, box IoU, objects). onnx: SAM's ONNX
+    Runtime sessions (Perception.onnx_sam) instead of torch."""
     ious, box_ious = [], []
     H, W = frames.shape[1:3]
     for s in range(0, len(frames), batch):
         chunk = slice(s, min(s + batch, len(frames)))
         gt_boxes = [boxes_from_masks(m) for m in masks[chunk]]
-        out = sam_predict_batched(sam, frames[chunk], gt_boxes)
+        out = sam_predict_batched(sam, frames[chunk], gt_boxes, onnx=onnx)
         for (logits, _, _), gb, gm in zip(out, gt_boxes, masks[chunk]):
             pred = (logits[:, 0] > sam.mask_threshold).cpu().numpy()
             for pm, g, bm in zip(pred, gm, box_masks(gb, H, W)):
@@ -141,7 +145,7 @@ def evaluate(p, frames, masks, classes, batch=8):
             pred_cls.append(pc)
             target_cls.append(gc_det)
     with p._autocast():
-        miou, box_miou, n = mask_iou(p.sam, frames, masks, batch)
+        miou, box_miou, n = mask_iou(p.sam, frames, masks, batch, p.onnx_sam)
     cat = np.concatenate
     return dict(
         map50=map50(cat(tp), cat(conf), cat(pred_cls), cat(target_cls)),
@@ -163,10 +167,12 @@ if __name__ == "__main__":
         device=args.device,
         precision=args.precision,
         conf=0.001,
+        runtime=args.runtime,
     )
     r = evaluate(p, frames, masks, classes, args.batch)
     print(
         f"{args.data} {args.split}: {r['frames']} frames, {r['boxes']} objects; precision {args.precision}, "
+        f"runtime {p.runtime}, "
         f"device {args.device}; yolo {Path(args.yolo_weights).name}, sam {args.sam_type} "
         f"({Path(args.sam_checkpoint).name})"
     )

@@ -22,6 +22,7 @@ import inspect
 import json
 import os
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -140,7 +141,8 @@ def cached_export(name, module, example, input_names, output_names, dynamic_axes
     fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=".onnx", dir=directory)
     os.close(fd)
     try:
-        with torch.no_grad():
+        with torch.no_grad(), warnings.catch_warnings():
+            warnings.simplefilter("ignore", torch.jit.TracerWarning)  # shapes fixed by design: the frame size
             torch.onnx.export(
                 module.eval(),
                 example,

@@ -151,7 +151,7 @@ MINI_SAM_CONFIG = dict(
 def sam_type_of(checkpoint):
     """The SAM architecture of a checkpoint from its file name: vit_b / vit_l / vit_h where the name says so (Meta's
     sam_vit_b_01ec64.pth, ...), else the project's "mini"."""
-    name = Path(checkpoint).name
+    name = Path(checkpoint).name if checkpoint else ""  # None: random init of the mini SAM
     return next((sam_type for sam_type in SAM_CHECKPOINTS if sam_type in name), "mini")
 
 

@@ -519,14 +519,9 @@ def add_box_logit_prior(sam, logits, boxes, H, W):
     prior = float(getattr(sam, "config", {}).get("box_logit_prior", 0.0))
     if not prior:
         return logits
-    # box_masks in torch, as two per-axis masks broadcast: +-prior exactly as prior * (2 * inside - 1) (tested)
-    b = torch.as_tensor(boxes, dtype=torch.float32).to(logits.device).reshape(-1, 1, 4)
-    xc = torch.arange(W, dtype=torch.float32, device=logits.device) + 0.5
-    yc = torch.arange(H, dtype=torch.float32, device=logits.device) + 0.5
-    inx = (xc >= b[..., 0]) & (xc <= b[..., 2])  # (N, W)
-    iny = (yc >= b[..., 1]) & (yc <= b[..., 3])  # (N, H)
-    inside = iny[:, None, :, None] & inx[:, None, None, :]  # (N, 1, H, W)
-    return logits + torch.where(inside, prior, -prior).to(logits.dtype)
+    b = boxes.detach().float().cpu().numpy() if torch.is_tensor(boxes) else np.asarray(boxes, np.float32)
+    inside = torch.as_tensor(box_masks(b, H, W), dtype=logits.dtype, device=logits.device)
+    return logits + (prior * (2 * inside - 1))[:, None]
 
 
 def upscale_masks(sam, low_res, input_size, original_size):
@@ -540,18 +535,24 @@ def upscale_masks(sam, low_res, input_size, original_size):
     return masks
 
 
-def sam_decode(sam, embeddings, frame_of_box, boxes, input_size, original_size, multimask_output=False, onnx=None):
+def sam_decode(
+    sam, embeddings, frame_of_box, boxes, input_size, original_size, multimask_output=False, onnx=None, times=None
+):
     """One prompt-encoder + mask-decoder call for all boxes (xyxy pixels of the original frames, (N, 4) tensor);
     frame_of_box (N,) indexes `embeddings`. Returns mask logits at the original size (N, M, H, W) (with the mini
     SAM's box prior added, `add_box_logit_prior`), iou (N, M), the decoder's own low-res logits (N, M, h, w).
-    onnx: a runtime.OnnxSam to run the prompt encoder and decoder instead of torch (single-mask output only)."""
+    onnx: a runtime.OnnxSam to run the prompt encoder and decoder instead of torch (single-mask output only);
+    times: a dict that receives sam_mask_decoder_ms, the prompt encoder + mask decoder call alone."""
     transform = ResizeLongestSide(sam.image_encoder.img_size)
     model_boxes = transform.apply_boxes_torch(boxes.to(sam.device, torch.float32), original_size)
     masks = box_mask_prompt(sam, model_boxes) if uses_box_mask_prompt(sam) else None
+    t0 = time.perf_counter()
     if onnx is not None and not multimask_output:
         low_res, iou = onnx.decode(embeddings[frame_of_box], model_boxes, masks)
     else:
         low_res, iou = sam_prompt_decode(sam, embeddings[frame_of_box], model_boxes, masks, multimask_output)
+    if times is not None:
+        times["sam_mask_decoder_ms"] = (time.perf_counter() - t0) * 1000
     logits = upscale_masks(sam, low_res.float(), input_size, original_size)
     return add_box_logit_prior(sam, logits, boxes, *original_size), iou, low_res
 
@@ -576,7 +577,9 @@ def sam_predict_batched(sam, frames, boxes, multimask_output=False, times=None, 
             [torch.full((len(boxes[b]),), j, dtype=torch.long) for j, b in enumerate(with_boxes)]
         ).to(sam.device)
         flat = torch.as_tensor(np.concatenate([np.asarray(boxes[b], np.float32) for b in with_boxes]))
-        logits, iou, low_res = sam_decode(sam, emb, frame_of_box, flat, input_size, (H, W), multimask_output, onnx)
+        logits, iou, low_res = sam_decode(
+            sam, emb, frame_of_box, flat, input_size, (H, W), multimask_output, onnx, times
+        )
         if times is not None:
             times["sam_encoder_ms"] = (t1 - t0) * 1000
             times["sam_decoder_ms"] = (time.perf_counter() - t1) * 1000
@@ -824,7 +827,7 @@ class Perception:
             precision=self.precision,
             # ONNX Runtime's boxes and masks differ from torch's at float rounding (a score at the threshold or a
             # logit at 0 can flip), so each runtime (and version) keeps its own cache file
-            runtime=self.runtime if self.runtime == "torch" else rt.versions(),
+            runtime=self.runtime if self.runtime == "torch" else dict(rt.versions(), name=self.runtime),
             device=device,
             python=platform.python_version(),
             numpy=np.__version__,
@@ -929,10 +932,12 @@ class Perception:
 
         x = torch.from_numpy(np.ascontiguousarray(frames)).to(self.device).permute(0, 3, 1, 2).float().div_(255)
         with torch.inference_mode():
+            t0 = time.perf_counter()
             if self.onnx_yolo is not None:
                 preds = self.onnx_yolo(images=x)[0]
             else:
                 preds = self._torch_yolo(x)
+            self.times["yolo_net_ms"] = (time.perf_counter() - t0) * 1000
             out = nms.non_max_suppression(
                 preds,
                 self.conf,
@@ -993,7 +998,7 @@ class Perception:
         return_detections, (that, the B per-frame detection dicts), which overlay() draws."""
         frames = np.asarray(frames)
         self.frames += len(frames)
-        self.times = dict(sam_encoder_ms=0.0, sam_decoder_ms=0.0)
+        self.times = dict(yolo_net_ms=0.0, sam_encoder_ms=0.0, sam_decoder_ms=0.0, sam_mask_decoder_ms=0.0)
         t0 = time.perf_counter()
         if self.cache is None and self.disk_cache is None:
             dets = self.detect(frames, gt)

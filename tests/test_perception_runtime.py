@@ -164,26 +164,6 @@ def test_disk_cache_keeps_runtimes_apart(both, tmp_path):
 
 
 # ------------------------------------------------------------------------------- exact cuts, bit for bit
-def reference_box_logit_prior(sam, logits, boxes, H, W):
-    """add_box_logit_prior as it was: numpy box masks, then prior * (2 * inside - 1)."""
-    prior = float(sam.config["box_logit_prior"])
-    inside = torch.as_tensor(ys.box_masks(np.asarray(boxes, np.float32), H, W), dtype=logits.dtype)
-    return logits + (prior * (2 * inside - 1))[:, None]
-
-
-@pytest.mark.parametrize("H, W", [(128, 128), (96, 128), (37, 50)])
-def test_vectorised_box_prior_is_exact(H, W):
-    sam = ys.build_sam_mini(None)
-    rng = np.random.default_rng(0)
-    xy = rng.uniform(-10, max(H, W), (40, 2)).astype(np.float32)
-    boxes = np.concatenate([xy, xy + rng.uniform(0, 60, (40, 2))], 1).astype(np.float32)
-    boxes[:5] = np.round(boxes[:5]) + 0.5  # on pixel centres: the comparisons' edges
-    logits = torch.randn(40, 2, H, W)
-    ref = reference_box_logit_prior(sam, logits, boxes, H, W)
-    assert torch.equal(ys.add_box_logit_prior(sam, logits, boxes, H, W), ref)
-    assert torch.equal(ys.add_box_logit_prior(sam, logits, torch.as_tensor(boxes), H, W), ref)
-
-
 @pytest.mark.parametrize("input_size, original_size", [((128, 128), (128, 128)), ((96, 128), (96, 128)),
                                                        ((128, 96), (256, 192)), ((128, 128), (64, 64))])  # fmt: skip
 def test_upscale_masks_equals_postprocess_masks(input_size, original_size):
@@ -199,3 +179,28 @@ def test_clipping_equals_scale_boxes_at_the_input_size():
     boxes = torch.tensor([[-3.2, 4.1, 50.7, 140.0], [10.3, -0.5, 127.9, 99.99], [0.0, 0.0, 128.0, 128.0]])
     ref = ops.scale_boxes((128, 128), boxes.clone(), (128, 128))
     assert torch.equal(ops.clip_boxes(boxes.clone(), (128, 128)), ref)
+
+
+@pytest.mark.slow
+def test_runtime_benchmark_reports_every_stage(both):
+    from perception import benchmark
+
+    med = benchmark.benchmark_runtimes(num_envs=2, repeats=1)
+    assert set(med) == {"torch", "onnxruntime"}
+    assert all(med[r][k] > 0 for r in med for k in ("total_ms", "yolo_net_ms", "detect_ms"))
+
+
+@pytest.mark.slow
+def test_export_command(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    committed_weights()
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, THOR_PICKUP_CACHE=str(tmp_path), YOLO_OFFLINE="1", PYTHONPATH=str(root))
+    r = subprocess.run([sys.executable, "-m", "perception.export"], cwd=tmp_path, env=env, capture_output=True,
+                       text=True, timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert [line.split(":")[0] for line in r.stdout.splitlines()[1:]] == ["yolo", "sam_encoder", "sam_decoder"]
+    assert len(list(tmp_path.glob("*.onnx"))) == 3

@@ -3,7 +3,6 @@
 
     python -m perception.benchmark [--precision bf16] [--threads 2]   # batched vs per-image at 8 MiniThor frames
     python -m perception.benchmark --sam-throughput --sam-type vit_b --device cuda --precision bf16
-    python -m perception.benchmark --runtimes        # PyTorch vs ONNX Runtime, per stage, side by side
 
 `encode_per_image_reference` is the conventional pipeline (YOLO.predict, then SamPredictor per frame and box) that
 the tests and the benchmark compare the batched `Perception.encode` with.
@@ -173,47 +172,6 @@ def benchmark(
     return res
 
 
-def benchmark_runtimes(runtimes=("torch", "onnxruntime"), num_envs=8, repeats=20, conf=0.05):
-    """Perception.encode under each runtime on the same `num_envs` held-out MiniThor FloorPlan1 frames (the first
-    frames of episodes at seeds 10**6 + k), taking turns within each repetition; medians of each stage (wall clock;
-    the total also in process CPU time), and each runtime's speed-up over the first."""
-    import run_utils
-    from envs.thor import ThorPickupEnv
-
-    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", width=128, height=128)
-    frames, targets = [], []
-    for k in range(num_envs):
-        obs, _ = env.reset(seed=10**6 + k)
-        frames.append(obs["rgb"])
-        targets.append(obs["target"])
-    env.close()
-    frames, targets = np.stack(frames), np.array(targets)
-    models = {r: Perception(conf=conf, runtime=r) for r in runtimes}
-    stages = ("yolo_net_ms", "detect_ms", "sam_encoder_ms", "sam_mask_decoder_ms", "sam_decoder_ms", "encode_ms")
-    runs = {r: [] for r in runtimes}
-    for i in range(repeats + 3):  # 3 warm-ups
-        for r, p in models.items():
-            t, cpu = time.perf_counter(), time.process_time()
-            p.encode(frames, targets)
-            wall, cpu = (time.perf_counter() - t) * 1000, (time.process_time() - cpu) * 1000
-            if i >= 3:
-                runs[r].append(dict(total_ms=wall, total_cpu_ms=cpu, **{k: p.times[k] for k in stages}))
-    boxes = sum(len(d["boxes"]) for d in models[runtimes[0]].detect(frames))
-    print(
-        f"{run_utils.cpu_model()} ({run_utils.describe_machine()}), torch threads {torch.get_num_threads()}; "
-        f"{num_envs} held-out MiniThor frames 128x128, conf {conf}, {boxes} boxes; median of {repeats}, runtimes "
-        f"taking turns"
-    )
-    rows = ("total_ms", "total_cpu_ms") + stages  # CPU time: the process's, robust to a shared machine's other load
-    med = {r: {k: float(np.median([x[k] for x in runs[r]])) for k in rows} for r in runtimes}
-    print(f"{'stage (ms)':22s}" + "".join(f"{r:>14s}" for r in runtimes) + "".join(
-        f"{r + ' speed-up':>24s}" for r in runtimes[1:]))  # fmt: skip
-    for k in rows:
-        row = f"{k:22s}" + "".join(f"{med[r][k]:14.1f}" for r in runtimes)
-        print(row + "".join(f"{med[runtimes[0]][k] / max(med[r][k], 1e-9):23.2f}x" for r in runtimes[1:]))
-    return med
-
-
 def benchmark_sam_throughput(sam_type="vit_b", batch=32, repeats=5, device="cuda", precision="bf16", boxes_per_image=1):
     """Batched SAM images/s (random init; encoder + decoder, one box per image), for the GPU report."""
     sam = build_sam(sam_type, None).to(device).eval()
@@ -236,7 +194,6 @@ def benchmark_sam_throughput(sam_type="vit_b", batch=32, repeats=5, device="cuda
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sam-throughput", action="store_true", help="batched SAM images/s (GPU report) instead")
-    ap.add_argument("--runtimes", action="store_true", help="PyTorch vs ONNX Runtime, per stage, instead")
     ap.add_argument("--num-envs", type=int, default=8)
     ap.add_argument("--size", type=int, default=128)
     ap.add_argument("--threads", type=int, default=1, help="torch threads (1 = one core, as measured in README)")
@@ -246,9 +203,7 @@ if __name__ == "__main__":
     ap.add_argument("--batch", type=int, default=32)
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
-    if a.runtimes:
-        benchmark_runtimes(num_envs=a.num_envs)
-    elif a.sam_throughput:
+    if a.sam_throughput:
         benchmark_sam_throughput(a.sam_type, a.batch, device=a.device, precision=a.precision)
     else:
         benchmark(a.num_envs, a.size, device=a.device, precision=a.precision)

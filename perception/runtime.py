@@ -123,8 +123,9 @@ def export_key(name, module, architecture, code):
         weights_sha256=tensors_sha256(module),
         architecture=architecture,
         versions=versions(),
-        code_sha256=hashlib.sha256((Path(__file__).read_text() + "".join(inspect.getsource(f) for f in code)).encode())
-        .hexdigest(),
+        code_sha256=hashlib.sha256(
+            (Path(__file__).read_text() + "".join(inspect.getsource(f) for f in code)).encode()
+        ).hexdigest(),
     )
 
 

@@ -11,6 +11,7 @@ os.environ.setdefault("YOLO_OFFLINE", "1")
 
 from perception import runtime as rt  # noqa: E402
 from perception import yolo_sam as ys  # noqa: E402
+from perception.runtime_benchmark import held_out_frames  # noqa: E402
 
 pytest.importorskip("onnxruntime")
 CONF = 0.05  # ppo_perception.py's default threshold: more boxes, and more of them near the threshold, than 0.25
@@ -23,24 +24,9 @@ def committed_weights():
         pytest.skip("committed weights not present")
 
 
-def held_out_frames(per_scene=4):
-    """First frames of episodes at seeds 10**6 + k in each MiniThor scene: none of them in the weights' training or
-    validation data (perception.dataset's episodes start at seeds 0 and 10000)."""
-    from envs.thor import ThorPickupEnv, scene_list
-
-    frames, targets = [], []
-    for scene in scene_list("minithor"):
-        env = ThorPickupEnv(scene=scene, backend="minithor", width=128, height=128)
-        for k in range(per_scene):
-            obs, _ = env.reset(seed=10**6 + k)
-            frames.append(obs["rgb"])
-            targets.append(obs["target"])
-        env.close()
-    return np.stack(frames), np.array(targets)
-
-
 @pytest.fixture(scope="module")
 def frames():
+    """16 frames none of the weights' data contains: resets at seeds 10**6 + k in each MiniThor scene."""
     return held_out_frames()
 
 
@@ -126,7 +112,9 @@ def test_export_is_cached_and_keyed_by_the_weights(both, tmp_path):
     again = ys.Perception(runtime="onnxruntime").export_paths
     assert again == first and {k: os.stat(p).st_mtime_ns for k, p in again.items()} == stamps
     ckpt = torch.load(ys.DEFAULT_SAM_CHECKPOINT, weights_only=True)
-    ckpt["model"] = {k: v + 1e-3 if k.endswith("mask_decoder.iou_token.weight") else v for k, v in ckpt["model"].items()}
+    ckpt["model"] = {
+        k: v + 1e-3 if k.endswith("mask_decoder.iou_token.weight") else v for k, v in ckpt["model"].items()
+    }
     torch.save(ckpt, tmp_path / "sam.pt")
     yolo = ys.load_yolo(ys.DEFAULT_YOLO_WEIGHTS)
     with torch.no_grad():
@@ -183,9 +171,9 @@ def test_clipping_equals_scale_boxes_at_the_input_size():
 
 @pytest.mark.slow
 def test_runtime_benchmark_reports_every_stage(both):
-    from perception import benchmark
+    from perception import runtime_benchmark
 
-    med = benchmark.benchmark_runtimes(num_envs=2, repeats=1)
+    med = runtime_benchmark.benchmark_runtimes(num_envs=2, repeats=1, warmup=0)
     assert set(med) == {"torch", "onnxruntime"}
     assert all(med[r][k] > 0 for r in med for k in ("total_ms", "yolo_net_ms", "detect_ms"))
 

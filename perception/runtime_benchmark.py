@@ -145,8 +145,10 @@ def quantize(p, calibration, directory):
 def benchmark_alternatives(num_envs=8, rounds=8):
     """Per network, CPU ms of ONNX Runtime fp32 against OpenVINO fp32, ORT int8 and torch fp32 / bf16; and for each
     int8 variant in Perception, the clear torch detections it finds at box IoU >= 0.99 and its lowest mask IoU."""
-    import openvino
-
+    try:  # optional, benchmark-only: pip install openvino
+        import openvino
+    except ImportError:
+        openvino = None
     logging.getLogger().setLevel(logging.ERROR)  # the quantizer's advice
     p_torch, p_ort = Perception(conf=CONF), Perception(conf=CONF, runtime="onnxruntime")
     p_bf16 = Perception(conf=CONF, precision="bf16")
@@ -159,7 +161,7 @@ def benchmark_alternatives(num_envs=8, rounds=8):
     directory = tempfile.mkdtemp(prefix="perception_int8_")
     variants = quantize(p_ort, calibration, directory)
     inputs = network_inputs(p_ort, frames)
-    core = openvino.Core()
+    core = openvino.Core() if openvino else None
     ov_config = {"INFERENCE_NUM_THREADS": torch.get_num_threads(), "PERFORMANCE_HINT": "LATENCY"}
     torch_nets = dict(
         yolo=(p_torch._torch_yolo, p_bf16._torch_yolo, lambda x: torch.from_numpy(x["images"])),
@@ -169,8 +171,9 @@ def benchmark_alternatives(num_envs=8, rounds=8):
           f"{num_envs} held-out frames, {len(inputs['sam_decoder']['boxes'])} boxes; CPU ms, median of {rounds}")  # fmt: skip
     for name, feed in inputs.items():
         fns = {"ort fp32": (lambda s=rt.OnnxModel(p_ort.export_paths[name]).session: s.run(None, feed))}
-        compiled = core.compile_model(core.read_model(p_ort.export_paths[name]), "CPU", ov_config)
-        fns["openvino fp32"] = lambda: compiled(feed)
+        if core is not None:
+            compiled = core.compile_model(core.read_model(p_ort.export_paths[name]), "CPU", ov_config)
+            fns["openvino fp32"] = lambda: compiled(feed)
         for (net, variant), path in variants.items():
             if net == name:
                 fns[f"ort {variant}"] = lambda s=rt.OnnxModel(path).session: s.run(None, feed)

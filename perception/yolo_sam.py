@@ -23,6 +23,8 @@ downloads it when online) and ``sam_type="vit_b"|"vit_l"|"vit_h"`` with ``sam_ch
 official file name (downloaded to a cache and checked against its SHA-256 when online).
 
 `python -m perception.benchmark` (perception/benchmark.py) times batched vs per-image perception at 8 environments.
+Runtime: ``runtime="onnxruntime"`` (or ``"auto"``) runs the YOLO network and SAM's encoder and decoder on ONNX Runtime,
+exported by perception/runtime.py; perception/README.md, section "Runtime", has its figures.
 """
 
 import copy

@@ -756,7 +756,13 @@ class Perception:
         self.onnx_yolo = self.onnx_sam = None
         self.export_paths = {}
         if self.runtime == "onnxruntime":
-            self._load_onnx()
+            try:
+                self._load_onnx()
+            except Exception as e:  # "auto" is a speed choice: without a working export it runs torch, as before
+                if runtime != "auto":
+                    raise
+                warnings.warn(f"runtime auto: ONNX Runtime not usable here ({type(e).__name__}: {e}); using torch")
+                self.runtime, self.onnx_yolo, self.onnx_sam, self.export_paths = "torch", None, None, {}
         self.weights = describe_weights(
             yolo_weights if self.yolo else None, sam_type if self.sam else None, sam_checkpoint if self.sam else None
         )

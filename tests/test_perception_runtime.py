@@ -13,13 +13,13 @@ from perception import runtime as rt  # noqa: E402
 from perception import yolo_sam as ys  # noqa: E402
 from perception.runtime_benchmark import held_out_frames  # noqa: E402
 
-pytest.importorskip("onnxruntime")
 CONF = 0.05  # ppo_perception.py's default threshold: more boxes, and more of them near the threshold, than 0.25
 SCORE_MARGIN = 1e-3  # a detection this close to the threshold may be kept by one runtime and not the other
 BOX_IOU, MASK_IOU = 0.99, 0.98
 
 
 def committed_weights():
+    pytest.importorskip("onnxruntime")
     if not (os.path.exists(ys.DEFAULT_YOLO_WEIGHTS) and os.path.exists(ys.DEFAULT_SAM_CHECKPOINT)):
         pytest.skip("committed weights not present")
 
@@ -143,6 +143,20 @@ def test_runtime_choice():
     with pytest.raises(ValueError, match="auto, torch, onnxruntime"):
         ys.Perception(runtime="tensorrt", detections="gt", masks="gt")
     assert ys.Perception(detections="gt", masks="gt").runtime == "torch"  # the default: today's path
+
+
+def test_auto_falls_back_to_torch_when_the_export_fails(monkeypatch):
+    committed_weights()
+
+    def fail(*args, **kwargs):
+        raise PermissionError("read-only cache")
+
+    monkeypatch.setattr(rt, "export_yolo", fail)
+    with pytest.warns(UserWarning, match="read-only cache"):
+        p = ys.Perception(masks="box", runtime="auto")
+    assert p.runtime == "torch" and p.onnx_yolo is None and p.export_paths == {}
+    with pytest.raises(PermissionError):
+        ys.Perception(masks="box", runtime="onnxruntime")
 
 
 def test_disk_cache_keeps_runtimes_apart(both, tmp_path):

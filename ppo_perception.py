@@ -281,7 +281,7 @@ if __name__ == "__main__":
     try:  # frozen (eval mode, no grad, not in the optimizer); built before seeding: building draws from torch's RNG
         perception = Perception(
             yolo_weights=args.yolo_weights, sam_checkpoint=args.sam_checkpoint, masks=args.masks, conf=args.conf,
-            detections=args.detections, device=device, precision=machine["precision"],
+            detections=args.detections, device=device, precision=machine["precision"], runtime="auto",
             cache_bytes=PERCEPTION_CACHE_MB * 2**20, cache_dir=str(default_cache_dir()),
         )  # fmt: skip
     except (FileNotFoundError, ValueError, RuntimeError) as e:  # e.g. a missing weights file: before any run directory
@@ -303,7 +303,9 @@ if __name__ == "__main__":
     writer.add_text("perception/weights", perception.weights, start_step)  # file names + SHA-256: results' label
     disk_cache = str(perception.disk_cache.path) if perception.disk_cache is not None else "off"
     env_cache = pose_store.describe() if args.backend == "minithor" else "none (AI2-THOR answers itself)"
-    settings = dict(machine, env_pose_cache=env_cache, perception_disk_cache=disk_cache)
+    settings = dict(
+        machine, env_pose_cache=env_cache, perception_disk_cache=disk_cache, perception_runtime=perception.runtime
+    )
     writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in settings.items()), start_step)
 
     # TRY NOT TO MODIFY: seeding

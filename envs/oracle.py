@@ -4,7 +4,7 @@ It plans a shortest action sequence (breadth-first over reachable cell x heading
 PickupObject takes the target: the target visible, within reach, and the nearest visible pickupable object (the
 env's PickupObject takes the nearest). Where clutter makes no such pose exist, it walks to a pose that sees the
 target, picks up the nearer object, turns around, drops it behind, turns back, and plans again.
-results/reference_policies.py runs it (and a random policy) on the agents' evaluation episodes.
+results/tools/reference_policies.py runs it (and a random policy) on the agents' evaluation episodes.
 """
 
 from __future__ import annotations

@@ -68,9 +68,14 @@ class Args:
     """frames in total (train + val)"""
     val_fraction: float = 0.2
     """share of frames written to the val split; val frames come from their own episodes (seed offset)"""
-    scenes: str = "all"
-    """comma-separated scenes, visited in turn; all: every scene of the backend (envs.thor.scene_list: MiniThor's
-    scene folders, envs/scenes/ and $MINITHOR_SCENES_DIR)"""
+    scenes: str = "train"
+    """kitchens visited in turn: names, a comma list or a split (train = FloorPlan1-20; test = FloorPlan21-25, for a
+    test set only: --val-fraction 1 --layouts eval)"""
+    task: str = "v2"
+    """the MiniThor task version whose look and layouts the frames have (v1: the committed weights' data)"""
+    layouts: str = "train"
+    """object layouts: train (0-19: the detector's train and val frames), eval (20-24: its test frames, held out
+    like the agents' evaluation), all (v1)"""
     backend: str = "minithor"
     """env backend: minithor | thor | auto"""
     size: int = 128
@@ -86,11 +91,15 @@ class Args:
 
 
 def collect(args):
-    from envs.thor import ThorPickupEnv, resolve_backend, scene_list
+    from envs.thor import SCENE_SPLITS, ThorPickupEnv, resolve_backend, resolve_scenes
 
     backend = resolve_backend(args.backend)
-    scenes = scene_list(backend) if args.scenes == "all" else args.scenes.split(",")
+    scenes = resolve_scenes(args.scenes, backend)
     n_val = int(round(args.frames * args.val_fraction))
+    held_out = sorted(set(scenes) & set(SCENE_SPLITS["test"]))
+    if held_out and (n_val < args.frames or args.layouts != "eval"):
+        raise SystemExit(f"{', '.join(held_out)}: the test split, never trained on; use it for a test set only "
+                         "(--val-fraction 1 --layouts eval)")  # fmt: skip
     rng = np.random.default_rng(args.seed)
     counts = dict(train=0, val=0)
     boxes = 0
@@ -103,6 +112,8 @@ def collect(args):
                 height=args.size,
                 max_episode_steps=args.episode_steps,
                 ground_truth=True,
+                task=args.task,
+                layouts=args.layouts,
             )
             for s in scenes
         }

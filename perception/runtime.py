@@ -6,7 +6,8 @@
     prompt encoder + mask decoder in the batch-of-prompts form (`yolo_sam.sam_prompt_decode`), exported to ONNX with
     dynamic batch and run by ONNX Runtime's CPU provider;
   - "auto": "onnxruntime" on CPU in fp32 where onnxruntime is installed (measured ~1.3-1.5x faster there, see
-    perception/README.md, "Runtime"), else "torch" (CUDA and CPU bf16 keep their torch paths).
+    perception/README.md, "Runtime"), else "torch" (CUDA and CPU bf16 keep their torch paths); $PERCEPTION_RUNTIME
+    (torch | onnxruntime) overrides it on a machine, e.g. to compare a run against an older commit's torch outputs.
 
 An export lives in cache_dir("onnx") (perception/cache.py's root, $THOR_PICKUP_CACHE) as <name>-<digest>.onnx, where
 the digest covers the SHA-256 of the weights actually loaded (the exported module's tensors), its architecture, the
@@ -45,6 +46,8 @@ def resolve_runtime(runtime, device, precision):
     if runtime not in RUNTIMES:
         raise ValueError(f"runtime must be one of {', '.join(RUNTIMES)}; got '{runtime}'")
     cpu_fp32 = torch.device(device).type == "cpu" and precision == "fp32"
+    if runtime == "auto" and os.environ.get("PERCEPTION_RUNTIME"):  # a machine's override, e.g. torch to compare
+        return resolve_runtime(os.environ["PERCEPTION_RUNTIME"], device, precision)
     if runtime == "auto":
         return "onnxruntime" if cpu_fp32 and importlib.util.find_spec("onnxruntime") else "torch"
     if runtime == "onnxruntime" and not cpu_fp32:

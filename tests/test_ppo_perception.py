@@ -42,7 +42,8 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert all(e.value > 0 for e in acc.Scalars("perf/perception_ms"))
     assert all(0 <= e.value < 1 for e in acc.Scalars("perf/perception_reused"))
     metrics = json.loads((run_dir / "eval.json").read_text())
-    assert set(metrics) == EVAL_KEYS | {"perception_disk_cache"} and metrics["script"] == "ppo_perception.py"
+    assert set(metrics) == EVAL_KEYS | {"perception_disk_cache", "perception_runtime"}
+    assert metrics["script"] == "ppo_perception.py" and metrics["perception_runtime"] == "onnxruntime"  # auto, on CPU
     assert metrics["perception_disk_cache"].startswith(str(tmp_path / "cache" / "detections-"))
     assert (metrics["global_step"], metrics["exp_name"], metrics["episodes"]) == (256, "ppo_perception", 1)
     check_per_episode(metrics)

@@ -28,7 +28,8 @@ FLAGS = "--seed 1 --backend minithor --total-timesteps 4096 --threads 1 --eval-i
 
 def train(tree, script, flags, workdir):
     """Run tree/script.py with flags in workdir; return {tag: [(step, value), ...]} from its event file."""
-    env = dict(os.environ, THOR_PICKUP_CACHE=str(workdir / "cache"), PYTHONHASHSEED="0")
+    # PERCEPTION_RUNTIME=torch: the eager reference (ONNX Runtime agrees to ~1e-5, not bit for bit); older code ignores it
+    env = dict(os.environ, THOR_PICKUP_CACHE=str(workdir / "cache"), PYTHONHASHSEED="0", PERCEPTION_RUNTIME="torch")
     cmd = [sys.executable, str(tree / f"{script}.py"), *flags.split()]
     subprocess.run(cmd, cwd=workdir, env=env, check=True, capture_output=True, text=True)
     (run_dir,) = (workdir / "runs").iterdir()

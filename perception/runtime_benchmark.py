@@ -25,13 +25,15 @@ from perception.yolo_sam import Perception, ResizeLongestSide, box_iou, box_mask
 CONF = 0.05  # ppo_perception.py's default detection threshold
 
 
-def held_out_frames(scenes=("FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"), per_scene=4):
-    """uint8 (N, 128, 128, 3) frames and their targets: resets at seeds 10**6 + k, k < per_scene, in each scene."""
+def held_out_frames(scenes=("FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"), per_scene=4, task="v1"):
+    """uint8 (N, 128, 128, 3) frames and their targets: resets at seeds 10**6 + k, k < per_scene, in each scene, in
+    the look of `task` (v1: the committed weights', trained on v1 frames; a v2 detector's: v2, held-out layouts)."""
     from envs.thor import ThorPickupEnv
 
     frames, targets = [], []
+    layouts = "eval" if task == "v2" else "all"
     for scene in scenes:
-        env = ThorPickupEnv(scene=scene, backend="minithor", width=128, height=128)
+        env = ThorPickupEnv(scene=scene, backend="minithor", width=128, height=128, task=task, layouts=layouts)
         for k in range(per_scene):
             obs, _ = env.reset(seed=10**6 + k)
             frames.append(obs["rgb"])

@@ -68,11 +68,23 @@ def test_oracle_episode_by_hand():
 
 
 def test_cli_writes_eval_json_like_a_run(tmp_path, capsys):
-    """Two FloorPlan2 evaluation episodes (reset seeds 10**6, 10**6 + 1: a Bread 1.0 m away, a Pan at the start
-    pose). The oracle wins both, in 5 and 3 steps, with returns 1.0 + 10 and 0 + 10; the summary is the episodes'
+    """Two FloorPlan2 evaluation episodes of v1 (reset seeds 10**6, 10**6 + 1: a Bread 1.0 m away, a Pan at the start
+    pose, which v2 no longer draws). The oracle wins both, in 5 and 3 steps, with returns 1.0 + 10 and 0 + 10; the summary is the episodes'
     mean, as a run's eval.json is."""
     rp.main(
-        ["--policies", "random", "oracle", "--scenes", "FloorPlan2", "--episodes", "2", "--runs-dir", str(tmp_path)]
+        [
+            "--policies",
+            "random",
+            "oracle",
+            "--scenes",
+            "FloorPlan2",
+            "--episodes",
+            "2",
+            "--runs-dir",
+            str(tmp_path),
+            "--task",
+            "v1",
+        ]  # fmt: skip
     )
     written = sorted(tmp_path.glob("*/eval.json"))
     assert [p.parent.name.split("__")[:4] for p in written] == [

@@ -117,7 +117,7 @@ def test_sweep_skips_a_finished_run_and_resumes_an_interrupted_one(tmp_path):
         assert time.time() < deadline, "the interrupted run never saved its checkpoint"
         time.sleep(0.2)
     step = torch.load(second / "checkpoint.pt", weights_only=True)["global_step"]
-    assert 0 < step < 128 * 10 and not (second / "eval.json").exists()
+    assert 0 < step < 128 * 20 and not (second / "eval.json").exists()
 
     rerun = subprocess.run([sys.executable, "-c", driver], cwd=tmp_path, env=env, capture_output=True, text=True,
                            timeout=900)  # fmt: skip
@@ -129,7 +129,7 @@ def test_sweep_skips_a_finished_run_and_resumes_an_interrupted_one(tmp_path):
     for run_dir in tmp_path.glob("runs/*__minithor__*"):
         result = json.loads((run_dir / "eval.json").read_text())
         assert result["final"] and result["global_step"] >= 128
-    assert json.loads((second / "eval.json").read_text())["global_step"] == 128 * 10
+    assert json.loads((second / "eval.json").read_text())["global_step"] == 128 * 20
 
 
 def test_mean_std_and_format():

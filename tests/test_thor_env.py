@@ -345,7 +345,7 @@ def user_scene(tmp_path, monkeypatch):
     return "FloorPlan901"
 
 
-def test_a_scene_folder_from_minithor_scenes_dir_is_a_scene(user_scene, ppo):
+def test_a_scene_folder_from_minithor_scenes_dir_is_a_scene(user_scene):
     assert thor.scene_list("minithor")[-1] == user_scene and user_scene not in thor.scene_list("thor")
     thor.check_scene(user_scene, "minithor")
     thor.check_scene(user_scene, "auto")  # the default backend: minithor may run it
@@ -357,9 +357,8 @@ def test_a_scene_folder_from_minithor_scenes_dir_is_a_scene(user_scene, ppo):
     obs, _, _, _, info = env.step(A["RotateLeft"])
     assert env.observation_space.contains(obs) and info["scene"] == user_scene
     env.close()
-    for backend in ("auto", "minithor"):
-        assert ppo.validate(ppo.Args(scene=user_scene, backend=backend)) is None
-    assert "valid scenes" in ppo.validate(ppo.Args(scene="FloorPlan902", backend="minithor"))
+    with pytest.raises(ValueError, match="valid scenes"):  # what the scripts' --scene check raises for a missing one
+        thor.check_scene("FloorPlan902", "minithor")
 
 
 def test_a_folder_without_the_four_files_is_not_a_scene(tmp_path, monkeypatch):

@@ -11,16 +11,7 @@ from envs import episodes, minithor, thor
 from envs.minithor import AGENT_Y, Controller
 from envs.thor import ThorPickupEnv
 
-
-def grid_steps(cells, start, goals):
-    """Steps of the shortest 4-connected path on cells from start to any goal (the test's own BFS, by layers)."""
-    frontier, seen, steps = {start}, {start}, 0
-    while frontier and not frontier & goals:
-        frontier = {n for x, z in frontier for n in ((x + 1, z), (x - 1, z), (x, z + 1), (x, z - 1)) if n in cells}
-        frontier -= seen
-        seen |= frontier
-        steps += 1
-    return steps if frontier else math.inf
+from test_thor_env import grid_steps  # the tests' own BFS
 
 
 def pickup_cells(env):

@@ -602,8 +602,8 @@ def headline(groups: dict, reps: int = 2000, link: str | None = None) -> list[st
     else:
         verdict = "includes 0 (0 = no difference): these runs cannot tell the two apart"
     return [
-        f"**Table I on MiniThor {task}** ({', '.join(scenes)}; {seeds_text}; {round(steps[-1], -3) // 1000}k steps; committed "
-        f"MiniThor weights): YOLO+SAM perception **{success('ppo_perception'):.1f} %** success vs RGB baseline "
+        f"**Table I on MiniThor {task}** ({', '.join(scenes)}; {seeds_text}; {round(steps[-1], -3) // 1000}k steps; "
+        f"committed MiniThor weights): YOLO+SAM perception **{success('ppo_perception'):.1f} %** success vs RGB baseline "
         f"**{success('ppo_baseline'):.1f} %**" + (f" ({refs})." if refs else "."),
         f"Perception minus baseline, interquartile mean (IQM) of the runs' success: {fmt_interval(*c['diff'], sign='+')}"
         " points (95 % stratified bootstrap, rliable; the IQM leaves out each agent's best and worst quarter of runs, "

@@ -1,8 +1,9 @@
-"""ppo_baseline.py against Stable-Baselines3's PPO, the library most users would pick instead: the same env, settings
-and machine, side by side, one torch thread each, in alternating rounds.
+"""The agents against their peers, side by side in one run, one torch thread each, in alternating rounds: ppo_perception
+with its frozen models on PyTorch and on the runtime "auto" picks, ppo_baseline, and Stable-Baselines3's PPO, the
+library most users would pick instead of the baseline, on the same env, settings and machine.
 
     pip install stable-baselines3      # benchmark-only: not a requirement of the project or its tests
-    python -m results.speed.benchmark_sb3 --steps 16384 --rounds 2
+    python -m results.speed.benchmark_peers --steps 8192 --rounds 1
 
 Both train on MiniThor FloorPlan1 (ThorPickupEnv, the same task version) with 8 envs x 128 steps, minibatch 64, 4
 epochs, lr 3e-4, gamma 0.99, GAE 0.95, clip 0.2, the project's reward r = delta_d + 10 success - 0.01 collision, and
@@ -14,6 +15,7 @@ update's allocations left out), from the TensorBoard wall times (ppo_baseline) o
 
 import argparse
 import glob
+import importlib.util
 import os
 import subprocess
 import sys
@@ -28,6 +30,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 import run_utils  # noqa: E402
+from perception.runtime import resolve_runtime  # noqa: E402
 
 SETTINGS = dict(num_envs=8, num_steps=128, minibatch_size=64, update_epochs=4, learning_rate=3e-4)
 SKIP_ITERATIONS = 2  # steady state: measured from the end of this iteration on
@@ -90,15 +93,21 @@ def sb3_steady_sps(steps, env_kwargs):
     return (s1 - s0) / (t1 - t0)
 
 
-def baseline_steady_sps(steps, extra):
-    """Train ppo_baseline.py for `steps` in a subprocess; steady-state SPS from its event file's wall times."""
+def script_steady_sps(script, steps, extra, runtime=None):
+    """Train script.py for `steps` in a subprocess (runtime: $PERCEPTION_RUNTIME, perception's frozen models); its
+    steady-state SPS from the event file's wall times. Each run gets an empty detection cache of its own."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     with tempfile.TemporaryDirectory() as cwd:
-        cmd = [sys.executable, str(ROOT / "ppo_baseline.py"), "--backend", "minithor", "--scene", "FloorPlan1",
+        cmd = [sys.executable, str(ROOT / f"{script}.py"), "--backend", "minithor", "--scene", "FloorPlan1",
                "--threads", "1", "--total-timesteps", str(steps), "--eval-interval", "0", "--final-eval-episodes", "1",
                *extra]  # fmt: skip
-        subprocess.run(cmd, cwd=cwd, check=True, capture_output=True)
+        env = dict(
+            os.environ,
+            THOR_PICKUP_CACHE=os.path.join(cwd, "cache"),
+            **({"PERCEPTION_RUNTIME": runtime} if runtime else {}),
+        )
+        subprocess.run(cmd, cwd=cwd, env=env, check=True, capture_output=True)
         (run_dir,) = glob.glob(f"{cwd}/runs/*")
         events = EventAccumulator(run_dir, size_guidance={"scalars": 0})
         events.Reload()
@@ -109,8 +118,8 @@ def baseline_steady_sps(steps, extra):
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--steps", type=int, default=16384, help="environment steps per run (16 iterations)")
-    p.add_argument("--rounds", type=int, default=2, help="alternating rounds: SB3, then ppo_baseline")
+    p.add_argument("--steps", type=int, default=8192, help="environment steps per run (8 iterations)")
+    p.add_argument("--rounds", type=int, default=1, help="rounds, each: SB3, ppo_baseline, perception on each runtime")
     p.add_argument("--task", default="v2", choices=["v1", "v2"], help="the MiniThor task both train on")
     p.add_argument("--sb3-worker", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args()
@@ -118,18 +127,33 @@ if __name__ == "__main__":
     if args.sb3_worker:
         print(sb3_steady_sps(args.steps, env_kwargs))
         sys.exit(0)
+    load = os.getloadavg()[0]
     print(
-        f"CPU: {run_utils.describe_machine()}; load average before: {os.getloadavg()[0]:.2f}; {args.steps} steps a run"
+        f"CPU: {run_utils.describe_machine()}; load average before: {load:.2f}; {args.steps} steps a run; {args.task}"
     )
-    results = {"sb3": [], "ppo_baseline": []}
+    chosen = resolve_runtime("auto", "cpu", run_utils.resolve_precision("auto", "cpu"))
+    runs = {"sb3": None, "ppo_baseline": ("ppo_baseline", None), "ppo_perception (torch)": ("ppo_perception", "torch")}
+    if chosen != "torch":
+        runs[f"ppo_perception ({chosen})"] = ("ppo_perception", chosen)
+    if importlib.util.find_spec("stable_baselines3") is None:
+        print("stable-baselines3 is not installed (pip install stable-baselines3): its row is left out")
+        del runs["sb3"]
+    sps = {name: [] for name in runs}
     for round_ in range(args.rounds):
-        worker = [sys.executable, "-m", "results.speed.benchmark_sb3", "--sb3-worker", "--steps", str(args.steps),
-                  "--task", args.task]  # fmt: skip
-        out = subprocess.run(worker, cwd=ROOT, check=True, capture_output=True, text=True).stdout
-        results["sb3"].append(float(out.strip().splitlines()[-1]))
-        results["ppo_baseline"].append(baseline_steady_sps(args.steps, ["--task", args.task]))
-        print(
-            f"round {round_ + 1}: sb3_sps={results['sb3'][-1]:.1f} ppo_baseline_sps={results['ppo_baseline'][-1]:.1f}"
-        )
-    sb3, ours = np.mean(results["sb3"]), np.mean(results["ppo_baseline"])
-    print(f"sb3_sps={sb3:.1f} ppo_baseline_sps={ours:.1f} ratio={ours / sb3:.2f}")
+        for name, what in runs.items():
+            if what is None:
+                worker = [sys.executable, "-m", "results.speed.benchmark_peers", "--sb3-worker", "--steps", str(args.steps),
+                          "--task", args.task]  # fmt: skip
+                out = subprocess.run(worker, cwd=ROOT, check=True, capture_output=True, text=True).stdout
+                sps[name].append(float(out.strip().splitlines()[-1]))
+            else:
+                sps[name].append(script_steady_sps(what[0], args.steps, ["--task", args.task], runtime=what[1]))
+            print(f"round {round_ + 1}: {name} sps={sps[name][-1]:.1f}", flush=True)
+    mean = {name: float(np.mean(values)) for name, values in sps.items()}
+    for name, value in mean.items():
+        print(f"{name}: sps={value:.1f}")
+    baseline = mean["ppo_baseline"]
+    if "sb3" in mean:
+        print(f"ppo_baseline / sb3 = {baseline / mean['sb3']:.2f}")
+    for name in (n for n in mean if n.startswith("ppo_perception")):
+        print(f"{name} / ppo_baseline = {mean[name] / baseline:.2f}")

@@ -23,7 +23,7 @@ from torch.utils.tensorboard import SummaryWriter
 
 import run_utils  # isort:skip
 from envs import pose_store  # isort:skip
-from envs.thor import ThorPickupEnv, make_env  # isort:skip
+from envs.thor import EVAL_LAYOUTS, ThorPickupEnv, make_env  # isort:skip
 
 POLICY_INPUT_SIZE = 64  # the CNN sees the frame area-resized to 64x64: 5x cheaper updates than at 128
 EVAL_EPISODES = 20  # episodes of each periodic evaluation (about +/- 10 points of binomial noise)
@@ -295,8 +295,8 @@ if __name__ == "__main__":
             [make_env(args.scene, args.backend, args.seed, i, **env_kwargs) for i in range(args.num_envs)],
             autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
         )
-        eval_layouts = "eval" if args.task == "v2" else "all"  # v2 evaluates on layouts that training never sees
-        eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, layouts=eval_layouts, **env_kwargs)
+        # v2 evaluates on object layouts that training never sees
+        eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, layouts=EVAL_LAYOUTS[args.task], **env_kwargs)
     except ValueError as e:
         run_utils.fail(str(e))
     assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"

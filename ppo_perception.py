@@ -24,7 +24,7 @@ from torch.utils.tensorboard import SummaryWriter
 
 import run_utils  # isort:skip
 from envs import pose_store  # isort:skip
-from envs.thor import ThorPickupEnv, make_env  # isort:skip
+from envs.thor import EVAL_LAYOUTS, ThorPickupEnv, make_env  # isort:skip
 from perception.cache import default_cache_dir  # isort:skip
 from perception.yolo_sam import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS, Perception, overlay  # isort:skip
 
@@ -323,8 +323,8 @@ if __name__ == "__main__":
             [make_env(args.scene, args.backend, args.seed, i, **env_kwargs) for i in range(args.num_envs)],
             autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
         )
-        eval_layouts = "eval" if args.task == "v2" else "all"  # v2 evaluates on layouts that training never sees
-        eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, layouts=eval_layouts, **env_kwargs)
+        # v2 evaluates on object layouts that training never sees
+        eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, layouts=EVAL_LAYOUTS[args.task], **env_kwargs)
     except ValueError as e:
         run_utils.fail(str(e))
     assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"

@@ -20,6 +20,7 @@ LAYOUT_SETS = 25  # ALFRED's pose sets per kitchen (envs/scenes/*/object-poses.j
 # pose sets per split: evaluation (and the detector's test frames) use layouts that training never sees
 LAYOUT_SPLITS = {"train": range(0, 20), "eval": range(20, 25), "all": range(0, LAYOUT_SETS)}
 DEFAULT_LAYOUTS = {"v1": "all", "v2": "train"}
+EVAL_LAYOUTS = {"v1": "all", "v2": "eval"}  # what the agents' evaluation (and random's and the oracle's) draws from
 # grid steps from the start cell to the nearest cell the target can be picked from; v2's value is chosen in
 # results/minithor_v2/README.md (free-win starts and random's success at 0, 2, 4, 6, 8 steps)
 DEFAULT_MIN_START_STEPS = {"v1": 0, "v2": 4}

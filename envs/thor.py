@@ -24,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 from envs import episodes
+from envs.episodes import EVAL_LAYOUTS  # noqa: F401  (the scripts' evaluation env reads it here)
 
 BACKENDS = ("auto", "thor", "minithor")
 ACTIONS = ("MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "PickupObject", "DropHandObject")

@@ -28,10 +28,10 @@ CONF = 0.05  # ppo_perception.py's default detection threshold
 def held_out_frames(scenes=("FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"), per_scene=4, task="v1"):
     """uint8 (N, 128, 128, 3) frames and their targets: resets at seeds 10**6 + k, k < per_scene, in each scene, in
     the look of `task` (v1: the committed weights', trained on v1 frames; a v2 detector's: v2, held-out layouts)."""
-    from envs.thor import ThorPickupEnv
+    from envs.thor import EVAL_LAYOUTS, ThorPickupEnv
 
     frames, targets = [], []
-    layouts = "eval" if task == "v2" else "all"
+    layouts = EVAL_LAYOUTS[task]
     for scene in scenes:
         env = ThorPickupEnv(scene=scene, backend="minithor", width=128, height=128, task=task, layouts=layouts)
         for k in range(per_scene):

@@ -25,7 +25,7 @@ from results.tools.sweep import launch
 SCENES = ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
 BUDGET = 400_000
 EXTRA = (
-    f"--backend minithor --total-timesteps {BUDGET} --threads 1 --eval-interval 25000 --eval-episodes 20 "
+    f"--backend minithor --total-timesteps {BUDGET} --threads 1 --eval-interval 25000 --task v1 "
     "--final-eval-episodes 100"
 )  # Table I's (results/table1/launch.py), but the budget
 

@@ -14,7 +14,7 @@ import sys
 from results.tools.sweep import launch, sweep_commands
 
 SCENES = ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
-EXTRA = "--backend minithor --total-timesteps 10240 --eval-interval 5120 --eval-episodes 20"
+EXTRA = "--backend minithor --total-timesteps 10240 --eval-interval 5120 --task v1"
 ABLATIONS = ["--masks box", "--masks gt", "--detections gt --masks gt"]  # each on FloorPlan1 only
 
 

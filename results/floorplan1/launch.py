@@ -24,7 +24,7 @@ import sys
 from results.tools.sweep import launch, sweep_commands, variant_name
 
 EXTRA = (
-    "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --eval-episodes 20 "
+    "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --task v1 "
     "--final-eval-episodes 100"
 )
 GT = "--detections gt --masks gt"

@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 import run_utils  # noqa: E402
-from envs.thor import ACTIONS, ThorPickupEnv  # noqa: E402
+from envs.thor import ACTIONS, EVAL_LAYOUTS, ThorPickupEnv  # noqa: E402
 
 STATES = ["holding", "pickable", "other nearer", "out of reach"]
 
@@ -60,7 +60,7 @@ def policy_of(run_dir: str):
     args = argparse.Namespace(**checkpoint["args"])
     precision = run_utils.resolve_precision(args.precision, torch.device("cpu"))  # as the run resolved it
     env = ThorPickupEnv(
-        scene=args.scene, backend="minithor", task=args.task, layouts="eval" if args.task == "v2" else "all",
+        scene=args.scene, backend="minithor", task=args.task, layouts=EVAL_LAYOUTS[args.task],
         max_episode_steps=args.max_episode_steps,
         ground_truth="gt" in (getattr(args, "masks", ""), getattr(args, "detections", "")),
     )  # fmt: skip

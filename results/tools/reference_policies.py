@@ -24,7 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from envs.oracle import oracle_actions
-from envs.thor import ACTIONS, ThorPickupEnv, resolve_backend, scene_list
+from envs.thor import ACTIONS, EVAL_LAYOUTS, ThorPickupEnv, resolve_backend, scene_list
 
 EVAL_SEED_OFFSET = 10**6  # as in ppo_baseline.py / ppo_perception.py
 # the evaluation env of the scripts at their defaults (Args' width, height, max_episode_steps, targets)
@@ -33,7 +33,7 @@ EVAL_ENV = dict(max_episode_steps=200)  # the scripts' default episode length; t
 
 def eval_env_kwargs(task: str = "v2") -> dict:
     """ThorPickupEnv's keywords for the scripts' evaluation of `task`: v2 evaluates on the held-out layouts."""
-    return dict(EVAL_ENV, task=task, layouts="eval" if task == "v2" else "all")
+    return dict(EVAL_ENV, task=task, layouts=EVAL_LAYOUTS[task])
 
 
 ALPHA, BETA, GAMMA_C = 1.0, 10.0, 0.01  # the scripts' default reward weights

@@ -1,0 +1,24 @@
+"""A short probe of both agents on MiniThor v2 (issue 29, item 5): do they start to learn, and do they still press
+PickupObject far more often than it pays? One seed on FloorPlan1 at 49,152 steps (48 iterations), evaluated on v2's
+held-out layouts; the tables come later, at a budget a pilot chooses (issue 31).
+
+    python -m results.v2_probe.launch          # print the commands
+    python -m results.v2_probe.launch --run    # run them, 2 at a time; rerun to resume
+    python -m results.tools.aggregate results/v2_probe --runs runs
+"""
+
+import sys
+
+from results.tools.sweep import launch, sweep_commands
+
+EXTRA = (
+    "--backend minithor --task v2 --total-timesteps 49152 --threads 1 --eval-interval 16384 --final-eval-episodes 50"
+)
+
+
+def commands(python="python"):
+    return sweep_commands(["ppo_baseline", "ppo_perception"], ["FloorPlan1"], [1], (), EXTRA, python)
+
+
+if __name__ == "__main__":
+    sys.exit(launch(commands(), "results/v2_probe/LOG.md", sys.argv))

@@ -264,10 +264,10 @@ def write_video(path, frames, fps):
         container.mux(stream.encode())  # flush the encoder
 
 
-def git_state():
-    """(commit, dirty) of the code this process runs; (None, None) outside a git checkout."""
+def git_state(cwd=ROOT):
+    """(commit, dirty) of the checkout at cwd (default: the code this process runs); (None, None) outside one."""
     try:
-        run = dict(cwd=ROOT, capture_output=True, text=True, timeout=10, check=True)
+        run = dict(cwd=cwd, capture_output=True, text=True, timeout=10, check=True)
         commit = subprocess.run(["git", "rev-parse", "HEAD"], **run).stdout.strip()
         dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], **run).stdout.strip())
         return commit, dirty

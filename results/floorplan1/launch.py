@@ -24,8 +24,7 @@ import sys
 from results.tools.sweep import launch, sweep_commands, variant_name
 
 EXTRA = (
-    "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --task v1 "
-    "--final-eval-episodes 100"
+    "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --task v1 --final-eval-episodes 100"
 )
 GT = "--detections gt --masks gt"
 # (flags, agent, scenes, seeds[, budget]), in the order they ran; Table I's gt runs have gamma_c 0.01 and no --prev-action. 0.1 came

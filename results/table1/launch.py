@@ -20,8 +20,7 @@ from results.tools.sweep import launch, sweep_commands
 
 SCENES = ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
 EXTRA = (
-    "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --task v1 "
-    "--final-eval-episodes 100"
+    "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --task v1 --final-eval-episodes 100"
 )
 # issue 10's four (ground-truth boxes and masks, ground-truth masks, box masks, the RGB frame beside the perception
 # channels), then the detector's former confidence threshold

@@ -25,9 +25,8 @@ from tqdm import tqdm
 
 from envs.oracle import oracle_actions
 from envs.thor import ACTIONS, EVAL_LAYOUTS, ThorPickupEnv, resolve_backend, scene_list
+from run_utils import EPISODE_LOG_KEYS, EVAL_SEED_OFFSET  # the scripts' evaluation seeds and records
 
-EVAL_SEED_OFFSET = 10**6  # as in ppo_baseline.py / ppo_perception.py
-# the evaluation env of the scripts at their defaults (Args' width, height, max_episode_steps, targets)
 EVAL_ENV = dict(max_episode_steps=200)  # the scripts' default episode length; their render is the env's default
 
 
@@ -37,8 +36,6 @@ def eval_env_kwargs(task: str = "v2") -> dict:
 
 
 ALPHA, BETA, GAMMA_C = 1.0, 10.0, 0.01  # the scripts' default reward weights
-EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts",
-                    "wrong_pickups", "collisions")  # fmt: skip
 
 
 def step_reward(info) -> float:

@@ -39,6 +39,7 @@ from pathlib import Path
 
 import submitit
 
+import run_utils
 from envs.thor import SCENE_SPLITS
 from results.tools.study import is_perception
 from run_utils import describe_machine as describe  # the CPU line of LOG.md (the one import of it here)
@@ -158,13 +159,10 @@ def log_line(log_path: str, text: str) -> None:
 
 def git_state(cwd: str = ".") -> str:
     """The commit of the checkout in cwd and whether its tracked files have uncommitted changes, for LOG.md."""
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, check=True)
-        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=cwd,
-                                capture_output=True, text=True, check=True)  # fmt: skip
-    except (OSError, subprocess.CalledProcessError):
+    commit, dirty = run_utils.git_state(cwd)
+    if commit is None:
         return "commit not recorded (not a git checkout)"
-    return f"commit {commit.stdout.strip()} ({'dirty' if status.stdout.strip() else 'clean'})"
+    return f"commit {commit} ({'dirty' if dirty else 'clean'})"
 
 
 class SweepJob(submitit.helpers.Checkpointable):

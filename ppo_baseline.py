@@ -43,6 +43,8 @@ class Args:
     """whether to write an H.264 mp4 of each evaluation's first episode under videos/<run_name>/"""
     resume: Optional[str] = None
     """path of a checkpoint.pt to continue from (same run directory, same global_step)"""
+    eval_only: bool = False
+    """only play the final evaluation of the --resume'd policy on --scene (any kitchen), into runs/eval/ (README)"""
 
     # Environment specific arguments
     scene: str = "FloorPlan1"
@@ -260,12 +262,10 @@ if __name__ == "__main__":
     script = os.path.basename(__file__)
     args, checkpoint = run_utils.parse_args(Args, script)  # bad input stops here, in one line
     batch_size = args.num_envs * args.num_steps
-    num_iterations = args.total_timesteps // batch_size
+    num_iterations = 0 if args.eval_only else args.total_timesteps // batch_size  # --eval-only: no update
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     machine = run_utils.machine_settings(args, device)  # threads, allocator and "auto" precision, on this machine
-    run_name = f"{args.scene}__{args.exp_name}__{args.backend}__{args.seed}__{int(time.time())}"
-    run_name = checkpoint["run_name"] if checkpoint else run_name  # a resumed run goes on in its own directory
-    run_dir = f"runs/{run_name}"
+    run_name, run_dir = run_utils.run_names(args, checkpoint)  # resumed: the run's own; --eval-only: its own
     if args.track:
         run_utils.init_wandb(args, run_name)
     start_step = checkpoint["global_step"] if checkpoint else 0
@@ -278,7 +278,7 @@ if __name__ == "__main__":
     )
 
     env_cache = pose_store.describe() if args.backend == "minithor" else "none (AI2-THOR answers itself)"
-    settings = dict(machine, env_pose_cache=env_cache)
+    settings = dict(machine, env_pose_cache=env_cache, **run_utils.policy_origin(args, checkpoint))
     writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in settings.items()), start_step)
 
     # TRY NOT TO MODIFY: seeding

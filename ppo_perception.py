@@ -26,7 +26,7 @@ import run_utils  # isort:skip
 from envs import pose_store  # isort:skip
 from envs.thor import EVAL_LAYOUTS, ThorPickupEnv, make_env  # isort:skip
 from perception.cache import default_cache_dir  # isort:skip
-from perception.yolo_sam import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS, Perception, overlay  # isort:skip
+from perception.yolo_sam import TASK_WEIGHTS, Perception, overlay  # isort:skip
 
 POLICY_INPUT_SIZE = 64  # the CNN sees the frame area-resized to 64x64: 5x cheaper updates than at 128
 EVAL_EPISODES = 20  # episodes of each periodic evaluation (about +/- 10 points of binomial noise)
@@ -47,6 +47,8 @@ class Args:
     """whether to write an H.264 mp4 of each evaluation's first episode under videos/<run_name>/"""
     resume: Optional[str] = None
     """path of a checkpoint.pt to continue from (same run directory, same global_step)"""
+    eval_only: bool = False
+    """only play the final evaluation of the --resume'd policy on --scene (any kitchen), into runs/eval/ (README)"""
 
     # Environment specific arguments
     scene: str = "FloorPlan1"
@@ -63,10 +65,10 @@ class Args:
     """the CNN's input: the perception channels alone (the paper), or the RGB frame beside them (sees walls, floor)"""
 
     # Perception (frozen: not trained, not in the checkpoint; its settings are, with the other args)
-    yolo_weights: str = DEFAULT_YOLO_WEIGHTS
-    """the ultralytics YOLO .pt (default: the project's MiniThor detector; yolov5su.pt = official, when online)"""
-    sam_checkpoint: str = DEFAULT_SAM_CHECKPOINT
-    """the SAM checkpoint: the project's MiniThor SAM, or Meta's sam_vit_b_01ec64.pth / vit_l / vit_h (by file name)"""
+    yolo_weights: str = ""
+    """the ultralytics YOLO .pt (default: the project's MiniThor detector of --task; yolov5su.pt = official, online)"""
+    sam_checkpoint: str = ""
+    """the SAM checkpoint (default: the MiniThor SAM of --task), or Meta's sam_vit_b_01ec64.pth / vit_l / vit_h"""
     masks: Literal["sam", "box", "gt"] = "sam"
     """where the masks come from: sam (prompted by the boxes), box (filled boxes), gt (the simulator's, ablation)"""
     detections: Literal["yolo", "gt"] = "yolo"
@@ -275,20 +277,19 @@ if __name__ == "__main__":
     script = os.path.basename(__file__)
     args, checkpoint = run_utils.parse_args(Args, script)  # bad input stops here, in one line
     batch_size = args.num_envs * args.num_steps
-    num_iterations = args.total_timesteps // batch_size
+    num_iterations = 0 if args.eval_only else args.total_timesteps // batch_size  # --eval-only: no update
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     machine = run_utils.machine_settings(args, device)  # threads, allocator and "auto" precision, on this machine
     try:  # frozen (eval mode, no grad, not in the optimizer); built before seeding: building draws from torch's RNG
         perception = Perception(
-            yolo_weights=args.yolo_weights, sam_checkpoint=args.sam_checkpoint, masks=args.masks, conf=args.conf,
+            yolo_weights=args.yolo_weights or TASK_WEIGHTS[args.task][0], masks=args.masks, conf=args.conf,
+            sam_checkpoint=args.sam_checkpoint or TASK_WEIGHTS[args.task][1],
             detections=args.detections, device=device, precision=machine["precision"], runtime="auto",
             cache_bytes=PERCEPTION_CACHE_MB * 2**20, cache_dir=str(default_cache_dir()),
         )  # fmt: skip
     except (FileNotFoundError, ValueError, RuntimeError) as e:  # e.g. a missing weights file: before any run directory
         run_utils.fail(str(e))
-    run_name = f"{args.scene}__{args.exp_name}__{args.backend}__{args.seed}__{int(time.time())}"
-    run_name = checkpoint["run_name"] if checkpoint else run_name  # a resumed run goes on in its own directory
-    run_dir = f"runs/{run_name}"
+    run_name, run_dir = run_utils.run_names(args, checkpoint)  # resumed: the run's own; --eval-only: its own
     if args.track:
         run_utils.init_wandb(args, run_name)
     start_step = checkpoint["global_step"] if checkpoint else 0
@@ -303,9 +304,8 @@ if __name__ == "__main__":
     writer.add_text("perception/weights", perception.weights, start_step)  # file names + SHA-256: results' label
     disk_cache = str(perception.disk_cache.path) if perception.disk_cache is not None else "off"
     env_cache = pose_store.describe() if args.backend == "minithor" else "none (AI2-THOR answers itself)"
-    settings = dict(
-        machine, env_pose_cache=env_cache, perception_disk_cache=disk_cache, perception_runtime=perception.runtime
-    )
+    settings = dict(machine, env_pose_cache=env_cache, perception_disk_cache=disk_cache,
+                    perception_runtime=perception.runtime, **run_utils.policy_origin(args, checkpoint))  # fmt: skip
     writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in settings.items()), start_step)
 
     # TRY NOT TO MODIFY: seeding

@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent
 EVAL_SEED_OFFSET = 10**6  # evaluation episodes use reset seeds 10**6 + k; training resets use seed + env index
 # what eval.json's per_episode keeps of each evaluation episode (optimal_path_length: the start's geodesic distance
 # to the nearest pose that can pick the target, metres), beside its reset seed and return
-EPISODE_LOG_KEYS = ("target_type", "success", "length", "optimal_path_length", "interaction_attempts",
+EPISODE_LOG_KEYS = ("scene", "target_type", "success", "length", "optimal_path_length", "interaction_attempts",
                     "wrong_pickups", "collisions")  # fmt: skip
 CHECKPOINT_FORMAT = 2  # bumped when the checkpoint's contents change; older checkpoints are refused in one line
 CHECKPOINT_KEYS = ("format", "script", "model", "optimizer", "args", "run_name", "global_step", "iteration",
@@ -86,6 +86,8 @@ def parse_args(args_class, script):
     problem = check_args(args)
     if problem:
         fail(problem)
+    if args.eval_only and checkpoint is None:
+        fail("--eval-only plays a trained policy: give it with --resume <run>/checkpoint.pt")
     if args.track and importlib.util.find_spec("wandb") is None:
         fail("--track needs Weights and Biases: pip install wandb")
     try:
@@ -96,10 +98,32 @@ def parse_args(args_class, script):
         fail(str(e))
     except BackendUnavailable as e:
         fail(str(e), status=1)
-    if held_out:  # the zero-shot kitchens: training or tuning on them would void every test-split result
+    if held_out and not args.eval_only:  # the zero-shot kitchens: training or tuning on them would void the test split
         fail(f"--scene {args.scene}: {', '.join(held_out)} are the test split, never trained on; use --scene train "
              "(FloorPlan1-20) or name kitchens of it")  # fmt: skip
     return args, checkpoint
+
+
+def run_names(args, checkpoint):
+    """(run_name, run_dir): runs/<scene>__<exp_name>__<backend>__<seed>__<time>; a resumed run goes on in its own
+    directory. --eval-only writes to a folder of its own, runs/eval/<run_name>__on__<scene>__<task>__<time>, so the
+    training run's eval.json keeps its own kitchen and result."""
+    now = int(time.time())
+    run_name = f"{args.scene}__{args.exp_name}__{args.backend}__{args.seed}__{now}"
+    run_name = checkpoint["run_name"] if checkpoint else run_name
+    if args.eval_only:
+        eval_name = f"{run_name}__on__{args.scene}__{args.task}__{now}"
+        return eval_name, f"runs/eval/{eval_name}"
+    return run_name, f"runs/{run_name}"
+
+
+def policy_origin(args, checkpoint):
+    """--eval-only: the evaluated policy and what it was trained on, for eval.json and perf/settings; else {}."""
+    if not args.eval_only:
+        return {}
+    trained = checkpoint["args"]
+    return dict(policy=args.resume, trained_run=checkpoint["run_name"], trained_scene=trained["scene"],
+                trained_task=trained["task"], trained_steps=checkpoint["global_step"])  # fmt: skip
 
 
 def init_wandb(args, run_name):
@@ -140,7 +164,10 @@ def set_rng_states(rng, device):
 
 
 def save_checkpoint(path, script, agent, optimizer, args, run_name, global_step, iteration, next_eval_step):
-    """Everything needed to continue the run (nanoGPT-style), written atomically: never half a checkpoint."""
+    """Everything needed to continue the run (nanoGPT-style), written atomically: never half a checkpoint. An
+    --eval-only run trains nothing and writes none."""
+    if args.eval_only:
+        return
     checkpoint = dict(
         format=CHECKPOINT_FORMAT,
         script=script,

@@ -123,8 +123,11 @@ def collect(args):
             env = envs[scene]
             obs, info = env.reset(seed=seed0 + episode)
             episode += 1
+            last = None
             for step in range(args.episode_steps):
-                if step % args.every == 0 and counts[split] < n:
+                # a blocked move repeats the frame exactly: keep one copy
+                if step % args.every == 0 and counts[split] < n and not np.array_equal(obs["rgb"], last):
+                    last = obs["rgb"].copy()
                     name = f"{scene}_{seed0 + episode - 1:05d}_{step:03d}"
                     boxes += len(write_sample(args.out, split, name, obs["rgb"], info["gt"], CLASSES, args.min_pixels))
                     counts[split] += 1

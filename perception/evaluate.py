@@ -5,8 +5,13 @@
 - detector mAP50: `Perception.detect` on every frame at a low confidence threshold (0.001, as ultralytics' val), each
   prediction matched to at most one ground-truth box of its class at IoU >= 0.5 (highest IoU first, as ultralytics'
   `match_predictions`), then ultralytics' own `ap_per_class`; ground-truth boxes are the mask extents (the labels);
+- `--min-pixels N`: ground-truth objects of fewer visible pixels are ignored, as COCO's area ranges do: they are no
+  targets, and a prediction that matches one of them (same class, IoU >= 0.5) is dropped instead of counted false;
+- target recall: the share of ground-truth objects of >= RECALL_MIN_PIXELS pixels that a detection of their type
+  above the agent's threshold (`--recall-conf`, ppo_perception's --conf) finds at IoU >= 0.5; every class is some
+  episode's target;
 - mask IoU: SAM prompted with the ground-truth boxes, mean IoU with the ground-truth masks over all objects, beside
-  the IoU of the filled boxes themselves.
+  the IoU of the filled boxes themselves, also for the round shapes alone (envs.appearance.SHAPES; the v2 look).
 Both go through the same code as RL (detect, sam_predict_batched), so `--precision bf16` measures what bf16 costs
 and `--runtime onnxruntime` what ONNX Runtime does.
 """
@@ -56,6 +61,13 @@ class Args:
     """torch threads"""
     runtime: str = "torch"
     """torch | onnxruntime | auto (as Perception)"""
+    min_pixels: int = 0
+    """ignore ground-truth objects of fewer visible pixels (0: every labelled object)"""
+    recall_conf: float = 0.05
+    """the detector threshold of the target recall (ppo_perception's --conf)"""
+
+
+RECALL_MIN_PIXELS = 25  # the smallest in-view target the recall counts
 
 
 def load_split(root, split):
@@ -106,10 +118,11 @@ def map50(tp, conf, pred_cls, target_cls):
 
 
 @torch.no_grad()
-def mask_iou(sam, frames, masks, batch=32, onnx=None):
+def mask_iou(sam, frames, masks, batch=32, onnx=None, per_object=False):
     """Mean IoU with the ground-truth masks of SAM prompted with the ground-truth boxes, and of those filled boxes,
-    over all objects (masks: per frame (Ni, H, W) bool); returns (sam IoU, box IoU, objects). onnx: SAM's ONNX
-    Runtime sessions (Perception.onnx_sam) instead of torch."""
+    over all objects (masks: per frame (Ni, H, W) bool); returns (sam IoU, box IoU, objects), or with per_object the
+    two (N,) arrays of IoUs in the frames' object order. onnx: SAM's ONNX Runtime sessions (Perception.onnx_sam)
+    instead of torch."""
     ious, box_ious = [], []
     H, W = frames.shape[1:3]
     for s in range(0, len(frames), batch):
@@ -121,38 +134,75 @@ def mask_iou(sam, frames, masks, batch=32, onnx=None):
             for pm, g, bm in zip(pred, gm, box_masks(gb, H, W)):
                 ious.append((pm & g).sum() / max((pm | g).sum(), 1))
                 box_ious.append((bm & g).sum() / max((bm | g).sum(), 1))
+    if per_object:
+        return np.array(ious, float), np.array(box_ious, float)
     return float(np.mean(ious)), float(np.mean(box_ious)), len(ious)
 
 
+def ignored_predictions(pred_boxes, pred_cls, tp, ignored_boxes, ignored_cls, threshold=0.5):
+    """(N,) bool: prediction i is no true positive but matches an ignored ground-truth object of its class."""
+    if not len(pred_boxes) or not len(ignored_boxes):
+        return np.zeros(len(pred_boxes), bool)
+    iou = box_iou(np.asarray(pred_boxes, np.float32), np.asarray(ignored_boxes, np.float32))
+    iou = iou * (np.asarray(pred_cls)[:, None] == np.asarray(ignored_cls)[None])
+    return ~tp & (iou >= threshold).any(1)
+
+
+def found(pred_boxes, pred_cls, gt_boxes, gt_cls, threshold=0.5):
+    """(M,) bool: ground-truth object j has some prediction of its class at IoU >= threshold."""
+    if not len(gt_boxes):
+        return np.zeros(0, bool)
+    if not len(pred_boxes):
+        return np.zeros(len(gt_boxes), bool)
+    iou = box_iou(np.asarray(pred_boxes, np.float32), np.asarray(gt_boxes, np.float32))
+    return ((iou * (np.asarray(pred_cls)[:, None] == np.asarray(gt_cls)[None])) >= threshold).any(0)
+
+
 @torch.no_grad()
-def evaluate(p, frames, masks, classes, batch=8):
-    """dict(map50, mask_iou, box_iou, frames, boxes) for Perception p (detections="yolo", masks="sam")."""
-    tp, conf, pred_cls, target_cls = [], [], [], []
+def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05):
+    """dict(map50, recall, mask_iou, box_iou, round_mask_iou, round_box_iou, frames, boxes, ...) for Perception p
+    (detections="yolo", masks="sam"); see the module docstring."""
+    from envs.appearance import SHAPES
+
+    tp, conf, pred_cls, target_cls, hits = [], [], [], [], []
     names = {v: k for k, v in p.names.items()}  # detector class name -> its id
     for s in range(0, len(frames), batch):
         chunk = slice(s, min(s + batch, len(frames)))
         dets = p.detect(frames[chunk])  # as Perception.encode: no autocast around the detector
-        gt_boxes = [boxes_from_masks(m) for m in masks[chunk]]
-        for d, gb, gc in zip(dets, gt_boxes, classes[chunk]):
+        for d, gm, gc in zip(dets, masks[chunk], classes[chunk]):
+            gb, pixels = boxes_from_masks(gm), gm.sum((1, 2))
             pc = np.array([names[lab] for lab in d["labels"]], np.int64)
             # dataset ids index CLASSES; with the COCO detector a THOR type goes through THOR_TO_COCO, and types
             # COCO lacks get -1 (never predicted: AP 0)
             gc_det = np.array(
                 [names.get(CLASSES[c], names.get(THOR_TO_COCO.get(CLASSES[c]), -1)) for c in gc], np.int64
             )
-            tp.append(match_at_iou(d["boxes"], pc, gb, gc_det))
-            conf.append(d["scores"])
-            pred_cls.append(pc)
-            target_cls.append(gc_det)
+            kept = pixels >= min_pixels
+            t = match_at_iou(d["boxes"], pc, gb[kept], gc_det[kept])
+            keep = ~ignored_predictions(d["boxes"], pc, t, gb[~kept], gc_det[~kept])
+            tp.append(t[keep])
+            conf.append(d["scores"][keep])
+            pred_cls.append(pc[keep])
+            target_cls.append(gc_det[kept])
+            big, above = pixels >= RECALL_MIN_PIXELS, d["scores"] >= recall_conf
+            hits.append(found(d["boxes"][above], pc[above], gb[big], gc_det[big]))
     with p._autocast():
-        miou, box_miou, n = mask_iou(p.sam, frames, masks, batch, p.onnx_sam)
+        ious, box_ious = mask_iou(p.sam, frames, masks, batch, p.onnx_sam, per_object=True)
     cat = np.concatenate
+    is_round = np.array([CLASSES[c] in SHAPES for c in cat(classes)], bool)
+    hits = cat(hits)
     return dict(
         map50=map50(cat(tp), cat(conf), cat(pred_cls), cat(target_cls)),
-        mask_iou=miou,
-        box_iou=box_miou,
+        recall=float(hits.mean()) if len(hits) else float("nan"),
+        recall_objects=len(hits),
+        mask_iou=float(ious.mean()),
+        box_iou=float(box_ious.mean()),
+        round_mask_iou=float(ious[is_round].mean()) if is_round.any() else float("nan"),
+        round_box_iou=float(box_ious[is_round].mean()) if is_round.any() else float("nan"),
+        round_objects=int(is_round.sum()),
         frames=len(frames),
-        boxes=n,
+        boxes=len(ious),
+        map_objects=len(cat(target_cls)),
     )
 
 
@@ -169,11 +219,16 @@ if __name__ == "__main__":
         conf=0.001,
         runtime=args.runtime,
     )
-    r = evaluate(p, frames, masks, classes, args.batch)
+    r = evaluate(p, frames, masks, classes, args.batch, args.min_pixels, args.recall_conf)
     print(
         f"{args.data} {args.split}: {r['frames']} frames, {r['boxes']} objects; precision {args.precision}, "
         f"runtime {p.runtime}, "
         f"device {args.device}; yolo {Path(args.yolo_weights).name}, sam {args.sam_type} "
         f"({Path(args.sam_checkpoint).name})"
     )
-    print(f"map50={r['map50']:.3f} mask_iou={r['mask_iou']:.3f} box_iou={r['box_iou']:.3f}")
+    print(
+        f"map50={r['map50']:.3f} ({r['map_objects']} objects of >= {args.min_pixels} px) "
+        f"recall={r['recall']:.3f} (conf {args.recall_conf}, IoU 0.5, {r['recall_objects']} objects of >= "
+        f"{RECALL_MIN_PIXELS} px)\nmask_iou={r['mask_iou']:.3f} box_iou={r['box_iou']:.3f}; round shapes: "
+        f"mask_iou={r['round_mask_iou']:.3f} box_iou={r['round_box_iou']:.3f} ({r['round_objects']} objects)"
+    )

@@ -42,6 +42,12 @@ class Args:
     """ultralytics run name"""
     out: str = "perception/weights/yolov5nu_minithor.pt"
     """where the best checkpoint is copied"""
+    cache: bool = False
+    """keep the decoded training images in RAM (ultralytics `cache="ram"`)"""
+    threads: int = 0
+    """torch threads (0: torch's default)"""
+    resume: bool = False
+    """continue the interrupted run <project>/<name> from its weights/last.pt (its own arguments)"""
 
 
 def offline_ultralytics(config_dir="runs/perception/ultralytics_config"):
@@ -75,31 +81,42 @@ def offline_ultralytics(config_dir="runs/perception/ultralytics_config"):
 if __name__ == "__main__":
     args = tyro.cli(Args)
     offline_ultralytics()
+    if args.threads:
+        import torch
+
+        torch.set_num_threads(args.threads)
     from ultralytics import YOLO
 
-    model = YOLO(args.model)
-    model.train(
-        data=args.data,
-        epochs=args.epochs,
-        imgsz=args.imgsz,
-        batch=args.batch,
-        workers=args.workers,
-        device=args.device,
-        seed=args.seed,
-        optimizer=args.optimizer,
-        lr0=args.lr0,
-        warmup_epochs=1,
-        scale=args.scale,
-        close_mosaic=args.close_mosaic,
-        project=str(Path(args.project).resolve()),
-        name=args.name,
-        exist_ok=True,
-        pretrained=args.model.endswith(".pt"),
-        amp=False,
-        plots=False,
-        verbose=False,
-        **(dict(time=args.time) if args.time > 0 else {}),
-    )
+    last = Path(args.project) / args.name / "weights" / "last.pt"
+    if args.resume and not last.exists():
+        raise SystemExit(f"--resume: no {last}; start the run without --resume")
+    model = YOLO(str(last) if args.resume else args.model)
+    if args.resume:  # ultralytics restores the run's own arguments, optimizer, epoch and time budget
+        model.train(resume=True)
+    else:
+        model.train(
+            data=args.data,
+            epochs=args.epochs,
+            imgsz=args.imgsz,
+            batch=args.batch,
+            workers=args.workers,
+            device=args.device,
+            seed=args.seed,
+            optimizer=args.optimizer,
+            lr0=args.lr0,
+            warmup_epochs=1,
+            scale=args.scale,
+            close_mosaic=args.close_mosaic,
+            project=str(Path(args.project).resolve()),
+            name=args.name,
+            exist_ok=True,
+            pretrained=args.model.endswith(".pt"),
+            amp=False,
+            plots=False,
+            verbose=False,
+            cache="ram" if args.cache else False,
+            **(dict(time=args.time) if args.time > 0 else {}),
+        )
     best = Path(model.trainer.best)
     metrics = YOLO(str(best)).val(
         data=args.data,

@@ -97,8 +97,13 @@ THOR_TO_COCO = {
 THOR_WITHOUT_COCO = ("Bread", "Tomato", "Potato", "Lettuce", "Egg", "Pan", "Pot")
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
-DEFAULT_YOLO_WEIGHTS = str(WEIGHTS_DIR / "yolov5nu_minithor.pt")
-DEFAULT_SAM_CHECKPOINT = str(WEIGHTS_DIR / "sam_mini_minithor.pt")
+# the project's MiniThor weights per task version (envs.episodes.TASKS): v1's stay for its committed results
+TASK_WEIGHTS = {
+    "v1": (str(WEIGHTS_DIR / "yolov5nu_minithor.pt"), str(WEIGHTS_DIR / "sam_mini_minithor.pt")),
+    # until v2's detector lands (perception/README.md), v2 runs with v1's weights
+    "v2": (str(WEIGHTS_DIR / "yolov5nu_minithor.pt"), str(WEIGHTS_DIR / "sam_mini_minithor.pt")),
+}
+DEFAULT_YOLO_WEIGHTS, DEFAULT_SAM_CHECKPOINT = TASK_WEIGHTS["v2"]
 DEFAULT_SAM_TYPE = "mini"
 OFFICIAL_YOLO_URL = "https://github.com/ultralytics/assets/releases/download/v8.4.0/{name}"
 ZIP_MAGIC = b"PK\x03\x04"  # torch.save (and ultralytics) .pt files are zip archives

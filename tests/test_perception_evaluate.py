@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from perception.evaluate import map50, match_at_iou
+from perception.evaluate import found, ignored_predictions, map50, match_at_iou
 
 
 def test_match_is_one_to_one_class_aware_highest_iou_first():
@@ -42,6 +42,38 @@ def test_map50_hand_cases():
     assert 0 < ranked_low < 0.495
     assert map50([False], [0.9], [0], [0]) == 0.0
     assert map50([], [], [], [0]) == 0.0
+
+
+def test_ignored_predictions_drop_only_unmatched_hits_on_ignored_objects_of_their_class():
+    ignored = np.array([[0, 0, 4, 4]], np.float32)  # a 16-pixel object under --min-pixels
+    pred = np.array(
+        [
+            [0, 0, 4, 4],  # exact box of the ignored object, its class, no TP: dropped
+            [0, 0, 4, 2],  # IoU 0.5 with it, its class: dropped (>= threshold)
+            [0, 0, 4, 1],  # IoU 0.25: an ordinary false positive, kept
+            [0, 0, 4, 4],  # exact box but another class: kept (counted false)
+            [0, 0, 4, 4],  # exact box, its class, but a true positive of a kept object: kept
+        ],
+        np.float32,
+    )
+    pred_cls, tp = np.array([2, 2, 2, 3, 2]), np.array([False, False, False, False, True])
+    np.testing.assert_array_equal(
+        ignored_predictions(pred, pred_cls, tp, ignored, np.array([2])), [True, True, False, False, False]
+    )
+    assert not ignored_predictions(pred, pred_cls, tp, np.zeros((0, 4)), np.zeros(0)).any()  # nothing ignored
+    assert ignored_predictions(np.zeros((0, 4)), np.zeros(0), np.zeros(0, bool), ignored, [2]).shape == (0,)
+
+
+def test_found_is_class_aware_and_many_to_one():
+    gt = np.array([[0, 0, 10, 10], [20, 20, 30, 30], [40, 40, 50, 50]], np.float32)
+    gt_cls = np.array([0, 1, 1])
+    pred = np.array([[0, 0, 10, 10], [0, 0, 10, 6], [20, 20, 30, 30], [40, 40, 50, 44]], np.float32)
+    # gt 0: two predictions of class 0 (recall counts an object once, however many find it); gt 1: its exact box
+    # but class 0 -> missed; gt 2: class 1 at IoU 0.4 -> missed
+    np.testing.assert_array_equal(found(pred, np.array([0, 0, 0, 1]), gt, gt_cls), [True, False, False])
+    np.testing.assert_array_equal(found(pred, np.array([0, 0, 1, 1]), gt, gt_cls, threshold=0.4), [True, True, True])
+    np.testing.assert_array_equal(found(np.zeros((0, 4)), np.zeros(0), gt, gt_cls), [False, False, False])
+    assert found(pred, np.zeros(4), np.zeros((0, 4)), np.zeros(0)).shape == (0,)
 
 
 @pytest.mark.slow

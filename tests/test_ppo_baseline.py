@@ -24,7 +24,7 @@ EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "
              # what the run ran at, and the machine settings (they change SPS, not the algorithm)
              "git_commit", "git_dirty", "torch", "precision", "task", "threads", "device", "cpu", "allocator",
              "env_pose_cache"}  # fmt: skip
-EPISODE_KEYS = {"reset_seed", "episode_return", "target_type", "success", "length", "optimal_path_length",
+EPISODE_KEYS = {"reset_seed", "episode_return", "scene", "target_type", "success", "length", "optimal_path_length",
                 "interaction_attempts", "wrong_pickups", "collisions"}  # fmt: skip
 
 
@@ -342,6 +342,32 @@ def test_resume_continues_the_same_run(smoke_run, tmp_path):
     # Adam came back: its step counts go on from the first run's 16 (a fresh optimizer would be at 16 again)
     assert all(float(state["step"]) == 32 for state in checkpoint["optimizer"]["state"].values())
     assert json.loads((run_dir / "eval.json").read_text())["global_step"] == 512
+
+
+@pytest.mark.slow
+def test_eval_only_writes_a_folder_of_its_own(smoke_run, tmp_path, script=SCRIPT):
+    """--eval-only --resume <run> --scene X plays the final evaluation on X (here a test-split kitchen, which
+    training refuses) into runs/eval/; the training run's eval.json, checkpoint and event files stay as they were."""
+    cwd = tmp_path / "smoke"
+    shutil.copytree(smoke_run[0], cwd)
+    run_dir = cwd / "runs" / smoke_run[1].name
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()}
+    result = run_script(["--eval-only", "--resume", str(run_dir / "checkpoint.pt"), "--scene", "FloorPlan22",
+                         "--final-eval-episodes", "3"], cwd, script=script)  # fmt: skip
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()} == before
+    assert json.loads(before["eval.json"])["scene"] == "FloorPlan1"
+    (eval_dir,) = (cwd / "runs" / "eval").iterdir()
+    assert eval_dir.name.startswith(f"{run_dir.name}__on__FloorPlan22__v2__")
+    assert not (eval_dir / "checkpoint.pt").exists()  # it trained nothing
+    metrics = json.loads((eval_dir / "eval.json").read_text())
+    assert (metrics["scene"], metrics["final"], metrics["episodes"]) == ("FloorPlan22", True, 3)
+    assert metrics["policy"] == str(run_dir / "checkpoint.pt") and metrics["trained_scene"] == "FloorPlan1"
+    assert metrics["trained_steps"] == metrics["global_step"] == 256
+    assert {e["scene"] for e in metrics["per_episode"]} == {"FloorPlan22"}
+    check_per_episode(metrics)
+    result = run_script(["--eval-only", "--backend", "minithor"], tmp_path, timeout=120, script=script)
+    assert result.returncode == 2 and "--eval-only plays a trained policy" in result.stderr, result.stderr
 
 
 @pytest.mark.slow

@@ -78,8 +78,9 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
 
 
 @pytest.mark.slow
-def test_ground_truth_ablation_runs(tmp_path):
-    """--detections gt --masks gt trains without the detector (its weights file is not even read) and says so."""
+def test_ground_truth_ablation_runs_and_evaluates_elsewhere(tmp_path):
+    """--detections gt --masks gt trains without the detector (its weights file is not even read) and says so; its
+    policy then plays --eval-only on another kitchen."""
     result = run_script([*SMOKE, "--total-timesteps", "128", "--eval-interval", "0", "--masks", "gt",
                          "--detections", "gt", "--yolo-weights", "not/needed.pt", "--prev-action"], tmp_path)  # fmt: skip
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
@@ -90,6 +91,20 @@ def test_ground_truth_ablation_runs(tmp_path):
     assert "prev_embedding.weight" in checkpoint["model"]
     assert (checkpoint["args"]["detections"], checkpoint["args"]["masks"]) == ("gt", "gt")
     assert "perf/perception_ms" in scalars(run_dir).Tags()["scalars"]
+    # --eval-only on a test-split kitchen: its own folder under runs/eval/, the training run's files untouched
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()}
+    result = run_script(["--eval-only", "--resume", str(run_dir / "checkpoint.pt"), "--scene", "FloorPlan23",
+                         "--final-eval-episodes", "2"], tmp_path)  # fmt: skip
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()} == before
+    (eval_dir,) = (tmp_path / "runs" / "eval").iterdir()
+    assert (
+        eval_dir.name.startswith(f"{run_dir.name}__on__FloorPlan23__v2__") and not (eval_dir / "checkpoint.pt").exists()
+    )
+    evaluated = json.loads((eval_dir / "eval.json").read_text())
+    assert (evaluated["scene"], evaluated["episodes"], evaluated["trained_scene"]) == ("FloorPlan23", 2, "FloorPlan1")
+    assert {e["scene"] for e in evaluated["per_episode"]} == {"FloorPlan23"}
+    check_per_episode(evaluated)
 
 
 def test_ground_truth_perception_is_the_simulators_masks():

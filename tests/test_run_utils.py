@@ -176,7 +176,7 @@ class CorridorEnv(gym.Env):
         success = self.position == 3
         info = dict(delta_d=float(action), success=success, collision=action == 0)
         if success or self.steps == 10:
-            info["episode"] = dict(target_type="Mug", success=success, length=self.steps, optimal_path_length=0.75,
+            info["episode"] = dict(scene="Corridor", target_type="Mug", success=success, length=self.steps, optimal_path_length=0.75,
                                    interaction_attempts=1, wrong_pickups=0, collisions=self.bumps,
                                    navigation_efficiency=3 / self.steps)  # fmt: skip
         frame = np.full((4, 6, 3), 40 * self.position, np.uint8)

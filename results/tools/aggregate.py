@@ -790,6 +790,8 @@ def sources_text(study_dir: str) -> str:
 
 def write_readme(runs: list[dict], out_dir: str, with_headline: bool = False) -> str:
     """out_dir/README.md and its plots: titled by the question of out_dir/note.md, the note below the title."""
+    from results.tools.normalized import normalized_text  # it builds on this module's statistics
+
     groups = group_runs(runs)
     title, _, note = read_note(out_dir)
     main_groups = {a: groups[a] for a in ("ppo_perception", "ppo_baseline") if a in groups}
@@ -847,6 +849,10 @@ def write_readme(runs: list[dict], out_dir: str, with_headline: bool = False) ->
         "## Does the difference hold? (success rate, IQM difference with its 95 % interval)",
         "",
         comparisons_text(groups),
+        "",
+        "## Success normalized per kitchen (0 = random, 100 = oracle on that kitchen's episodes)",
+        "",
+        normalized_text(groups) if learners else "No runs yet.",
         "",
         "## Cost (CPU; each run's machine is named in its eval.json)",
         "",

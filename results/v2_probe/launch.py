@@ -7,8 +7,10 @@ held-out layouts; the tables come later, at a budget a pilot chooses (issue 31).
     python -m results.tools.aggregate results/v2_probe --runs runs
 """
 
+import os
 import sys
 
+from perception.yolo_sam import TASK_WEIGHTS
 from results.tools.sweep import launch, sweep_commands
 
 EXTRA = (
@@ -16,8 +18,20 @@ EXTRA = (
 )
 
 
+# the probe ran before v2's detector existed, with v1's weights: pinned, so that a rerun is the same run
+V1_WEIGHTS = " ".join(
+    [
+        "--yolo-weights",
+        os.path.relpath(TASK_WEIGHTS["v1"][0]),
+        "--sam-checkpoint",
+        os.path.relpath(TASK_WEIGHTS["v1"][1]),
+    ]
+)
+
+
 def commands(python="python"):
-    return sweep_commands(["ppo_baseline", "ppo_perception"], ["FloorPlan1"], [1], (), EXTRA, python)
+    runs = sweep_commands(["ppo_baseline", "ppo_perception"], ["FloorPlan1"], [1], (), EXTRA, python)
+    return [cmd + (" " + V1_WEIGHTS if "ppo_perception.py" in cmd else "") for cmd in runs]
 
 
 if __name__ == "__main__":

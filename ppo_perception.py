@@ -547,7 +547,7 @@ if __name__ == "__main__":
         writer.add_scalar("perf/peak_memory_mb", run_utils.peak_memory_mb(device), global_step)
         writer.add_scalar("perf/perception_ms", 1000.0 * timers.pop("perception") / max(perceived, 1), global_step)
         writer.add_scalar("perf/perception_reused", reused / batch_size, global_step)  # unchanged frames
-        for tag, value in perception.cache_stats().items():  # hit rates and sizes of the exact detection caches
+        for tag, value in perception.cache_stats().items():  # the caches' hit rates and sizes, ms per stage
             writer.add_scalar(f"perf/{tag}", value, global_step)
 
         if global_step >= next_eval_step:

@@ -779,6 +779,7 @@ class Perception:
             self.disk_cache = DiskDetectionCache(cache_dir, namespace) if namespace is not None else None
         self.times = {}  # per-stage wall-clock ms of the last encode() call (detect, segment = SAM encoder+decoder)
         self.frames, self.computed = 0, 0  # frames encoded / of those, run through YOLO and SAM (with a cache)
+        self.stage_ms = dict(detect=0.0, segment=0.0, encode=0.0)  # summed over encode() calls since cache_stats()
 
     def _load_onnx(self):
         """Export (or find in the cache) the networks as loaded and open their ONNX Runtime sessions."""
@@ -854,14 +855,16 @@ class Perception:
     def cache_stats(self):
         """The caches' perf figures since this process started, by perf/ tag name: the memory cache's hit rate and
         size, the disk cache's hit rate (among the memory cache's misses) and size, and the share of frames that
-        the caches left to YOLO + SAM."""
-        stats = {}
+        the caches left to YOLO + SAM; and the ms spent since the last call (an iteration's) in each stage of
+        encode(): detect (with the cache lookups), segment (SAM), encode (the channels)."""
+        stats = {f"perception_{stage}_ms": ms for stage, ms in self.stage_ms.items()}
+        self.stage_ms = dict.fromkeys(self.stage_ms, 0.0)
         if self.cache is not None:
             stats.update(perception_cache_hit_rate=self.cache.hit_rate(), perception_cache_mb=self.cache.bytes / 2**20)
         if self.disk_cache is not None:
             stats.update(perception_disk_hit_rate=self.disk_cache.hit_rate())
             stats.update(perception_disk_cache_mb=self.disk_cache.size_mb())
-        if stats:
+        if self.cache is not None or self.disk_cache is not None:
             stats.update(perception_computed=self.computed / max(self.frames, 1))
         return stats
 
@@ -1046,4 +1049,6 @@ class Perception:
         self.times.update(
             detect_ms=(t1 - t0) * 1000, segment_ms=(t2 - t1) * 1000, encode_ms=(time.perf_counter() - t2) * 1000
         )
+        for stage in self.stage_ms:
+            self.stage_ms[stage] += self.times[f"{stage}_ms"]
         return (enc, dets) if return_detections else enc

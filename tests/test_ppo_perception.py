@@ -33,7 +33,8 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     (run_dir,) = (tmp_path / "runs").iterdir()
     assert run_dir.name.startswith("FloorPlan1__ppo_perception__minithor__3__")
     acc = scalars(run_dir)
-    tags = [*TAGS, "perf/perception_ms", "perf/perception_reused"]
+    stages = [f"perf/perception_{stage}_ms" for stage in ("detect", "segment", "encode")]  # ms an iteration
+    tags = [*TAGS, "perf/perception_ms", "perf/perception_reused", *stages]
     missing = [tag for tag in tags if tag not in acc.Tags()["scalars"]]
     assert not missing, f"missing TensorBoard tags: {missing}"
     assert {"images/first_person", "perception/overlay"} <= set(acc.Tags()["images"])
@@ -70,6 +71,8 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     acc_again = scalars(run_again)
     assert [e.value for e in acc_again.Scalars("perf/perception_computed")] == [0.0, 0.0]
     assert [e.value for e in acc.Scalars("perf/perception_computed")][0] > 0
+    sam_ms = [sum(e.value for e in a.Scalars("perf/perception_segment_ms")) for a in (acc, acc_again)]
+    assert sam_ms[1] < sam_ms[0] / 10, sam_ms  # SAM ran on no frame of the second run
     for tag in ("losses/value_loss", "losses/policy_loss", "losses/approx_kl", "eval/avg_cumulative_reward"):
         assert [e.value for e in acc_again.Scalars(tag)] == [e.value for e in acc.Scalars(tag)], tag
     again_metrics = json.loads((run_again / "eval.json").read_text())

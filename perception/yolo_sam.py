@@ -906,7 +906,7 @@ class Perception:
             self.yolo_fast
             and isinstance(self.yolo_imgsz, int)
             and self.yolo_imgsz % 32 == 0
-            and frames.shape[1] == frames.shape[2] == self.yolo_imgsz
+            and frames.shape[1] == frames.shape[2]
         ):
             preds = self._yolo_direct(frames)
         else:
@@ -941,12 +941,19 @@ class Perception:
         )
 
     def _yolo_direct(self, frames):
-        """What `YOLO.predict` computes for frames already at the detector's input size (no letterbox needed): the
-        fused ultralytics model on one (B, 3, S, S) tensor, then ultralytics' own NMS and box clipping. Returns per
-        frame an (N, 6) tensor xyxy, conf, cls like `Results.boxes.data`."""
+        """What `YOLO.predict` computes for square frames: resized to the detector's input size S as its letterbox
+        does (bilinear; no padding when square), the fused ultralytics model on one (B, 3, S, S) tensor, then
+        ultralytics' own NMS and boxes scaled back to the frame. Returns per frame an (N, 6) tensor xyxy, conf, cls
+        like `Results.boxes.data`."""
+        import cv2
         from ultralytics.utils import nms, ops
 
-        x = torch.from_numpy(np.ascontiguousarray(frames)).to(self.device).permute(0, 3, 1, 2).float().div_(255)
+        S = self.yolo_imgsz  # e.g. a detector trained at 256 on the env's 128 px frames: it sees them upsampled
+        if frames.shape[1] != S:
+            frames_in = np.stack([cv2.resize(f, (S, S), interpolation=cv2.INTER_LINEAR) for f in frames])
+        else:
+            frames_in = frames
+        x = torch.from_numpy(np.ascontiguousarray(frames_in)).to(self.device).permute(0, 3, 1, 2).float().div_(255)
         with torch.inference_mode():
             t0 = time.perf_counter()
             if self.onnx_yolo is not None:

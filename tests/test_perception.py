@@ -286,9 +286,11 @@ def test_default_weights_load_and_detect():
     assert enc.shape == (2, 3, 128, 128)
 
 
-@pytest.mark.parametrize("weights", ["yolov5nu.yaml", "default"])
-def test_direct_yolo_equals_predict(weights):
-    """The batched direct path (fused ultralytics model on one tensor + ultralytics NMS) == YOLO.predict()."""
+@pytest.mark.parametrize("weights, imgsz", [("yolov5nu.yaml", 128), ("yolov5nu.yaml", 256), ("default", 128)])
+def test_direct_yolo_equals_predict(weights, imgsz):
+    """The batched direct path (fused ultralytics model on one tensor + ultralytics NMS) == YOLO.predict(), also for
+    a detector whose input size is twice the frame's (the frames upsampled as its letterbox does, the boxes scaled
+    back)."""
     if weights == "default":
         if not os.path.exists(ys.DEFAULT_YOLO_WEIGHTS):
             pytest.skip("committed weights not present")
@@ -296,7 +298,7 @@ def test_direct_yolo_equals_predict(weights):
     else:
         torch.manual_seed(0)
         conf, targets = 0.0, tuple(str(c) for c in range(10))  # a yaml-built model's class names are "0", "1", ...
-    p = ys.Perception(targets=targets, yolo_weights=weights, masks="box", yolo_imgsz=128, conf=conf)
+    p = ys.Perception(targets=targets, yolo_weights=weights, masks="box", yolo_imgsz=imgsz, conf=conf)
     frames, _ = random_frames_and_boxes(B=4)
     frames[1:] = (frames[1:] // 64) * 64  # flatter images: fewer, more separated boxes than pure noise
     fast = p.detect(frames)

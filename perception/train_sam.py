@@ -15,9 +15,9 @@ from perception.yolo_sam import box_masks, boxes_from_masks, build_sam_mini, sam
 
 @dataclass
 class Args:
-    data: str = "runs/perception/minithor_data"
+    data: str = "runs/perception/v2_data"
     """dataset root written by python -m perception.dataset"""
-    out: str = "perception/weights/sam_mini_minithor.pt"
+    out: str = "perception/weights/sam_mini_minithor_v2.pt"
     """checkpoint (config + fp16 weights)"""
     seed: int = 0
     """torch/numpy seed"""

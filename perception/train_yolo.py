@@ -10,14 +10,14 @@ import tyro
 
 @dataclass
 class Args:
-    data: str = "runs/perception/minithor_data/data.yaml"
+    data: str = "runs/perception/v2_data/data.yaml"
     """data.yaml written by python -m perception.dataset"""
     model: str = "yolov5nu.yaml"
     """ultralytics model: a .yaml trains from scratch, a .pt fine-tunes (e.g. yolov5su.pt on AI2-THOR frames)"""
     epochs: int = 30
     """training epochs"""
-    imgsz: int = 128
-    """train/val image size (the env's frame size)"""
+    imgsz: int = 256
+    """train/val image size: v2's detector sees the env's 128 px frames upsampled to 256 (v1's: 128)"""
     batch: int = 32
     """batch size"""
     workers: int = 2
@@ -38,9 +38,9 @@ class Args:
     """last epochs without mosaic augmentation"""
     project: str = "runs/perception"
     """ultralytics output root (not committed)"""
-    name: str = "yolov5nu_minithor"
+    name: str = "yolov5nu_minithor_v2"
     """ultralytics run name"""
-    out: str = "perception/weights/yolov5nu_minithor.pt"
+    out: str = "perception/weights/yolov5nu_minithor_v2.pt"
     """where the best checkpoint is copied"""
     cache: bool = False
     """keep the decoded training images in RAM (ultralytics `cache="ram"`)"""

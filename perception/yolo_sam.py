@@ -100,8 +100,8 @@ WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 # the project's MiniThor weights per task version (envs.episodes.TASKS): v1's stay for its committed results
 TASK_WEIGHTS = {
     "v1": (str(WEIGHTS_DIR / "yolov5nu_minithor.pt"), str(WEIGHTS_DIR / "sam_mini_minithor.pt")),
-    # until v2's detector lands (perception/README.md), v2 runs with v1's weights
-    "v2": (str(WEIGHTS_DIR / "yolov5nu_minithor.pt"), str(WEIGHTS_DIR / "sam_mini_minithor.pt")),
+    # trained on v2's training kitchens and layouts; the detector sees the 128 px frames at 256 (results/detector_v2)
+    "v2": (str(WEIGHTS_DIR / "yolov5nu_minithor_v2.pt"), str(WEIGHTS_DIR / "sam_mini_minithor_v2.pt")),
 }
 DEFAULT_YOLO_WEIGHTS, DEFAULT_SAM_CHECKPOINT = TASK_WEIGHTS["v2"]
 DEFAULT_SAM_TYPE = "mini"

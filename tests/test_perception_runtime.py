@@ -75,6 +75,8 @@ def test_onnx_networks_match_torch(both, frames):
     p_torch, p_ort = both
     rgb = frames[0]
     x = torch.from_numpy(rgb).permute(0, 3, 1, 2).float().div(255)
+    S = p_torch.yolo_imgsz  # the detector's input size (v2's: 256, twice the frame's)
+    x = torch.nn.functional.interpolate(x, size=(S, S), mode="bilinear") if x.shape[-1] != S else x
     for batch in (1, 5):
         with torch.inference_mode():
             ref = p_torch._torch_yolo(x[:batch])
@@ -125,7 +127,7 @@ def test_export_is_cached_and_keyed_by_the_weights(both, tmp_path):
     )
     assert changed.export_paths["yolo"] != first["yolo"] and changed.export_paths["sam_decoder"] != first["sam_decoder"]
     assert changed.export_paths["sam_encoder"] == first["sam_encoder"]  # the encoder's weights did not change
-    x = torch.full((1, 3, 128, 128), 0.5)
+    x = torch.full((1, 3, both[1].yolo_imgsz, both[1].yolo_imgsz), 0.5)  # at the detector's input size
     assert not torch.equal(changed.onnx_yolo(images=x)[0], both[1].onnx_yolo(images=x)[0])  # the new weights ran
     key = rt.export_key("yolo", torch.nn.Linear(2, 2), None, [rt.YoloNet])
     assert rt.export_key("yolo", torch.nn.Linear(2, 2), None, [rt.YoloNet, rt.SamDecoderNet]) != key  # graph code

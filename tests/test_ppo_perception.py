@@ -50,7 +50,7 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     check_per_episode(metrics)
     from results.tools.aggregate import read_text  # the weights label the run carries into results/
 
-    assert read_text(str(run_dir), "perception/weights").startswith("yolo yolov5nu_minithor.pt sha256:")
+    assert read_text(str(run_dir), "perception/weights").startswith("yolo yolov5nu_minithor_v2.pt sha256:")
     # periodic evaluations at 128 and 256, then the final one (always run: its eval.json marks the run finished)
     assert [e.step for e in acc.Scalars("eval/success_rate")] == [128, 256, 256]
     import torch

@@ -86,14 +86,19 @@ def load_split(root, split):
     return np.stack(frames), masks, classes
 
 
+def class_iou(pred_boxes, pred_cls, gt_boxes, gt_cls):
+    """(N, M) box IoU of predictions and ground-truth objects, 0 where their classes differ (and for no boxes)."""
+    if not len(pred_boxes) or not len(gt_boxes):
+        return np.zeros((len(pred_boxes), len(gt_boxes)), np.float32)
+    iou = box_iou(np.asarray(pred_boxes, np.float32), np.asarray(gt_boxes, np.float32))
+    return iou * (np.asarray(pred_cls)[:, None] == np.asarray(gt_cls)[None])
+
+
 def match_at_iou(pred_boxes, pred_cls, gt_boxes, gt_cls, threshold=0.5):
     """(N,) bool: prediction i is a true positive; each ground-truth box takes at most one prediction, pairs of the
     same class taken by decreasing IoU (ultralytics' match_predictions)."""
     tp = np.zeros(len(pred_boxes), bool)
-    if not len(pred_boxes) or not len(gt_boxes):
-        return tp
-    iou = box_iou(np.asarray(pred_boxes, np.float32), np.asarray(gt_boxes, np.float32))
-    iou = iou * (np.asarray(pred_cls)[:, None] == np.asarray(gt_cls)[None])
+    iou = class_iou(pred_boxes, pred_cls, gt_boxes, gt_cls)
     p, g = np.nonzero(iou >= threshold)
     order = np.argsort(-iou[p, g], kind="stable")
     used_p, used_g = set(), set()
@@ -141,21 +146,12 @@ def mask_iou(sam, frames, masks, batch=32, onnx=None, per_object=False):
 
 def ignored_predictions(pred_boxes, pred_cls, tp, ignored_boxes, ignored_cls, threshold=0.5):
     """(N,) bool: prediction i is no true positive but matches an ignored ground-truth object of its class."""
-    if not len(pred_boxes) or not len(ignored_boxes):
-        return np.zeros(len(pred_boxes), bool)
-    iou = box_iou(np.asarray(pred_boxes, np.float32), np.asarray(ignored_boxes, np.float32))
-    iou = iou * (np.asarray(pred_cls)[:, None] == np.asarray(ignored_cls)[None])
-    return ~tp & (iou >= threshold).any(1)
+    return ~np.asarray(tp, bool) & (class_iou(pred_boxes, pred_cls, ignored_boxes, ignored_cls) >= threshold).any(1)
 
 
 def found(pred_boxes, pred_cls, gt_boxes, gt_cls, threshold=0.5):
     """(M,) bool: ground-truth object j has some prediction of its class at IoU >= threshold."""
-    if not len(gt_boxes):
-        return np.zeros(0, bool)
-    if not len(pred_boxes):
-        return np.zeros(len(gt_boxes), bool)
-    iou = box_iou(np.asarray(pred_boxes, np.float32), np.asarray(gt_boxes, np.float32))
-    return ((iou * (np.asarray(pred_cls)[:, None] == np.asarray(gt_cls)[None])) >= threshold).any(0)
+    return (class_iou(pred_boxes, pred_cls, gt_boxes, gt_cls) >= threshold).any(0)
 
 
 @torch.no_grad()

@@ -17,11 +17,12 @@ Budget, on the 2-core AMD EPYC, one torch thread a run: results/pilot_v2/note.md
 import os
 import sys
 
+from perception.yolo_sam import TASK_WEIGHTS
 from results.tools.sweep import launch, sweep_commands
 
 BUDGET = 1_000_000
 EXTRA = f"--backend minithor --task v2 --total-timesteps {BUDGET} --threads 1 --eval-interval 25000"
-V2_WEIGHTS = ("perception/weights/yolov5nu_minithor_v2.pt", "perception/weights/sam_mini_minithor_v2.pt")
+V2_WEIGHTS = tuple(os.path.relpath(path) for path in TASK_WEIGHTS["v2"])  # pinned by file, as the repository names it
 
 
 def commands(python="python"):

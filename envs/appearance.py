@@ -13,7 +13,8 @@ What it mirrors: AI2-THOR ships several models and materials per type and random
   - lighting: an ambient and a key light (direction, brightness, colour), flat-shaded per face.
 
 Everything is a table per face (colour, texture) and a per-pixel pattern from the surface point, so RGB is a
-function of the same face-id buffer as depth and instance segmentation: they agree pixel for pixel.
+function of the same face-id buffer as depth and instance segmentation: they agree pixel for pixel. The renderer
+(envs/raster.py) evaluates the same definitions per pixel, compiled; `textured_rgb` here is their numpy reference.
 """
 
 from __future__ import annotations
@@ -256,6 +257,13 @@ def _value_noise(u, v):
 SIGNS = np.array([1.0, -1.0], np.float32)
 
 
+def wave(t):
+    """sin(2 pi t) to within 0.06 (float32): two parabolas per period, the grain's rings (the renderer needs no sine)."""
+    t = (t - np.floor(t)).astype(np.float32)
+    hump = np.where(t >= 0.5, t - np.float32(0.5), t)
+    return np.where(t < 0.5, np.float32(1.0), np.float32(-1.0)) * (np.float32(16.0) * hump * (np.float32(0.5) - hump))
+
+
 def pattern(texture, u, v):
     """The texture's value in [-1, 1] (float32) at surface coordinates (u, v), in periods."""
     name = TEXTURES[texture]
@@ -269,7 +277,7 @@ def pattern(texture, u, v):
         du, dv = u - np.floor(u) - 0.5, v - np.floor(v) - 0.5
         return np.where(du * du + dv * dv < 0.09, np.float32(1.0), np.float32(-0.3))
     if name == "grain":
-        return np.sin(2 * math.pi * (u + 0.8 * _value_noise(0.25 * u, 0.5 * v))).astype(np.float32)
+        return wave(u + 0.8 * _value_noise(0.25 * u, 0.5 * v))
     return np.zeros_like(u)
 
 
@@ -294,7 +302,8 @@ def texture_coefficients(t1, t2, origins, period, cam, rot):
 
 def textured_rgb(lit, texture, contrast, coefficients, ids, depth, xn, yn):
     """RGB (m, 3) uint8 of m pixels of face ids at depth, normalised coordinates (xn, yn): the face's lit colour
-    times 1 + contrast x its texture's pattern at the pixel's surface point."""
+    times 1 + contrast x its texture's pattern at the pixel's surface point. The readable reference of the renderer's
+    compiled per-pixel pass (envs/raster.py `shade`), which tests/test_raster.py compares with it."""
     factor = np.ones(len(ids), np.float32)
     kinds = np.take(texture, ids)
     textured = np.flatnonzero(kinds)  # 0 is plain

@@ -40,7 +40,7 @@ from collections import OrderedDict
 import cv2
 import numpy as np
 
-from envs import appearance, pose_store
+from envs import appearance, pose_store, raster
 
 SCENES_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")  # the bundled FloorPlan1-25
 SCENES_DIR_VARIABLE = "MINITHOR_SCENES_DIR"  # a folder of more scene folders (its names hide bundled ones)
@@ -56,6 +56,7 @@ WALL_HEIGHT = 2.6
 HORIZON_MIN, HORIZON_MAX = -30.0, 60.0
 SHIFT = 4  # sub-pixel bits for cv2.fillConvexPoly
 CACHE_BYTES = 128 * 2**20  # static id buffers kept per view (scene and camera settings)
+STATIC_RGB_BYTES = 16 * 2**20  # v2's shaded static scenes kept per controller (until the materials or light change)
 # Finished images kept per Controller for its last poses while no object changes: an agent often comes back to a
 # pose (it turns back, looks back up, bumps into something), and then the frame is the same.
 POSE_CACHE_SIZE = 16
@@ -674,9 +675,9 @@ class Controller:
             self._cache_size = max(16, CACHE_BYTES // (self.width * self.height * 2))
         f = (self.height / 2) / math.tan(math.radians(self.fieldOfView) / 2)  # fieldOfView is vertical, as Unity
         self._f = f
-        self._xn_flat = self._yn_flat = None  # v2's per-pixel copies, made on first use
         self._xn = ((np.arange(self.width) + 0.5 - self.width / 2) / f).astype(np.float32)
         self._yn = (-(np.arange(self.height) + 0.5 - self.height / 2) / f).astype(np.float32)[:, None]
+        self._yn_row = self._yn[:, 0].copy()
         self._held = None
         self._horizon, self._yaw, self._standing = 0.0, 0.0, True
         self._constant = self._constant_metadata()
@@ -702,7 +703,7 @@ class Controller:
             self._spawns[sample_index] = pickle.dumps({name: getattr(self, name) for name in SPAWN_STATE})
         self._sample = sample_index
         self._moved = False  # GetInteractablePoses answers are cached per pose set while no object has moved
-        self._objects_changed()
+        self._objects_changed(look=True)
         self._held = None
         if self.minithorVersion != "v1":
             self._original_materials()
@@ -912,7 +913,7 @@ class Controller:
         new ones (v2's look; v1 has one look). MiniThor's materials are one pool: the split flags are accepted."""
         if self.minithorVersion != "v1":
             self._draw_materials(self._appearance_rng)
-            self._objects_changed()
+            self._objects_changed(look=True)
         return True, "", None
 
     def _do_RandomizeLighting(self, brightness=(0.5, 1.5), randomizeColor=True, hue=(0.0, 1.0),
@@ -921,7 +922,7 @@ class Controller:
         if self.minithorVersion != "v1":
             args = dict(brightness=brightness, randomizeColor=randomizeColor, hue=hue, saturation=saturation)
             self._lighting = appearance.draw_lighting(self._appearance_rng, synchronized=synchronized, **args)
-            self._objects_changed()
+            self._objects_changed(look=True)
         return True, "", None
 
     def _do_GetInteractablePoses(
@@ -991,6 +992,12 @@ class Controller:
         An object none of whose faces reaches the screen has none, and needs no static scene (nor its render, on a
         cache miss)."""
         cam, rot = _camera(self._position, self._yaw, self._horizon)
+        if self.minithorVersion != "v1":  # v2: the pose's whole render (depth-tested, so no order to exploit)
+            buf = self._compose_v2(cam, rot)[0]
+            if k < self._n_rec:
+                return bool((np.take(self._face_inst, buf) == k).any())
+            first = self._n_static + 1 + self._faces_per_object * (k - self._n_rec)
+            return bool(((buf >= first) & (buf < first + self._faces_per_object)).any())
         drawn, obj_planes = self._object_polygons(cam, rot)
         if k < self._n_rec:  # a receptacle is in the static scene: the whole frame decides
             buf = self._compose(drawn, obj_planes, cam)[0]
@@ -1052,6 +1059,11 @@ class Controller:
         planes = np.zeros((len(scene["faces"]) + 1, 3), np.float32)
         planes[1:], front = _planes(scene["faces"], scene["normals"], cam, rot)
         buf = np.zeros((self.height, self.width), np.int32)
+        if self.minithorVersion != "v1":  # v2: every face depth-tested (envs/raster.py), no painter's order
+            idx = np.flatnonzero(front)
+            raster.draw_polygons(buf, planes, (scene["faces"][idx] - cam) @ rot.T, (idx + 1).astype(np.int32),
+                                 self._xn, self._yn_row, self._f, NEAR)  # fmt: skip
+            return self._keep_static(key, buf, planes)
         polys = self._project_many((scene["faces"] - cam) @ rot.T, front)
         dist = np.linalg.norm(scene["group_centre"] - cam, axis=1)[scene["group"]]
         kinds = scene["group_kind"][scene["group"]]
@@ -1064,6 +1076,9 @@ class Controller:
                     cv2.fillConvexPoly(buf, polys[k], int(k + 1), cv2.LINE_8, SHIFT)
         for box in boxes.values():
             self._draw_ztest(buf, box, planes)
+        return self._keep_static(key, buf, planes)
+
+    def _keep_static(self, key, buf, planes):
         hit = (buf.astype(np.int16), planes)
         self._cache[key] = hit
         if len(self._cache) > self._cache_size:
@@ -1138,7 +1153,25 @@ class Controller:
     def _render(self):
         """Per-pixel face ids: the cached static scene, then every object face z-tested against it."""
         cam, rot = _camera(self._position, self._yaw, self._horizon)
+        if self.minithorVersion != "v1":
+            return self._compose_v2(cam, rot)
         return self._compose(*self._object_polygons(cam, rot), cam)
+
+    def _compose_v2(self, cam, rot):
+        """v2: the cached static scene's id buffer with the objects' front faces depth-tested over it."""
+        static_buf, static_planes = self._static()
+        obj_faces, obj_normals, kept, _ = self._kept_objects(cam, rot)
+        fpo = self._faces_per_object
+        faces = obj_faces[kept].reshape(-1, 4, 3)
+        obj_planes = np.zeros((len(self._objects), fpo, 3), np.float32)
+        kept_planes, front = _planes(faces, obj_normals[kept].reshape(-1, 3), cam, rot)
+        obj_planes[kept] = kept_planes.reshape(-1, fpo, 3)
+        planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
+        buf = static_buf.astype(np.int32)
+        fronts = np.flatnonzero(front)
+        ids = (self._n_static + 1 + fpo * kept[fronts // fpo] + fronts % fpo).astype(np.int32)
+        raster.draw_polygons(buf, planes, (faces[fronts] - cam) @ rot.T, ids, self._xn, self._yn_row, self._f, NEAR)
+        return buf, planes, cam
 
     def _compose(self, drawn, obj_planes, cam):
         """The cached static scene's id buffer with the objects' polygons (drawn) z-tested over it."""
@@ -1149,8 +1182,9 @@ class Controller:
             self._draw_ztest(buf, drawn, planes)
         return buf, planes, cam
 
-    def _object_polygons(self, cam, rot):
-        """The objects' faces on screen as (cv2 points, face id) far to near, and every object face's plane."""
+    def _kept_objects(self, cam, rot):
+        """The objects' faces and normals (the held one's in the hand), the indices of those that may reach the
+        screen, and every object centre in camera coordinates."""
         obj_faces, obj_normals, obj_centres = self._held_in_hand(cam, rot)
         # cull whole objects outside the view cone first (0.3 m covers the largest object's half diagonal)
         c = (obj_centres - cam) @ rot.T
@@ -1160,7 +1194,11 @@ class Controller:
             & (np.abs(c[:, 0] * self._f) < c[:, 2] * self.width / 2 + r)
             & (np.abs(c[:, 1] * self._f) < c[:, 2] * self.height / 2 + r + 0.3 * self._f)
         )
-        kept = np.flatnonzero(keep)
+        return obj_faces, obj_normals, np.flatnonzero(keep), c
+
+    def _object_polygons(self, cam, rot):
+        """The objects' faces on screen as (cv2 points, face id) far to near, and every object face's plane."""
+        obj_faces, obj_normals, kept, c = self._kept_objects(cam, rot)
         faces = obj_faces[kept].reshape(-1, 4, 3)
         fpo = self._faces_per_object
         obj_planes = np.zeros((len(self._objects), fpo, 3), np.float32)
@@ -1202,6 +1240,8 @@ class Controller:
     def _draw_images(self):
         """Render this pose and look up its images (what _images keeps)."""
         buf, planes, cam = self._render()
+        if self.minithorVersion != "v1":
+            return self._shade_v2(buf, planes, cam)
         inst = np.take(self._face_inst, buf)
         counts = np.bincount(inst.ravel(), minlength=len(self._ids) + 1)
         depth = None
@@ -1209,7 +1249,7 @@ class Controller:
             inv = self._inv_depth(buf, planes)
             depth = np.where(inv > 0, 1.0 / np.maximum(inv, 1e-6), FAR).astype(np.float32)
         seg = np.take(self._face_seg, buf, axis=0) if self.renderInstanceSegmentation else None
-        frame = np.take(self._face_rgb, buf, axis=0) if self.minithorVersion == "v1" else self._shade(buf, planes, cam)
+        frame = np.take(self._face_rgb, buf, axis=0)
         return frame, inst, counts, depth, seg, cam
 
     # V2'S LOOK (envs/appearance.py): materials per instance and structure, lights, textures
@@ -1265,9 +1305,9 @@ class Controller:
             self._look_state = (lit, *appearance.tangents(normals), origins)
         return self._look_state
 
-    def _shade(self, buf, planes, cam):
-        """v2's frame: each pixel its face's material under the lights, times its texture at the surface point
-        (from the same face ids and depth planes as depth and segmentation)."""
+    def _shade_v2(self, buf, planes, cam):
+        """v2's images in one pass over the face ids (envs/raster.py): each pixel its face's material under the
+        lights, times its texture at the surface point; its instance; depth and segmentation where asked for."""
         _, rot = _camera(self._position, self._yaw, self._horizon)
         lit, t1, t2, origins = self._look_tables()
         m = self._materials
@@ -1281,21 +1321,41 @@ class Controller:
             t1[rows], t2[rows] = appearance.tangents(normals)
             origins[rows] = hand
         coefficients = appearance.texture_coefficients(t1, t2, origins, m["period"], cam, rot)
-        ids = buf.ravel()
-        inv = self._inv_depth(buf, planes).ravel()
-        depth = 1.0 / np.maximum(inv, 1e-6)
-        if self._xn_flat is None or len(self._xn_flat) != len(ids):
-            self._xn_flat = np.broadcast_to(self._xn[None, :], buf.shape).ravel().copy()
-            self._yn_flat = np.broadcast_to(self._yn, buf.shape).ravel().copy()
-        rgb = appearance.textured_rgb(lit, m["texture"], m["contrast"], coefficients, ids, depth, self._xn_flat,
-                                      self._yn_flat)  # fmt: skip
-        return rgb.reshape(*buf.shape, 3)
+        shading = (planes, self._xn, self._yn_row, lit, m["texture"], m["contrast"], coefficients, appearance.NOISE_TABLE)
+        frame = self._static_frame(buf, shading)
+        raster.shade(buf, *shading, self._n_static + 1, frame)  # the objects' pixels over the static scene's
+        h, w = buf.shape
+        inst, counts = np.empty((h, w), np.int32), np.zeros(len(self._ids) + 1, np.int64)
+        depth = np.empty((h, w) if self.renderDepthImage else (1, 1), np.float32)
+        seg = np.empty((h, w, 3) if self.renderInstanceSegmentation else (1, 1, 3), np.uint8)
+        raster.look_up(buf, planes, self._xn, self._yn_row, self._face_inst, inst, counts, depth, self._face_seg, seg,
+                       np.float32(FAR))  # fmt: skip
+        return (frame, inst, counts, depth if self.renderDepthImage else None,
+                seg if self.renderInstanceSegmentation else None, cam)  # fmt: skip
 
-    def _objects_changed(self):
+    def _static_frame(self, buf, shading):
+        """A copy of this pose's static scene in RGB, shaded once per pose while the materials and the light stay
+        (most of a frame's pixels; a step then shades only the objects' pixels over it)."""
+        key = (round(self._position[0], 3), round(self._position[2], 3), round(self._yaw, 2), round(self._horizon, 2))
+        frame = self._static_rgb.get(key)
+        if frame is None:
+            static_buf = self._static()[0]
+            frame = np.zeros((*buf.shape, 3), np.uint8)
+            raster.shade(static_buf, *shading, 1, frame)
+            self._static_rgb[key] = frame
+            if len(self._static_rgb) > max(1, STATIC_RGB_BYTES // frame.nbytes):
+                self._static_rgb.popitem(last=False)
+        else:
+            self._static_rgb.move_to_end(key)
+        return frame.copy()
+
+    def _objects_changed(self, look=False):
         """Forget the pose cache's images (and v2's lit face tables): an object was placed, picked up or dropped,
-        or a material or the light changed."""
+        or (look) a material or the light changed, which also forgets v2's shaded static scenes."""
         self._pose_cache = OrderedDict()
         self._look_state = None
+        if look:
+            self._static_rgb = OrderedDict()
 
     def _event(self, action, success, error, action_return):
         frame, inst, counts, depth, seg, cam = self._images()

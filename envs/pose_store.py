@@ -33,7 +33,7 @@ from envs.disk_store import SqliteStore, cache_dir
 
 FORMAT = 1  # bump when the stored layout changes
 VARIABLE = "MINITHOR_POSE_CACHE"
-_SOURCES = (Path(__file__).with_name("minithor.py"),)
+_SOURCES = (Path(__file__).with_name("minithor.py"), Path(__file__).with_name("raster.py"))  # what computes the answers
 _OPENED = []  # what open_store() did in this process, for describe(): PoseStore or the refusal's message
 
 

@@ -1,0 +1,196 @@
+"""MiniThor v2's renderer: convex polygons into a face-id buffer by depth, then one pass over the pixels that turns the
+buffer into RGB, instance ids, depth and segmentation colours (issue 35). Compiled with numba, one thread.
+
+Why its own module: at AI2-THOR-like frame sizes (256 px) the numpy renderer spent most of a step in whole-frame
+temporaries (a gather, a texture pass and a clip per channel); here each pixel is visited once.
+
+What it computes, the way a GPU rasterizer does:
+  - `draw_polygons`: each front-facing camera-space polygon is clipped at the near plane, projected, and covers the
+    pixels whose centres lie inside it (edge functions); a covered pixel takes the polygon's face id where the face's
+    inverse depth (its plane, `minithor._planes`: 1/depth = a*xn + b*yn + c) is larger than the buffer's. So order
+    never matters, and RGB, depth and masks all come from the same face ids: they agree pixel for pixel.
+  - `shade`: per pixel, its face's lit colour times 1 + contrast x the face texture's pattern at the surface point
+    (envs/appearance.py describes the materials), its instance, and optionally its depth and segmentation colour.
+
+v1 keeps its OpenCV renderer in envs/minithor.py, bit for bit (tests/test_minithor_v1_frozen.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# texture indices: appearance.TEXTURES = ("plain", "noise", "stripes", "checker", "dots", "grain")
+NOISE, STRIPES, CHECKER, DOTS, GRAIN = 1, 2, 3, 4, 5
+# float32 constants, so that the per-pixel arithmetic stays in float32 as the tables are
+ZERO, HALF, QUARTER, ONE, TWO = (np.float32(x) for x in (0.0, 0.5, 0.25, 1.0, 2.0))
+MAX_RGB = np.float32(255.0)
+MIN_INV_DEPTH = np.float32(1e-6)  # 1/depth below this (a pixel 1e6 m away, or nothing) is clamped
+DOT_RADIUS_SQ = np.float32(0.09)  # a dot covers the centre of its cell to radius 0.3 (in periods)
+DOT_BACKGROUND = np.float32(-0.3)  # the pattern between dots
+GRAIN_WOBBLE = np.float32(0.8)  # how far the grain's rings are pushed by the noise (in periods)
+MAX_VERTICES = 8  # a quad clipped by one plane has at most 5 corners
+
+
+@njit(cache=True, nogil=True)
+def _clip_project(quad, near, f, half_w, half_h, us, vs):
+    """Clip one camera-space polygon (k, 3) at z = near (Sutherland-Hodgman) and project its corners to pixel
+    coordinates in us, vs; the number of corners left (0: all behind the camera)."""
+    n = quad.shape[0]
+    m = 0
+    for i in range(n):
+        ax, ay, az = quad[i, 0], quad[i, 1], quad[i, 2]
+        j = (i + 1) % n
+        bx, by, bz = quad[j, 0], quad[j, 1], quad[j, 2]
+        if az >= near:
+            us[m] = half_w + f * ax / az
+            vs[m] = half_h - f * ay / az
+            m += 1
+        if (az >= near) != (bz >= near):
+            t = (near - az) / (bz - az)
+            us[m] = half_w + f * (ax + t * (bx - ax)) / near
+            vs[m] = half_h - f * (ay + t * (by - ay)) / near
+            m += 1
+    return m
+
+
+@njit(cache=True, nogil=True)
+def draw_polygons(buf, planes, quads, face_ids, xn, yn, f, near):
+    """Draw camera-space polygons quads (n, k, 3) of face_ids (n,) into the face-id buffer buf (H, W) where they are
+    nearer than what it holds; planes (faces, 3) float32 are every face id's inverse-depth planes (id 0, nothing,
+    has a zero plane: infinitely far). Returns how many pixels were written.
+
+    A pixel is covered when its centre is inside every edge (edge function >= 0); row by row, each edge bounds the
+    covered run from one side, so only the covered pixels are visited."""
+    height, width = buf.shape
+    half_w, half_h = width / 2.0, height / 2.0
+    us, vs = np.empty(MAX_VERTICES), np.empty(MAX_VERTICES)
+    ea, eb, ec = np.empty(MAX_VERTICES), np.empty(MAX_VERTICES), np.empty(MAX_VERTICES)
+    written = 0
+    for q in range(quads.shape[0]):
+        m = _clip_project(quads[q], near, f, half_w, half_h, us, vs)
+        if m < 3:
+            continue
+        area = 0.0
+        for i in range(m):
+            j = (i + 1) % m
+            area += us[i] * vs[j] - us[j] * vs[i]
+        if area == 0.0:
+            continue
+        sign = 1.0 if area > 0 else -1.0
+        for i in range(m):  # edge i as ea * x + eb * y + ec >= 0 inside
+            j = (i + 1) % m
+            ea[i] = -sign * (vs[j] - vs[i])
+            eb[i] = sign * (us[j] - us[i])
+            ec[i] = -(ea[i] * us[i] + eb[i] * vs[i])
+        y0 = max(int(math.floor(vs[:m].min() - 0.5)), 0)
+        y1 = min(int(math.ceil(vs[:m].max() - 0.5)), height - 1)
+        fid = face_ids[q]
+        pa, pb, pc = planes[fid, 0], planes[fid, 1], planes[fid, 2]
+        for y in range(y0, y1 + 1):
+            py = y + 0.5
+            lo, hi = 0.0, width - 0.5  # the pixel centres x + 0.5 in [lo, hi] are covered
+            for i in range(m):
+                rest = eb[i] * py + ec[i]
+                if ea[i] > 0.0:
+                    lo = max(lo, -rest / ea[i])
+                elif ea[i] < 0.0:
+                    hi = min(hi, -rest / ea[i])
+                elif rest < 0.0:
+                    hi = -1.0
+            x0 = max(int(math.ceil(lo - 0.5)), 0)
+            x1 = min(int(math.floor(hi - 0.5)), width - 1)
+            row_b = pb * yn[y] + pc
+            for x in range(x0, x1 + 1):
+                old = buf[y, x]
+                if pa * xn[x] + row_b > planes[old, 0] * xn[x] + planes[old, 1] * yn[y] + planes[old, 2]:
+                    buf[y, x] = fid
+                    written += 1
+    return written
+
+
+@njit(cache=True, nogil=True, fastmath=True)
+def _value_noise(table, u, v):
+    """Smooth noise in [-1, 1]: the 256 x 256 lattice's values at the four corners of (u, v)'s cell, blended."""
+    fu, fv = math.floor(u), math.floor(v)
+    iu, iv = np.int32(fu) & 255, np.int32(fv) & 255
+    tu, tv = u - fu, v - fv
+    row, row1, iv1 = iu * 256, ((iu + 1) & 255) * 256, (iv + 1) & 255
+    a, b = table[row + iv], table[row1 + iv]
+    c, d = table[row + iv1], table[row1 + iv1]
+    return (a + (b - a) * tu) * (ONE - tv) + (c + (d - c) * tu) * tv
+
+
+@njit(cache=True, nogil=True, fastmath=True)
+def _wave(t):
+    """sin(2 pi t) to within 0.06, from two parabolas per period (the grain's rings need no libm sine)."""
+    t = t - math.floor(t)  # [0, 1)
+    s = ONE if t < HALF else -ONE
+    t = t - HALF if t >= HALF else t  # [0, 0.5): one hump
+    return s * (np.float32(16.0) * t * (HALF - t))
+
+
+@njit(cache=True, nogil=True, fastmath=True)
+def _pattern(kind, u, v, table):
+    """A texture's value in [-1, 1] at surface coordinates (u, v), in periods (appearance.pattern's definitions)."""
+    if kind == NOISE:
+        return _value_noise(table, u, v)
+    if kind == STRIPES:
+        return ONE if (np.int32(math.floor(TWO * u)) & 1) == 0 else -ONE
+    if kind == CHECKER:
+        return ONE if ((np.int32(math.floor(u)) + np.int32(math.floor(v))) & 1) == 0 else -ONE
+    if kind == DOTS:
+        du, dv = u - math.floor(u) - HALF, v - math.floor(v) - HALF
+        return ONE if du * du + dv * dv < DOT_RADIUS_SQ else DOT_BACKGROUND
+    if kind == GRAIN:
+        return _wave(u + GRAIN_WOBBLE * _value_noise(table, QUARTER * u, HALF * v))
+    return np.float32(0.0)
+
+
+@njit(cache=True, nogil=True, fastmath=True)
+def shade(buf, planes, xn, yn, lit, texture, contrast, coefficients, noise_table, first_face, rgb):
+    """RGB (H, W, 3) uint8 of the pixels of buf (H, W) whose face id is first_face or more (the others keep what rgb
+    holds): the face's lit colour times 1 + contrast x its texture's pattern at the pixel's surface point. lit
+    (faces, 3), texture, contrast and coefficients (faces, 8: appearance.texture_coefficients) are per face id."""
+    height, width = buf.shape
+    for y in range(height):
+        yy = yn[y]
+        for x in range(width):
+            fid = buf[y, x]
+            if fid < first_face:
+                continue
+            factor = ONE
+            kind = texture[fid]
+            if kind != 0:
+                xx = xn[x]
+                inv = planes[fid, 0] * xx + planes[fid, 1] * yy + planes[fid, 2]
+                z = ONE / max(inv, MIN_INV_DEPTH)
+                c = coefficients
+                u = c[fid, 0] + z * (c[fid, 1] * xx + c[fid, 2] * yy + c[fid, 3])
+                v = c[fid, 4] + z * (c[fid, 5] * xx + c[fid, 6] * yy + c[fid, 7])
+                factor = ONE + contrast[fid] * _pattern(kind, u, v, noise_table)
+            for ch in range(3):
+                rgb[y, x, ch] = np.uint8(min(max(lit[fid, ch] * factor, ZERO), MAX_RGB))
+
+
+@njit(cache=True, nogil=True)
+def look_up(buf, planes, xn, yn, face_inst, inst, counts, depth, face_seg, seg, far):
+    """Per pixel of buf (H, W): inst (H, W) its face's instance (face_inst), with counts (instances + 1) of them;
+    depth (H, W) from its face's plane (far where nothing is drawn) and seg (H, W, 3) its face's colour (face_seg),
+    each only when it has the frame's shape (pass a (1, 1) array to skip it)."""
+    height, width = buf.shape
+    want_depth, want_seg = depth.shape[0] == height, seg.shape[0] == height
+    for y in range(height):
+        for x in range(width):
+            fid = buf[y, x]
+            k = face_inst[fid]
+            inst[y, x] = k
+            counts[k] += 1
+            if want_depth:
+                inv = planes[fid, 0] * xn[x] + planes[fid, 1] * yn[y] + planes[fid, 2]
+                depth[y, x] = ONE / max(inv, MIN_INV_DEPTH) if inv > 0 else far
+            if want_seg:
+                for ch in range(3):
+                    seg[y, x, ch] = face_seg[fid, ch]

@@ -1,0 +1,83 @@
+"""MiniThor v2's compiled renderer (envs/raster.py): coverage and depth order on hand-made polygons, the near-plane
+clip, and its per-pixel shading against appearance's numpy reference on a real frame."""
+
+import numpy as np
+
+from envs import appearance, minithor, minithor_tools, raster
+from envs.minithor import Controller
+
+# an 8 x 8 frame at a 90-degree field of view: f = (8 / 2) / tan(45) = 4
+SIZE, F = 8, 4.0
+XN = ((np.arange(SIZE) + 0.5 - SIZE / 2) / F).astype(np.float32)
+YN = (-(np.arange(SIZE) + 0.5 - SIZE / 2) / F).astype(np.float32)
+
+
+def square(x0, x1, y0, y1, z):
+    """A camera-space quad at depth z facing the camera (normal -z), and its inverse-depth plane."""
+    quad = np.array([[[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]]], float)
+    planes, front = minithor._planes(quad, np.array([[0.0, 0.0, -1.0]]), np.zeros(3), np.eye(3))
+    assert front.all()
+    return quad, planes.astype(np.float32)
+
+
+def draw(quads, planes, buf=None):
+    buf = np.zeros((SIZE, SIZE), np.int32) if buf is None else buf
+    all_planes = np.concatenate([np.zeros((1, 3), np.float32), *planes])
+    ids = np.arange(1, len(quads) + 1, dtype=np.int32)
+    written = raster.draw_polygons(buf, all_planes, np.concatenate(quads), ids, XN, YN, F, minithor.NEAR)
+    return buf, written
+
+
+def test_a_square_covers_the_pixels_whose_centres_it_holds():
+    # x, y in [-1, 1] at z = 2 project to u, v in [2, 6]: pixel centres 2.5 .. 5.5, so columns and rows 2..5
+    quad, plane = square(-1, 1, -1, 1, 2.0)
+    buf, written = draw([quad], [plane])
+    expected = np.zeros((SIZE, SIZE), np.int32)
+    expected[2:6, 2:6] = 1
+    assert written == 16 and (buf == expected).all()
+    # plane: 1/depth = c everywhere on a fronto-parallel face
+    assert np.allclose(plane, [[0.0, 0.0, 0.5]])
+
+
+def test_the_nearer_face_wins_whatever_the_drawing_order():
+    far, far_plane = square(-1, 1, -1, 1, 2.0)  # columns/rows 2..5
+    near, near_plane = square(0, 2, 0, 2, 1.0)  # u, v in [4, 12] -> columns 4..7, rows 0..3 (v = 4 - 4y)
+    for order in ((0, 1), (1, 0)):
+        quads, planes = [[far, near][k] for k in order], [[far_plane, near_plane][k] for k in order]
+        buf, _ = draw(quads, planes)
+        near_id = order.index(1) + 1
+        far_id = order.index(0) + 1
+        assert (buf[0:4, 4:8] == near_id).all()
+        assert (buf[4:6, 2:6] == far_id).all() and (buf[2:4, 2:4] == far_id).all()
+        assert (buf == 0).sum() == 64 - 16 - 16 + 4  # the two squares overlap on rows 2..3, columns 4..5
+
+
+def test_a_polygon_through_the_near_plane_is_clipped_not_dropped():
+    # a floor quad from behind the camera to 3 m ahead, 1 m below: it covers the frame's lower rows
+    quad = np.array([[[-5, -1, -1.0], [5, -1, -1.0], [5, -1, 3.0], [-5, -1, 3.0]]])
+    planes, front = minithor._planes(quad, np.array([[0.0, 1.0, 0.0]]), np.zeros(3), np.eye(3))
+    assert front.all()
+    buf, _ = draw([quad], [planes.astype(np.float32)])
+    # a pixel row is covered where its ray meets y = -1 within 3 m: yn <= -1/3 (rows with centre v >= 4 + 4/3)
+    covered_rows = np.flatnonzero(buf.any(1))
+    assert covered_rows.tolist() == [5, 6, 7] and buf[5:].all()
+
+
+def test_shading_matches_the_numpy_reference_on_a_v2_frame():
+    c = Controller(scene="FloorPlan1", width=96, height=96, minithorVersion="v2")
+    c.step(action="TeleportFull", **minithor_tools.busiest_pose(c, tries=20))  # objects of many materials in view
+    c.step(action="RandomizeMaterials")
+    buf, planes, cam = c._render()
+    frame = c.last_event.frame
+    _, rot = minithor._camera(c._position, c._yaw, c._horizon)
+    lit, t1, t2, origins = c._look_tables()
+    m = c._materials
+    coefficients = appearance.texture_coefficients(t1, t2, origins, m["period"], cam, rot)
+    inv = c._inv_depth(buf, planes).ravel()
+    xn = np.broadcast_to(c._xn[None, :], buf.shape).ravel()
+    yn = np.broadcast_to(c._yn, buf.shape).ravel()
+    reference = appearance.textured_rgb(lit, m["texture"], m["contrast"], coefficients, buf.ravel(),
+                                        1.0 / np.maximum(inv, 1e-6), xn, yn).reshape(frame.shape)  # fmt: skip
+    assert len(np.unique(m["texture"][buf])) >= 4  # several textures in view, so the test sees them
+    difference = np.abs(frame.astype(int) - reference)
+    assert difference.max() <= 1 and (difference > 0).mean() < 0.01  # float32 rounding at a truncation

@@ -55,6 +55,8 @@ class Args:
     """the kitchen(s): FloorPlanN, a comma list, or a split: train (FloorPlan1-20, one per episode) or paper (1-4)"""
     task: Literal["v1", "v2"] = "v2"
     """MiniThor v2 (no free wins, varied looks, held-out evaluation layouts), or v1, the committed v1 results' task"""
+    render_size: Optional[int] = None
+    """the frame's side in pixels, as the simulator renders it (default: the task's, v2 256, v1 128; README)"""
     backend: Literal["auto", "thor", "minithor"] = "auto"
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
     max_episode_steps: int = 200
@@ -314,9 +316,10 @@ if __name__ == "__main__":
     torch.manual_seed(args.seed)
     torch.backends.cudnn.deterministic = True
 
-    # env setup (the env's 128x128 render, as every agent's). SAME_STEP autoreset: a finished env is reset inside
+    # env setup (the task's render size, the same for every agent). SAME_STEP autoreset: a finished env is reset inside
     # step() and infos["final_obs"] holds the observation the episode ended on, which the truncation bootstrap needs.
-    env_kwargs = dict(task=args.task, max_episode_steps=args.max_episode_steps)
+    env_kwargs = dict(task=args.task, max_episode_steps=args.max_episode_steps, width=args.render_size,
+                      height=args.render_size)  # fmt: skip
     env_kwargs.update(ground_truth="gt" in (args.masks, args.detections))  # info["gt"]: the simulator's objects
     try:
         envs = gym.vector.SyncVectorEnv(
@@ -374,6 +377,7 @@ if __name__ == "__main__":
         eval_seconds = round(time.perf_counter() - t_eval, 1)
         run_utils.write_eval_json(
             f"{run_dir}/eval.json", metrics, script=script, exp_name=args.exp_name, scene=args.scene, task=args.task,
+            render_size=args.render_size,
             backend=args.backend, seed=args.seed, global_step=global_step, final=final, eval_seconds=eval_seconds,
             **dict(settings, env_pose_cache=pose_store.describe() if args.backend == "minithor" else env_cache),
         )  # fmt: skip

@@ -30,6 +30,7 @@ EVAL_SEED_OFFSET = 10**6  # evaluation episodes use reset seeds 10**6 + k; train
 # to the nearest pose that can pick the target, metres), beside its reset seed and return
 EPISODE_LOG_KEYS = ("scene", "target_type", "success", "length", "optimal_path_length", "interaction_attempts",
                     "wrong_pickups", "collisions")  # fmt: skip
+PRE_RENDER_SIZE_FLAG = 128  # the frame every run rendered before --render-size existed (its checkpoints lack it)
 CHECKPOINT_FORMAT = 2  # bumped when the checkpoint's contents change; older checkpoints are refused in one line
 CHECKPOINT_KEYS = ("format", "script", "model", "optimizer", "args", "run_name", "global_step", "iteration",
                    "next_eval_step", "rng")  # fmt: skip
@@ -61,6 +62,13 @@ def check_args(args):
         return f"the batch num_envs * num_steps = {batch} does not split into minibatches of {args.minibatch_size}"
     if args.total_timesteps < batch:
         return f"--total-timesteps {args.total_timesteps} is less than one batch ({batch} = num_envs * num_steps)"
+    if args.render_size is not None:
+        from envs.episodes import check_render_size
+
+        try:
+            check_render_size(args.render_size)
+        except ValueError as e:
+            return f"--render-size: {e}"
     return None
 
 
@@ -82,10 +90,15 @@ def parse_args(args_class, script):
         except ValueError as e:
             fail(str(e))
         saved = {k: v for k, v in checkpoint["args"].items() if k in {f.name for f in fields(args_class)}}
+        saved.setdefault("render_size", PRE_RENDER_SIZE_FLAG)  # what it was trained on: its eyes stay the same
         args = tyro.cli(args_class, default=args_class(**{**saved, "resume": args.resume}))
     problem = check_args(args)
     if problem:
         fail(problem)
+    if args.render_size is None:  # resolved here, so the hyperparameters, the checkpoint and eval.json all say it
+        from envs.episodes import RENDER_SIZES
+
+        args.render_size = RENDER_SIZES[args.task]
     if args.eval_only and checkpoint is None:
         fail("--eval-only plays a trained policy: give it with --resume <run>/checkpoint.pt")
     if args.track and importlib.util.find_spec("wandb") is None:

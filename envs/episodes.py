@@ -24,7 +24,18 @@ EVAL_LAYOUTS = {"v1": "all", "v2": "eval"}  # what the agents' evaluation (and r
 # grid steps from the start cell to the nearest cell the target can be picked from; v2's value is chosen in
 # results/minithor_v2/README.md (free-win starts and random's success at 0, 2, 4, 6, 8 steps)
 DEFAULT_MIN_START_STEPS = {"v1": 0, "v2": 4}
+# the frame's side in pixels (square, AI2-THOR's width = height); v2's is chosen in results/render_size_v2 (object
+# sizes, detector quality and speed at 128, 224, 256 and 300): at 128 the median object is a few pixels
+RENDER_SIZES = {"v1": 128, "v2": 256}
+RENDER_SIZE_RANGE = (64, 1024)  # at least the policy's 64 x 64 input; at most what a step can afford
 SEED_RANGE = 2**31 - 1  # InitialRandomSpawn seeds are 31-bit, as v1 drew them
+
+
+def check_render_size(size: int) -> None:
+    """Raise ValueError when a render size is outside RENDER_SIZE_RANGE."""
+    lo, hi = RENDER_SIZE_RANGE
+    if not lo <= size <= hi:
+        raise ValueError(f"render size {size} is outside [{lo}, {hi}] pixels; e.g. {RENDER_SIZES['v2']} (v2's)")
 
 
 def check_task(task: str, layouts: str | None, min_start_steps: int | None) -> None:

@@ -266,7 +266,8 @@ class ThorPickupEnv(gym.Env):
     starts and layouts bit for bit); `layouts` "train" | "eval" | "all" (default: v2 "train", v1 "all"), the object
     layouts an episode may use, disjoint between "train" and "eval"; `min_start_steps` (default: v2 4, v1 0), the
     fewest grid steps from the start to every pose that can pick the target up; `scene` a kitchen, a comma list, a
-    split of SCENE_SPLITS or "all" (resolve_scenes).
+    split of SCENE_SPLITS or "all" (resolve_scenes); `width`, `height` the frame (default: the task's render size,
+    episodes.RENDER_SIZES: v2 256, v1 128).
     """
 
     # render_fps: the frame rate of the evaluation videos (the simulators have no clock of their own)
@@ -276,8 +277,8 @@ class ThorPickupEnv(gym.Env):
         self,
         scene: str = "FloorPlan1",
         backend: str = "minithor",
-        width: int = 128,
-        height: int = 128,
+        width: int | None = None,
+        height: int | None = None,
         max_episode_steps: int = 200,
         targets=DEFAULT_TARGETS,
         ground_truth: bool = False,
@@ -293,6 +294,8 @@ class ThorPickupEnv(gym.Env):
         self.scenes = resolve_scenes(scene, backend)  # what reset() draws from (checks the names)
         check_targets(tuple(targets))
         episodes.check_task(task, layouts, min_start_steps)
+        width = episodes.RENDER_SIZES[task] if width is None else width  # the task's render size
+        height = episodes.RENDER_SIZES[task] if height is None else height
         if width < 16 or height < 16:
             raise ValueError(f"frame size {width}x{height} is too small; use at least 16x16 (e.g. 128x128)")
         if max_episode_steps < 1:

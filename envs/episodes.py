@@ -1,5 +1,6 @@
 """How an episode of the pickup task is drawn (AllenAct's task-sampler split; envs/thor.py steps it): the task
-version, which object layouts a split may use, and the start cells that keep the target out of reach.
+version, which object layouts a split may use, the start cells that keep the target out of reach, and how the
+reward's c charges PickupObject and DropHandObject (the pickup rule).
 
 Task versions (issue 29):
   - "v1": the task of the committed results: any of a kitchen's 25 layouts, a start anywhere the target can be
@@ -11,6 +12,11 @@ Task versions (issue 29):
 Layouts: a kitchen has LAYOUT_SETS real object placements (ALFRED's pose sets), and InitialRandomSpawn's
 `randomSeed` picks one in MiniThor (seed mod LAYOUT_SETS). A split draws seeds whose residue lies in its range, so
 on real AI2-THOR, where each seed makes its own layout, the training and evaluation seeds are disjoint as well.
+
+Pickup rules (issue 35): the paper's reward r = alpha * delta_d + beta * success - gamma_c * c counts in c "collisions
+or invalid actions", which leaves open whether a pickup that takes another object than the target is invalid. Each
+rule (PICKUP_RULES) is computed from AI2-THOR's own answers only (lastActionSuccess and the held object's objectType),
+so both backends charge alike. A PickupObject with a full hand fails, as in AI2-THOR (drop first): a failed pickup.
 """
 
 from __future__ import annotations
@@ -26,15 +32,48 @@ EVAL_LAYOUTS = {"v1": "all", "v2": "eval"}  # what the agents' evaluation (and r
 DEFAULT_MIN_START_STEPS = {"v1": 0, "v2": 4}
 SEED_RANGE = 2**31 - 1  # InitialRandomSpawn seeds are 31-bit, as v1 drew them
 
+PICKUP_RULES = {
+    "lenient": "c = 1 for a failed action, 0 otherwise; a wrong pickup costs nothing (v1's rule, and v2's so far)",
+    "wrong-invalid": "as lenient, and a pickup that takes a non-target object is an invalid action too (c = 1)",
+    "interaction-x10": "a failed or wrong pickup and a failed DropHandObject: c = 10; other failed actions: c = 1",
+    "interaction-x50": "a failed or wrong pickup and a failed DropHandObject: c = 50; other failed actions: c = 1",
+}
+# v2's default is to come from results/pickup_rule_v2 (lenient until then); v1 keeps the committed results' rule
+DEFAULT_PICKUP_RULE = {"v1": "lenient", "v2": "lenient"}
+INTERACTIONS = ("PickupObject", "DropHandObject")
+FAILED_ACTION_COST = 1.0  # c of a failed action under every rule (a blocked move, a look past its limit, ...)
+X10_COST, X50_COST = 10.0, 50.0  # the interaction-x10 and interaction-x50 rules' weights
+# per rule: (c of a failed PickupObject or DropHandObject, c of a pickup that took another object than the target)
+INTERACTION_COSTS = {
+    "lenient": (FAILED_ACTION_COST, 0.0),
+    "wrong-invalid": (FAILED_ACTION_COST, FAILED_ACTION_COST),
+    "interaction-x10": (X10_COST, X10_COST),
+    "interaction-x50": (X50_COST, X50_COST),
+}
 
-def check_task(task: str, layouts: str | None, min_start_steps: int | None) -> None:
+
+def check_task(task: str, layouts: str | None, min_start_steps: int | None, pickup_rule: str | None = None) -> None:
     """Raise ValueError naming the valid values when one of the episode options is not one."""
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
+    if pickup_rule is not None and pickup_rule not in PICKUP_RULES:
+        raise ValueError(f"unknown pickup rule {pickup_rule!r}; valid pickup rules: {', '.join(PICKUP_RULES)}")
     if layouts is not None and layouts not in LAYOUT_SPLITS:
         raise ValueError(f"unknown layouts {layouts!r}; valid layouts: {', '.join(LAYOUT_SPLITS)}")
     if min_start_steps is not None and min_start_steps < 0:
         raise ValueError(f"min_start_steps must be >= 0, got {min_start_steps}")
+
+
+def action_cost(rule: str, action_name: str, failed: bool, wrong_pickup: bool) -> float:
+    """The reward's c for one step under `rule` (PICKUP_RULES). failed: the action failed (AI2-THOR's
+    lastActionSuccess false, or refused before the simulator: a full hand, nothing to pick, a look past its limit);
+    wrong_pickup: a PickupObject that succeeded and put another object type than the target in the hand."""
+    failed_interaction_cost, wrong_pickup_cost = INTERACTION_COSTS[rule]
+    if wrong_pickup:
+        return wrong_pickup_cost
+    if not failed:
+        return 0.0
+    return failed_interaction_cost if action_name in INTERACTIONS else FAILED_ACTION_COST
 
 
 def spawn_seed(layouts: str, rng) -> int:

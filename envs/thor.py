@@ -5,8 +5,9 @@ One gymnasium environment drives both backends through the same `Controller`/`Ev
   - "minithor": envs.minithor.Controller (the in-process stand-in built from real FloorPlan1-4 data),
   - "auto":     "thor" when AI2-THOR can start here, else "minithor", announced in one line.
 
-The scripts compute the reward inline from the step info (`alpha * delta_d + beta * success - gamma_c * collision`),
-so the env returns 0.0 as its reward and puts every term in `info`. See README.md for the task definition.
+The scripts compute the reward inline from the step info (`alpha * delta_d + beta * success - gamma_c * c`, c as the
+task's pickup rule charges the step: envs/episodes.py), so the env returns 0.0 as its reward and puts every term in
+`info`. See README.md for the task definition.
 """
 
 from __future__ import annotations
@@ -257,16 +258,18 @@ class ThorPickupEnv(gym.Env):
     """Find, approach and pick up the episode's target object type. Discrete(7) actions, see ACTIONS.
 
     obs = {"rgb": (H, W, 3) uint8, "target": index into `targets`}. The step reward is 0.0: the scripts compute
-    `alpha * delta_d + beta * success - gamma_c * collision` from info. Terminated on success, truncated at
-    `max_episode_steps` (or when the simulator had to be restarted). render_mode "rgb_array": render() returns the
-    frame (it is also the observation's "rgb"); None: render() returns None. Registered with gymnasium as
-    "ThorPickup-v0" (envs/__init__.py).
+    `alpha * delta_d + beta * success - gamma_c * c` from info: info["c"] is the step's c under `pickup_rule`,
+    info["collision"] whether the action failed, info["wrong_pickup"] whether it took another object than the target.
+    Terminated on success, truncated at `max_episode_steps` (or when the simulator had to be restarted). render_mode
+    "rgb_array": render() returns the frame (it is also the observation's "rgb"); None: render() returns None.
+    Registered with gymnasium as "ThorPickup-v0" (envs/__init__.py).
 
     The episode options (envs/episodes.py): `task` "v2" (default) or "v1" (the committed results' task, its frames,
     starts and layouts bit for bit); `layouts` "train" | "eval" | "all" (default: v2 "train", v1 "all"), the object
     layouts an episode may use, disjoint between "train" and "eval"; `min_start_steps` (default: v2 4, v1 0), the
-    fewest grid steps from the start to every pose that can pick the target up; `scene` a kitchen, a comma list, a
-    split of SCENE_SPLITS or "all" (resolve_scenes).
+    fewest grid steps from the start to every pose that can pick the target up; `pickup_rule` (default: the task's,
+    episodes.DEFAULT_PICKUP_RULE) one of episodes.PICKUP_RULES, how PickupObject and DropHandObject count in c; `scene`
+    a kitchen, a comma list, a split of SCENE_SPLITS or "all" (resolve_scenes).
     """
 
     # render_fps: the frame rate of the evaluation videos (the simulators have no clock of their own)
@@ -287,12 +290,13 @@ class ThorPickupEnv(gym.Env):
         task: str = "v2",
         layouts: str | None = None,
         min_start_steps: int | None = None,
+        pickup_rule: str | None = None,
     ):
         if backend not in ("thor", "minithor"):
             raise ValueError(f"backend must be resolved first (thor or minithor), got {backend!r}; see resolve_backend")
         self.scenes = resolve_scenes(scene, backend)  # what reset() draws from (checks the names)
         check_targets(tuple(targets))
-        episodes.check_task(task, layouts, min_start_steps)
+        episodes.check_task(task, layouts, min_start_steps, pickup_rule)
         if width < 16 or height < 16:
             raise ValueError(f"frame size {width}x{height} is too small; use at least 16x16 (e.g. 128x128)")
         if max_episode_steps < 1:
@@ -304,6 +308,7 @@ class ThorPickupEnv(gym.Env):
         self.task = task
         self.layouts = episodes.DEFAULT_LAYOUTS[task] if layouts is None else layouts
         self.min_start_steps = episodes.DEFAULT_MIN_START_STEPS[task] if min_start_steps is None else min_start_steps
+        self.pickup_rule = episodes.DEFAULT_PICKUP_RULE[task] if pickup_rule is None else pickup_rule
         self.timeout_s, self.max_restarts, self.restarts = timeout_s, max_restarts, 0
         self.grid_size = THOR_SETTINGS["gridSize"]
         self.observation_space = gym.spaces.Dict(
@@ -373,6 +378,7 @@ class ThorPickupEnv(gym.Env):
         self.attempts = 0
         self.wrong_pickups = 0
         self.collisions = 0
+        self.invalid_cost = 0.0  # the episode's sum of c
         self.success = False
         return self._obs(), self._info()
 
@@ -451,7 +457,7 @@ class ThorPickupEnv(gym.Env):
         except Exception as e:  # Unity died or timed out: end this episode; the next reset starts a fresh one
             self._restart(e)
             self.steps += 1
-            info = self._info(delta_d=0.0, collision=False)
+            info = self._info(delta_d=0.0, collision=False)  # and c = 0: the simulator failed, not the agent
             info["episode"] = self._episode_stats()
             return self._last_obs, 0.0, False, True, info
         self.steps += 1
@@ -459,23 +465,26 @@ class ThorPickupEnv(gym.Env):
         self.attempts += name == "PickupObject"
         held = self.event.metadata["inventoryObjects"]
         self.success = any(o["objectType"] == self.target_type for o in held)
-        # a pickup that took another object than the target: no failed action, so no penalty, but a drop to undo
-        self.wrong_pickups += name == "PickupObject" and not collision and not self.success
+        # a pickup that took another object than the target: no failed action, but a drop to undo; the rule prices it
+        wrong_pickup = name == "PickupObject" and not collision and not self.success
+        self.wrong_pickups += wrong_pickup
+        c = episodes.action_cost(self.pickup_rule, name, collision, wrong_pickup)
+        self.invalid_cost += c
         distance_m = self._distance_m()
         delta_d, self.distance_m = self.distance_m - distance_m, distance_m
         terminated = self.success
         truncated = not terminated and self.steps >= self.max_episode_steps
-        info = self._info(delta_d=delta_d, collision=collision)
+        info = self._info(delta_d=delta_d, collision=collision, c=c, wrong_pickup=wrong_pickup)
         if terminated or truncated:
             info["episode"] = self._episode_stats()
         return self._obs(), 0.0, terminated, truncated, info
 
     def _act(self, name: str) -> bool:
-        """Run one action; return whether it succeeded (a failure counts as a collision)."""
+        """Run one action; return whether it succeeded (a failure is info["collision"], and counts in c)."""
         meta = self.event.metadata
         if name == "PickupObject":
             if meta["inventoryObjects"]:
-                return False  # the hand is full: drop first
+                return False  # the hand is full: drop first, as AI2-THOR's PickupObject requires
             visible = [o for o in meta["objects"] if o["visible"] and o["pickupable"] and not o["isPickedUp"]]
             if not visible:
                 return False
@@ -497,11 +506,13 @@ class ThorPickupEnv(gym.Env):
         self._last_obs = {"rgb": self.event.frame.copy(), "target": self.targets.index(self.target_type)}
         return self._last_obs
 
-    def _info(self, delta_d: float = 0.0, collision: bool = False) -> dict:
+    def _info(self, delta_d: float = 0.0, collision: bool = False, c: float = 0.0, wrong_pickup: bool = False) -> dict:
         info = dict(
             delta_d=float(delta_d),
             success=bool(self.success),
             collision=bool(collision),
+            c=float(c),
+            wrong_pickup=bool(wrong_pickup),
             target_type=self.target_type,
             scene=self.scene_name,
             backend=self.backend,
@@ -521,12 +532,14 @@ class ThorPickupEnv(gym.Env):
             interaction_attempts=self.attempts,
             wrong_pickups=self.wrong_pickups,
             collisions=self.collisions,
+            invalid_cost=self.invalid_cost,
             target_type=self.target_type,
             scene=self.scene_name,
             backend=self.backend,
             restarts=self.restarts,
             start_steps=self.start_steps,
             task=self.task,
+            pickup_rule=self.pickup_rule,
         )
 
     def render(self):
@@ -542,13 +555,25 @@ class ThorPickupEnv(gym.Env):
                 self.controller = None
 
 
-def make_env(scene: str, backend: str, seed: int, idx: int, task: str = "v2", layouts: str | None = None, **env_kwargs):
+def make_env(
+    scene: str,
+    backend: str,
+    seed: int,
+    idx: int,
+    task: str = "v2",
+    layouts: str | None = None,
+    pickup_rule: str | None = None,
+    **env_kwargs,
+):
     """Thunk for gymnasium.vector.SyncVectorEnv, as in CleanRL (`backend` must be resolved already). task: "v2"
     (default) or "v1" (the committed results' task); layouts: "train" (v2's default), "eval" (the evaluation env's)
-    or "all" (v1's default); scene: a name, a comma list, a split (train, test, paper) or all."""
+    or "all" (v1's default); pickup_rule: how c charges interactions (episodes.PICKUP_RULES; None: the task's);
+    scene: a name, a comma list, a split (train, test, paper) or all."""
 
     def thunk():
-        env = ThorPickupEnv(scene=scene, backend=backend, task=task, layouts=layouts, **env_kwargs)
+        env = ThorPickupEnv(
+            scene=scene, backend=backend, task=task, layouts=layouts, pickup_rule=pickup_rule, **env_kwargs
+        )
         env.action_space.seed(seed + idx)
         return env
 

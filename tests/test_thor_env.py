@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from envs import thor
-from envs.oracle import oracle_actions
+from envs import episodes, thor
+from envs.oracle import oracle_actions, plan_pickup
 from envs.thor import ACTIONS, ThorPickupEnv
 
 A = {name: i for i, name in enumerate(ACTIONS)}
@@ -134,6 +134,77 @@ def test_hand_checked_episode(corridor):
     assert ep["target_type"] == "Apple" and ep["backend"] == "minithor" and ep["restarts"] == 0
 
 
+@pytest.mark.parametrize(
+    "rule, wrong, failed_interaction",
+    [("lenient", 0.0, 1.0), ("wrong-invalid", 1.0, 1.0), ("interaction-x10", 10.0, 10.0),
+     ("interaction-x50", 50.0, 50.0)],
+)  # fmt: skip
+def test_action_cost_by_hand(rule, wrong, failed_interaction):
+    """c of each kind of step under each rule: a success costs 0, a failed move or look 1 under every rule, a failed
+    PickupObject or DropHandObject and a wrong pickup what the rule charges."""
+    cost = episodes.action_cost
+    assert cost(rule, "MoveAhead", False, False) == cost(rule, "PickupObject", False, False) == 0.0
+    assert cost(rule, "DropHandObject", False, False) == cost(rule, "LookUp", False, False) == 0.0
+    assert cost(rule, "MoveAhead", True, False) == cost(rule, "LookDown", True, False) == 1.0
+    assert cost(rule, "RotateLeft", True, False) == 1.0
+    assert cost(rule, "PickupObject", True, False) == cost(rule, "DropHandObject", True, False) == failed_interaction
+    assert cost(rule, "PickupObject", False, True) == wrong
+    assert isinstance(cost(rule, "PickupObject", False, True), float)
+
+
+def test_every_pickup_rule_has_its_costs_and_every_task_a_default():
+    assert set(episodes.PICKUP_RULES) == set(episodes.INTERACTION_COSTS)
+    assert set(episodes.DEFAULT_PICKUP_RULE) == set(episodes.TASKS)
+    assert set(episodes.DEFAULT_PICKUP_RULE.values()) <= set(episodes.PICKUP_RULES)
+    assert episodes.DEFAULT_PICKUP_RULE["v1"] == "lenient"  # v1 reproduces the committed results
+
+
+# the hand-checked episode with a DropHandObject first (an empty hand: it fails): per step, c under each rule
+HAND_CHECKED = ["DropHandObject", "RotateLeft", "MoveAhead", "RotateRight", "MoveAhead", "PickupObject", "PickupObject",
+                "DropHandObject", "MoveAhead", "MoveAhead", "LookUp", "LookUp", "MoveAhead", "PickupObject"]  # fmt: skip
+COSTS = {  # failed drop, blocked move, wrong pickup (the Mug), pickup with a full hand, LookUp past -30
+    "lenient": [1, 0, 1, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0],
+    "wrong-invalid": [1, 0, 1, 0, 0, 1, 1, 0, 0, 0, 0, 1, 0, 0],
+    "interaction-x10": [10, 0, 1, 0, 0, 10, 10, 0, 0, 0, 0, 1, 0, 0],
+    "interaction-x50": [50, 0, 1, 0, 0, 50, 50, 0, 0, 0, 0, 1, 0, 0],
+}
+
+
+@pytest.mark.parametrize("rule", COSTS)
+def test_pickup_rules_charge_the_hand_checked_episode(corridor, rule):
+    """info["c"] per step is the rule's; info["collision"] and the episode's counters are the same under every rule
+    (collision: whether the action failed, which --prev-action reads), and the episode's invalid_cost sums c."""
+    env = ThorPickupEnv(task="v1", backend="minithor", targets=("Apple", "Mug"), width=16, height=16, pickup_rule=rule)
+    _, info = env.reset(seed=0)
+    assert (info["c"], info["wrong_pickup"]) == (0.0, False)
+    infos = [s[4] for s in run(env, HAND_CHECKED)]
+    assert [i["c"] for i in infos] == COSTS[rule] and all(isinstance(i["c"], float) for i in infos)
+    assert [i["wrong_pickup"] for i in infos] == [k == 5 for k in range(14)]
+    assert [i["collision"] for i in infos] == [bool(c) for c in COSTS["lenient"]]
+    ep = infos[-1]["episode"]
+    assert ep["success"] and (ep["collisions"], ep["wrong_pickups"], ep["interaction_attempts"]) == (4, 1, 3)
+    assert ep["invalid_cost"] == sum(COSTS[rule]) and ep["pickup_rule"] == rule
+
+
+def test_the_pickup_rule_defaults_to_the_tasks_and_make_env_passes_it():
+    for task in ("v1", "v2"):
+        env = ThorPickupEnv(task=task, backend="minithor", targets=("Apple",), width=16, height=16)
+        assert env.pickup_rule == episodes.DEFAULT_PICKUP_RULE[task]
+    env = thor.make_env("FloorPlan1", "minithor", 0, 0, pickup_rule="interaction-x10", width=16, height=16)()
+    assert (env.task, env.pickup_rule) == ("v2", "interaction-x10")
+
+
+def test_a_restart_costs_nothing(corridor):
+    fake_start, started = corridor
+    env = ThorPickupEnv(task="v1", backend="minithor", targets=("Apple",), width=16, height=16,
+                        pickup_rule="interaction-x50")  # fmt: skip
+    env.reset(seed=0)
+    started[0].crash_at_step = started[0].calls + 1
+    *_, truncated, info = env.step(A["DropHandObject"])  # Unity dies in it: the episode ends, the agent pays nothing
+    assert truncated and (info["c"], info["collision"], info["wrong_pickup"]) == (0.0, False, False)
+    assert info["episode"]["invalid_cost"] == 0.0
+
+
 def test_truncation_is_not_termination(corridor):
     env = ThorPickupEnv(task="v1", backend="minithor", targets=("Apple",), width=16, height=16, max_episode_steps=3)
     env.reset(seed=1)
@@ -190,6 +261,10 @@ def test_ground_truth_in_info(corridor):
         (dict(task="v3"), "valid tasks: v1, v2"),
         (dict(layouts="test"), "valid layouts: train, eval, all"),
         (dict(targets=("Unicorn",)), "valid target types: .*Apple"),
+        (
+            dict(pickup_rule="strict"),
+            "unknown pickup rule 'strict'; valid pickup rules: lenient, wrong-invalid, interaction-x10, interaction-x50$",
+        ),
         (dict(backend="unity"), "resolve_backend"),
     ],
 )
@@ -306,7 +381,7 @@ def test_minithor_episode_contract():
             ends += 1
             assert set(info["episode"]) >= {"success", "length", "path_length", "optimal_path_length",
                                             "navigation_efficiency", "interaction_attempts", "wrong_pickups",
-                                            "collisions"}  # fmt: skip
+                                            "collisions", "invalid_cost", "pickup_rule"}  # fmt: skip
             break
     assert ends == 1
 
@@ -333,6 +408,30 @@ def test_minithor_episodes_are_solvable_and_delta_d_adds_up(task):
                 ep = info["episode"]
                 assert 0 <= ep["navigation_efficiency"] <= 100 and ep["interaction_attempts"] >= 1
     assert successes / episodes >= 0.75, f"{successes}/{episodes}"
+
+
+@pytest.mark.parametrize(
+    "rule, wrong, full_hand", [("lenient", 0.0, 1.0), ("wrong-invalid", 1.0, 1.0), ("interaction-x10", 10.0, 10.0)]
+)
+def test_minithor_wrong_and_failed_pickups_cost_what_the_rule_says(rule, wrong, full_hand):
+    """On MiniThor, an evaluation episode of FloorPlan1 where another object stands nearer than the target: the
+    oracle's first plan walks to a pose that can pick the target and presses PickupObject, which takes the nearer
+    object (a wrong pickup); a second PickupObject fails, the hand being full."""
+    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", layouts="eval", pickup_rule=rule)
+    for k in range(10):
+        env.reset(seed=10**6 + k)
+        plan, takes_target = plan_pickup(env)
+        if plan and not takes_target:
+            break
+    else:
+        pytest.fail("no cluttered evaluation episode among the first 10")
+    infos = [env.step(A[a])[4] for a in plan]
+    assert all(i["c"] == float(i["collision"]) for i in infos[:-1])  # moves and turns: 1 where they fail
+    assert infos[-1]["wrong_pickup"] and not infos[-1]["collision"] and infos[-1]["c"] == wrong
+    assert env.event.metadata["inventoryObjects"][0]["objectType"] != env.target_type
+    *_, info = env.step(A["PickupObject"])
+    assert info["collision"] and not info["wrong_pickup"] and info["c"] == full_hand
+    env.close()
 
 
 @pytest.fixture

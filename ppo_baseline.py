@@ -58,13 +58,15 @@ class Args:
     prev_action: bool = False
     """also feed the policy its last action and whether it failed (a bump leaves the frame as it was); off: the paper's"""
 
-    # Reward: alpha * delta_d + beta * success - gamma_c * collision
+    # Reward: alpha * delta_d + beta * success - gamma_c * c (c: failed or invalid actions, as --pickup-rule counts)
     alpha: float = 1.0
     """alpha, reward per metre of geodesic progress towards the target (delta_d)"""
     beta: float = 10.0
     """beta, reward for picking up the target (ends the episode)"""
     gamma_c: float = 0.01
-    """gamma_c, penalty for a failed action (blocked move, failed pickup/drop, look past its limit)"""
+    """gamma_c, penalty per unit of c (a blocked move or a look past its limit: 1; a pickup or drop: --pickup-rule)"""
+    pickup_rule: Optional[str] = None
+    """how interactions count in c: lenient, wrong-invalid, interaction-x10, interaction-x50; default: the task's"""
 
     # Evaluation on held-out episodes (reset seeds 10**6 + k, the same for every agent)
     eval_interval: int = 50_000
@@ -106,15 +108,13 @@ class Args:
 
 
 def compute_reward(info, alpha, beta, gamma_c):
-    """The paper's reward from the env's step info: alpha * delta_d + beta * success - gamma_c * collision."""
-    delta_d = np.asarray(info["delta_d"], dtype=np.float64)
-    success = np.asarray(info["success"], dtype=np.float64)
-    collision = np.asarray(info["collision"], dtype=np.float64)
-    return alpha * delta_d + beta * success - gamma_c * collision
+    """The paper's reward from the env's step info: alpha * delta_d + beta * success - gamma_c * c (info["c"])."""
+    delta_d, success, c = (np.asarray(info[key], dtype=np.float64) for key in ("delta_d", "success", "c"))
+    return alpha * delta_d + beta * success - gamma_c * c
 
 
 def step_info(infos, done):
-    """This step's delta_d/success/collision per env, and the stats of the episodes that ended.
+    """This step's delta_d/success/collision/c per env, and the stats of the episodes that ended.
 
     With AutoresetMode.SAME_STEP an env that just finished reports its *reset* info at the top level and this
     step's info under infos["final_info"] (gymnasium batches both dicts; `_key` arrays say which env has the key).
@@ -122,7 +122,7 @@ def step_info(infos, done):
     final = infos.get("final_info", {})
     n = len(done)
     out = {}
-    for key in ("delta_d", "success", "collision"):
+    for key in ("delta_d", "success", "collision", "c"):
         top = np.asarray(infos.get(key, np.zeros(n)), dtype=np.float64)
         fin = np.asarray(final.get(key, np.zeros(n)), dtype=np.float64)
         out[key] = np.where(done, fin, top)
@@ -289,7 +289,7 @@ if __name__ == "__main__":
 
     # env setup (the env's 128x128 render, as every agent's). SAME_STEP autoreset: a finished env is reset inside
     # step() and infos["final_obs"] holds the observation the episode ended on, which the truncation bootstrap needs.
-    env_kwargs = dict(task=args.task, max_episode_steps=args.max_episode_steps)
+    env_kwargs = dict(task=args.task, max_episode_steps=args.max_episode_steps, pickup_rule=args.pickup_rule)
     try:
         envs = gym.vector.SyncVectorEnv(
             [make_env(args.scene, args.backend, args.seed, i, **env_kwargs) for i in range(args.num_envs)],
@@ -343,8 +343,9 @@ if __name__ == "__main__":
         agent.train()
         eval_seconds = round(time.perf_counter() - t_eval, 1)
         run_utils.write_eval_json(
-            f"{run_dir}/eval.json", metrics, script=script, exp_name=args.exp_name, scene=args.scene, task=args.task,
-            backend=args.backend, seed=args.seed, global_step=global_step, final=final, eval_seconds=eval_seconds,
+            f"{run_dir}/eval.json", metrics, script=script, exp_name=args.exp_name, scene=args.scene,
+            task=args.task, pickup_rule=args.pickup_rule, backend=args.backend, seed=args.seed, global_step=global_step,
+            final=final, eval_seconds=eval_seconds,
             **dict(settings, env_pose_cache=pose_store.describe() if args.backend == "minithor" else env_cache),
         )  # fmt: skip
         for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
@@ -363,7 +364,7 @@ if __name__ == "__main__":
     next_target = torch.as_tensor(next_obs["target"], device=device)
     next_prev = torch.zeros(args.num_envs, dtype=torch.long, device=device)  # every env at its episode's first step
     ep_return = np.zeros(args.num_envs)
-    ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * collision
+    ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * c
     timers = run_utils.Timers()
     iteration = start_iteration - 1
 
@@ -413,9 +414,7 @@ if __name__ == "__main__":
                     ).flatten()
 
             ep_return += reward
-            ep_terms += np.stack(
-                [args.alpha * info["delta_d"], args.beta * info["success"], -args.gamma_c * info["collision"]], axis=1
-            )
+            ep_terms += np.c_[args.alpha * info["delta_d"], args.beta * info["success"], -args.gamma_c * info["c"]]
             for i in np.nonzero(done)[0]:
                 ep = episodes[i]
                 print(f"global_step={global_step}, episodic_return={ep_return[i]:.2f}, success={ep['success']}")

@@ -27,9 +27,12 @@ import torch
 ROOT = Path(__file__).resolve().parent
 EVAL_SEED_OFFSET = 10**6  # evaluation episodes use reset seeds 10**6 + k; training resets use seed + env index
 # what eval.json's per_episode keeps of each evaluation episode (optimal_path_length: the start's geodesic distance
-# to the nearest pose that can pick the target, metres), beside its reset seed and return
+# to the nearest pose that can pick the target, metres; invalid_cost: its sum of the reward's c), beside its reset
+# seed and return
 EPISODE_LOG_KEYS = ("scene", "target_type", "success", "length", "optimal_path_length", "interaction_attempts",
-                    "wrong_pickups", "collisions")  # fmt: skip
+                    "wrong_pickups", "collisions", "invalid_cost")  # fmt: skip
+# eval.json's means over all the evaluation episodes (interaction_efficiency is the paper's: attempts per success)
+EPISODE_MEANS = ("interaction_attempts", "wrong_pickups", "invalid_cost")
 CHECKPOINT_FORMAT = 2  # bumped when the checkpoint's contents change; older checkpoints are refused in one line
 CHECKPOINT_KEYS = ("format", "script", "model", "optimizer", "args", "run_name", "global_step", "iteration",
                    "next_eval_step", "rng")  # fmt: skip
@@ -66,10 +69,12 @@ def check_args(args):
 
 def parse_args(args_class, script):
     """tyro.cli(args_class); with --resume, the checkpoint's arguments become the defaults and the flags given now
-    override them (e.g. a larger --total-timesteps). Then the checks, and --backend auto resolved to the simulator
-    that runs here. Returns (args, checkpoint or None); bad input stops the script with one line."""
+    override them (e.g. a larger --total-timesteps). Then the checks, --pickup-rule None resolved to the task's and
+    --backend auto to the simulator that runs here. Returns (args, checkpoint or None); bad input stops the script
+    with one line."""
     import tyro
 
+    from envs.episodes import DEFAULT_PICKUP_RULE, check_task
     from envs.thor import SCENE_SPLITS, BackendUnavailable, check_scene, resolve_backend, resolve_scenes
 
     args = tyro.cli(args_class)
@@ -91,6 +96,9 @@ def parse_args(args_class, script):
     if args.track and importlib.util.find_spec("wandb") is None:
         fail("--track needs Weights and Biases: pip install wandb")
     try:
+        check_task(args.task, None, None, args.pickup_rule)
+        # the rule that runs, recorded in the hyperparameters, the checkpoint and eval.json (a resumed run keeps it)
+        args.pickup_rule = DEFAULT_PICKUP_RULE[args.task] if args.pickup_rule is None else args.pickup_rule
         check_scene(args.scene, args.backend)  # "auto": either backend's scenes; checked again once resolved
         args.backend = resolve_backend(args.backend)  # the one that runs, recorded in run_name and hyperparameters
         held_out = sorted(set(resolve_scenes(args.scene, args.backend)) & set(SCENE_SPLITS["test"]))
@@ -236,10 +244,11 @@ class StopSignals:
 
 
 def evaluate(env, policy_logits, episodes, seed, reward_fn, video_path=None):
-    """Play `episodes` held-out episodes (reset seeds 10**6 + k) and return the paper's four metrics with a record
-    per episode. policy_logits(obs, info, last_action, last_failed) -> (1, n_actions) logits on the CPU; last_action
-    is None at an episode's first step. Actions are sampled with a generator of their own, so evaluating leaves the
-    training RNG streams alone. With video_path the first episode is written there as an H.264 mp4."""
+    """Play `episodes` held-out episodes (reset seeds 10**6 + k) and return the paper's four metrics, the means of
+    EPISODE_MEANS and a record per episode. policy_logits(obs, info, last_action, last_failed) -> (1, n_actions)
+    logits on the CPU; last_action is None at an episode's first step (last_failed: info["collision"]). Actions are
+    sampled with a generator of their own, so evaluating leaves the training RNG streams alone. With video_path the
+    first episode is written there as an H.264 mp4."""
     generator = torch.Generator().manual_seed(seed)
     returns, successes, nav_effs, attempts, per_episode = [], [], [], [], []
     for k in range(episodes):
@@ -271,6 +280,7 @@ def evaluate(env, policy_logits, episodes, seed, reward_fn, video_path=None):
         # over successful episodes only; null in eval.json (nan in TensorBoard) when none succeeded
         navigation_efficiency=float(np.mean(nav_effs)) if nav_effs else None,
         interaction_efficiency=float(np.mean(attempts)) if attempts else None,
+        **{key: float(np.mean([ep[key] for ep in per_episode])) for key in EPISODE_MEANS},
         episodes=episodes,
         per_episode=per_episode,
     )

@@ -16,6 +16,8 @@ import numpy as np
 import pytest
 import torch
 
+from envs import episodes
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "ppo_baseline.py"
 
@@ -23,9 +25,11 @@ EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "
              "per_episode", "script", "exp_name", "scene", "backend", "seed", "global_step", "final", "eval_seconds",
              # what the run ran at, and the machine settings (they change SPS, not the algorithm)
              "git_commit", "git_dirty", "torch", "precision", "task", "threads", "device", "cpu", "allocator",
-             "env_pose_cache"}  # fmt: skip
+             "env_pose_cache", "pickup_rule",
+             # means over the evaluation episodes
+             "interaction_attempts", "wrong_pickups", "invalid_cost"}  # fmt: skip
 EPISODE_KEYS = {"reset_seed", "episode_return", "scene", "target_type", "success", "length", "optimal_path_length",
-                "interaction_attempts", "wrong_pickups", "collisions"}  # fmt: skip
+                "interaction_attempts", "wrong_pickups", "collisions", "invalid_cost"}  # fmt: skip
 
 
 def check_per_episode(metrics):
@@ -38,6 +42,20 @@ def check_per_episode(metrics):
     assert metrics["avg_cumulative_reward"] == pytest.approx(np.mean([e["episode_return"] for e in per_episode]))
     assert all(isinstance(e["target_type"], str) and 1 <= e["length"] <= 200 for e in per_episode)
     assert all(0 <= e["wrong_pickups"] <= e["interaction_attempts"] for e in per_episode)
+    for key in ("interaction_attempts", "wrong_pickups", "invalid_cost"):
+        assert metrics[key] == pytest.approx(np.mean([e[key] for e in per_episode])), key
+
+
+def check_invalid_cost(metrics, rule):
+    """Each evaluation episode's sum of c is what its pickup rule makes of its failed actions and wrong pickups: under
+    lenient the failed actions; under interaction-x10 those, 9 more for each failed pickup or drop, 10 a wrong pickup."""
+    assert metrics["pickup_rule"] == rule and rule in ("lenient", "interaction-x10")
+    for e in metrics["per_episode"]:
+        if rule == "lenient":
+            assert e["invalid_cost"] == e["collisions"], e
+        else:
+            extra = e["invalid_cost"] - e["collisions"] - 10 * e["wrong_pickups"]
+            assert extra >= 0 and extra % 9 == 0, e
 
 
 TAGS = [
@@ -143,14 +161,28 @@ def test_ppo_loss_gradient_is_zero_where_clipped(ppo):
 
 
 def test_compute_reward(ppo):
-    info = dict(delta_d=0.25, success=True, collision=False)
+    """The penalty reads the pickup rule's c, not whether the action failed: a wrong pickup (no failure) under
+    wrong-invalid has c = 1, a failed pickup under interaction-x10 c = 10."""
+    info = dict(delta_d=0.25, success=True, collision=False, c=0.0)
     assert ppo.compute_reward(info, alpha=1.0, beta=10.0, gamma_c=0.1) == pytest.approx(10.25)
     info = dict(
-        delta_d=np.array([-0.25, 0.0, 0.5]),
-        success=np.array([False, False, True]),
-        collision=np.array([False, True, False]),
+        delta_d=np.array([-0.25, 0.0, 0.5, 0.0, 0.0]),
+        success=np.array([False, False, True, False, False]),
+        collision=np.array([False, True, False, False, True]),
+        c=np.array([0.0, 1.0, 0.0, 1.0, 10.0]),
     )
-    np.testing.assert_allclose(ppo.compute_reward(info, 2.0, 5.0, 0.5), [-0.5, -0.5, 6.0])
+    np.testing.assert_allclose(ppo.compute_reward(info, 2.0, 5.0, 0.5), [-0.5, -0.5, 6.0, -0.5, -5.0])
+
+
+def test_lenient_rewards_are_bit_for_bit_those_of_the_collision_penalty(ppo):
+    """Under lenient c == float(collision), so the reward is the old alpha * delta_d + beta * success - gamma_c *
+    collision to the last bit (v1's committed runs reproduce)."""
+    rng = np.random.default_rng(0)
+    collision = rng.random(1000) < 0.3
+    info = dict(delta_d=rng.choice([-0.25, 0.0, 0.25], 1000), success=rng.random(1000) < 0.05, collision=collision)
+    info["c"] = np.array([episodes.action_cost("lenient", "MoveAhead", bool(f), False) for f in collision])
+    old = 1.0 * info["delta_d"] + 10.0 * info["success"].astype(np.float64) - 0.01 * collision.astype(np.float64)
+    assert np.array_equal(ppo.compute_reward(info, 1.0, 10.0, 0.01), old)
 
 
 class CountingEnv(gym.Env):
@@ -162,7 +194,7 @@ class CountingEnv(gym.Env):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         self.t, self.episodes = 0, getattr(self, "episodes", 0) + 1
-        return self._obs(), dict(delta_d=0.0, success=False, collision=False)
+        return self._obs(), dict(delta_d=0.0, success=False, collision=False, c=0.0)
 
     def _obs(self):
         return dict(rgb=np.full((4, 4, 3), self.t, np.uint8), target=self.episodes % 2)
@@ -171,7 +203,7 @@ class CountingEnv(gym.Env):
         self.t += 1
         end = self.t == 3
         success = end and self.episodes % 2 == 1
-        info = dict(delta_d=float(self.t), success=success, collision=bool(action))
+        info = dict(delta_d=float(self.t), success=success, collision=bool(action), c=10.0 * action)
         if end:
             info["episode"] = dict(success=success, length=self.t, navigation_efficiency=50.0 if success else math.nan)
         return self._obs(), 0.0, success, end and not success, info
@@ -191,6 +223,7 @@ def test_step_info_reads_the_step_not_the_autoreset(ppo):
     np.testing.assert_array_equal(info["delta_d"], [3.0, 3.0])
     np.testing.assert_array_equal(info["success"], [1.0, 1.0])
     np.testing.assert_array_equal(info["collision"], [1.0, 0.0])
+    np.testing.assert_array_equal(info["c"], [10.0, 0.0])
     assert [ep["length"] for ep in episodes] == [3, 3] and all(ep["success"] for ep in episodes)
     assert infos["final_obs"][0]["rgb"][0, 0, 0] == 3
     _, _, _, _, infos = envs.step(np.array([0, 0]))
@@ -258,10 +291,14 @@ def run_script(args, cwd, timeout=600, script=SCRIPT, env=()):
 
 @pytest.mark.slow
 def test_bad_arguments_stop_the_script_with_one_line(tmp_path):
-    """The command line's end of the checks (an unknown kitchen; a kitchen of the test split, never trained on): exit
-    status 2, one line on stderr, no traceback, no run directory."""
-    for scene, words in (("FloorPlan99", "valid scenes"), ("FloorPlan1,FloorPlan22", "FloorPlan22 are the test split")):
-        result = run_script(["--scene", scene, "--backend", "minithor"], tmp_path, timeout=120)
+    """The command line's end of the checks (an unknown kitchen; a kitchen of the test split, never trained on; an
+    unknown pickup rule): exit status 2, one line on stderr, no traceback, no run directory."""
+    for flags, words in (
+        (["--scene", "FloorPlan99"], "valid scenes"),
+        (["--scene", "FloorPlan1,FloorPlan22"], "FloorPlan22 are the test split"),
+        (["--pickup-rule", "strict"], "unknown pickup rule 'strict'; valid pickup rules: lenient, wrong-invalid, "),
+    ):
+        result = run_script([*flags, "--backend", "minithor"], tmp_path, timeout=120)
         assert result.returncode == 2, result.stderr
         lines = [line for line in result.stderr.splitlines() if line.strip()]
         assert len(lines) == 1 and lines[0].startswith("ppo_baseline.py: error: ") and words in lines[0], lines
@@ -310,6 +347,7 @@ def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
     )
     assert 0.0 <= metrics["success_rate"] <= 100.0
     check_per_episode(metrics)
+    check_invalid_cost(metrics, "lenient")  # --pickup-rule left out: the task's (v2: lenient)
     # periodic evaluations at 128 and 256, then the final one (always run: its eval.json marks the run finished)
     assert [e.step for e in acc.Scalars("eval/success_rate")] == [128, 256, 256]
 
@@ -321,6 +359,7 @@ def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
     assert set(checkpoint["rng"]) == {"python", "numpy", "torch", "cuda"}
     assert float(checkpoint["optimizer"]["state"][0]["step"]) == 16  # 2 iterations x 4 epochs x 2 minibatches
     assert checkpoint["args"]["backend"] == "minithor" and checkpoint["run_name"] == run_dir.name
+    assert checkpoint["args"]["pickup_rule"] == "lenient"  # resolved: a resumed run keeps its rule
     assert checkpoint["script"] == "ppo_baseline.py" and "network.0.weight" in checkpoint["model"]  # the final model
 
 
@@ -444,13 +483,14 @@ def test_agent_input_size_is_apart_from_the_render_size(ppo):
 @pytest.mark.slow
 def test_a_copied_scene_folder_trains_with_no_code_edit(tmp_path):
     """Scenes are data: FloorPlan1's folder copied as FloorPlan901 into $MINITHOR_SCENES_DIR trains and evaluates
-    (with --prev-action, which no other run test turns on)."""
+    (with --prev-action and --pickup-rule interaction-x10, which no other run test turns on)."""
     import shutil
 
     scenes = tmp_path / "scenes"
     shutil.copytree(ROOT / "envs" / "scenes" / "FloorPlan1", scenes / "FloorPlan901")
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1", MINITHOR_SCENES_DIR=str(scenes))
     args = [a if a != "FloorPlan1" else "FloorPlan901" for a in SMOKE] + ["--total-timesteps", "128", "--prev-action"]
+    args += ["--pickup-rule", "interaction-x10"]
     result = subprocess.run([sys.executable, str(SCRIPT), *args], cwd=tmp_path, env=env, capture_output=True,
                             text=True, timeout=600)  # fmt: skip
     assert result.returncode == 0, result.stderr[-2000:]
@@ -458,7 +498,9 @@ def test_a_copied_scene_folder_trains_with_no_code_edit(tmp_path):
     assert run_dir.name.startswith("FloorPlan901__ppo_baseline__minithor__3__")
     metrics = json.loads((run_dir / "eval.json").read_text())
     assert metrics["scene"] == "FloorPlan901" and metrics["final"] and metrics["episodes"] == 2
-    assert "prev_embedding.weight" in torch.load(run_dir / "checkpoint.pt", weights_only=True)["model"]  # trained
+    check_invalid_cost(metrics, "interaction-x10")
+    checkpoint = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    assert "prev_embedding.weight" in checkpoint["model"] and checkpoint["args"]["pickup_rule"] == "interaction-x10"
 
 
 @pytest.mark.slow

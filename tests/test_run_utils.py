@@ -174,11 +174,11 @@ class CorridorEnv(gym.Env):
         self.position += int(action)
         self.bumps += int(action == 0)
         success = self.position == 3
-        info = dict(delta_d=float(action), success=success, collision=action == 0)
+        info = dict(delta_d=float(action), success=success, collision=action == 0, c=float(action == 0))
         if success or self.steps == 10:
             info["episode"] = dict(scene="Corridor", target_type="Mug", success=success, length=self.steps, optimal_path_length=0.75,
                                    interaction_attempts=1, wrong_pickups=0, collisions=self.bumps,
-                                   navigation_efficiency=3 / self.steps)  # fmt: skip
+                                   invalid_cost=float(self.bumps), navigation_efficiency=3 / self.steps)  # fmt: skip
         frame = np.full((4, 6, 3), 40 * self.position, np.uint8)
         return dict(rgb=frame, target=0), 0.0, success, self.steps == 10 and not success, info
 
@@ -186,7 +186,7 @@ class CorridorEnv(gym.Env):
 def test_evaluate_computes_the_four_metrics_from_its_episodes(tmp_path):
     """A policy that always moves on succeeds in 3 steps (return 3 + 10 with beta = 10); one that always bumps never
     does (return -10 x 0.5 with gamma_c = 0.5). The previous action reaches the policy (None at a first step)."""
-    reward_fn = lambda info: 1.0 * info["delta_d"] + 10.0 * info["success"] - 0.5 * info["collision"]  # noqa: E731
+    reward_fn = lambda info: 1.0 * info["delta_d"] + 10.0 * info["success"] - 0.5 * info["c"]  # noqa: E731
     seen = []
 
     def move_on(obs, info, last_action, last_failed):
@@ -201,6 +201,9 @@ def test_evaluate_computes_the_four_metrics_from_its_episodes(tmp_path):
     bump = run_utils.evaluate(CorridorEnv(), lambda *a: torch.tensor([[0.0, -1e9]]), 1, 0, reward_fn)
     assert (bump["success_rate"], bump["avg_cumulative_reward"], bump["navigation_efficiency"]) == (0.0, -5.0, None)
     assert bump["per_episode"][0]["collisions"] == 10
+    # the means over every episode (interaction_efficiency: over the successes, none here)
+    assert (bump["interaction_attempts"], bump["wrong_pickups"], bump["invalid_cost"]) == (1.0, 0.0, 10.0)
+    assert bump["interaction_efficiency"] is None
 
 
 def test_evaluate_samples_with_its_own_generator():

@@ -18,15 +18,19 @@ from test_ppo_baseline import check_per_episode
 ROOT = Path(__file__).resolve().parents[1]
 
 EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency", "episodes",
-             "global_step", "scene", "backend", "seed", "exp_name", "final"}  # fmt: skip
+             "global_step", "scene", "backend", "seed", "exp_name", "final", "pickup_rule", "interaction_attempts",
+             "wrong_pickups", "invalid_cost"}  # fmt: skip
 
 
 def test_metrics_by_hand():
-    """Efficiencies are means over the successful episodes only, as in the PPO scripts' evaluate()."""
+    """Efficiencies are means over the successful episodes only, as in the PPO scripts' evaluate(); the attempts,
+    wrong pickups and c per episode are means over every episode."""
     episodes = [
-        dict(success=True, navigation_efficiency=50.0, interaction_attempts=1),
-        dict(success=True, navigation_efficiency=100.0, interaction_attempts=3),
-        dict(success=False, navigation_efficiency=math.nan, interaction_attempts=20),
+        dict(success=True, navigation_efficiency=50.0, interaction_attempts=1, wrong_pickups=0, invalid_cost=0.0),
+        dict(success=True, navigation_efficiency=100.0, interaction_attempts=3, wrong_pickups=2, invalid_cost=3.0),
+        dict(
+            success=False, navigation_efficiency=math.nan, interaction_attempts=20, wrong_pickups=7, invalid_cost=30.0
+        ),
     ]
     m = rp.metrics(episodes, [10.5, 9.0, -0.5])
     assert m == dict(
@@ -34,6 +38,9 @@ def test_metrics_by_hand():
         avg_cumulative_reward=pytest.approx(19 / 3),
         navigation_efficiency=75.0,
         interaction_efficiency=2.0,
+        interaction_attempts=8.0,
+        wrong_pickups=3.0,
+        invalid_cost=11.0,
         episodes=3,
     )
     assert rp.metrics(episodes[2:], [-0.5])["navigation_efficiency"] is None
@@ -104,6 +111,33 @@ def test_cli_writes_eval_json_like_a_run(tmp_path, capsys):
     assert oracle["success_rate"] == 100.0 and oracle["avg_cumulative_reward"] == pytest.approx(10.5)
     assert [(ep["length"], ep["episode_return"]) for ep in oracle["per_episode"]] == [(5, 11.0), (3, 10.0)]
     assert "oracle FloorPlan2: success" in capsys.readouterr().out
+    assert {json.loads(path.read_text())["pickup_rule"] for path in written} == {"lenient"}  # v1's
+
+
+def test_a_pickup_rule_changes_what_random_pays_not_what_it_does(tmp_path):
+    """random, seed 0, on the same two v1 evaluation episodes of FloorPlan2 under lenient and interaction-x10: the same
+    steps, failed actions and wrong pickups, each run named by its rule; the returns differ by gamma_c times the
+    difference in c, and under interaction-x10 c is the failed actions plus 9 per failed interaction and 10 per wrong
+    pickup."""
+    runs = {}
+    for rule in ("lenient", "interaction-x10"):
+        rp.main(["--policies", "random", "--scenes", "FloorPlan2", "--episodes", "2", "--runs-dir",
+                 str(tmp_path / rule), "--task", "v1", "--pickup-rule", rule])  # fmt: skip
+        (path,) = (tmp_path / rule).glob("*/eval.json")
+        assert path.parent.name.startswith(f"FloorPlan2__random__pickup-rule_{rule}__minithor__0__")
+        runs[rule] = json.loads(path.read_text())
+        assert runs[rule]["exp_name"] == f"random__pickup-rule_{rule}" and runs[rule]["pickup_rule"] == rule
+    lenient, x10 = runs["lenient"]["per_episode"], runs["interaction-x10"]["per_episode"]
+    same = ("length", "success", "collisions", "wrong_pickups", "interaction_attempts", "target_type")
+    assert [{k: e[k] for k in same} for e in lenient] == [{k: e[k] for k in same} for e in x10]
+    assert sum(e["wrong_pickups"] for e in x10) > 0  # the test sees wrong pickups
+    for a, b in zip(lenient, x10):
+        assert a["invalid_cost"] == a["collisions"]
+        extra = b["invalid_cost"] - b["collisions"] - 10 * b["wrong_pickups"]
+        assert extra >= 0 and extra % 9 == 0
+        assert b["episode_return"] - a["episode_return"] == pytest.approx(
+            -rp.GAMMA_C * (b["invalid_cost"] - a["invalid_cost"])
+        )
 
 
 class RecordingEnv:
@@ -111,6 +145,7 @@ class RecordingEnv:
     episode lasts `length` steps with no reward."""
 
     built, resets, actions = [], [], []
+    pickup_rule = "lenient"
 
     def __init__(self, length=1, **kwargs):
         RecordingEnv.built.append(kwargs)
@@ -126,7 +161,7 @@ class RecordingEnv:
         self.steps += 1
         done = self.steps == self.length
         episode = {key: 0 for key in rp.EPISODE_LOG_KEYS} | dict(success=False, navigation_efficiency=math.nan)
-        return {}, 0.0, False, done, dict(delta_d=0.0, success=False, collision=False, episode=episode)
+        return {}, 0.0, False, done, dict(delta_d=0.0, success=False, collision=False, c=0.0, episode=episode)
 
     def close(self):
         pass

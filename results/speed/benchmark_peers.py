@@ -6,7 +6,7 @@ library most users would pick instead of the baseline, on the same env, settings
     python -m results.speed.benchmark_peers --steps 8192 --rounds 1
 
 Both train on MiniThor FloorPlan1 (ThorPickupEnv, the same task version) with 8 envs x 128 steps, minibatch 64, 4
-epochs, lr 3e-4, gamma 0.99, GAE 0.95, clip 0.2, the project's reward r = delta_d + 10 success - 0.01 collision, and
+epochs, lr 3e-4, gamma 0.99, GAE 0.95, clip 0.2, the project's reward r = delta_d + 10 success - 0.01 c, and
 the frame area-resized to 64x64 (SB3 through a wrapper, ppo_baseline in policy_view()). SB3 keeps its own default
 network for a dict observation (NatureCNN + one-hot target, 64x64 MLP heads). Steady-state SPS: environment steps
 per second from the end of the 2nd iteration to the end of the run (start-up, the first rollout and the first
@@ -58,7 +58,7 @@ class AreaResizedView(gym.Wrapper):
 
     def step(self, action):
         obs, _, terminated, truncated, info = self.env.step(action)
-        reward = 1.0 * info["delta_d"] + 10.0 * info["success"] - 0.01 * info["collision"]
+        reward = 1.0 * info["delta_d"] + 10.0 * info["success"] - 0.01 * info["c"]  # c: the task's pickup rule
         info["pickup_episode"] = info.pop("episode", None)  # SB3 reads info["episode"] as its Monitor's
         return self.view(obs), float(reward), terminated, truncated, info
 

@@ -2,13 +2,17 @@
 
     python -m results.tools.reference_policies                                   # both, every scene, 100 episodes each
     python -m results.tools.reference_policies --policies oracle --scenes FloorPlan2 --episodes 20
+    python -m results.tools.reference_policies --scenes FloorPlan5 --pickup-rule interaction-x10   # c under a rule
 
 Episodes are the ones every agent's final evaluation plays: ThorPickupEnv(scene, **EVAL_ENV), the scripts' default
 frame size, episode length and targets, reset with seeds 10**6 + k, k < --episodes (EVAL_SEED_OFFSET of the PPO
 scripts). Each policy
 and scene writes runs/<scene>__<policy>__<backend>__<seed>__<time>/eval.json with the keys of a training run's final
 eval.json (exp_name "random" or "oracle", global_step 0), which `python -m results.tools.aggregate` collects beside the
-agents. The reward is the scripts' default alpha * delta_d + beta * success - gamma_c * collision (1, 10, 0.01).
+agents. The reward is the scripts' default alpha * delta_d + beta * success - gamma_c * c (1, 10, 0.01), c under the
+task's pickup rule (envs/episodes.py) or --pickup-rule's; with --pickup-rule the exp_name names the rule as the sweep
+names an agent's variant ("random__pickup-rule_interaction-x10"), and the policies play the same episodes and actions
+under every rule (the rule changes what they pay, not what they do).
 """
 
 from __future__ import annotations
@@ -23,9 +27,10 @@ import time
 import numpy as np
 from tqdm import tqdm
 
+from envs.episodes import PICKUP_RULES
 from envs.oracle import oracle_actions
 from envs.thor import ACTIONS, EVAL_LAYOUTS, ThorPickupEnv, resolve_backend, scene_list
-from run_utils import EPISODE_LOG_KEYS, EVAL_SEED_OFFSET  # the scripts' evaluation seeds and records
+from run_utils import EPISODE_LOG_KEYS, EPISODE_MEANS, EVAL_SEED_OFFSET  # the scripts' evaluation seeds and records
 
 EVAL_ENV = dict(max_episode_steps=200)  # the scripts' default episode length; their render is the env's default
 
@@ -39,7 +44,7 @@ ALPHA, BETA, GAMMA_C = 1.0, 10.0, 0.01  # the scripts' default reward weights
 
 
 def step_reward(info) -> float:
-    return ALPHA * info["delta_d"] + BETA * float(info["success"]) - GAMMA_C * float(info["collision"])
+    return ALPHA * info["delta_d"] + BETA * float(info["success"]) - GAMMA_C * info["c"]
 
 
 def play(env, policy: str, rng, actions=None) -> tuple[dict, float]:
@@ -59,13 +64,15 @@ def play(env, policy: str, rng, actions=None) -> tuple[dict, float]:
 
 
 def metrics(episodes: list[dict], returns: list[float]) -> dict:
-    """The paper's four metrics, computed as the PPO scripts' evaluate() does (efficiencies over successes)."""
+    """The paper's four metrics and the means of EPISODE_MEANS, computed as the PPO scripts' evaluate() does
+    (efficiencies over successes, the means over every episode)."""
     won = [ep for ep in episodes if ep["success"]]
     return dict(
         success_rate=100.0 * len(won) / len(episodes),
         avg_cumulative_reward=float(np.mean(returns)),
         navigation_efficiency=float(np.mean([ep["navigation_efficiency"] for ep in won])) if won else None,
         interaction_efficiency=float(np.mean([ep["interaction_attempts"] for ep in won])) if won else None,
+        **{key: float(np.mean([ep[key] for ep in episodes])) for key in EPISODE_MEANS},
         episodes=len(episodes),
     )
 
@@ -90,7 +97,7 @@ def evaluate_policy(
             )
         )
     env.close()
-    return metrics(episodes, returns) | dict(per_episode=per_episode)
+    return metrics(episodes, returns) | dict(pickup_rule=env.pickup_rule, per_episode=per_episode)
 
 
 def main(argv=None) -> None:
@@ -103,6 +110,9 @@ def main(argv=None) -> None:
     p.add_argument(
         "--task", default="v2", choices=["v1", "v2"], help="the MiniThor task (v1: the committed v1 results')"
     )
+    p.add_argument(
+        "--pickup-rule", choices=list(PICKUP_RULES), help="how interactions count in c (default: the task's)"
+    )
     p.add_argument("--runs-dir", default="runs")
     args = p.parse_args(argv)
     if args.episodes < 1:
@@ -111,24 +121,26 @@ def main(argv=None) -> None:
     for policy in args.policies:
         for scene in args.scenes or scene_list(backend):
             t0 = time.time()
-            m = evaluate_policy(policy, scene, backend, args.episodes, args.seed, task=args.task)
+            m = evaluate_policy(policy, scene, backend, args.episodes, args.seed, task=args.task,
+                                pickup_rule=args.pickup_rule)  # fmt: skip
+            exp_name = policy if args.pickup_rule is None else f"{policy}__pickup-rule_{args.pickup_rule}"
             m.update(
                 global_step=0,
                 scene=scene,
                 backend=backend,
                 task=args.task,
                 seed=args.seed,
-                exp_name=policy,
+                exp_name=exp_name,
                 final=True,
                 eval_seconds=round(time.time() - t0, 1),
             )
-            run_dir = os.path.join(args.runs_dir, f"{scene}__{policy}__{backend}__{args.seed}__{int(time.time())}")
+            run_dir = os.path.join(args.runs_dir, f"{scene}__{exp_name}__{backend}__{args.seed}__{int(time.time())}")
             os.makedirs(run_dir, exist_ok=True)
             with open(os.path.join(run_dir, "eval.json"), "w") as f:
                 json.dump(m, f, indent=2)
             nav = m["navigation_efficiency"]
             print(
-                f"{policy:6s} {scene}: success {m['success_rate']:.1f}% of {m['episodes']}, return "
+                f"{exp_name:6s} {scene}: success {m['success_rate']:.1f}% of {m['episodes']}, return "
                 f"{m['avg_cumulative_reward']:.2f}, nav eff {math.nan if nav is None else nav:.1f}, "
                 f"{m['eval_seconds']:.0f} s -> {run_dir}/eval.json"
             )

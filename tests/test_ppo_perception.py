@@ -11,6 +11,7 @@ import pytest
 import torch
 
 import test_ppo_baseline
+from envs.episodes import RENDER_SIZES
 from test_ppo_baseline import EVAL_KEYS, TAGS, check_per_episode, scalars
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,7 +40,7 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert not missing, f"missing TensorBoard tags: {missing}"
     assert {"images/first_person", "perception/overlay"} <= set(acc.Tags()["images"])
     overlay = acc.Images("perception/overlay")[0]
-    assert (overlay.width, overlay.height) == (256, 256)  # the 128x128 frame at overlay()'s scale 2
+    assert (overlay.width, overlay.height) == (2 * RENDER_SIZES["v2"],) * 2  # the frame at overlay()'s scale 2
     assert all(e.value > 0 for e in acc.Scalars("perf/perception_ms"))
     assert all(0 <= e.value < 1 for e in acc.Scalars("perf/perception_reused"))
     metrics = json.loads((run_dir / "eval.json").read_text())

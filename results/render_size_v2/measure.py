@@ -1,0 +1,162 @@
+"""Which frame size should MiniThor v2 render (issue 35, item 1)? For 128, 224, 256 and 300 px (AI2-THOR's default),
+side by side on one machine:
+
+    python -m results.render_size_v2.measure sizes              # object sizes over FloorPlan1-20's training layouts
+    python -m results.render_size_v2.measure speed --old-tree /tmp/old   # MiniThor steps/s, this tree vs an older one
+    python -m results.render_size_v2.measure sps                # both scripts' SPS, a short run each
+    python -m results.render_size_v2.measure detector           # the committed v2 detector on fresh frames per size
+
+Each writes <what>.json here (with the CPU and the commit); README.md is the table and the choice. `--old-tree` is a
+checkout of the code before the compiled renderer (git worktree add /tmp/old 1bed8f4~2), so both renderers run in one
+measurement, interleaved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import run_utils
+from envs import episodes, thor
+from envs.minithor import AGENT_Y, Controller
+
+HERE = Path(__file__).resolve().parent
+SIZES = (128, 224, 256, 300)
+# ALFWorld's Mask R-CNN skips boxes under 100 px^2 on 300^2 frames: the same share of the frame at each size
+ALFWORLD_MIN_SHARE = 100 / 300**2
+SMALL_PIXELS = 64  # a mask under this many pixels is a few pixels across
+
+
+def machine():
+    return dict(cpu=run_utils.cpu_model(), git_commit=run_utils.git_state()[0], date=time.strftime("%Y-%m-%d"))
+
+
+def agent_views(scene, rng, layouts_per_scene, poses_per_layout):
+    """(spawn seed, TeleportFull pose) pairs: training layouts only, the agent's own poses (a reachable cell, a
+    heading, a horizon of the task's)."""
+    probe = Controller(scene=scene, width=32, height=32, minithorVersion="v2")
+    layout = probe.scene["layout"]
+    views = []
+    for _ in range(layouts_per_scene):
+        seed = episodes.spawn_seed("train", rng)
+        for _ in range(poses_per_layout):
+            x, z = layout[rng.integers(len(layout))]
+            pose = dict(x=float(x), y=AGENT_Y, z=float(z), rotation=90 * int(rng.integers(4)),
+                        horizon=float(thor.HORIZONS[rng.integers(len(thor.HORIZONS))]))  # fmt: skip
+            views.append((seed, pose))
+    return views
+
+
+def object_sizes(sizes, scenes, layouts_per_scene, poses_per_layout, seed=0):
+    """Per size, the instance-mask pixels of every pickupable object in frame (and of the target types in reach,
+    the ones a pickup needs), over the same views at every size."""
+    rng = np.random.default_rng(seed)
+    views = {scene: agent_views(scene, rng, layouts_per_scene, poses_per_layout) for scene in scenes}
+    out = {}
+    for size in sizes:
+        in_frame, targets_in_reach = [], []
+        for scene, scene_views in views.items():
+            c = Controller(scene=scene, width=size, height=size, renderInstanceSegmentation=True, minithorVersion="v2")
+            for spawn_seed, pose in scene_views:
+                c.step(action="InitialRandomSpawn", randomSeed=spawn_seed)
+                event = c.step(action="TeleportFull", **pose)
+                masks = event.instance_masks
+                for o in event.metadata["objects"]:
+                    if not o["pickupable"] or o["objectId"] not in masks:
+                        continue
+                    pixels = int(masks[o["objectId"]].sum())
+                    in_frame.append(pixels)
+                    if o["visible"] and o["objectType"] in thor.DEFAULT_TARGETS:
+                        targets_in_reach.append(pixels)
+        out[size] = dict(pickupable_in_frame=summary(in_frame, size), targets_in_reach=summary(targets_in_reach, size))
+        print(size, json.dumps(out[size]))
+    return dict(views=sum(len(v) for v in views.values()), scenes=list(scenes), sizes=out, **machine())
+
+
+def summary(pixels, size):
+    p = np.asarray(pixels)
+    q25, q50, q75 = np.percentile(p, [25, 50, 75]) if len(p) else (np.nan,) * 3
+    return dict(count=len(p), q25=float(q25), median=float(q50), q75=float(q75),
+                share_under_64px=float((p < SMALL_PIXELS).mean()),
+                share_over_alfworld_line=float((p >= ALFWORLD_MIN_SHARE * size * size).mean()))  # fmt: skip
+
+
+BENCH = """
+import sys
+from envs import minithor_tools
+minithor_tools.benchmark(steps=int(sys.argv[1]), size=int(sys.argv[2]), version="v2")
+"""
+
+
+def renderer_speed(sizes, old_tree, steps, rounds):
+    """MiniThor v2 steps/s (random actions with resets, RGB + instance segmentation, one thread), each size with
+    this tree's renderer and, with old_tree, the older one's, interleaved in one measurement."""
+    trees = {"new": str(HERE.parents[1])} | ({"old": str(Path(old_tree).resolve())} if old_tree else {})
+    figures = {tree: {size: [] for size in sizes} for tree in trees}
+    for _ in range(rounds):
+        for size in sizes:
+            for tree, path in trees.items():
+                env = dict(os.environ, PYTHONPATH=path, OMP_NUM_THREADS="1")
+                printed = subprocess.run([sys.executable, "-c", BENCH, str(steps), str(size)], cwd=path, env=env,
+                                         capture_output=True, text=True, check=True).stdout  # fmt: skip
+                cold, warm = re.search(r"(\d+) steps/s from a cold start, (\d+) steps/s", printed).groups()
+                figures[tree][size].append(dict(cold=int(cold), warm=int(warm)))
+                print(tree, size, cold, warm, flush=True)
+    return dict(steps=steps, rounds=rounds, steps_per_s=figures, old_tree=old_tree, **machine())
+
+
+def script_sps(sizes, steps, scripts=("ppo_baseline", "ppo_perception")):
+    """Both scripts' SPS at each render size: one run of `steps` each, one thread, FloorPlan1, no evaluation; the
+    pose store filled first at each size so that no run pays its one-off answers."""
+    from envs.minithor_tools import fill_pose_store
+
+    out = {}
+    for size in sizes:
+        fill_pose_store(["FloorPlan1"], size, size, task="v2")
+        for script in scripts:
+            with tempfile.TemporaryDirectory() as tmp:
+                cmd = [sys.executable, str(HERE.parents[1] / f"{script}.py"), "--scene", "FloorPlan1", "--render-size",
+                       str(size), "--total-timesteps", str(steps), "--threads", "1", "--eval-interval", "0",
+                       "--final-eval-episodes", "1", "--backend", "minithor"]  # fmt: skip
+                printed = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, check=True).stdout
+            sps = [int(s) for s in re.findall(r"SPS: (\d+)", printed)]
+            out.setdefault(script, {})[size] = sps[-1]
+            print(script, size, sps[-1], flush=True)
+    return dict(steps=steps, sps=out, **machine())
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("what", choices=("sizes", "speed", "sps"))
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    parser.add_argument("--old-tree", help="speed: a checkout of the older renderer, measured beside this one")
+    parser.add_argument("--steps", type=int, default=None, help="speed: benchmark steps; sps: steps per run")
+    parser.add_argument("--rounds", type=int, default=2, help="speed: interleaved rounds")
+    parser.add_argument("--layouts", type=int, default=5, help="sizes: training layouts per kitchen")
+    parser.add_argument("--poses", type=int, default=10, help="sizes: agent poses per layout")
+    parser.add_argument("--out", help="where to write the JSON (default: results/render_size_v2/<what>.json)")
+    args = parser.parse_args(argv)
+    for size in args.sizes:
+        episodes.check_render_size(size)
+    if args.what == "sizes":
+        result = object_sizes(args.sizes, thor.SCENE_SPLITS["train"], args.layouts, args.poses)
+    elif args.what == "speed":
+        result = renderer_speed(args.sizes, args.old_tree, args.steps or 3000, args.rounds)
+    else:
+        result = script_sps(args.sizes, args.steps or 8192)
+    path = Path(args.out or HERE / f"{args.what}.json")
+    path.write_text(json.dumps(result, indent=1) + "\n")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -150,6 +150,7 @@ WALL_CABINET_SIZE = (0.5, 0.75, 0.35)  # the higher cabinets: closed boxes (x, y
 WALL_CABINET_DROP = 0.1  # their box centre sits this far (m) below their objectId's y
 
 # box face k: corner indices (corners ordered by bits x, y, z) and outward normal
+BOX_CORNER_SIGNS = np.array([[(i >> 2) & 1, (i >> 1) & 1, i & 1] for i in range(8)], float) - 0.5  # corner i's x, y, z
 BOX_FACES = np.array([[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]])
 BOX_NORMALS = np.array([[-1, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1], [0, 0, 1]], float)
 FACE_SHADE = np.array([0.75, 0.85, 0.5, 1.0, 0.65, 0.9])
@@ -185,8 +186,7 @@ def _vec(x, y, z):
 
 def _box_corners(centre, size, yaw=0.0):
     """8 world corners of a box rotated by yaw (degrees, Unity's y rotation) about its centre."""
-    bits = np.array([[(i >> 2) & 1, (i >> 1) & 1, i & 1] for i in range(8)], float) - 0.5
-    local = bits * np.asarray(size, float)
+    local = BOX_CORNER_SIGNS * np.asarray(size, float)
     c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
     rot = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])  # local x,z -> world (left-handed y rotation)
     return np.asarray(centre, float) + local @ rot.T, rot
@@ -1262,7 +1262,7 @@ class Controller:
         """Per face id: base colour, texture, period and contrast (v2). rng None: the original materials."""
         n_static, fpo = len(self.scene["faces"]), self._faces_per_object
         n = 1 + n_static + fpo * len(self._objects)
-        base, texture = np.zeros((n, 3), np.float32), np.zeros(n, np.int64)  # face id 0 (nothing) stays black
+        base, texture = np.zeros((n, 3), np.float32), np.zeros(n, np.int32)  # face id 0 (nothing) stays black
         period, contrast = np.ones(n, np.float32), np.zeros(n, np.float32)
         for k, material in enumerate(self._static_materials(rng)):
             base[1 + k], texture[1 + k], period[1 + k], contrast[1 + k] = material
@@ -1320,18 +1320,20 @@ class Controller:
             lit[rows] = m["base"][rows] * appearance.face_light(normals, self._lighting)
             t1[rows], t2[rows] = appearance.tangents(normals)
             origins[rows] = hand
-        coefficients = appearance.texture_coefficients(t1, t2, origins, m["period"], cam, rot)
+        coefficients = np.empty((len(t1), 8), np.float32)
+        raster.texture_coefficients(t1, t2, origins, m["period"], cam, rot, coefficients)
         shading = (planes, self._xn, self._yn_row, lit, m["texture"], m["contrast"], coefficients, appearance.NOISE_TABLE)
         frame = self._static_frame(buf, shading)
         raster.shade(buf, *shading, self._n_static + 1, frame)  # the objects' pixels over the static scene's
         h, w = buf.shape
-        inst, counts = np.empty((h, w), np.int32), np.zeros(len(self._ids) + 1, np.int64)
+        counts = np.zeros(len(self._ids) + 1, np.int64)
+        inst = np.empty((h, w) if self.renderInstanceSegmentation else (1, 1), np.int32)  # the masks' source
         depth = np.empty((h, w) if self.renderDepthImage else (1, 1), np.float32)
         seg = np.empty((h, w, 3) if self.renderInstanceSegmentation else (1, 1, 3), np.uint8)
         raster.look_up(buf, planes, self._xn, self._yn_row, self._face_inst, inst, counts, depth, self._face_seg, seg,
                        np.float32(FAR))  # fmt: skip
-        return (frame, inst, counts, depth if self.renderDepthImage else None,
-                seg if self.renderInstanceSegmentation else None, cam)  # fmt: skip
+        segmented, depth = self.renderInstanceSegmentation, depth if self.renderDepthImage else None
+        return frame, inst if segmented else None, counts, depth, seg if segmented else None, cam
 
     def _static_frame(self, buf, shading):
         """A copy of this pose's static scene in RGB, shaded once per pose while the materials and the light stay

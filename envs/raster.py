@@ -85,7 +85,7 @@ def draw_polygons(buf, planes, quads, face_ids, xn, yn, f, near):
             ea[i] = -sign * (vs[j] - vs[i])
             eb[i] = sign * (us[j] - us[i])
             ec[i] = -(ea[i] * us[i] + eb[i] * vs[i])
-        y0 = max(int(math.floor(vs[:m].min() - 0.5)), 0)
+        y0 = max(int(np.floor(vs[:m].min() - 0.5)), 0)
         y1 = min(int(math.ceil(vs[:m].max() - 0.5)), height - 1)
         fid = face_ids[q]
         pa, pb, pc = planes[fid, 0], planes[fid, 1], planes[fid, 2]
@@ -101,7 +101,7 @@ def draw_polygons(buf, planes, quads, face_ids, xn, yn, f, near):
                 elif rest < 0.0:
                     hi = -1.0
             x0 = max(int(math.ceil(lo - 0.5)), 0)
-            x1 = min(int(math.floor(hi - 0.5)), width - 1)
+            x1 = min(int(np.floor(hi - 0.5)), width - 1)
             row_b = pb * yn[y] + pc
             for x in range(x0, x1 + 1):
                 old = buf[y, x]
@@ -114,7 +114,7 @@ def draw_polygons(buf, planes, quads, face_ids, xn, yn, f, near):
 @njit(cache=True, nogil=True, fastmath=True)
 def _value_noise(table, u, v):
     """Smooth noise in [-1, 1]: the 256 x 256 lattice's values at the four corners of (u, v)'s cell, blended."""
-    fu, fv = math.floor(u), math.floor(v)
+    fu, fv = np.floor(u), np.floor(v)
     iu, iv = np.int32(fu) & 255, np.int32(fv) & 255
     tu, tv = u - fu, v - fv
     row, row1, iv1 = iu * 256, ((iu + 1) & 255) * 256, (iv + 1) & 255
@@ -126,7 +126,7 @@ def _value_noise(table, u, v):
 @njit(cache=True, nogil=True, fastmath=True)
 def _wave(t):
     """sin(2 pi t) to within 0.06, from two parabolas per period (the grain's rings need no libm sine)."""
-    t = t - math.floor(t)  # [0, 1)
+    t = t - np.floor(t)  # [0, 1)
     s = ONE if t < HALF else -ONE
     t = t - HALF if t >= HALF else t  # [0, 0.5): one hump
     return s * (np.float32(16.0) * t * (HALF - t))
@@ -138,11 +138,11 @@ def _pattern(kind, u, v, table):
     if kind == NOISE:
         return _value_noise(table, u, v)
     if kind == STRIPES:
-        return ONE if (np.int32(math.floor(TWO * u)) & 1) == 0 else -ONE
+        return ONE if (np.int32(np.floor(TWO * u)) & 1) == 0 else -ONE
     if kind == CHECKER:
-        return ONE if ((np.int32(math.floor(u)) + np.int32(math.floor(v))) & 1) == 0 else -ONE
+        return ONE if ((np.int32(np.floor(u)) + np.int32(np.floor(v))) & 1) == 0 else -ONE
     if kind == DOTS:
-        du, dv = u - math.floor(u) - HALF, v - math.floor(v) - HALF
+        du, dv = u - np.floor(u) - HALF, v - np.floor(v) - HALF
         return ONE if du * du + dv * dv < DOT_RADIUS_SQ else DOT_BACKGROUND
     if kind == GRAIN:
         return _wave(u + GRAIN_WOBBLE * _value_noise(table, QUARTER * u, HALF * v))
@@ -177,20 +177,45 @@ def shade(buf, planes, xn, yn, lit, texture, contrast, coefficients, noise_table
 
 @njit(cache=True, nogil=True)
 def look_up(buf, planes, xn, yn, face_inst, inst, counts, depth, face_seg, seg, far):
-    """Per pixel of buf (H, W): inst (H, W) its face's instance (face_inst), with counts (instances + 1) of them;
+    """Per pixel of buf (H, W): counts (instances + 1) of its face's instance (face_inst); inst (H, W) that instance,
     depth (H, W) from its face's plane (far where nothing is drawn) and seg (H, W, 3) its face's colour (face_seg),
     each only when it has the frame's shape (pass a (1, 1) array to skip it)."""
     height, width = buf.shape
-    want_depth, want_seg = depth.shape[0] == height, seg.shape[0] == height
+    want_inst, want_depth, want_seg = inst.shape[0] == height, depth.shape[0] == height, seg.shape[0] == height
+    run_of, run = face_inst[buf[0, 0]], 0  # pixels in a row share an instance: count runs, not pixels
     for y in range(height):
         for x in range(width):
             fid = buf[y, x]
             k = face_inst[fid]
-            inst[y, x] = k
-            counts[k] += 1
+            if k == run_of:
+                run += 1
+            else:
+                counts[run_of] += run
+                run_of, run = k, 1
+            if want_inst:
+                inst[y, x] = k
             if want_depth:
                 inv = planes[fid, 0] * xn[x] + planes[fid, 1] * yn[y] + planes[fid, 2]
                 depth[y, x] = ONE / max(inv, MIN_INV_DEPTH) if inv > 0 else far
             if want_seg:
                 for ch in range(3):
                     seg[y, x, ch] = face_seg[fid, ch]
+    counts[run_of] += run
+
+
+@njit(cache=True, nogil=True)
+def texture_coefficients(t1, t2, origins, period, cam, rot, out):
+    """appearance.texture_coefficients, compiled: per face (n, 8) the texture coordinates (u, v), in periods, as
+    u = k0 + z (k1 xn + k2 yn + k3) of a pixel's normalised coordinates and depth (float32 out)."""
+    for i in range(t1.shape[0]):
+        for col, axis in ((0, t1), (4, t2)):
+            inv_period = 1.0 / period[i]
+            k0 = 0.0
+            for d in range(3):
+                k0 += (cam[d] - origins[i, d]) * axis[i, d]
+            out[i, col] = k0 * inv_period
+            for r in range(3):
+                dot = 0.0
+                for d in range(3):
+                    dot += axis[i, d] * rot[r, d]
+                out[i, col + 1 + r] = dot * inv_period

@@ -81,3 +81,15 @@ def test_shading_matches_the_numpy_reference_on_a_v2_frame():
     assert len(np.unique(m["texture"][buf])) >= 4  # several textures in view, so the test sees them
     difference = np.abs(frame.astype(int) - reference)
     assert difference.max() <= 1 and (difference > 0).mean() < 0.01  # float32 rounding at a truncation
+
+
+def test_compiled_texture_coefficients_match_appearance():
+    rng = np.random.default_rng(0)
+    normals = rng.normal(size=(40, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    t1, t2 = appearance.tangents(normals)
+    origins, period = rng.normal(size=(40, 3)), rng.uniform(0.02, 0.4, 40).astype(np.float32)
+    cam, rot = minithor._camera(np.array([1.0, 0.9, -2.0]), 90.0, 30.0)
+    out = np.empty((40, 8), np.float32)
+    raster.texture_coefficients(t1, t2, origins, period, cam, rot, out)
+    assert np.allclose(out, appearance.texture_coefficients(t1, t2, origins, period, cam, rot), rtol=1e-5, atol=1e-5)

@@ -314,7 +314,7 @@ if __name__ == "__main__":
     torch.manual_seed(args.seed)
     torch.backends.cudnn.deterministic = True
 
-    # env setup. SAME_STEP autoreset: a finished env resets inside step(); infos["final_obs"] is its last obs (bootstrap)
+    # env setup. SAME_STEP autoreset: a finished env resets in step(); infos["final_obs"] is its last obs (bootstrap)
     env_kwargs = dict(task=args.task, max_episode_steps=args.max_episode_steps, pickup_rule=args.pickup_rule,
                       width=args.render_size, height=args.render_size)  # fmt: skip
     env_kwargs.update(ground_truth="gt" in (args.masks, args.detections))  # info["gt"]: the simulator's objects

@@ -258,7 +258,7 @@ SIGNS = np.array([1.0, -1.0], np.float32)
 
 
 def wave(t):
-    """sin(2 pi t) to within 0.06 (float32): two parabolas per period, the grain's rings (the renderer needs no sine)."""
+    """sin(2 pi t) to within 0.06 (float32) from two parabolas per period: the grain's rings, with no libm sine."""
     t = (t - np.floor(t)).astype(np.float32)
     hump = np.where(t >= 0.5, t - np.float32(0.5), t)
     return np.where(t < 0.5, np.float32(1.0), np.float32(-1.0)) * (np.float32(16.0) * hump * (np.float32(0.5) - hump))

@@ -1322,7 +1322,8 @@ class Controller:
             origins[rows] = hand
         coefficients = np.empty((len(t1), 8), np.float32)
         raster.texture_coefficients(t1, t2, origins, m["period"], cam, rot, coefficients)
-        shading = (planes, self._xn, self._yn_row, lit, m["texture"], m["contrast"], coefficients, appearance.NOISE_TABLE)
+        noise = appearance.NOISE_TABLE
+        shading = (planes, self._xn, self._yn_row, lit, m["texture"], m["contrast"], coefficients, noise)
         frame = self._static_frame(buf, shading)
         raster.shade(buf, *shading, self._n_static + 1, frame)  # the objects' pixels over the static scene's
         h, w = buf.shape

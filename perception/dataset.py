@@ -1,6 +1,7 @@
 # Collects a detector/segmenter dataset from the env's ground truth (YOLO-format images/labels + masks + data.yaml).
 # Usage and the dataset behind the committed weights: README.md, section "Perception".
 from dataclasses import dataclass
+from typing import Optional
 from pathlib import Path
 
 import numpy as np
@@ -78,8 +79,8 @@ class Args:
     like the agents' evaluation), all (v1)"""
     backend: str = "minithor"
     """env backend: minithor | thor | auto"""
-    size: int = 128
-    """frame width and height"""
+    size: Optional[int] = None
+    """frame width and height (default: the task's render size, v2 256, v1 128)"""
     seed: int = 0
     """seed of the episodes and random actions"""
     every: int = 2
@@ -108,7 +109,7 @@ def collect(args):
             s: ThorPickupEnv(
                 scene=s,
                 backend=backend,
-                width=args.size,
+                width=args.size,  # None: the task's
                 height=args.size,
                 max_episode_steps=args.episode_steps,
                 ground_truth=True,

@@ -7,9 +7,9 @@
   `match_predictions`), then ultralytics' own `ap_per_class`; ground-truth boxes are the mask extents (the labels);
 - `--min-pixels N`: ground-truth objects of fewer visible pixels are ignored, as COCO's area ranges do: they are no
   targets, and a prediction that matches one of them (same class, IoU >= 0.5) is dropped instead of counted false;
-- target recall: the share of ground-truth objects of >= RECALL_MIN_PIXELS pixels that a detection of their type
-  above the agent's threshold (`--recall-conf`, ppo_perception's --conf) finds at IoU >= 0.5; every class is some
-  episode's target;
+- target recall: the share of ground-truth objects of >= recall_min_pixels pixels (25 px at 128 x 128, the same
+  share of a larger frame) that a detection of their type above the agent's threshold (`--recall-conf`,
+  ppo_perception's --conf) finds at IoU >= 0.5; every class is some episode's target;
 - mask IoU: SAM prompted with the ground-truth boxes, mean IoU with the ground-truth masks over all objects, beside
   the IoU of the filled boxes themselves, also for the round shapes alone (envs.appearance.SHAPES; the v2 look).
 Both go through the same code as RL (detect, sam_predict_batched), so `--precision bf16` measures what bf16 costs
@@ -67,7 +67,12 @@ class Args:
     """the detector threshold of the target recall (ppo_perception's --conf)"""
 
 
-RECALL_MIN_PIXELS = 25  # the smallest in-view target the recall counts
+RECALL_MIN_PIXELS = 25  # the smallest in-view target the recall counts, at 128 x 128 ...
+
+
+def recall_min_pixels(height, width):
+    """... and the same share of any other frame (100 px at 256 x 256)."""
+    return RECALL_MIN_PIXELS * height * width / 128**2
 
 
 def load_split(root, split):
@@ -180,7 +185,7 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05)
             conf.append(d["scores"][keep])
             pred_cls.append(pc[keep])
             target_cls.append(gc_det[kept])
-            big, above = pixels >= RECALL_MIN_PIXELS, d["scores"] >= recall_conf
+            big, above = pixels >= recall_min_pixels(*frames.shape[1:3]), d["scores"] >= recall_conf
             hits.append(found(d["boxes"][above], pc[above], gb[big], gc_det[big]))
     with p._autocast():
         ious, box_ious = mask_iou(p.sam, frames, masks, batch, p.onnx_sam, per_object=True)
@@ -225,6 +230,7 @@ if __name__ == "__main__":
     print(
         f"map50={r['map50']:.3f} ({r['map_objects']} objects of >= {args.min_pixels} px) "
         f"recall={r['recall']:.3f} (conf {args.recall_conf}, IoU 0.5, {r['recall_objects']} objects of >= "
-        f"{RECALL_MIN_PIXELS} px)\nmask_iou={r['mask_iou']:.3f} box_iou={r['box_iou']:.3f}; round shapes: "
+        f"{recall_min_pixels(*frames.shape[1:3]):.0f} px)\nmask_iou={r['mask_iou']:.3f} box_iou={r['box_iou']:.3f}; "
+        "round shapes: "
         f"mask_iou={r['round_mask_iou']:.3f} box_iou={r['round_box_iou']:.3f} ({r['round_objects']} objects)"
     )

@@ -17,7 +17,7 @@ import time
 import cv2
 import numpy as np
 
-from envs import minithor
+from envs import episodes, minithor
 from envs.minithor import AGENT_Y, CELL, DEFAULT_OBJECT, OBJECTS, RECEPTACLES, Controller, available_scenes
 
 
@@ -199,7 +199,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(
         prog="python -m envs.minithor_tools", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--benchmark", action="store_true", help="print steps_per_s of random actions at 128x128")
+    parser.add_argument("--benchmark", action="store_true", help="print steps_per_s of random actions (at --size)")
     parser.add_argument("--steps", type=int, default=10000, help="benchmark steps")
     parser.add_argument("--versions", nargs="+", default=["v1"], choices=minithor.VERSIONS, help="benchmark looks")
     parser.add_argument("--pictures", metavar="FOLDER", help="write a first-person view and a map per scene")
@@ -211,7 +211,7 @@ def main(argv=None):
         metavar="SCENE",
         help="compute every pose answer a reset of these scenes can ask for into the pose-answer file",
     )
-    parser.add_argument("--size", type=int, default=128, help="render size of --fill-pose-store (the scripts' default)")
+    parser.add_argument("--size", type=int, help="render size of --fill-pose-store and --benchmark (default: the task's)")
     parser.add_argument(
         "--task", default="v2", choices=["v1", "v2"], help="the task whose resets --fill-pose-store serves"
     )
@@ -220,14 +220,15 @@ def main(argv=None):
         unknown = sorted(set(args.fill_pose_store) - set(available_scenes()))
         if unknown:
             parser.error(f"unknown scene(s) {unknown}; MiniThor has {available_scenes()}")
-        fill_pose_store(args.fill_pose_store, args.size, args.size, task=args.task)
+        size = args.size or episodes.RENDER_SIZES[args.task]
+        fill_pose_store(args.fill_pose_store, size, size, task=args.task)
     if args.pictures:
         write_pictures(args.pictures)
     if args.v1_v2:
         write_v1_v2_pictures(args.v1_v2, args.scenes)
     if args.benchmark:
         for version in args.versions:
-            benchmark(args.steps, version=version)
+            benchmark(args.steps, size=args.size or episodes.RENDER_SIZES[version], version=version)
 
 
 if __name__ == "__main__":

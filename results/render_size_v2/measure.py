@@ -31,8 +31,7 @@ from envs.minithor import AGENT_Y, Controller
 
 HERE = Path(__file__).resolve().parent
 SIZES = (128, 224, 256, 300)
-# ALFWorld's Mask R-CNN skips boxes under 100 px^2 on 300^2 frames: the same share of the frame at each size
-ALFWORLD_MIN_SHARE = 100 / 300**2
+ALFWORLD_MIN_PIXELS = 100  # ALFWorld's Mask R-CNN training skips boxes under 100 px^2 (on 300^2 frames)
 SMALL_PIXELS = 64  # a mask under this many pixels is a few pixels across
 
 
@@ -87,7 +86,7 @@ def summary(pixels, size):
     q25, q50, q75 = np.percentile(p, [25, 50, 75]) if len(p) else (np.nan,) * 3
     return dict(count=len(p), q25=float(q25), median=float(q50), q75=float(q75),
                 share_under_64px=float((p < SMALL_PIXELS).mean()),
-                share_over_alfworld_line=float((p >= ALFWORLD_MIN_SHARE * size * size).mean()))  # fmt: skip
+                share_at_least_100px=float((p >= ALFWORLD_MIN_PIXELS).mean()))  # fmt: skip
 
 
 BENCH = """
@@ -114,35 +113,66 @@ def renderer_speed(sizes, old_tree, steps, rounds):
     return dict(steps=steps, rounds=rounds, steps_per_s=figures, old_tree=old_tree, **machine())
 
 
-def script_sps(sizes, steps, scripts=("ppo_baseline", "ppo_perception")):
-    """Both scripts' SPS at each render size: one run of `steps` each, one thread, FloorPlan1, no evaluation; the
-    pose store filled first at each size so that no run pays its one-off answers."""
-    from envs.minithor_tools import fill_pose_store
+def script_sps(sizes, steps, old_tree=None, scripts=("ppo_baseline", "ppo_perception")):
+    """Both scripts' SPS at each render size: one run of `steps` each, one thread, FloorPlan1, no evaluation, the
+    pose store filled first so that no run pays its one-off answers; with old_tree, that checkout's scripts at their
+    128 px beside them (today's figure)."""
+    trees = [("new", HERE.parents[1], size) for size in sizes]
+    if old_tree:
+        trees.insert(0, ("old", Path(old_tree).resolve(), 128))
+    out = {}
+    for tree, path, size in trees:
+        env = dict(os.environ, PYTHONPATH=str(path))
+        fill = [sys.executable, "-m", "envs.minithor_tools", "--fill-pose-store", "FloorPlan1", "--size", str(size)]
+        subprocess.run(fill, cwd=path, env=env, capture_output=True, check=True)
+        for script in scripts:
+            size_flag = ["--render-size", str(size)] if tree == "new" else []
+            with tempfile.TemporaryDirectory() as tmp:
+                cmd = [sys.executable, str(path / f"{script}.py"), "--scene", "FloorPlan1", *size_flag,
+                       "--total-timesteps", str(steps), "--threads", "1", "--eval-interval", "0",
+                       "--final-eval-episodes", "1", "--backend", "minithor"]  # fmt: skip
+                printed = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, check=True).stdout
+            sps = int(re.findall(r"SPS: (\d+)", printed)[-1])
+            out.setdefault(tree, {}).setdefault(script, {})[size] = sps
+            print(tree, script, size, sps, flush=True)
+    return dict(steps=steps, sps=out, old_tree=old_tree, **machine())
 
+
+def detector_quality(sizes, frames):
+    """The committed v2 detector and SAM (TASK_WEIGHTS["v2"], trained on 128 px frames seen at 256) on fresh frames
+    of FloorPlan1-4's held-out layouts rendered at each size, as perception.evaluate scores them (ground truth of
+    fewer than 16 px at 128, the same share of larger frames, ignored): what a size gives before any fine-tune."""
+    import torch
+
+    from perception import dataset, evaluate
+    from perception.yolo_sam import TASK_WEIGHTS, Perception
+
+    torch.set_num_threads(1)
+    yolo, sam = TASK_WEIGHTS["v2"]
+    p = Perception(yolo_weights=yolo, sam_checkpoint=sam, sam_type="mini", conf=0.001, runtime="torch")
     out = {}
     for size in sizes:
-        fill_pose_store(["FloorPlan1"], size, size, task="v2")
-        for script in scripts:
-            with tempfile.TemporaryDirectory() as tmp:
-                cmd = [sys.executable, str(HERE.parents[1] / f"{script}.py"), "--scene", "FloorPlan1", "--render-size",
-                       str(size), "--total-timesteps", str(steps), "--threads", "1", "--eval-interval", "0",
-                       "--final-eval-episodes", "1", "--backend", "minithor"]  # fmt: skip
-                printed = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, check=True).stdout
-            sps = [int(s) for s in re.findall(r"SPS: (\d+)", printed)]
-            out.setdefault(script, {})[size] = sps[-1]
-            print(script, size, sps[-1], flush=True)
-    return dict(steps=steps, sps=out, **machine())
+        with tempfile.TemporaryDirectory() as tmp:
+            dataset.collect(dataset.Args(out=tmp, frames=frames, val_fraction=1.0, scenes="paper", layouts="eval",
+                                         size=size, seed=1))  # fmt: skip
+            images, masks, classes = evaluate.load_split(tmp, "val")
+        min_pixels = round(16 * size * size / 128**2)
+        r = evaluate.evaluate(p, images, masks, classes, min_pixels=min_pixels, recall_conf=0.05)
+        out[size] = dict(r, min_pixels=min_pixels, recall_min_pixels=evaluate.recall_min_pixels(size, size))
+        print(size, json.dumps(out[size]), flush=True)
+    return dict(frames=frames, weights=[Path(yolo).name, Path(sam).name], quality=out, **machine())
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", choices=("sizes", "speed", "sps"))
+    parser.add_argument("what", choices=("sizes", "speed", "sps", "detector"))
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
-    parser.add_argument("--old-tree", help="speed: a checkout of the older renderer, measured beside this one")
+    parser.add_argument("--old-tree", help="speed, sps: a checkout of the older code, measured beside this one")
     parser.add_argument("--steps", type=int, default=None, help="speed: benchmark steps; sps: steps per run")
     parser.add_argument("--rounds", type=int, default=2, help="speed: interleaved rounds")
     parser.add_argument("--layouts", type=int, default=5, help="sizes: training layouts per kitchen")
     parser.add_argument("--poses", type=int, default=10, help="sizes: agent poses per layout")
+    parser.add_argument("--frames", type=int, default=200, help="detector: test frames per size")
     parser.add_argument("--out", help="where to write the JSON (default: results/render_size_v2/<what>.json)")
     args = parser.parse_args(argv)
     for size in args.sizes:
@@ -151,8 +181,10 @@ def main(argv=None):
         result = object_sizes(args.sizes, thor.SCENE_SPLITS["train"], args.layouts, args.poses)
     elif args.what == "speed":
         result = renderer_speed(args.sizes, args.old_tree, args.steps or 3000, args.rounds)
+    elif args.what == "sps":
+        result = script_sps(args.sizes, args.steps or 8192, args.old_tree)
     else:
-        result = script_sps(args.sizes, args.steps or 8192)
+        result = detector_quality(args.sizes, args.frames)
     path = Path(args.out or HERE / f"{args.what}.json")
     path.write_text(json.dumps(result, indent=1) + "\n")
     print(f"wrote {path}")

@@ -59,14 +59,20 @@ def summary(stats: list[dict]) -> dict:
     )
 
 
-MIN_MASK_PIXELS = 25  # an object counts where its mask has this many pixels (the detector targets' threshold)
+MIN_MASK_PIXELS = 25  # an object counts where its mask has this many pixels at 128 x 128 (the same share of a larger
+# frame: the detector targets' threshold)
 VIEWS_PER_RESET = 6
 
 
-def colour_samples(scene: str, task: str, layouts: str, resets: int, size: int = 128, seed: int = 0):
+def colour_samples(scene: str, task: str, layouts: str, resets: int, size: int | None = None, seed: int = 0):
     """(mean RGB of each pickupable object's instance mask, its type) over random views (a reachable cell, a
-    heading, horizon 30) of `resets` episodes of one kitchen: the colour-only classifier's data."""
+    heading, horizon 30) of `resets` episodes of one kitchen at the task's render size (or size): the colour-only
+    classifier's data."""
+    from envs.episodes import RENDER_SIZES
     from envs.thor import ground_truth
+
+    size = size or RENDER_SIZES[task]
+    min_pixels = MIN_MASK_PIXELS * size * size / 128**2
 
     env = ThorPickupEnv(scene=scene, backend="minithor", width=size, height=size, ground_truth=True, task=task,
                         layouts=layouts)  # fmt: skip
@@ -82,7 +88,7 @@ def colour_samples(scene: str, task: str, layouts: str, resets: int, size: int =
             objects = {o["objectId"]: o for o in event.metadata["objects"] if o["pickupable"]}
             gt = ground_truth(event, objects)
             for object_type, mask in zip(gt["types"], gt["masks"]):
-                if mask.sum() >= MIN_MASK_PIXELS:
+                if mask.sum() >= min_pixels:
                     features.append(event.frame[mask].mean(0))
                     labels.append(object_type)
     env.close()
@@ -96,7 +102,7 @@ def nearest_neighbour_accuracy(train_x, train_y, test_x, test_y) -> float:
     return float((predicted == np.asarray(test_y)).mean())
 
 
-def colour_classifier(scenes, task: str, resets: int, size: int = 128) -> dict:
+def colour_classifier(scenes, task: str, resets: int, size: int | None = None) -> dict:
     """The colour-only classifier: nearest neighbour on mean mask RGB, fitted on the training layouts of the
     kitchens and tested on their evaluation layouts (issue 29's target: <= 50 % on v2)."""
     train = [colour_samples(s, task, "train", resets, size, seed=1) for s in scenes]
@@ -109,7 +115,7 @@ def colour_classifier(scenes, task: str, resets: int, size: int = 128) -> dict:
                 test_objects=len(test_y), types=len(set(test_y)))  # fmt: skip
 
 
-def env_speed(task: str, steps: int, scene: str = "FloorPlan1", size: int = 128) -> float:
+def env_speed(task: str, steps: int, scene: str = "FloorPlan1", size: int | None = None) -> float:
     """ThorPickupEnv steps per second of uniformly random actions at the scripts' frame size, resets included."""
     import cv2
 

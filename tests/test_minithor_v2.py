@@ -199,7 +199,7 @@ def test_the_colour_only_classifier_cannot_name_v2_types():
     from envs.v2_report import colour_classifier
 
     v1 = colour_classifier(["FloorPlan1"], "v1", resets=4, size=128)
-    v2 = colour_classifier(["FloorPlan1"], "v2", resets=4, size=128)
+    v2 = colour_classifier(["FloorPlan1"], "v2", resets=4)  # at v2's render size
     assert v1["accuracy"] >= 85 and v2["accuracy"] <= 50, (v1, v2)
     assert v2["test_objects"] >= 60
 

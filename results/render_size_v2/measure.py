@@ -113,28 +113,35 @@ def renderer_speed(sizes, old_tree, steps, rounds):
     return dict(steps=steps, rounds=rounds, steps_per_s=figures, old_tree=old_tree, **machine())
 
 
+def late_sps(run_dir, skip=0.5):
+    """Steps per second over the run's last (1 - skip) of its iterations, from the wall times of its charts/SPS events:
+    the first iterations pay the one-off pose answers of a kitchen at a new size, a long run does not."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(run_dir), size_guidance={"scalars": 0}).Reload().Scalars("charts/SPS")
+    first = events[int(len(events) * skip)]
+    return (events[-1].step - first.step) / (events[-1].wall_time - first.wall_time)
+
+
 def script_sps(sizes, steps, old_tree=None, scripts=("ppo_baseline", "ppo_perception")):
-    """Both scripts' SPS at each render size: one run of `steps` each, one thread, FloorPlan1, no evaluation, the
-    pose store filled first so that no run pays its one-off answers; with old_tree, that checkout's scripts at their
-    128 px beside them (today's figure)."""
+    """Both scripts' SPS at each render size over the second half of a run of `steps` (one thread, FloorPlan1, no
+    evaluation); with old_tree, that checkout's scripts at their 128 px first (today's figure)."""
     trees = [("new", HERE.parents[1], size) for size in sizes]
     if old_tree:
         trees.insert(0, ("old", Path(old_tree).resolve(), 128))
     out = {}
     for tree, path, size in trees:
         env = dict(os.environ, PYTHONPATH=str(path))
-        fill = [sys.executable, "-m", "envs.minithor_tools", "--fill-pose-store", "FloorPlan1", "--size", str(size)]
-        subprocess.run(fill, cwd=path, env=env, capture_output=True, check=True)
         for script in scripts:
             size_flag = ["--render-size", str(size)] if tree == "new" else []
             with tempfile.TemporaryDirectory() as tmp:
                 cmd = [sys.executable, str(path / f"{script}.py"), "--scene", "FloorPlan1", *size_flag,
                        "--total-timesteps", str(steps), "--threads", "1", "--eval-interval", "0",
                        "--final-eval-episodes", "1", "--backend", "minithor"]  # fmt: skip
-                printed = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, check=True).stdout
-            sps = int(re.findall(r"SPS: (\d+)", printed)[-1])
-            out.setdefault(tree, {}).setdefault(script, {})[size] = sps
-            print(tree, script, size, sps, flush=True)
+                subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, check=True)
+                sps = late_sps(next(Path(tmp, "runs").glob("FloorPlan1__*")))
+            out.setdefault(tree, {}).setdefault(script, {})[size] = round(sps, 1)
+            print(tree, script, size, round(sps, 1), flush=True)
     return dict(steps=steps, sps=out, old_tree=old_tree, **machine())
 
 
@@ -172,6 +179,7 @@ def main(argv=None):
     parser.add_argument("--rounds", type=int, default=2, help="speed: interleaved rounds")
     parser.add_argument("--layouts", type=int, default=5, help="sizes: training layouts per kitchen")
     parser.add_argument("--poses", type=int, default=10, help="sizes: agent poses per layout")
+    parser.add_argument("--scripts", nargs="+", default=["ppo_baseline", "ppo_perception"], help="sps: which")
     parser.add_argument("--frames", type=int, default=200, help="detector: test frames per size")
     parser.add_argument("--out", help="where to write the JSON (default: results/render_size_v2/<what>.json)")
     args = parser.parse_args(argv)
@@ -182,7 +190,7 @@ def main(argv=None):
     elif args.what == "speed":
         result = renderer_speed(args.sizes, args.old_tree, args.steps or 3000, args.rounds)
     elif args.what == "sps":
-        result = script_sps(args.sizes, args.steps or 8192, args.old_tree)
+        result = script_sps(args.sizes, args.steps or 12288, args.old_tree, args.scripts)
     else:
         result = detector_quality(args.sizes, args.frames)
     path = Path(args.out or HERE / f"{args.what}.json")

@@ -126,7 +126,8 @@ def test_ground_truth_perception_is_the_simulators_masks():
         if target in info["gt"]["types"]:
             break
     gt_perception = Perception(detections="gt", masks="gt")
-    x, _ = ppo_perception.perceive(gt_perception, obs["rgb"][None], [obs["target"]], [info["gt"]], 128, False)
+    size = obs["rgb"].shape[0]  # the encoding at the render size: the masks themselves
+    x, _ = ppo_perception.perceive(gt_perception, obs["rgb"][None], [obs["target"]], [info["gt"]], size, False)
     types, masks = info["gt"]["types"], info["gt"]["masks"]
     is_target = np.array([t == target for t in types])
     kept = np.array([t in gt_perception.targets for t in types])

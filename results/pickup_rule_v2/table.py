@@ -37,7 +37,8 @@ def row(results):
     attempts = np.array([e["interaction_attempts"] for e in episodes], float)
     wrong = np.mean([e["wrong_pickups"] for e in episodes])
     cost = np.mean([e.get("invalid_cost", np.nan) for e in episodes])
-    per_success = attempts.sum() / max(1, sum(e["success"] for e in episodes))
+    successes = sum(e["success"] for e in episodes)
+    per_success = attempts.sum() / successes if successes else np.nan  # no success: no attempts per success
     seeds = sorted(r.get("seed") for r in results)
     by_seed = " / ".join(f"{r['success_rate']:.0f}" for r in results) if len(results) > 1 else ""
     return dict(success=100 * success, by_seed=by_seed, attempts=attempts.mean(), per_success=per_success, wrong=wrong,

@@ -26,7 +26,8 @@ def load(data_dir):
         if not result.get("final", True):
             continue
         policy, _, rule = result["exp_name"].partition("__pickup-rule_")
-        runs[policy, rule or result.get("pickup_rule", "")].append(result)
+        if rule:  # the plain random and oracle (for the aggregation's chance tables) repeat the lenient ones
+            runs[policy, rule].append(result)
     return runs
 
 

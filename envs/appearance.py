@@ -14,7 +14,7 @@ What it mirrors: AI2-THOR ships several models and materials per type and random
 
 Everything is a table per face (colour, texture) and a per-pixel pattern from the surface point, so RGB is a
 function of the same face-id buffer as depth and instance segmentation: they agree pixel for pixel. The renderer
-(envs/raster.py) evaluates the same definitions per pixel, compiled; `textured_rgb` here is their numpy reference.
+(envs/raster.py) evaluates the textures per pixel, compiled; tests/test_raster.py holds their numpy reference.
 """
 
 from __future__ import annotations
@@ -242,81 +242,9 @@ def face_light(normals, lighting):
 NOISE_TABLE = np.random.default_rng(29).uniform(-1, 1, 256 * 256).astype(np.float32)  # value noise lattice, tiled
 
 
-def _value_noise(u, v):
-    """Smooth noise in [-1, 1]: the lattice values (NOISE_TABLE) at the four corners of (u, v)'s cell, blended."""
-    fu, fv = np.floor(u), np.floor(v)
-    iu, iv = fu.astype(np.int64) & 255, fv.astype(np.int64) & 255
-    fu, fv = u - fu, v - fv
-    row, row1 = iu * 256, ((iu + 1) & 255) * 256
-    iv1 = (iv + 1) & 255
-    a, b = NOISE_TABLE[row + iv], NOISE_TABLE[row1 + iv]
-    c, d = NOISE_TABLE[row + iv1], NOISE_TABLE[row1 + iv1]
-    return (a + (b - a) * fu) * (1 - fv) + (c + (d - c) * fu) * fv
-
-
-SIGNS = np.array([1.0, -1.0], np.float32)
-
-
-def wave(t):
-    """sin(2 pi t) to within 0.06 (float32) from two parabolas per period: the grain's rings, with no libm sine."""
-    t = (t - np.floor(t)).astype(np.float32)
-    hump = np.where(t >= 0.5, t - np.float32(0.5), t)
-    return np.where(t < 0.5, np.float32(1.0), np.float32(-1.0)) * (np.float32(16.0) * hump * (np.float32(0.5) - hump))
-
-
-def pattern(texture, u, v):
-    """The texture's value in [-1, 1] (float32) at surface coordinates (u, v), in periods."""
-    name = TEXTURES[texture]
-    if name == "noise":
-        return _value_noise(u, v)
-    if name == "stripes":
-        return SIGNS[(np.floor(2 * u).astype(np.int64) & 1)]
-    if name == "checker":
-        return SIGNS[(np.floor(u).astype(np.int64) + np.floor(v).astype(np.int64)) & 1]
-    if name == "dots":
-        du, dv = u - np.floor(u) - 0.5, v - np.floor(v) - 0.5
-        return np.where(du * du + dv * dv < 0.09, np.float32(1.0), np.float32(-0.3))
-    if name == "grain":
-        return wave(u + 0.8 * _value_noise(0.25 * u, 0.5 * v))
-    return np.zeros_like(u)
-
-
 def tangents(normals):
     """Two unit surface axes per face normal (n, 3) -> (n, 3), (n, 3), for the texture coordinates."""
     helper = np.where(np.abs(normals[:, 1:2]) > 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
     t1 = np.cross(normals, helper)
     t1 /= np.maximum(np.linalg.norm(t1, axis=1, keepdims=True), 1e-12)
     return t1, np.cross(normals, t1)
-
-
-def texture_coefficients(t1, t2, origins, period, cam, rot):
-    """Per face (n, 8): the texture coordinates (u, v), in periods, as u = k0 + z (k1 xn + k2 yn + k3) of a pixel's
-    normalised coordinates (xn, yn) and depth z: the surface point is cam + z (xn r0 + yn r1 + r2), rot's rows r,
-    and u = (point - origin) . t1 / period (v likewise with t2)."""
-    out = np.empty((len(t1), 8), np.float32)
-    for col, axis in ((0, t1), (4, t2)):
-        out[:, col] = (cam @ axis.T - np.einsum("ij,ij->i", origins, axis)) / period
-        out[:, col + 1 : col + 4] = (axis @ rot.T) / period[:, None]
-    return out
-
-
-def textured_rgb(lit, texture, contrast, coefficients, ids, depth, xn, yn):
-    """RGB (m, 3) uint8 of m pixels of face ids at depth, normalised coordinates (xn, yn): the face's lit colour
-    times 1 + contrast x its texture's pattern at the pixel's surface point. The readable reference of the renderer's
-    compiled per-pixel pass (envs/raster.py `shade`), which tests/test_raster.py compares with it."""
-    factor = np.ones(len(ids), np.float32)
-    kinds = np.take(texture, ids)
-    textured = np.flatnonzero(kinds)  # 0 is plain
-    if len(textured):
-        f, z, x, y = np.take(ids, textured), depth[textured], xn[textured], yn[textured]
-        c = np.take(coefficients, f, axis=0)
-        u = c[:, 0] + z * (c[:, 1] * x + c[:, 2] * y + c[:, 3])
-        v = c[:, 4] + z * (c[:, 5] * x + c[:, 6] * y + c[:, 7])
-        kind_of = kinds[textured]
-        value = np.zeros(len(f), np.float32)
-        for k in np.flatnonzero(np.bincount(kind_of, minlength=len(TEXTURES))):
-            sel = np.flatnonzero(kind_of == k)
-            value[sel] = pattern(k, u[sel], v[sel]) if len(sel) < len(f) else pattern(k, u, v)
-        factor[textured] = 1.0 + np.take(contrast, f) * value
-    out = np.take(lit, ids, axis=0) * factor[:, None]
-    return np.clip(out, 0, 255).astype(np.uint8)

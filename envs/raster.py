@@ -134,7 +134,8 @@ def _wave(t):
 
 @njit(cache=True, nogil=True, fastmath=True)
 def _pattern(kind, u, v, table):
-    """A texture's value in [-1, 1] at surface coordinates (u, v), in periods (appearance.pattern's definitions)."""
+    """A texture's value in [-1, 1] at surface coordinates (u, v), in periods: smooth value noise, stripes, a checker,
+    dots, or grain (rings pushed about by noise)."""
     if kind == NOISE:
         return _value_noise(table, u, v)
     if kind == STRIPES:
@@ -153,7 +154,7 @@ def _pattern(kind, u, v, table):
 def shade(buf, planes, xn, yn, lit, texture, contrast, coefficients, noise_table, first_face, rgb):
     """RGB (H, W, 3) uint8 of the pixels of buf (H, W) whose face id is first_face or more (the others keep what rgb
     holds): the face's lit colour times 1 + contrast x its texture's pattern at the pixel's surface point. lit
-    (faces, 3), texture, contrast and coefficients (faces, 8: appearance.texture_coefficients) are per face id."""
+    (faces, 3), texture, contrast and coefficients (faces, 8: texture_coefficients) are per face id."""
     height, width = buf.shape
     for y in range(height):
         yy = yn[y]
@@ -205,8 +206,9 @@ def look_up(buf, planes, xn, yn, face_inst, inst, counts, depth, face_seg, seg, 
 
 @njit(cache=True, nogil=True)
 def texture_coefficients(t1, t2, origins, period, cam, rot, out):
-    """appearance.texture_coefficients, compiled: per face (n, 8) the texture coordinates (u, v), in periods, as
-    u = k0 + z (k1 xn + k2 yn + k3) of a pixel's normalised coordinates and depth (float32 out)."""
+    """Per face (n, 8, float32 out): the texture coordinates (u, v), in periods, as u = k0 + z (k1 xn + k2 yn + k3) of
+    a pixel's normalised coordinates (xn, yn) and depth z: the surface point is cam + z (xn r0 + yn r1 + r2), rot's
+    rows r, and u = (point - origin) . t1 / period (v likewise with t2)."""
     for i in range(t1.shape[0]):
         for col, axis in ((0, t1), (4, t2)):
             inv_period = 1.0 / period[i]

@@ -1,5 +1,5 @@
 """MiniThor v2's compiled renderer (envs/raster.py): coverage and depth order on hand-made polygons, the near-plane
-clip, and its per-pixel shading against appearance's numpy reference on a real frame."""
+clip, and its per-pixel shading against a numpy reference of the same texture definitions (below) on a real frame."""
 
 import numpy as np
 
@@ -26,6 +26,78 @@ def draw(quads, planes, buf=None):
     ids = np.arange(1, len(quads) + 1, dtype=np.int32)
     written = raster.draw_polygons(buf, all_planes, np.concatenate(quads), ids, XN, YN, F, minithor.NEAR)
     return buf, written
+
+
+# -- the numpy reference of raster.shade and raster.texture_coefficients: whole-array, written independently ---------
+def _value_noise(u, v):
+    """Smooth noise in [-1, 1]: the lattice values (NOISE_TABLE) at the four corners of (u, v)'s cell, blended."""
+    fu, fv = np.floor(u), np.floor(v)
+    iu, iv = fu.astype(np.int64) & 255, fv.astype(np.int64) & 255
+    fu, fv = u - fu, v - fv
+    row, row1 = iu * 256, ((iu + 1) & 255) * 256
+    iv1 = (iv + 1) & 255
+    a, b = appearance.NOISE_TABLE[row + iv], appearance.NOISE_TABLE[row1 + iv]
+    c, d = appearance.NOISE_TABLE[row + iv1], appearance.NOISE_TABLE[row1 + iv1]
+    return (a + (b - a) * fu) * (1 - fv) + (c + (d - c) * fu) * fv
+
+
+SIGNS = np.array([1.0, -1.0], np.float32)
+
+
+def wave(t):
+    """sin(2 pi t) to within 0.06 (float32) from two parabolas per period: the grain's rings, with no libm sine."""
+    t = (t - np.floor(t)).astype(np.float32)
+    hump = np.where(t >= 0.5, t - np.float32(0.5), t)
+    return np.where(t < 0.5, np.float32(1.0), np.float32(-1.0)) * (np.float32(16.0) * hump * (np.float32(0.5) - hump))
+
+
+def pattern(texture, u, v):
+    """The texture's value in [-1, 1] (float32) at surface coordinates (u, v), in periods."""
+    name = appearance.TEXTURES[texture]
+    if name == "noise":
+        return _value_noise(u, v)
+    if name == "stripes":
+        return SIGNS[(np.floor(2 * u).astype(np.int64) & 1)]
+    if name == "checker":
+        return SIGNS[(np.floor(u).astype(np.int64) + np.floor(v).astype(np.int64)) & 1]
+    if name == "dots":
+        du, dv = u - np.floor(u) - 0.5, v - np.floor(v) - 0.5
+        return np.where(du * du + dv * dv < 0.09, np.float32(1.0), np.float32(-0.3))
+    if name == "grain":
+        return wave(u + 0.8 * _value_noise(0.25 * u, 0.5 * v))
+    return np.zeros_like(u)
+
+
+def texture_coefficients(t1, t2, origins, period, cam, rot):
+    """Per face (n, 8): the texture coordinates (u, v), in periods, as u = k0 + z (k1 xn + k2 yn + k3) of a pixel's
+    normalised coordinates (xn, yn) and depth z: the surface point is cam + z (xn r0 + yn r1 + r2), rot's rows r,
+    and u = (point - origin) . t1 / period (v likewise with t2)."""
+    out = np.empty((len(t1), 8), np.float32)
+    for col, axis in ((0, t1), (4, t2)):
+        out[:, col] = (cam @ axis.T - np.einsum("ij,ij->i", origins, axis)) / period
+        out[:, col + 1 : col + 4] = (axis @ rot.T) / period[:, None]
+    return out
+
+
+def textured_rgb(lit, texture, contrast, coefficients, ids, depth, xn, yn):
+    """RGB (m, 3) uint8 of m pixels of face ids at depth, normalised coordinates (xn, yn): the face's lit colour
+    times 1 + contrast x its texture's pattern at the pixel's surface point."""
+    factor = np.ones(len(ids), np.float32)
+    kinds = np.take(texture, ids)
+    textured = np.flatnonzero(kinds)  # 0 is plain
+    if len(textured):
+        f, z, x, y = np.take(ids, textured), depth[textured], xn[textured], yn[textured]
+        c = np.take(coefficients, f, axis=0)
+        u = c[:, 0] + z * (c[:, 1] * x + c[:, 2] * y + c[:, 3])
+        v = c[:, 4] + z * (c[:, 5] * x + c[:, 6] * y + c[:, 7])
+        kind_of = kinds[textured]
+        value = np.zeros(len(f), np.float32)
+        for k in np.flatnonzero(np.bincount(kind_of, minlength=len(appearance.TEXTURES))):
+            sel = np.flatnonzero(kind_of == k)
+            value[sel] = pattern(k, u[sel], v[sel]) if len(sel) < len(f) else pattern(k, u, v)
+        factor[textured] = 1.0 + np.take(contrast, f) * value
+    out = np.take(lit, ids, axis=0) * factor[:, None]
+    return np.clip(out, 0, 255).astype(np.uint8)
 
 
 def test_a_square_covers_the_pixels_whose_centres_it_holds():
@@ -72,18 +144,18 @@ def test_shading_matches_the_numpy_reference_on_a_v2_frame():
     _, rot = minithor._camera(c._position, c._yaw, c._horizon)
     lit, t1, t2, origins = c._look_tables()
     m = c._materials
-    coefficients = appearance.texture_coefficients(t1, t2, origins, m["period"], cam, rot)
+    coefficients = texture_coefficients(t1, t2, origins, m["period"], cam, rot)
     inv = c._inv_depth(buf, planes).ravel()
     xn = np.broadcast_to(c._xn[None, :], buf.shape).ravel()
     yn = np.broadcast_to(c._yn, buf.shape).ravel()
-    reference = appearance.textured_rgb(lit, m["texture"], m["contrast"], coefficients, buf.ravel(),
+    reference = textured_rgb(lit, m["texture"], m["contrast"], coefficients, buf.ravel(),
                                         1.0 / np.maximum(inv, 1e-6), xn, yn).reshape(frame.shape)  # fmt: skip
     assert len(np.unique(m["texture"][buf])) >= 4  # several textures in view, so the test sees them
     difference = np.abs(frame.astype(int) - reference)
     assert difference.max() <= 1 and (difference > 0).mean() < 0.01  # float32 rounding at a truncation
 
 
-def test_compiled_texture_coefficients_match_appearance():
+def test_compiled_texture_coefficients_match_the_reference():
     rng = np.random.default_rng(0)
     normals = rng.normal(size=(40, 3))
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
@@ -92,4 +164,4 @@ def test_compiled_texture_coefficients_match_appearance():
     cam, rot = minithor._camera(np.array([1.0, 0.9, -2.0]), 90.0, 30.0)
     out = np.empty((40, 8), np.float32)
     raster.texture_coefficients(t1, t2, origins, period, cam, rot, out)
-    assert np.allclose(out, appearance.texture_coefficients(t1, t2, origins, period, cam, rot), rtol=1e-5, atol=1e-5)
+    assert np.allclose(out, texture_coefficients(t1, t2, origins, period, cam, rot), rtol=1e-5, atol=1e-5)

@@ -1047,9 +1047,13 @@ class Controller:
         return True, "", None
 
     # RENDERING
+    def _pose_key(self):
+        """The agent pose the static scene's caches are keyed by (rounded, so a teleport to the same pose hits)."""
+        return round(self._position[0], 3), round(self._position[2], 3), round(self._yaw, 2), round(self._horizon, 2)
+
     def _static(self):
         """Id buffer (int16) and per-face inverse-depth planes of the static scene for this pose (cached)."""
-        key = (round(self._position[0], 3), round(self._position[2], 3), round(self._yaw, 2), round(self._horizon, 2))
+        key = self._pose_key()
         hit = self._cache.get(key)
         if hit is not None:
             self._cache.move_to_end(key)
@@ -1160,12 +1164,8 @@ class Controller:
     def _compose_v2(self, cam, rot):
         """v2: the cached static scene's id buffer with the objects' front faces depth-tested over it."""
         static_buf, static_planes = self._static()
-        obj_faces, obj_normals, kept, _ = self._kept_objects(cam, rot)
+        faces, front, obj_planes, kept, _ = self._kept_object_faces(cam, rot)
         fpo = self._faces_per_object
-        faces = obj_faces[kept].reshape(-1, 4, 3)
-        obj_planes = np.zeros((len(self._objects), fpo, 3), np.float32)
-        kept_planes, front = _planes(faces, obj_normals[kept].reshape(-1, 3), cam, rot)
-        obj_planes[kept] = kept_planes.reshape(-1, fpo, 3)
         planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
         buf = static_buf.astype(np.int32)
         fronts = np.flatnonzero(front)
@@ -1182,9 +1182,10 @@ class Controller:
             self._draw_ztest(buf, drawn, planes)
         return buf, planes, cam
 
-    def _kept_objects(self, cam, rot):
-        """The objects' faces and normals (the held one's in the hand), the indices of those that may reach the
-        screen, and every object centre in camera coordinates."""
+    def _kept_object_faces(self, cam, rot):
+        """The faces (n, 4, 3) of the objects that may reach the screen (the held one's in the hand), which of them
+        face the camera, every object face's plane (unkept objects': zero), the kept objects' indices, and every
+        object centre in camera coordinates."""
         obj_faces, obj_normals, obj_centres = self._held_in_hand(cam, rot)
         # cull whole objects outside the view cone first (0.3 m covers the largest object's half diagonal)
         c = (obj_centres - cam) @ rot.T
@@ -1194,16 +1195,18 @@ class Controller:
             & (np.abs(c[:, 0] * self._f) < c[:, 2] * self.width / 2 + r)
             & (np.abs(c[:, 1] * self._f) < c[:, 2] * self.height / 2 + r + 0.3 * self._f)
         )
-        return obj_faces, obj_normals, np.flatnonzero(keep), c
-
-    def _object_polygons(self, cam, rot):
-        """The objects' faces on screen as (cv2 points, face id) far to near, and every object face's plane."""
-        obj_faces, obj_normals, kept, c = self._kept_objects(cam, rot)
+        kept = np.flatnonzero(keep)
         faces = obj_faces[kept].reshape(-1, 4, 3)
         fpo = self._faces_per_object
         obj_planes = np.zeros((len(self._objects), fpo, 3), np.float32)
         kept_planes, front = _planes(faces, obj_normals[kept].reshape(-1, 3), cam, rot)
         obj_planes[kept] = kept_planes.reshape(-1, fpo, 3)
+        return faces, front, obj_planes, kept, c
+
+    def _object_polygons(self, cam, rot):
+        """The objects' faces on screen as (cv2 points, face id) far to near, and every object face's plane."""
+        faces, front, obj_planes, kept, c = self._kept_object_faces(cam, rot)
+        fpo = self._faces_per_object
         polys = self._project_many((faces - cam) @ rot.T, front)
         dist = np.linalg.norm(c, axis=1)
         base = self._n_static + 1
@@ -1339,7 +1342,7 @@ class Controller:
     def _static_frame(self, buf, shading):
         """A copy of this pose's static scene in RGB, shaded once per pose while the materials and the light stay
         (most of a frame's pixels; a step then shades only the objects' pixels over it)."""
-        key = (round(self._position[0], 3), round(self._position[2], 3), round(self._yaw, 2), round(self._horizon, 2))
+        key = self._pose_key()
         frame = self._static_rgb.get(key)
         if frame is None:
             static_buf = self._static()[0]

@@ -55,6 +55,12 @@ INTERACTION_COSTS = {
     "interaction-x50": (X50_COST, X50_COST),
 }
 
+def same_share(pixels_at_128: float, height: int, width: int) -> float:
+    """A pixel count set for 128 x 128 frames as the same share of a height x width frame (25 px at 128: 100 at 256),
+    so that a size threshold means the same object at every render size."""
+    return pixels_at_128 * height * width / 128**2
+
+
 def check_render_size(size: int) -> None:
     """Raise ValueError when a render size is outside RENDER_SIZE_RANGE."""
     lo, hi = RENDER_SIZE_RANGE

@@ -68,11 +68,11 @@ def colour_samples(scene: str, task: str, layouts: str, resets: int, size: int |
     """(mean RGB of each pickupable object's instance mask, its type) over random views (a reachable cell, a
     heading, horizon 30) of `resets` episodes of one kitchen at the task's render size (or size): the colour-only
     classifier's data."""
-    from envs.episodes import RENDER_SIZES
+    from envs.episodes import RENDER_SIZES, same_share
     from envs.thor import ground_truth
 
     size = size or RENDER_SIZES[task]
-    min_pixels = MIN_MASK_PIXELS * size * size / 128**2
+    min_pixels = same_share(MIN_MASK_PIXELS, size, size)
 
     env = ThorPickupEnv(scene=scene, backend="minithor", width=size, height=size, ground_truth=True, task=task,
                         layouts=layouts)  # fmt: skip

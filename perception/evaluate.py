@@ -24,6 +24,7 @@ import numpy as np
 import torch
 import tyro
 
+from envs.episodes import same_share
 from perception.dataset import load_masks
 from perception.yolo_sam import (
     CLASSES,
@@ -72,7 +73,7 @@ RECALL_MIN_PIXELS = 25  # the smallest in-view target the recall counts, at 128 
 
 def recall_min_pixels(height, width):
     """... and the same share of any other frame (100 px at 256 x 256)."""
-    return RECALL_MIN_PIXELS * height * width / 128**2
+    return same_share(RECALL_MIN_PIXELS, height, width)
 
 
 def load_split(root, split):

@@ -40,10 +40,9 @@ def row(results):
     cost = np.mean([e.get("invalid_cost", np.nan) for e in episodes])
     successes = sum(e["success"] for e in episodes)
     per_success = attempts.sum() / successes if successes else np.nan  # no success: no attempts per success
-    seeds = sorted(r.get("seed") for r in results)
     by_seed = " / ".join(f"{r['success_rate']:.0f}" for r in results) if len(results) > 1 else ""
     return dict(success=100 * success, by_seed=by_seed, attempts=attempts.mean(), per_success=per_success, wrong=wrong,
-                cost=cost, episodes=len(episodes), seeds=seeds)  # fmt: skip
+                cost=cost, episodes=len(episodes))  # fmt: skip
 
 
 def table(data_dir):

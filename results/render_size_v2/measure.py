@@ -163,7 +163,7 @@ def detector_quality(sizes, frames):
             dataset.collect(dataset.Args(out=tmp, frames=frames, val_fraction=1.0, scenes="paper", layouts="eval",
                                          size=size, seed=1))  # fmt: skip
             images, masks, classes = evaluate.load_split(tmp, "val")
-        min_pixels = round(16 * size * size / 128**2)
+        min_pixels = round(episodes.same_share(16, size, size))
         r = evaluate.evaluate(p, images, masks, classes, min_pixels=min_pixels, recall_conf=0.05)
         out[size] = dict(r, min_pixels=min_pixels, recall_min_pixels=evaluate.recall_min_pixels(size, size))
         print(size, json.dumps(out[size]), flush=True)

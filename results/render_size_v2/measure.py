@@ -5,8 +5,10 @@ side by side on one machine:
     python -m results.render_size_v2.measure speed --old-tree /tmp/old   # MiniThor steps/s, this tree vs an older one
     python -m results.render_size_v2.measure sps                # both scripts' SPS, a short run each
     python -m results.render_size_v2.measure detector           # the committed v2 detector on fresh frames per size
+    python -m results.render_size_v2.measure finetune --sizes 256 --hours 0.5   # the same short fine-tune per size
 
-Each writes <what>.json here (with the CPU and the commit); README.md is the table and the choice. `--old-tree` is a
+Each writes <what>.json here (finetune: finetune_<size>.json; one size per process, so two sizes can run side by
+side, one core each; rerun after an interruption: the data is kept and the training resumes) with the CPU and the commit; README.md is the table and the choice. `--old-tree` is a
 checkout of the code before the compiled renderer (git worktree add /tmp/old 1bed8f4~2), so both renderers run in one
 measurement, interleaved.
 """
@@ -170,9 +172,52 @@ def detector_quality(sizes, frames):
     return dict(frames=frames, weights=[Path(yolo).name, Path(sam).name], quality=out, **machine())
 
 
+FINETUNE_FRAMES = 3000  # rendered frames per size (80 % train, 20 % val), FloorPlan1-20's training layouts
+# the fine-tunes are compared on held-out layouts of the design kitchens only (FloorPlan5-20: in neither table)
+FINETUNE_TEST_SCENES = ",".join(f"FloorPlan{n}" for n in range(5, 21))
+
+
+def finetune(size, hours, frames, test_frames, runs="runs/perception"):
+    """The committed v2 detector fine-tuned for `hours` (one torch thread, no dataloader workers) on frames rendered
+    at `size` and fed at that size (no upsampling), then scored, as `detector` scores, on fresh frames of
+    FINETUNE_TEST_SCENES's held-out layouts (FloorPlan5-20) at that size, beside the committed detector before the fine-tune.
+    Resumable: the data is kept under runs/, and an interrupted training goes on from its last.pt."""
+    import torch
+
+    from perception import dataset, evaluate
+    from perception.yolo_sam import TASK_WEIGHTS, Perception
+
+    torch.set_num_threads(1)
+    yolo, sam = TASK_WEIGHTS["v2"]
+    data, name = Path(runs) / f"size_{size}", f"size_{size}"
+    weights, last = Path(runs) / f"{name}.pt", Path(runs) / name / "weights" / "last.pt"
+    if not (data / "data.yaml").exists():
+        dataset.collect(dataset.Args(out=str(data), frames=frames, seed=7, size=size))
+    start = time.time()
+    if not weights.exists():
+        argv = ["--data", str(data / "data.yaml"), "--model", yolo, "--imgsz", str(size), "--time", str(hours),
+                "--threads", "1", "--workers", "0", "--project", runs, "--name", name, "--out", str(weights)]  # fmt: skip
+        resume = ["--resume"] if last.exists() else []
+        subprocess.run([sys.executable, "-m", "perception.train_yolo", *argv, *resume], check=True)
+    scores = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        dataset.collect(dataset.Args(out=tmp, frames=test_frames, val_fraction=1.0, scenes=FINETUNE_TEST_SCENES,
+                                     layouts="eval", size=size, seed=1))  # fmt: skip
+        images, masks, classes = evaluate.load_split(tmp, "val")
+    min_pixels = round(episodes.same_share(16, size, size))
+    for label, detector in (("committed", yolo), ("fine-tuned", str(weights))):
+        p = Perception(yolo_weights=detector, sam_checkpoint=sam, sam_type="mini", conf=0.001, runtime="torch")
+        scores[label] = dict(evaluate.evaluate(p, images, masks, classes, min_pixels=min_pixels, recall_conf=0.05),
+                             yolo_imgsz=p.yolo_imgsz)  # fmt: skip
+        print(size, label, json.dumps(scores[label]), flush=True)
+    return dict(size=size, hours=hours, train_frames=frames, test_frames=test_frames, test_scenes=FINETUNE_TEST_SCENES,
+                min_pixels=min_pixels, weights=[Path(yolo).name, Path(sam).name], quality=scores,
+                wall_s=round(time.time() - start), **machine())  # fmt: skip
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", choices=("sizes", "speed", "sps", "detector"))
+    parser.add_argument("what", choices=("sizes", "speed", "sps", "detector", "finetune"))
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
     parser.add_argument("--old-tree", help="speed, sps: a checkout of the older code, measured beside this one")
     parser.add_argument("--steps", type=int, default=None, help="speed: benchmark steps; sps: steps per run")
@@ -180,7 +225,8 @@ def main(argv=None):
     parser.add_argument("--layouts", type=int, default=5, help="sizes: training layouts per kitchen")
     parser.add_argument("--poses", type=int, default=10, help="sizes: agent poses per layout")
     parser.add_argument("--scripts", nargs="+", default=["ppo_baseline", "ppo_perception"], help="sps: which")
-    parser.add_argument("--frames", type=int, default=200, help="detector: test frames per size")
+    parser.add_argument("--frames", type=int, default=200, help="detector, finetune: test frames per size")
+    parser.add_argument("--hours", type=float, default=0.5, help="finetune: training budget per size")
     parser.add_argument("--out", help="where to write the JSON (default: results/render_size_v2/<what>.json)")
     args = parser.parse_args(argv)
     for size in args.sizes:
@@ -191,9 +237,14 @@ def main(argv=None):
         result = renderer_speed(args.sizes, args.old_tree, args.steps or 3000, args.rounds)
     elif args.what == "sps":
         result = script_sps(args.sizes, args.steps or 12288, args.old_tree, args.scripts)
+    elif args.what == "finetune":
+        if len(args.sizes) != 1:
+            parser.error("finetune takes one --sizes value per process (run two processes for two sizes)")
+        result = finetune(args.sizes[0], args.hours, FINETUNE_FRAMES, args.frames)
     else:
         result = detector_quality(args.sizes, args.frames)
-    path = Path(args.out or HERE / f"{args.what}.json")
+    name = f"finetune_{args.sizes[0]}" if args.what == "finetune" else args.what
+    path = Path(args.out or HERE / f"{name}.json")
     path.write_text(json.dumps(result, indent=1) + "\n")
     print(f"wrote {path}")
 

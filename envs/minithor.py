@@ -571,15 +571,23 @@ def first_last_true(present):
 
 
 class Event:
-    """One step's answer, with ai2thor's attribute names; masks and boxes are computed on first use."""
+    """One step's answer, with ai2thor's attribute names; the segmentation frame (from the face-id buffer and the
+    faces' colours, `segmentation`), masks and boxes are computed on first use: most steps never read them."""
 
     def __init__(self, metadata, frame, depth_frame, segmentation, inst_buffer, instance_ids, counts):
         self.metadata = metadata
         self.frame = frame
         self.depth_frame = depth_frame
-        self.instance_segmentation_frame = segmentation
+        self._segmentation, self._segmentation_frame = segmentation, None  # (face colours, face-id buffer) or None
         self._inst, self._ids, self._counts = inst_buffer, instance_ids, counts
         self._masks = self._boxes = None
+
+    @property
+    def instance_segmentation_frame(self):
+        if self._segmentation_frame is None and self._segmentation is not None:
+            face_seg, buf = self._segmentation
+            self._segmentation_frame = np.take(face_seg, buf, axis=0)
+        return self._segmentation_frame
 
     def _compute_masks(self):
         self._masks, self._boxes = {}, {}
@@ -1225,9 +1233,10 @@ class Controller:
         return faces, normals, centres
 
     def _images(self):
-        """This pose's (frame, instance buffer, pixels per instance, depth, segmentation, camera centre), from the
-        pose cache when the objects have not changed since it was drawn. The frame, depth and segmentation, which
-        Event exposes, are the caller's own copies, so that changing them changes no later event."""
+        """This pose's (frame, instance buffer, pixels per instance, depth, segmentation source, camera centre), from
+        the pose cache when the objects have not changed since it was drawn. The frame and depth, which Event exposes,
+        are the caller's own copies, so that changing them changes no later event; the segmentation source (face
+        colours, face-id buffer) is only read, and each Event draws its own frame from it."""
         settings = self.renderDepthImage, self.renderInstanceSegmentation
         key = (*self._position.tolist(), self._yaw, self._horizon, *settings)
         hit = self._pose_cache.get(key)
@@ -1238,7 +1247,7 @@ class Controller:
         else:
             self._pose_cache.move_to_end(key)
         frame, inst, counts, depth, seg, cam = hit
-        return frame.copy(), inst, counts, _copy(depth), _copy(seg), cam
+        return frame.copy(), inst, counts, _copy(depth), seg, cam  # seg: what Event computes its frame from
 
     def _draw_images(self):
         """Render this pose and look up its images (what _images keeps)."""
@@ -1251,7 +1260,7 @@ class Controller:
         if self.renderDepthImage:
             inv = self._inv_depth(buf, planes)
             depth = np.where(inv > 0, 1.0 / np.maximum(inv, 1e-6), FAR).astype(np.float32)
-        seg = np.take(self._face_seg, buf, axis=0) if self.renderInstanceSegmentation else None
+        seg = (self._face_seg, buf) if self.renderInstanceSegmentation else None
         frame = np.take(self._face_rgb, buf, axis=0)
         return frame, inst, counts, depth, seg, cam
 
@@ -1333,11 +1342,11 @@ class Controller:
         counts = np.zeros(len(self._ids) + 1, np.int64)
         inst = np.empty((h, w) if self.renderInstanceSegmentation else (1, 1), np.int32)  # the masks' source
         depth = np.empty((h, w) if self.renderDepthImage else (1, 1), np.float32)
-        seg = np.empty((h, w, 3) if self.renderInstanceSegmentation else (1, 1, 3), np.uint8)
-        raster.look_up(buf, planes, self._xn, self._yn_row, self._face_inst, inst, counts, depth, self._face_seg, seg,
-                       np.float32(FAR))  # fmt: skip
+        no_seg = np.empty((1, 1, 3), np.uint8)  # Event draws the segmentation frame from buf when it is read
+        raster.look_up(buf, planes, self._xn, self._yn_row, self._face_inst, inst, counts, depth, self._face_seg,
+                       no_seg, np.float32(FAR))  # fmt: skip
         segmented, depth = self.renderInstanceSegmentation, depth if self.renderDepthImage else None
-        return frame, inst if segmented else None, counts, depth, seg if segmented else None, cam
+        return frame, inst if segmented else None, counts, depth, (self._face_seg, buf) if segmented else None, cam
 
     def _static_frame(self, buf, shading):
         """A copy of this pose's static scene in RGB, shaded once per pose while the materials and the light stay

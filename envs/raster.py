@@ -132,76 +132,108 @@ def _wave(t):
     return s * (np.float32(16.0) * t * (HALF - t))
 
 
-@njit(cache=True, nogil=True, fastmath=True)
-def _pattern(kind, u, v, table):
-    """A texture's value in [-1, 1] at surface coordinates (u, v), in periods: smooth value noise, stripes, a checker,
-    dots, or grain (rings pushed about by noise)."""
+# fastmath without reassociation or approximate reciprocals: a run's vectorised loop then computes what the
+# one-pixel-at-a-time arithmetic does (the texture's floor() boundaries fall on the same pixels)
+RUN_MATH = {"nnan", "ninf", "nsz", "contract", "afn"}
+
+
+@njit(cache=True, nogil=True, fastmath=RUN_MATH)
+def _run_pattern(kind, xn, x0, x1, pa, pby, pc, c0, c1, c2y, c3, c4, c5, c6y, c7, table, u, v, out):
+    """out[x0:x1] = one face's texture pattern at a run of pixels x0..x1-1 of one row (pby, c2y, c6y: the row's
+    terms; u, v: scratch). First the surface coordinates, then the pattern in one loop per texture kind, so that
+    each loop vectorises; the arithmetic and its order are a lone pixel's: 1/depth = pa xn + pb yn + pc, then
+    u = c0 + depth (c1 xn + c2 yn + c3), v likewise."""
+    for i in range(x0, x1):
+        z = ONE / max(pa * xn[i] + pby + pc, MIN_INV_DEPTH)
+        u[i] = c0 + z * (c1 * xn[i] + c2y + c3)
+        v[i] = c4 + z * (c5 * xn[i] + c6y + c7)
     if kind == NOISE:
-        return _value_noise(table, u, v)
-    if kind == STRIPES:
-        return ONE if (np.int32(np.floor(TWO * u)) & 1) == 0 else -ONE
-    if kind == CHECKER:
-        return ONE if ((np.int32(np.floor(u)) + np.int32(np.floor(v))) & 1) == 0 else -ONE
-    if kind == DOTS:
-        du, dv = u - np.floor(u) - HALF, v - np.floor(v) - HALF
-        return ONE if du * du + dv * dv < DOT_RADIUS_SQ else DOT_BACKGROUND
-    if kind == GRAIN:
-        return _wave(u + GRAIN_WOBBLE * _value_noise(table, QUARTER * u, HALF * v))
-    return np.float32(0.0)
+        for i in range(x0, x1):
+            out[i] = _value_noise(table, u[i], v[i])
+    elif kind == STRIPES:
+        for i in range(x0, x1):
+            out[i] = ONE if (np.int32(np.floor(TWO * u[i])) & 1) == 0 else -ONE
+    elif kind == CHECKER:
+        for i in range(x0, x1):
+            out[i] = ONE if ((np.int32(np.floor(u[i])) + np.int32(np.floor(v[i]))) & 1) == 0 else -ONE
+    elif kind == DOTS:
+        for i in range(x0, x1):
+            du, dv = u[i] - np.floor(u[i]) - HALF, v[i] - np.floor(v[i]) - HALF
+            out[i] = ONE if du * du + dv * dv < DOT_RADIUS_SQ else DOT_BACKGROUND
+    elif kind == GRAIN:
+        for i in range(x0, x1):
+            out[i] = _wave(u[i] + GRAIN_WOBBLE * _value_noise(table, QUARTER * u[i], HALF * v[i]))
+    else:
+        out[x0:x1] = ZERO
 
 
-@njit(cache=True, nogil=True, fastmath=True)
+@njit(cache=True, nogil=True, fastmath=RUN_MATH)
 def shade(buf, planes, xn, yn, lit, texture, contrast, coefficients, noise_table, first_face, rgb):
     """RGB (H, W, 3) uint8 of the pixels of buf (H, W) whose face id is first_face or more (the others keep what rgb
     holds): the face's lit colour times 1 + contrast x its texture's pattern at the pixel's surface point. lit
-    (faces, 3), texture, contrast and coefficients (faces, 8: texture_coefficients) are per face id."""
+    (faces, 3), texture, contrast and coefficients (faces, 8: texture_coefficients) are per face id.
+
+    Row by row, in runs of one face id: a run reads its face's tables once and its pattern in one loop."""
     height, width = buf.shape
+    pattern, u, v = np.empty(width, np.float32), np.empty(width, np.float32), np.empty(width, np.float32)
+    c = coefficients
     for y in range(height):
         yy = yn[y]
-        for x in range(width):
+        x = 0
+        while x < width:
             fid = buf[y, x]
-            if fid < first_face:
-                continue
-            factor = ONE
-            kind = texture[fid]
-            if kind != 0:
-                xx = xn[x]
-                inv = planes[fid, 0] * xx + planes[fid, 1] * yy + planes[fid, 2]
-                z = ONE / max(inv, MIN_INV_DEPTH)
-                c = coefficients
-                u = c[fid, 0] + z * (c[fid, 1] * xx + c[fid, 2] * yy + c[fid, 3])
-                v = c[fid, 4] + z * (c[fid, 5] * xx + c[fid, 6] * yy + c[fid, 7])
-                factor = ONE + contrast[fid] * _pattern(kind, u, v, noise_table)
-            for ch in range(3):
-                rgb[y, x, ch] = np.uint8(min(max(lit[fid, ch] * factor, ZERO), MAX_RGB))
+            end = x + 1
+            while end < width and buf[y, end] == fid:
+                end += 1
+            if fid >= first_face:
+                kind = texture[fid]
+                if kind == 0:
+                    pattern[x:end] = ZERO
+                else:
+                    _run_pattern(kind, xn, x, end, planes[fid, 0], planes[fid, 1] * yy, planes[fid, 2],
+                                 c[fid, 0], c[fid, 1], c[fid, 2] * yy, c[fid, 3],
+                                 c[fid, 4], c[fid, 5], c[fid, 6] * yy, c[fid, 7], noise_table, u, v, pattern)  # fmt: skip
+                k, r, g, b = contrast[fid], lit[fid, 0], lit[fid, 1], lit[fid, 2]
+                for i in range(x, end):
+                    factor = ONE + k * pattern[i]
+                    rgb[y, i, 0] = np.uint8(min(max(r * factor, ZERO), MAX_RGB))
+                    rgb[y, i, 1] = np.uint8(min(max(g * factor, ZERO), MAX_RGB))
+                    rgb[y, i, 2] = np.uint8(min(max(b * factor, ZERO), MAX_RGB))
+            x = end
 
 
 @njit(cache=True, nogil=True)
 def look_up(buf, planes, xn, yn, face_inst, inst, counts, depth, face_seg, seg, far):
     """Per pixel of buf (H, W): counts (instances + 1) of its face's instance (face_inst); inst (H, W) that instance,
     depth (H, W) from its face's plane (far where nothing is drawn) and seg (H, W, 3) its face's colour (face_seg),
-    each only when it has the frame's shape (pass a (1, 1) array to skip it)."""
+    each only when it has the frame's shape (pass a (1, 1) array to skip it). Row by row, in runs of one face id:
+    a run reads its face's tables once."""
     height, width = buf.shape
     want_inst, want_depth, want_seg = inst.shape[0] == height, depth.shape[0] == height, seg.shape[0] == height
-    run_of, run = face_inst[buf[0, 0]], 0  # pixels in a row share an instance: count runs, not pixels
     for y in range(height):
-        for x in range(width):
+        x = 0
+        while x < width:
             fid = buf[y, x]
+            end = x + 1
+            while end < width and buf[y, end] == fid:
+                end += 1
             k = face_inst[fid]
-            if k == run_of:
-                run += 1
-            else:
-                counts[run_of] += run
-                run_of, run = k, 1
+            counts[k] += end - x
             if want_inst:
-                inst[y, x] = k
+                inst[y, x:end] = k
             if want_depth:
-                inv = planes[fid, 0] * xn[x] + planes[fid, 1] * yn[y] + planes[fid, 2]
-                depth[y, x] = ONE / max(inv, MIN_INV_DEPTH) if inv > 0 else far
+                pa, row = planes[fid, 0], planes[fid, 1] * yn[y]
+                pc = planes[fid, 2]
+                for i in range(x, end):
+                    inv = pa * xn[i] + row + pc
+                    depth[y, i] = ONE / max(inv, MIN_INV_DEPTH) if inv > 0 else far
             if want_seg:
-                for ch in range(3):
-                    seg[y, x, ch] = face_seg[fid, ch]
-    counts[run_of] += run
+                r, g, b = face_seg[fid, 0], face_seg[fid, 1], face_seg[fid, 2]
+                for i in range(x, end):
+                    seg[y, i, 0] = r
+                    seg[y, i, 1] = g
+                    seg[y, i, 2] = b
+            x = end
 
 
 @njit(cache=True, nogil=True)

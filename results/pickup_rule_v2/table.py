@@ -40,15 +40,19 @@ def row(results):
     cost = np.mean([e.get("invalid_cost", np.nan) for e in episodes])
     successes = sum(e["success"] for e in episodes)
     per_success = attempts.sum() / successes if successes else np.nan  # no success: no attempts per success
-    by_seed = " / ".join(f"{r['success_rate']:.0f}" for r in results) if len(results) > 1 else ""
-    return dict(success=100 * success, by_seed=by_seed, attempts=attempts.mean(), per_success=per_success, wrong=wrong,
-                cost=cost, episodes=len(episodes))  # fmt: skip
+    several = len(results) > 1
+    by_seed = " / ".join(f"{r['success_rate']:.0f}" for r in results) if several else ""
+    attempts_by_seed = " / ".join(
+        f"{np.mean([e['interaction_attempts'] for e in r['per_episode']]):.1f}" for r in results
+    ) if several else ""  # fmt: skip
+    return dict(success=100 * success, by_seed=by_seed, attempts=attempts.mean(), attempts_by_seed=attempts_by_seed,
+                per_success=per_success, wrong=wrong, cost=cost, episodes=len(episodes))  # fmt: skip
 
 
 def table(data_dir):
     runs = load(data_dir)
     lines = [
-        "| rule | policy | success % (per seed) | PickupObject / episode | per success | wrong pickups / episode "
+        "| rule | policy | success % (per seed) | PickupObject / episode (per seed) | per success | wrong pickups / episode "
         "| c / episode | episodes |",
         "|---|---|---|---|---|---|---|---|",
     ]
@@ -60,7 +64,8 @@ def table(data_dir):
                 continue
             r = row(results)
             seeds = f" ({r['by_seed']})" if r["by_seed"] else ""
-            lines.append(f"| {rule} | {policy} | {r['success']:.1f}{seeds} | {r['attempts']:.1f} | {r['per_success']:.1f} "
+            attempt_seeds = f" ({r['attempts_by_seed']})" if r["attempts_by_seed"] else ""
+            lines.append(f"| {rule} | {policy} | {r['success']:.1f}{seeds} | {r['attempts']:.1f}{attempt_seeds} | {r['per_success']:.1f} "
                          f"| {r['wrong']:.2f} | {r['cost']:.2f} | {r['episodes']} |")  # fmt: skip
     return "\n".join(lines)
 

@@ -26,7 +26,7 @@ import run_utils  # isort:skip
 from envs import pose_store  # isort:skip
 from envs.thor import EVAL_LAYOUTS, ThorPickupEnv, make_env  # isort:skip
 from perception.cache import default_cache_dir  # isort:skip
-from perception.yolo_sam import TASK_WEIGHTS, Perception, overlay  # isort:skip
+from perception.yolo_sam import Perception, overlay, task_weights  # isort:skip
 
 POLICY_INPUT_SIZE = 64  # the CNN sees the frame area-resized to 64x64: 5x cheaper updates than at 128
 EVAL_EPISODES = 20  # episodes of each periodic evaluation (about +/- 10 points of binomial noise)
@@ -281,9 +281,9 @@ if __name__ == "__main__":
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     machine = run_utils.machine_settings(args, device)  # threads, allocator and "auto" precision, on this machine
     try:  # frozen (eval mode, no grad, not in the optimizer); built before seeding: building draws from torch's RNG
+        yolo_weights, sam_checkpoint = task_weights(args.task, args.yolo_weights, args.sam_checkpoint)
         perception = Perception(
-            yolo_weights=args.yolo_weights or TASK_WEIGHTS[args.task][0], masks=args.masks, conf=args.conf,
-            sam_checkpoint=args.sam_checkpoint or TASK_WEIGHTS[args.task][1],
+            yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, masks=args.masks, conf=args.conf,
             detections=args.detections, device=device, precision=machine["precision"], runtime="auto",
             cache_bytes=PERCEPTION_CACHE_MB * 2**20, cache_dir=str(default_cache_dir()),
         )  # fmt: skip

@@ -10,7 +10,6 @@ import ctypes.util
 import importlib.util
 import json
 import os
-import platform
 import random
 import signal
 import subprocess
@@ -23,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+
+from envs.machine import describe_machine, has_amx
 
 ROOT = Path(__file__).resolve().parent
 EVAL_SEED_OFFSET = 10**6  # evaluation episodes use reset seeds 10**6 + k; training resets use seed + env index
@@ -336,26 +337,6 @@ def write_eval_json(path, metrics, **labels):
 # ---- the machine ---------------------------------------------------------------------------------------------------
 
 
-def cpu_info(key):
-    """One field of /proc/cpuinfo's first processor ('' where there is none, e.g. macOS)."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith(key):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return ""
-
-
-def cpu_model():
-    return cpu_info("model name") or platform.processor() or platform.machine()
-
-
-def has_amx():
-    return "amx_bf16" in cpu_info("flags").split()
-
-
 def resolve_precision(precision, device):
     """'auto' -> 'bf16' where bf16 autocast pays (CUDA with bf16, or a CPU with AMX; on AVX-512 alone it is ~2x
     slower than fp32), else 'fp32'. 'fp32' and 'bf16' stay as they are."""
@@ -366,11 +347,6 @@ def resolve_precision(precision, device):
     if torch.device(device).type == "cuda":
         return "bf16" if torch.cuda.is_bf16_supported() else "fp32"
     return "bf16" if has_amx() else "fp32"
-
-
-def describe_machine():
-    """One line for logs and benchmark output, e.g. 'AMD EPYC, 2 cores, AMX: no'."""
-    return f"{cpu_model()}, {os.cpu_count()} cores, AMX: {'yes' if has_amx() else 'no'}"
 
 
 def keep_freed_memory(mmap_threshold=32 << 20, trim_threshold=256 << 20):

@@ -2,12 +2,7 @@
 version, which object layouts a split may use, the start cells that keep the target out of reach, and how the
 reward's c charges PickupObject and DropHandObject (the pickup rule).
 
-Task versions (issue 29):
-  - "v1": the task of the committed results: any of a kitchen's 25 layouts, a start anywhere the target can be
-    reached from (31 % of v1's evaluation episodes could pick the target up at once), MiniThor's v1 look.
-  - "v2": the default: starts at least `min_start_steps` grid steps from every pose that can pick the target up,
-    training and evaluation layouts disjoint, MiniThor's v2 look (shapes, materials, lighting; envs/appearance.py)
-    with AI2-THOR's RandomizeMaterials / RandomizeLighting sent every episode.
+Task versions: envs/tasks.py says what each one fixes; the per-task dicts below are views of its table.
 
 Layouts: a kitchen has LAYOUT_SETS real object placements (ALFRED's pose sets), and InitialRandomSpawn's
 `randomSeed` picks one in MiniThor (seed mod LAYOUT_SETS). A split draws seeds whose residue lies in its range, so
@@ -21,18 +16,15 @@ so both backends charge alike. A PickupObject with a full hand fails, as in AI2-
 
 from __future__ import annotations
 
-TASKS = ("v1", "v2")
+from envs.tasks import DEFAULT_TASK, TASKS  # noqa: F401  (episodes.DEFAULT_TASK: the default task)
+
 LAYOUT_SETS = 25  # ALFRED's pose sets per kitchen (envs/scenes/*/object-poses.json)
 # pose sets per split: evaluation (and the detector's test frames) use layouts that training never sees
 LAYOUT_SPLITS = {"train": range(0, 20), "eval": range(20, 25), "all": range(0, LAYOUT_SETS)}
-DEFAULT_LAYOUTS = {"v1": "all", "v2": "train"}
-EVAL_LAYOUTS = {"v1": "all", "v2": "eval"}  # what the agents' evaluation (and random's and the oracle's) draws from
-# grid steps from the start cell to the nearest cell the target can be picked from; v2's value is chosen in
-# results/minithor_v2/README.md (free-win starts and random's success at 0, 2, 4, 6, 8 steps)
-DEFAULT_MIN_START_STEPS = {"v1": 0, "v2": 4}
-# the frame's side in pixels (square, AI2-THOR's width = height); v2's is chosen in results/render_size_v2 (object
-# sizes, detector quality and speed at 128, 224, 256 and 300): at 128 the median object is a few pixels
-RENDER_SIZES = {"v1": 128, "v2": 256}
+DEFAULT_LAYOUTS = {name: task.layouts for name, task in TASKS.items()}
+EVAL_LAYOUTS = {name: task.eval_layouts for name, task in TASKS.items()}  # the agents' evaluation, random's, the oracle's
+DEFAULT_MIN_START_STEPS = {name: task.min_start_steps for name, task in TASKS.items()}  # results/minithor_v2
+RENDER_SIZES = {name: task.render_size for name, task in TASKS.items()}  # v2's: results/render_size_v2
 RENDER_SIZE_RANGE = (64, 1024)  # at least the policy's 64 x 64 input; at most what a step can afford
 SEED_RANGE = 2**31 - 1  # InitialRandomSpawn seeds are 31-bit, as v1 drew them
 
@@ -42,8 +34,7 @@ PICKUP_RULES = {
     "interaction-x10": "a failed or wrong pickup and a failed DropHandObject: c = 10; other failed actions: c = 1",
     "interaction-x50": "a failed or wrong pickup and a failed DropHandObject: c = 50; other failed actions: c = 1",
 }
-# v2's default is to come from results/pickup_rule_v2 (lenient until then); v1 keeps the committed results' rule
-DEFAULT_PICKUP_RULE = {"v1": "lenient", "v2": "lenient"}
+DEFAULT_PICKUP_RULE = {name: task.pickup_rule for name, task in TASKS.items()}  # v2's: results/pickup_rule_v2
 INTERACTIONS = ("PickupObject", "DropHandObject")
 FAILED_ACTION_COST = 1.0  # c of a failed action under every rule (a blocked move, a look past its limit, ...)
 X10_COST, X50_COST = 10.0, 50.0  # the interaction-x10 and interaction-x50 rules' weights

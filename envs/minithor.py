@@ -26,7 +26,8 @@ for bit), and "v2" (issue 29; envs/appearance.py), where round types are round, 
 texture, floor, walls and counters are textured, AI2-THOR's RandomizeMaterials / RandomizeLighting redraw them, and
 InitialRandomSpawn also varies where the real objects stand.
 
-Pictures, maps and the speed benchmark live beside it in envs/minithor_tools.py.
+Pictures, maps and the speed benchmark live beside it in envs/minithor_tools.py (`python -m envs.minithor_tools`);
+envs/catalog.py lists the scenes.
 """
 
 import hashlib
@@ -34,17 +35,15 @@ import json
 import math
 import os
 import pickle
-import re
 from collections import OrderedDict
 
 import cv2
 import numpy as np
 
 from envs import appearance, pose_store, raster
+from envs.catalog import SCENE_FILES, available_scenes, scene_folders
+from envs.masks import first_last_true
 
-SCENES_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")  # the bundled FloorPlan1-25
-SCENES_DIR_VARIABLE = "MINITHOR_SCENES_DIR"  # a folder of more scene folders (its names hide bundled ones)
-SCENE_FILES = ("layout.npy", "object-poses.json", "objects.json", "openable.json")  # what makes a scene folder
 AGENT_Y = 0.9009992  # agent position y in these kitchens (ALFRED init actions)
 CAMERA_HEIGHT = 0.675  # camera above the agent position, as in AI2-THOR
 NEAR, FAR = 0.1, 20.0  # AI2-THOR's cameraNearPlane / cameraFarPlane
@@ -154,25 +153,6 @@ BOX_CORNER_SIGNS = np.array([[(i >> 2) & 1, (i >> 1) & 1, i & 1] for i in range(
 BOX_FACES = np.array([[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]])
 BOX_NORMALS = np.array([[-1, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1], [0, 0, 1]], float)
 FACE_SHADE = np.array([0.75, 0.85, 0.5, 1.0, 0.65, 0.9])
-
-
-def scene_folders():
-    """{scene name: its folder} of every folder holding SCENE_FILES, in $MINITHOR_SCENES_DIR and then in SCENES_DIR."""
-    roots = [SCENES_DIR]
-    if os.environ.get(SCENES_DIR_VARIABLE):
-        roots.insert(0, os.environ[SCENES_DIR_VARIABLE])
-    folders = {}
-    for root in roots:
-        for name in sorted(os.listdir(root)) if os.path.isdir(root) else []:
-            folder = os.path.join(root, name)
-            if name not in folders and all(os.path.isfile(os.path.join(folder, f)) for f in SCENE_FILES):
-                folders[name] = folder
-    return folders
-
-
-def available_scenes():
-    """The scene names, in natural order (FloorPlan2 before FloorPlan10)."""
-    return sorted(scene_folders(), key=lambda name: [int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name)])
 
 
 def object_id(object_type, x, y, z):
@@ -563,11 +543,6 @@ def _clip_near(poly):
 
 def _copy(array):
     return None if array is None else array.copy()
-
-
-def first_last_true(present):
-    """The first and the last True index in each row of a 2-D bool array whose rows all hold a True."""
-    return present.argmax(1), present.shape[1] - 1 - present[:, ::-1].argmax(1)
 
 
 class Event:
@@ -1454,9 +1429,3 @@ class Controller:
         masks = inst if self.renderInstanceSegmentation else None
         self.last_event = Event(metadata, frame, depth, seg, masks, self._ids, counts)
         return self.last_event
-
-
-if __name__ == "__main__":  # README.md's `python -m envs.minithor --benchmark`: the tools are in minithor_tools.py
-    from envs import minithor_tools
-
-    minithor_tools.main()

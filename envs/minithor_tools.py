@@ -18,7 +18,8 @@ import cv2
 import numpy as np
 
 from envs import episodes, minithor
-from envs.minithor import AGENT_Y, CELL, DEFAULT_OBJECT, OBJECTS, RECEPTACLES, Controller, available_scenes
+from envs.catalog import available_scenes
+from envs.minithor import AGENT_Y, CELL, DEFAULT_OBJECT, OBJECTS, RECEPTACLES, Controller
 
 
 def top_down_map(controller, scale=80):

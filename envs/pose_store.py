@@ -28,8 +28,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-import run_utils
 from envs.disk_store import SqliteStore, cache_dir
+from envs.machine import cpu_model
 
 FORMAT = 1  # bump when the stored layout changes
 VARIABLE = "MINITHOR_POSE_CACHE"
@@ -76,7 +76,7 @@ def namespace(view, scene_folder, scene_files) -> dict:
         with open(path, "rb") as f:
             digest.update(hashlib.sha256(f.read()).digest())
     return dict(format=FORMAT, view=list(view), files=digest.hexdigest(), python=platform.python_version(),
-                numpy=np.__version__, opencv=cv2.__version__, cpu=run_utils.cpu_model())  # fmt: skip
+                numpy=np.__version__, opencv=cv2.__version__, cpu=cpu_model())  # fmt: skip
 
 
 class PoseStore:

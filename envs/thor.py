@@ -24,8 +24,9 @@ import types as types_
 import gymnasium as gym
 import numpy as np
 
-from envs import episodes
+from envs import catalog, episodes
 from envs.episodes import EVAL_LAYOUTS  # noqa: F401  (the scripts' evaluation env reads it here)
+from envs.masks import first_last_true
 
 BACKENDS = ("auto", "thor", "minithor")
 ACTIONS = ("MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "PickupObject", "DropHandObject")
@@ -120,10 +121,8 @@ def resolve_backend(backend: str) -> str:
 
 def scene_list(backend: str) -> list[str]:
     """The scenes that `scene="all"` draws from: MiniThor's scene folders (envs/scenes/ and $MINITHOR_SCENES_DIR,
-    see envs/minithor.py), on the thor backend those of them that are iTHOR kitchens (the bundled FloorPlan1-25)."""
-    from envs import minithor
-
-    scenes = minithor.available_scenes()
+    see envs/catalog.py), on the thor backend those of them that are iTHOR kitchens (the bundled FloorPlan1-25)."""
+    scenes = catalog.available_scenes()
     return [s for s in scenes if ITHOR_KITCHEN.match(s)] if backend == "thor" else scenes
 
 
@@ -170,7 +169,8 @@ def check_targets(targets) -> None:
 
 
 def start_controller(
-    backend: str, scene: str, width: int, height: int, ground_truth: bool, timeout_s: float, task: str = "v1"
+    backend: str, scene: str, width: int, height: int, ground_truth: bool, timeout_s: float,
+    task: str = episodes.DEFAULT_TASK,
 ):
     """Start the simulator with the paper's settings. Both backends take the same arguments; MiniThor also takes
     the task version, which sets its look (v2: shapes, textures and AI2-THOR's material and lighting actions)."""
@@ -234,8 +234,6 @@ def navigation_efficiency(success: bool, optimal_path_length: float, path_length
 
 def ground_truth(event, objects_by_id: dict) -> types_.MappingProxyType:
     """Instance masks, xyxy boxes (pixel edges) and types of every scene object with at least one pixel in view."""
-    from envs.minithor import first_last_true  # the one copy; a numpy helper, no simulator starts
-
     in_view = [(i, m) for i, m in (event.instance_masks or {}).items() if i in objects_by_id]  # not walls, floor
     h, w = event.frame.shape[:2]
     masks = np.asarray([m for _, m in in_view], dtype=bool).reshape(-1, h, w)
@@ -288,7 +286,7 @@ class ThorPickupEnv(gym.Env):
         timeout_s: float = 60.0,
         max_restarts: int = 10,
         render_mode: str | None = None,
-        task: str = "v2",
+        task: str = episodes.DEFAULT_TASK,
         layouts: str | None = None,
         min_start_steps: int | None = None,
         pickup_rule: str | None = None,
@@ -563,7 +561,7 @@ def make_env(
     backend: str,
     seed: int,
     idx: int,
-    task: str = "v2",
+    task: str = episodes.DEFAULT_TASK,
     layouts: str | None = None,
     pickup_rule: str | None = None,
     **env_kwargs,

@@ -1,8 +1,8 @@
 # Collects a detector/segmenter dataset from the env's ground truth (YOLO-format images/labels + masks + data.yaml).
 # Usage and the dataset behind the committed weights: README.md, section "Perception".
 from dataclasses import dataclass
-from typing import Optional
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 import tyro

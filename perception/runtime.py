@@ -3,7 +3,7 @@
 `Perception(runtime=...)` picks where its three networks run:
   - "torch": PyTorch eager, the reference and the fallback;
   - "onnxruntime": the YOLO network (before NMS: ultralytics' NMS stays in torch), SAM's image encoder, and SAM's
-    prompt encoder + mask decoder in the batch-of-prompts form (`yolo_sam.sam_prompt_decode`), exported to ONNX with
+    prompt encoder + mask decoder in the batch-of-prompts form (`segmenter.sam_prompt_decode`), exported to ONNX with
     dynamic batch and run by ONNX Runtime's CPU provider;
   - "auto": "onnxruntime" on CPU in fp32 where onnxruntime is installed (measured ~1.3-1.5x faster there, see
     perception/README.md, "Runtime"), else "torch" (CUDA and CPU bf16 keep their torch paths); $PERCEPTION_RUNTIME
@@ -12,7 +12,7 @@
 An export lives in cache_dir("onnx") (perception/cache.py's root, $THOR_PICKUP_CACHE) as <name>-<digest>.onnx, where
 the digest covers the SHA-256 of the weights actually loaded (the exported module's tensors), its architecture, the
 versions of torch, onnx, onnxruntime, ultralytics and segment-anything, and the source of the code that defines the
-graph (this file and the yolo_sam functions it exports): another weights file or another version gets another file,
+graph (this file and the segmenter functions it exports): another weights file or another version gets another file,
 so a stale export is never used. `python -m perception.export` writes them ahead of a run.
 """
 
@@ -30,6 +30,7 @@ import numpy as np
 import torch
 
 from envs.disk_store import cache_dir
+from perception.segmenter import _decode, uses_box_mask_prompt
 
 RUNTIMES = ("auto", "torch", "onnxruntime")
 ONNX_OPSET = 17
@@ -84,7 +85,7 @@ class SamEncoderNet(torch.nn.Module):
 class SamDecoderNet(torch.nn.Module):
     """SAM's prompt encoder + mask decoder for N box prompts, each with its own frame's embedding: (N, C, h, w)
     embeddings, (N, 4) boxes in the model's input frame [, (N, 1, 4h, 4w) mask prompts] -> single-mask low-res logits
-    (N, 1, 4h, 4w) and IoU predictions (N, 1), as `yolo_sam.sam_prompt_decode`."""
+    (N, 1, 4h, 4w) and IoU predictions (N, 1), as `segmenter.sam_prompt_decode`."""
 
     def __init__(self, sam, decode):
         super().__init__()
@@ -175,10 +176,8 @@ def export_yolo(fused_net, imgsz, directory=None):
 
 
 def export_sam(sam, decode, directory=None):
-    """SAM's image encoder and its prompt encoder + mask decoder (`decode`, yolo_sam.sam_prompt_decode; with the
+    """SAM's image encoder and its prompt encoder + mask decoder (`decode`, segmenter.sam_prompt_decode; with the
     mask prompt where the SAM's config asks for it): paths of the two exports."""
-    from perception.yolo_sam import _decode, uses_box_mask_prompt
-
     s = sam.image_encoder.img_size
     config = dict(getattr(sam, "config", {}), img_size=s)
     encoder = SamEncoderNet(sam)

@@ -17,10 +17,11 @@ import warnings
 
 import numpy as np
 import torch
+from segment_anything.utils.transforms import ResizeLongestSide
 
-import run_utils
+from envs.machine import cpu_model, describe_machine
 from perception import runtime as rt
-from perception.yolo_sam import Perception, ResizeLongestSide, box_iou, box_mask_prompt
+from perception.yolo_sam import Perception, box_iou, box_mask_prompt
 
 CONF = 0.05  # ppo_perception.py's default detection threshold
 
@@ -75,7 +76,7 @@ def benchmark_runtimes(runtimes=("torch", "onnxruntime"), num_envs=8, repeats=20
                 runs[r].append(dict(total_ms=wall, total_cpu_ms=cpu, **{k: p.times[k] for k in stages}))
     boxes = sum(len(d["boxes"]) for d in models[runtimes[0]].detect(frames))
     print(
-        f"{run_utils.describe_machine()} ({run_utils.cpu_model()}), torch threads {torch.get_num_threads()}; "
+        f"{describe_machine()} ({cpu_model()}), torch threads {torch.get_num_threads()}; "
         f"{num_envs} held-out MiniThor frames 128x128, conf {conf}, {boxes} boxes; median of {repeats}"
     )
     rows = ("total_ms", "total_cpu_ms") + stages
@@ -169,7 +170,7 @@ def benchmark_alternatives(num_envs=8, rounds=8):
         yolo=(p_torch._torch_yolo, p_bf16._torch_yolo, lambda x: torch.from_numpy(x["images"])),
         sam_encoder=(p_torch.sam.image_encoder, p_bf16.sam.image_encoder, lambda x: torch.from_numpy(x["images"])),
     )
-    print(f"{run_utils.describe_machine()} ({run_utils.cpu_model()}), threads {torch.get_num_threads()}; "
+    print(f"{describe_machine()} ({cpu_model()}), threads {torch.get_num_threads()}; "
           f"{num_envs} held-out frames, {len(inputs['sam_decoder']['boxes'])} boxes; CPU ms, median of {rounds}")  # fmt: skip
     for name, feed in inputs.items():
         fns = {"ort fp32": (lambda s=rt.OnnxModel(p_ort.export_paths[name]).session: s.run(None, feed))}

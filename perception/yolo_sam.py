@@ -33,21 +33,54 @@ import importlib.metadata
 import os
 import platform
 import time
-import urllib.request
 import warnings
-import zipfile
-from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
 import torch
-import torch.nn.functional as F
-from segment_anything import sam_model_registry
-from segment_anything.modeling import ImageEncoderViT, MaskDecoder, PromptEncoder, Sam, TwoWayTransformer
-from segment_anything.utils.transforms import ResizeLongestSide
 
 from perception import runtime as rt
+from perception.boxes import (  # noqa: F401  (the scripts and tools read them here too)
+    box_iou,
+    box_masks,
+    boxes_from_masks,
+)
 from perception.cache import DetectionCache, DiskDetectionCache, frame_key
+from perception.overlay import draw_overlay, overlay  # noqa: F401  (the scripts' overlay image reads it here)
+from perception.segmenter import (  # noqa: F401  (the scripts and tools read them here too)
+    MINI_SAM_CONFIG,
+    add_box_logit_prior,
+    box_mask_prompt,
+    build_sam,
+    build_sam_mini,
+    sam_decode,
+    sam_embed,
+    sam_predict_batched,
+    sam_prompt_decode,
+    upscale_masks,
+    uses_box_mask_prompt,
+)
+from perception.weights import (  # noqa: F401  (the scripts and tools read them here too)
+    DEFAULT_SAM_CHECKPOINT,
+    DEFAULT_SAM_TYPE,
+    DEFAULT_YOLO_WEIGHTS,
+    OFFICIAL_YOLO_URL,
+    SAM_CACHE,
+    SAM_CHECKPOINTS,
+    TASK_WEIGHTS,
+    WEIGHTS_DIR,
+    ZIP_MAGIC,
+    describe_weights,
+    download_sam_checkpoint,
+    file_digests,
+    file_sha256,
+    is_online,
+    load_sam_state,
+    load_torch_file,
+    sam_type_of,
+    task_weights,
+    torch_file_problem,
+)
 
 # the project's object types (envs.thor.DEFAULT_TARGETS); the MiniThor detector's class list, in this order
 CLASSES = (
@@ -96,81 +129,6 @@ THOR_TO_COCO = {
 }
 THOR_WITHOUT_COCO = ("Bread", "Tomato", "Potato", "Lettuce", "Egg", "Pan", "Pot")
 
-WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
-# the project's MiniThor weights per task version (envs.episodes.TASKS): v1's stay for its committed results
-TASK_WEIGHTS = {
-    "v1": (str(WEIGHTS_DIR / "yolov5nu_minithor.pt"), str(WEIGHTS_DIR / "sam_mini_minithor.pt")),
-    # trained on v2's training kitchens and layouts; the detector sees the 128 px frames at 256 (results/detector_v2)
-    "v2": (str(WEIGHTS_DIR / "yolov5nu_minithor_v2.pt"), str(WEIGHTS_DIR / "sam_mini_minithor_v2.pt")),
-}
-DEFAULT_YOLO_WEIGHTS, DEFAULT_SAM_CHECKPOINT = TASK_WEIGHTS["v2"]
-DEFAULT_SAM_TYPE = "mini"
-OFFICIAL_YOLO_URL = "https://github.com/ultralytics/assets/releases/download/v8.4.0/{name}"
-ZIP_MAGIC = b"PK\x03\x04"  # torch.save (and ultralytics) .pt files are zip archives
-
-# Official SAM checkpoints. Meta names each file with the first 6 hex digits of its MD5; Meta's README gives no
-# SHA-256, so the SHA-256 and sizes below are the values reported identically by several independent projects
-# (e.g. micro-sam's _CHECKSUMS); both the SHA-256 and the MD5 prefix are checked.
-SAM_CHECKPOINTS = {
-    "vit_b": (
-        "https://dl.fbaipublicfiles.com/segment_anything/sam_vit_b_01ec64.pth",
-        "ec2df62732614e57411cdcf32a23ffdf28910380d03139ee0f4fcbe91eb8c912",
-        375042383,
-    ),
-    "vit_l": (
-        "https://dl.fbaipublicfiles.com/segment_anything/sam_vit_l_0b3195.pth",
-        "3adcc4315b642a4d2101128f611684e8734c41232a17c648ed1693702a49a622",
-        1249524607,
-    ),
-    "vit_h": (
-        "https://dl.fbaipublicfiles.com/segment_anything/sam_vit_h_4b8939.pth",
-        "a7bf3b02f3ebf1267aba913ff637d9a2d5c33d3173bb679e46d9f338c26f262e",
-        2564550879,
-    ),
-}
-SAM_CACHE = Path(os.environ.get("SAM_CACHE", Path.home() / ".cache" / "segment_anything"))
-
-# the project's small SAM, same modules as the official ones, shrunk to 128x128 frames (no upscaling): patch 16
-# (an 8x8 token grid, like the official 64x64 grid at 1024 px, 32x32 low-res masks), a 4-block ViT of width 128 with
-# global attention and relative positions, prompt/decoder width 64 (decoder MLP 256); sized so that the SAM part of
-# batched perception of 8 frames and ~13 boxes costs ~20 ms on one CPU thread.
-# box_mask_prompt: each box is also given as SAM's dense (mask) prompt, the filled box at the mask-input
-# resolution; a SAM trained from scratch on a few minutes of CPU learns from that prior far faster than from the
-# two box-corner tokens alone (the official checkpoints are used without it)
-# box_logit_prior: the mask logits at the frame's resolution get + prior inside the box and - prior outside, so the
-# decoder predicts a correction of the filled box (trained from a zero output layer, it starts at the box): an 8x8
-# token grid cannot draw the edges of objects a few pixels wide, the box can; 0 (older checkpoints) = off
-MINI_SAM_CONFIG = dict(
-    img_size=128,
-    patch_size=16,
-    encoder_embed_dim=128,
-    encoder_depth=4,
-    encoder_num_heads=4,
-    prompt_embed_dim=64,
-    decoder_mlp_dim=256,
-    decoder_num_heads=4,
-    use_rel_pos=True,
-    box_mask_prompt=True,
-    box_logit_prior=4.0,
-)
-
-
-def sam_type_of(checkpoint):
-    """The SAM architecture of a checkpoint from its file name: vit_b / vit_l / vit_h where the name says so (Meta's
-    sam_vit_b_01ec64.pth, ...), else the project's "mini"."""
-    name = Path(checkpoint).name if checkpoint else ""  # None: random init of the mini SAM
-    return next((sam_type for sam_type in SAM_CHECKPOINTS if sam_type in name), "mini")
-
-
-def is_online(timeout=2.0):
-    if os.environ.get("YOLO_OFFLINE", "").lower() in ("1", "true"):
-        return False
-    try:
-        urllib.request.urlopen("https://github.com", timeout=timeout)
-        return True
-    except Exception:
-        return False
-
 
 # ---------------------------------------------------------------------------------------------------------- YOLO
 def load_yolo(weights=DEFAULT_YOLO_WEIGHTS):
@@ -207,85 +165,6 @@ def load_yolo(weights=DEFAULT_YOLO_WEIGHTS):
         ) from None
 
 
-def torch_file_problem(path, kind):
-    """What is wrong with a .pt file that did not load as `kind`, in a few words (for a one-line error)."""
-    with open(path, "rb") as f:
-        if f.read(4) != ZIP_MAGIC:
-            return "not a torch .pt file (empty, corrupt, or another kind of file)"
-    try:
-        zipfile.ZipFile(path).close()
-    except zipfile.BadZipFile:
-        return "a truncated or corrupt .pt file"
-    return f"not {kind} (a .pt file of something else)"
-
-
-def load_torch_file(path, kind):
-    """torch.load(path, weights_only=True) (tensors and plain values; loading runs no code), or a one-line
-    ValueError naming the file and what is wrong with it."""
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # the weights-only unpickler warns about some foreign pickles
-            return torch.load(path, map_location="cpu", weights_only=True)
-    except Exception:
-        raise ValueError(f"SAM checkpoint '{path}': {torch_file_problem(path, kind)}") from None
-
-
-def load_sam_state(sam, state, path, kind):
-    """sam.load_state_dict(state), or a one-line ValueError naming the file when the weights do not fit."""
-    if not isinstance(state, dict) or not all(torch.is_tensor(v) for v in state.values()):
-        raise ValueError(f"SAM checkpoint '{path}': not {kind} (not a dict of tensors)")
-    try:
-        sam.load_state_dict(state)
-    except RuntimeError:
-        missing, unexpected = sam.state_dict().keys() - state.keys(), state.keys() - sam.state_dict().keys()
-        what = (
-            f"{len(missing)} missing and {len(unexpected)} unexpected weights"
-            if missing or unexpected
-            else "weights of other shapes"
-        )
-        raise ValueError(f"SAM checkpoint '{path}': not {kind} ({what})") from None
-
-
-def file_digests(path, algorithms=("sha256",), chunk=1 << 20):
-    """Hex digests of a file, one per hashlib algorithm, in one read."""
-    hashes = [hashlib.new(a) for a in algorithms]
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(chunk), b""):
-            for h in hashes:
-                h.update(block)
-    return [h.hexdigest() for h in hashes]
-
-
-def file_sha256(path):
-    """The SHA-256 of a file, read once per process for each version of it (the run's label and the disk cache's
-    namespace both need it, and an official SAM checkpoint is up to 2.4 GB)."""
-    st = os.stat(path)
-    return _sha256_of(os.path.realpath(path), st.st_size, st.st_mtime_ns)
-
-
-@lru_cache(maxsize=16)
-def _sha256_of(realpath, size, mtime_ns):
-    return file_digests(realpath)[0]
-
-
-def describe_weights(yolo_weights, sam_type, sam_checkpoint):
-    """One line naming the weights in use by file name and SHA-256 prefix (a result's label: a file name alone does
-    not say which version of the file ran), e.g. "yolo yolov5nu_minithor.pt sha256:1a2b3c4d5e6f; sam mini ..."."""
-
-    def one(path):
-        return (
-            f"{Path(path).name} sha256:{file_sha256(path)[:12]}"
-            if path and os.path.isfile(path)
-            else f"{path or 'random init'}"
-        )
-
-    parts = [
-        f"yolo {one(yolo_weights)}" if yolo_weights else "yolo none (gt detections)",
-        f"sam {sam_type} {one(sam_checkpoint)}" if sam_type else "sam none (box or gt masks)",
-    ]
-    return "; ".join(parts)
-
-
 def predict_keeping_threads(yolo, source, **kwargs):
     """`yolo.predict(source, **kwargs)` without its side effect on CPU: ultralytics' select_device sets torch's
     thread count to min(8, cpu_count - 1) on every call (1 on a 2-core machine), for the whole process."""
@@ -306,327 +185,9 @@ def class_target_matrix(names, targets):
 
 
 # ----------------------------------------------------------------------------------------------------------- SAM
-def build_sam_mini(checkpoint=None, **overrides):
-    """The project's small SAM (segment_anything's own modules, shrunk); a checkpoint carries its config."""
-    state = None
-    cfg = dict(MINI_SAM_CONFIG)
-    if checkpoint is not None:
-        ckpt = load_torch_file(checkpoint, "a mini SAM checkpoint")
-        if not (isinstance(ckpt, dict) and isinstance(ckpt.get("config"), dict) and "model" in ckpt):
-            raise ValueError(
-                f"SAM checkpoint '{checkpoint}': not a mini SAM checkpoint (no config and model; "
-                f"python -m perception.train_sam writes one)"
-            )
-        cfg["box_logit_prior"] = 0.0  # checkpoints from before the prior have no such key
-        cfg.update(ckpt["config"])
-        state = ckpt["model"]
-    cfg.update(overrides)
-    s, p, d = cfg["img_size"], cfg["patch_size"], cfg["prompt_embed_dim"]
-    sam = Sam(
-        image_encoder=ImageEncoderViT(
-            img_size=s,
-            patch_size=p,
-            embed_dim=cfg["encoder_embed_dim"],
-            depth=cfg["encoder_depth"],
-            num_heads=cfg["encoder_num_heads"],
-            mlp_ratio=4,
-            norm_layer=partial(torch.nn.LayerNorm, eps=1e-6),
-            qkv_bias=True,
-            use_rel_pos=cfg["use_rel_pos"],
-            window_size=0,
-            out_chans=d,
-        ),
-        prompt_encoder=PromptEncoder(
-            embed_dim=d, image_embedding_size=(s // p, s // p), input_image_size=(s, s), mask_in_chans=16
-        ),
-        mask_decoder=MaskDecoder(
-            num_multimask_outputs=3,
-            transformer=TwoWayTransformer(
-                depth=2, embedding_dim=d, mlp_dim=cfg["decoder_mlp_dim"], num_heads=cfg["decoder_num_heads"]
-            ),
-            transformer_dim=d,
-            iou_head_depth=3,
-            iou_head_hidden_dim=d,
-        ),
-        pixel_mean=[123.675, 116.28, 103.53],
-        pixel_std=[58.395, 57.12, 57.375],
-    )
-    sam.config = cfg
-    if state is not None:
-        load_sam_state(sam, state, checkpoint, "a mini SAM checkpoint")
-    return sam.eval()
-
-
-def download_sam_checkpoint(sam_type, cache_dir=SAM_CACHE):
-    """Path of the official checkpoint in the cache, downloading it (SHA-256 checked) when missing and online."""
-    url, sha256, size = SAM_CHECKPOINTS[sam_type]
-    path = Path(cache_dir) / Path(url).name
-    if path.exists():
-        return str(path)
-    if not is_online():
-        raise FileNotFoundError(
-            f"SAM checkpoint {path.name} ({sam_type}, {size / 2**20:.0f} MiB) not found and offline: download {url} "
-            f"(sha256 {sha256}) to {path} or pass --sam-checkpoint /path/to/{path.name}."
-        )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".partial")
-    print(f"downloading {url} -> {path}")
-    urllib.request.urlretrieve(url, tmp)
-    got_sha256, got_md5 = file_digests(tmp, ("sha256", "md5"))
-    md5_prefix = path.stem.split("_")[-1]
-    if got_sha256 != sha256 or not got_md5.startswith(md5_prefix):
-        tmp.unlink()
-        raise RuntimeError(f"{url}: checksum mismatch (sha256 {got_sha256}, expected {sha256}); file removed")
-    tmp.rename(path)
-    return str(path)
-
-
-def _resize_sam_state(state, img_size, patch_size=16):
-    """Interpolate an official checkpoint's absolute and (global-attention) relative position embeddings for an
-    image encoder built at another input size."""
-    state = dict(state)
-    g = img_size // patch_size
-    pos = state["image_encoder.pos_embed"]  # (1, 64, 64, C)
-    if pos.shape[1] != g:
-        state["image_encoder.pos_embed"] = F.interpolate(
-            pos.permute(0, 3, 1, 2), (g, g), mode="bicubic", align_corners=False
-        ).permute(0, 2, 3, 1)
-        for k, v in state.items():
-            if ".rel_pos_" in k and v.shape[0] == 2 * pos.shape[1] - 1:  # global blocks; windowed ones keep 2*14-1
-                state[k] = F.interpolate(v.T[None], 2 * g - 1, mode="linear", align_corners=False)[0].T
-    return state
-
-
-def build_sam(sam_type=DEFAULT_SAM_TYPE, checkpoint=DEFAULT_SAM_CHECKPOINT, img_size=None):
-    """segment_anything's `sam_model_registry[sam_type](checkpoint)` for vit_b/vit_l/vit_h, or the project's "mini".
-    checkpoint None = random init (speed tests); an official file name that is not a local path is fetched with
-    `download_sam_checkpoint`. img_size (official types) builds the encoder at another input size."""
-    if sam_type == "mini":
-        if checkpoint is not None and not Path(checkpoint).exists():
-            raise FileNotFoundError(
-                f"SAM checkpoint '{checkpoint}' not found; the project's MiniThor SAM is "
-                f"{DEFAULT_SAM_CHECKPOINT} (train it with python -m perception.train_sam)."
-            )
-        return build_sam_mini(checkpoint)
-    if sam_type not in SAM_CHECKPOINTS:
-        raise ValueError(f"unknown sam_type '{sam_type}'; valid: mini, {', '.join(SAM_CHECKPOINTS)}")
-    if checkpoint is not None and not Path(checkpoint).exists():
-        if Path(checkpoint).name != Path(SAM_CHECKPOINTS[sam_type][0]).name:
-            raise FileNotFoundError(
-                f"SAM checkpoint '{checkpoint}' not found; the official {sam_type} weights are "
-                f"{SAM_CHECKPOINTS[sam_type][0]}."
-            )
-        checkpoint = download_sam_checkpoint(sam_type)
-    kind = f"a segment-anything {sam_type} checkpoint"
-    state = None if checkpoint is None else load_torch_file(checkpoint, kind)
-    sam = sam_model_registry[sam_type](None)
-    if img_size is None or img_size == 1024:
-        if state is not None:
-            load_sam_state(sam, state, checkpoint, kind)
-        return sam.eval()
-    enc = sam.image_encoder
-    blocks = enc.blocks
-    new = {
-        "vit_b": (768, 12, 12, [2, 5, 8, 11]),
-        "vit_l": (1024, 24, 16, [5, 11, 17, 23]),
-        "vit_h": (1280, 32, 16, [7, 15, 23, 31]),
-    }[sam_type]
-    sam.image_encoder = ImageEncoderViT(
-        depth=new[1],
-        embed_dim=new[0],
-        img_size=img_size,
-        mlp_ratio=4,
-        norm_layer=partial(torch.nn.LayerNorm, eps=1e-6),
-        num_heads=new[2],
-        patch_size=16,
-        qkv_bias=True,
-        use_rel_pos=True,
-        global_attn_indexes=new[3],
-        window_size=14,
-        out_chans=256,
-    )
-    del enc, blocks
-    g = img_size // 16
-    sam.prompt_encoder.image_embedding_size = (g, g)
-    sam.prompt_encoder.input_image_size = (img_size, img_size)
-    sam.prompt_encoder.mask_input_size = (4 * g, 4 * g)
-    if state is not None:
-        if not isinstance(state, dict) or "image_encoder.pos_embed" not in state:
-            raise ValueError(f"SAM checkpoint '{checkpoint}': not {kind} (no image_encoder.pos_embed)")
-        load_sam_state(sam, _resize_sam_state(state, img_size), checkpoint, kind)
-    return sam.eval()
-
-
-def _decode(mask_decoder, image_embeddings, image_pe, sparse, dense, multimask_output):
-    """MaskDecoder.forward for a batch of prompts that each bring their own image embedding (the official code
-    repeats one image's embedding per prompt, so it cannot mix frames)."""
-    md = mask_decoder
-    output_tokens = torch.cat([md.iou_token.weight, md.mask_tokens.weight], dim=0)
-    output_tokens = output_tokens.unsqueeze(0).expand(sparse.size(0), -1, -1)
-    tokens = torch.cat((output_tokens, sparse.to(output_tokens.dtype)), dim=1)
-    src = image_embeddings + dense
-    pos_src = image_pe.expand(src.shape[0], -1, -1, -1)
-    b, c, h, w = src.shape
-    hs, src = md.transformer(src, pos_src, tokens)
-    iou_token_out = hs[:, 0, :]
-    mask_tokens_out = hs[:, 1 : (1 + md.num_mask_tokens), :]
-    src = src.transpose(1, 2).reshape(b, c, h, w)
-    upscaled = md.output_upscaling(src)
-    hyper_in = torch.stack(
-        [md.output_hypernetworks_mlps[i](mask_tokens_out[:, i, :]) for i in range(md.num_mask_tokens)], dim=1
-    )
-    b, c, h, w = upscaled.shape
-    masks = (hyper_in @ upscaled.view(b, c, h * w)).view(b, -1, h, w)
-    iou_pred = md.iou_prediction_head(iou_token_out)
-    sl = slice(1, None) if multimask_output else slice(0, 1)
-    return masks[:, sl], iou_pred[:, sl]
-
-
-def sam_prompt_decode(sam, embeddings, model_boxes, mask_prompt, multimask_output):
-    """SAM's prompt encoder and mask decoder for N box prompts (xyxy in the model's input frame, (N, 4)), each with its
-    own image embedding (N, C, h, w) and optional mask prompt (N, 1, 4h, 4w) -> low-res logits, iou; the graph that
-    perception/runtime.py exports."""
-    sparse, dense = sam.prompt_encoder(points=None, boxes=model_boxes, masks=mask_prompt)
-    return _decode(sam.mask_decoder, embeddings, sam.prompt_encoder.get_dense_pe(), sparse, dense, multimask_output)
-
-
-def sam_embed(sam, frames, transform=None, onnx=None):
-    """One image-encoder call for a list/array of equally sized uint8 RGB frames -> (F, C, h, w), input size;
-    onnx: a runtime.OnnxSam to run the encoder instead of torch."""
-    transform = transform or ResizeLongestSide(sam.image_encoder.img_size)
-    if frames[0].shape[0] == frames[0].shape[1] == sam.image_encoder.img_size:
-        imgs = np.ascontiguousarray(np.stack(frames))  # what apply_image returns at the same size
-    else:
-        imgs = np.stack([transform.apply_image(f) for f in frames])  # the predictor's exact (PIL) resize
-    x = torch.as_tensor(imgs, device=sam.device).permute(0, 3, 1, 2).contiguous()
-    input_size = tuple(x.shape[-2:])
-    if onnx is not None:
-        return onnx.embed(sam.preprocess(x)), input_size
-    dtype = sam.image_encoder.patch_embed.proj.weight.dtype  # bf16 when Perception cast the encoder (CPU)
-    emb = sam.image_encoder(sam.preprocess(x).to(dtype))
-    return (emb if dtype == torch.float32 else emb.float()), input_size
-
-
-def box_mask_prompt(sam, boxes):
-    """(N, 1, h, w) mask-prompt logits (+1 in the box, -1 outside) at SAM's mask-input resolution, from boxes
-    already in the model's input frame (N, 4); `box_masks` at that scale."""
-    h, w = sam.prompt_encoder.mask_input_size
-    scale = h / sam.image_encoder.img_size
-    b = boxes.detach().float().cpu().numpy() * scale
-    return torch.as_tensor(box_masks(b, h, w)[:, None] * 2.0 - 1.0, dtype=torch.float32, device=boxes.device)
-
-
-def uses_box_mask_prompt(sam):
-    return bool(getattr(sam, "config", {}).get("box_mask_prompt", False))
-
-
-def add_box_logit_prior(sam, logits, boxes, H, W):
-    """logits (N, M, H, W) at the frame's resolution + the mini SAM's box prior (MINI_SAM_CONFIG) for boxes (N, 4)
-    xyxy pixels of the frame; unchanged for SAMs without one (the official checkpoints)."""
-    prior = float(getattr(sam, "config", {}).get("box_logit_prior", 0.0))
-    if not prior:
-        return logits
-    b = boxes.detach().float().cpu().numpy() if torch.is_tensor(boxes) else np.asarray(boxes, np.float32)
-    inside = torch.as_tensor(box_masks(b, H, W), dtype=logits.dtype, device=logits.device)
-    return logits + (prior * (2 * inside - 1))[:, None]
-
-
-def upscale_masks(sam, low_res, input_size, original_size):
-    """`Sam.postprocess_masks` without its second resize where the frame is at SAM's input size (bilinear to the same
-    size is a copy): the same logits, bit for bit (tested)."""
-    s = sam.image_encoder.img_size
-    masks = F.interpolate(low_res, (s, s), mode="bilinear", align_corners=False)
-    masks = masks[..., : input_size[0], : input_size[1]]
-    if tuple(masks.shape[-2:]) != tuple(original_size):
-        masks = F.interpolate(masks, original_size, mode="bilinear", align_corners=False)
-    return masks
-
-
-def sam_decode(
-    sam, embeddings, frame_of_box, boxes, input_size, original_size, multimask_output=False, onnx=None, times=None
-):
-    """One prompt-encoder + mask-decoder call for all boxes (xyxy pixels of the original frames, (N, 4) tensor);
-    frame_of_box (N,) indexes `embeddings`. Returns mask logits at the original size (N, M, H, W) (with the mini
-    SAM's box prior added, `add_box_logit_prior`), iou (N, M), the decoder's own low-res logits (N, M, h, w).
-    onnx: a runtime.OnnxSam to run the prompt encoder and decoder instead of torch (single-mask output only);
-    times: a dict that receives sam_mask_decoder_ms, the prompt encoder + mask decoder call alone."""
-    transform = ResizeLongestSide(sam.image_encoder.img_size)
-    model_boxes = transform.apply_boxes_torch(boxes.to(sam.device, torch.float32), original_size)
-    masks = box_mask_prompt(sam, model_boxes) if uses_box_mask_prompt(sam) else None
-    t0 = time.perf_counter()
-    if onnx is not None and not multimask_output:
-        low_res, iou = onnx.decode(embeddings[frame_of_box], model_boxes, masks)
-    else:
-        low_res, iou = sam_prompt_decode(sam, embeddings[frame_of_box], model_boxes, masks, multimask_output)
-    if times is not None:
-        times["sam_mask_decoder_ms"] = (time.perf_counter() - t0) * 1000
-    logits = upscale_masks(sam, low_res.float(), input_size, original_size)
-    return add_box_logit_prior(sam, logits, boxes, *original_size), iou, low_res
-
-
-@torch.no_grad()
-def sam_predict_batched(sam, frames, boxes, multimask_output=False, times=None, onnx=None):
-    """Masks for every box of every frame with one encoder and one decoder call.
-    frames: (B, H, W, 3) uint8 RGB; boxes: list of B arrays (Ni, 4) xyxy pixels.
-    Returns a list of B tuples (mask logits (Ni, M, H, W), iou (Ni, M), low-res logits), as SamPredictor.predict_torch
-    (return_logits=True) gives per image; threshold the logits at sam.mask_threshold (0) for masks.
-    times: a dict that receives sam_encoder_ms and sam_decoder_ms (CPU wall clock; unsynchronised on CUDA).
-    onnx: a runtime.OnnxSam that runs the encoder and (single-mask) decoder instead of torch."""
-    B, H, W = len(frames), frames[0].shape[0], frames[0].shape[1]
-    m = 3 if multimask_output else 1
-    out = [None] * B
-    with_boxes = [b for b in range(B) if len(boxes[b])]
-    if with_boxes:
-        t0 = time.perf_counter()
-        emb, input_size = sam_embed(sam, [frames[b] for b in with_boxes], onnx=onnx)
-        t1 = time.perf_counter()
-        frame_of_box = torch.cat(
-            [torch.full((len(boxes[b]),), j, dtype=torch.long) for j, b in enumerate(with_boxes)]
-        ).to(sam.device)
-        flat = torch.as_tensor(np.concatenate([np.asarray(boxes[b], np.float32) for b in with_boxes]))
-        logits, iou, low_res = sam_decode(
-            sam, emb, frame_of_box, flat, input_size, (H, W), multimask_output, onnx, times
-        )
-        if times is not None:
-            times["sam_encoder_ms"] = (t1 - t0) * 1000
-            times["sam_decoder_ms"] = (time.perf_counter() - t1) * 1000
-        splits = [len(boxes[b]) for b in with_boxes]
-        for b, lg, io, lr in zip(with_boxes, logits.split(splits), iou.split(splits), low_res.split(splits)):
-            out[b] = (lg, io, lr)
-    g = sam.prompt_encoder.image_embedding_size
-    for b in range(B):
-        if out[b] is None:
-            out[b] = (torch.zeros(0, m, H, W), torch.zeros(0, m), torch.zeros(0, m, 4 * g[0], 4 * g[1]))
-    return out
 
 
 # ---------------------------------------------------------------------------------------------- helpers, encoding
-def boxes_from_masks(masks):
-    """(N, H, W) bool -> (N, 4) float32 xyxy with exclusive right/bottom edges (pixel-edge coordinates)."""
-    out = np.zeros((len(masks), 4), np.float32)
-    for i, m in enumerate(masks):
-        ys, xs = np.nonzero(m)
-        if len(xs):
-            out[i] = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
-    return out
-
-
-def box_masks(boxes, H, W):
-    """Filled boxes as masks: a pixel is in a box when its centre is."""
-    boxes = np.asarray(boxes, np.float32).reshape(-1, 4)
-    xc, yc = np.arange(W) + 0.5, np.arange(H) + 0.5
-    inx = (xc[None] >= boxes[:, 0:1]) & (xc[None] <= boxes[:, 2:3])
-    iny = (yc[None] >= boxes[:, 1:2]) & (yc[None] <= boxes[:, 3:4])
-    return iny[:, :, None] & inx[:, None, :]
-
-
-def box_iou(a, b):
-    a, b = np.asarray(a, np.float32).reshape(-1, 4), np.asarray(b, np.float32).reshape(-1, 4)
-    lt = np.maximum(a[:, None, :2], b[None, :, :2])
-    rb = np.minimum(a[:, None, 2:], b[None, :, 2:])
-    inter = np.prod(np.clip(rb - lt, 0, None), axis=2)
-    area_a, area_b = (np.prod(np.clip(x[:, 2:] - x[:, :2], 0, None), axis=1) for x in (a, b))
-    return inter / np.maximum(area_a[:, None] + area_b[None] - inter, 1e-9)
 
 
 def encode_detections(dets, target_idx, H, W):
@@ -643,47 +204,6 @@ def encode_detections(dets, target_idx, H, W):
             enc[b, 0] = masks[is_t].any(0)
             enc[b, 2] = (masks[is_t] * d["scores"][is_t, None, None]).max(0)
     return torch.from_numpy(enc)
-
-
-PALETTE = np.array(
-    [
-        (230, 25, 75),
-        (60, 180, 75),
-        (255, 225, 25),
-        (0, 130, 200),
-        (245, 130, 48),
-        (145, 30, 180),
-        (70, 240, 240),
-        (240, 50, 230),
-        (210, 245, 60),
-        (250, 190, 212),
-    ],
-    np.uint8,
-)
-
-
-def draw_overlay(frame, masks, boxes, labels, is_target, scale=2):
-    """Frame with translucent masks, boxes and labels (target in white), upscaled for viewing; (sH, sW, 3) uint8."""
-    import cv2
-
-    img = frame.astype(np.float32)
-    for i, m in enumerate(masks):
-        img[m] = 0.5 * img[m] + 0.5 * PALETTE[i % len(PALETTE)]
-    img = cv2.resize(img.clip(0, 255).astype(np.uint8), None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
-    for i, (box, label) in enumerate(zip(boxes, labels)):
-        color = (255, 255, 255) if is_target[i] else tuple(int(c) for c in PALETTE[i % len(PALETTE)])
-        x1, y1, x2, y2 = (np.asarray(box) * scale).astype(int)
-        cv2.rectangle(img, (x1, y1), (x2 - 1, y2 - 1), color, 1)
-        cv2.putText(img, label, (x1, max(8, y1 - 2)), cv2.FONT_HERSHEY_SIMPLEX, 0.3, color, 1, cv2.LINE_AA)
-    return img
-
-
-def overlay(frame, det, target_idx, scale=2):
-    """uint8 (scale*H, scale*W, 3) image (HWC, for SummaryWriter.add_image(..., dataformats="HWC")) of one frame and
-    its detection dict (from encode(..., return_detections=True)): masks, boxes, labels with confidences; the boxes
-    of the episode's target type (target_idx) in white."""
-    labels = [f"{lab} {s:.2f}" for lab, s in zip(det["labels"], det["scores"])]
-    return draw_overlay(frame, det["masks"], det["boxes"], labels, det["match"][:, target_idx], scale)
 
 
 # ------------------------------------------------------------------------------------------------------ Perception
@@ -803,7 +323,7 @@ class Perception:
         None where a weights file cannot be named by its content (random init)."""
         import ultralytics
 
-        import run_utils
+        from envs.machine import cpu_model
 
         yolo_file = getattr(self.yolo, "ckpt_path", None)  # None for a model built from a .yaml (random init)
         if not (yolo_file and os.path.isfile(yolo_file)):
@@ -826,7 +346,7 @@ class Perception:
                 tf32=(torch.backends.cuda.matmul.allow_tf32, torch.backends.cudnn.allow_tf32),
             )
         else:
-            device = dict(cpu=run_utils.cpu_model())
+            device = dict(cpu=cpu_model())
         return dict(
             yolo_sha256=file_sha256(yolo_file),
             yolo_imgsz=self.yolo_imgsz,

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from envs import minithor, minithor_tools, thor
-from envs.minithor import AGENT_Y, Controller, available_scenes
+from envs.catalog import available_scenes
+from envs.minithor import AGENT_Y, Controller
 
 SCHEMA = os.path.join(os.path.dirname(__file__), "..", "envs", "scenes", "ai2thor-metadata-schema.json")
 
@@ -451,12 +452,9 @@ def test_the_map_is_the_scene_from_above_with_the_agent_on_it(c):
 
 
 @pytest.mark.slow
-def test_python_m_envs_minithor_forwards_to_the_tools():
-    """README.md's `python -m envs.minithor --benchmark` keeps working: the same flags as envs.minithor_tools."""
+def test_python_m_envs_minithor_tools_has_its_commands():
+    """The tools' command line (README.md: `python -m envs.minithor_tools --benchmark`, `--pictures`)."""
     root = os.path.join(os.path.dirname(__file__), "..")
-    helps = [
-        subprocess.run([sys.executable, "-m", module, "--help"], cwd=root, capture_output=True, text=True, check=True)
-        for module in ("envs.minithor", "envs.minithor_tools")
-    ]
-    old, new = (h.stdout for h in helps)
-    assert old == new and "--benchmark" in new and "--pictures" in new and "--steps" in new
+    printed = subprocess.run([sys.executable, "-m", "envs.minithor_tools", "--help"], cwd=root, capture_output=True,
+                             text=True, check=True).stdout  # fmt: skip
+    assert "--benchmark" in printed and "--pictures" in printed and "--steps" in printed

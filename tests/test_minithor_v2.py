@@ -196,7 +196,7 @@ def test_v2_episodes_are_deterministic():
 def test_the_colour_only_classifier_cannot_name_v2_types():
     """Nearest neighbour on each object's mean mask RGB, fitted on training layouts and tested on evaluation
     layouts: near-perfect on v1 (one colour per type), at most 50 % on v2 (issue 29's target)."""
-    from envs.v2_report import colour_classifier
+    from results.minithor_v2.report import colour_classifier
 
     v1 = colour_classifier(["FloorPlan1"], "v1", resets=4, size=128)
     v2 = colour_classifier(["FloorPlan1"], "v2", resets=4)  # at v2's render size

@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-from results.tools.aggregate import group_runs, score_matrix
+from results.tools.aggregate import group_runs
 from results.tools.normalized import normalize, normalized_comparison, normalized_text, verdict
+from results.tools.statistics import score_matrix
 
 pytest.importorskip("rliable")
 

@@ -9,7 +9,10 @@ from segment_anything import SamPredictor
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
-from perception import benchmark  # noqa: E402
+from perception import (
+    benchmark,  # noqa: E402
+    weights,  # noqa: E402
+)
 from perception import yolo_sam as ys  # noqa: E402
 from perception.dataset import load_masks, write_data_yaml, write_sample, yolo_label_lines  # noqa: E402
 
@@ -409,14 +412,14 @@ def test_sam_download_checks_sha256_and_md5_prefix(tmp_path, monkeypatch):
 
     data = b"not really a checkpoint"
     sha, md5 = hashlib.sha256(data).hexdigest(), hashlib.md5(data).hexdigest()
-    monkeypatch.setattr(ys, "is_online", lambda: True)
-    monkeypatch.setattr(ys.urllib.request, "urlretrieve", lambda url, dst: open(dst, "wb").write(data))
-    monkeypatch.setitem(ys.SAM_CHECKPOINTS, "vit_t", (f"https://example.org/sam_vit_t_{md5[:6]}.pth", sha, len(data)))
-    path = ys.download_sam_checkpoint("vit_t", cache_dir=tmp_path)
+    monkeypatch.setattr(weights, "is_online", lambda: True)
+    monkeypatch.setattr(weights.urllib.request, "urlretrieve", lambda url, dst: open(dst, "wb").write(data))
+    monkeypatch.setitem(weights.SAM_CHECKPOINTS, "vit_t", (f"https://example.org/sam_vit_t_{md5[:6]}.pth", sha, len(data)))
+    path = weights.download_sam_checkpoint("vit_t", cache_dir=tmp_path)
     assert open(path, "rb").read() == data and path.endswith(f"sam_vit_t_{md5[:6]}.pth")
-    monkeypatch.setitem(ys.SAM_CHECKPOINTS, "vit_u", (f"https://example.org/sam_vit_u_{md5[:6]}.pth", "0" * 64, 1))
+    monkeypatch.setitem(weights.SAM_CHECKPOINTS, "vit_u", (f"https://example.org/sam_vit_u_{md5[:6]}.pth", "0" * 64, 1))
     with pytest.raises(RuntimeError, match=f"checksum mismatch \\(sha256 {sha}"):
-        ys.download_sam_checkpoint("vit_u", cache_dir=tmp_path)
+        weights.download_sam_checkpoint("vit_u", cache_dir=tmp_path)
     assert not list(tmp_path.glob("sam_vit_u*"))
 
 

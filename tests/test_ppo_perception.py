@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 import torch
 
-import test_ppo_baseline
 from envs.episodes import RENDER_SIZES
+
+import test_ppo_baseline
 from test_ppo_baseline import EVAL_KEYS, TAGS, check_per_episode, scalars
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,6 +62,16 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert not any(k.startswith(("yolo", "sam", "perception")) for k in checkpoint["model"])
     assert checkpoint["model"]["network.0.weight"].shape[1] == 3
     assert (checkpoint["args"]["masks"], checkpoint["args"]["detections"]) == ("sam", "yolo")
+    # a tool rebuilds the run's perception from its checkpoint (default weights: --yolo-weights "") and replays the
+    # final evaluation as the run played it
+    from results.tools import agent_states
+
+    logits, env, args, script = agent_states.policy_of(str(run_dir))
+    counts, _, successes = agent_states.count_states(env, logits, args.seed, metrics["episodes"], script)
+    env.close()
+    assert (env.width, env.height) == (RENDER_SIZES["v2"],) * 2
+    assert sum(sum(c.values()) for c in counts.values()) == sum(e["length"] for e in metrics["per_episode"])
+    assert successes == sum(e["success"] for e in metrics["per_episode"])
 
     # the same run again, with the first run's disk cache: the same frames, so YOLO and SAM run on none of them (the
     # memory cache starts empty and misses), and the same training, loss for loss

@@ -17,7 +17,7 @@ import pytest
 import torch
 from torch.utils.tensorboard import SummaryWriter
 
-from results.tools import aggregate, sweep
+from results.tools import aggregate, plots, statistics, sweep, tables
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -133,9 +133,9 @@ def test_sweep_skips_a_finished_run_and_resumes_an_interrupted_one(tmp_path):
 
 
 def test_mean_std_and_format():
-    m, s, n = aggregate.mean_std([1.0, 2.0, 3.0, math.nan])
+    m, s, n = statistics.mean_std([1.0, 2.0, 3.0, math.nan])
     assert (m, s, n) == (2.0, 1.0, 3)
-    assert aggregate.fmt(2.0, 1.0) == "2.0 ± 1.0" and aggregate.fmt(2.0, math.nan) == "2.0"
+    assert statistics.fmt(2.0, 1.0) == "2.0 ± 1.0" and statistics.fmt(2.0, math.nan) == "2.0"
 
 
 def test_mean_prints_alike_whichever_way_it_is_averaged():
@@ -143,11 +143,11 @@ def test_mean_prints_alike_whichever_way_it_is_averaged():
     seeds' means 61.45 (61.5). Table I (over seeds) and the chance table (over scenes) must print one value."""
     x = [[43.0, 58.0, 49.0, 43.0], [83.0, 78.0, 38.0, 85.0], [88.0, 45.0, 55.0, 62.0], [69.0, 56.0, 38.0, 85.0],
          [71.0, 32.0, 78.0, 73.0]]  # fmt: skip
-    over_seeds = aggregate.mean_std(aggregate.mean_std(row)[0] for row in x)[0]
-    over_scenes = aggregate.mean_std(aggregate.mean_std(col)[0] for col in zip(*x))[0]
+    over_seeds = statistics.mean_std(statistics.mean_std(row)[0] for row in x)[0]
+    over_scenes = statistics.mean_std(statistics.mean_std(col)[0] for col in zip(*x))[0]
     assert f"{over_seeds:.1f}" == f"{over_scenes:.1f}" == "61.5"
     # rliable's point estimates come unrounded: numpy's mean over the scenes' means
-    assert aggregate.fmt_interval(61.449999999999996, 60.0, 63.0) == "61.5 [60.0, 63.0]"
+    assert statistics.fmt_interval(61.449999999999996, 60.0, 63.0) == "61.5 [60.0, 63.0]"
 
 
 def make_run(runs, name, exp_name, scene, seed, success, sps, weights=None):
@@ -228,12 +228,12 @@ def test_per_target_table_pools_episodes_by_hand():
         ],
         "oracle": [dict(scene="FloorPlan1", per_episode=[ep("Mug", True)])],
     }
-    table = aggregate.per_target_table(groups)
+    table = tables.per_target_table(groups)
     assert "ppo_baseline: 2 (FloorPlan1, FloorPlan2); oracle: 1 (FloorPlan1)" in table
     assert "| Target | ppo_baseline | oracle |" in table
     assert "| Mug | 50 (2) | 100 (1) |" in table and "| Pan | 0 (1) | – |" in table
     assert table.index("| Mug |") < table.index("| Pan |")  # the most episodes first
-    assert aggregate.per_target_table({"ppo_baseline": [dict(scene="FloorPlan1")]}) is None
+    assert tables.per_target_table({"ppo_baseline": [dict(scene="FloorPlan1")]}) is None
 
 
 def test_behaviour_table_by_hand():
@@ -249,11 +249,11 @@ def test_behaviour_table_by_hand():
             dict(scene="FloorPlan2"),
         ],
     }
-    table = aggregate.behaviour_table(groups)
+    table = tables.behaviour_table(groups)
     # near: 1 of 2; far: 1 of 2 (one from the old run); wrong: (0 + 3 + 1) / 3; attempts: (1 + 5 + 2 + 4) / 4
     assert "| ppo_baseline | FloorPlan1 | 2 | 50 (2) | 50 (2) | 1.3 (1 of 2 runs) | 3.0 |" in table
     assert "FloorPlan2" not in table
-    assert aggregate.behaviour_table({"ppo_baseline": [dict(scene="FloorPlan1")]}) is None
+    assert tables.behaviour_table({"ppo_baseline": [dict(scene="FloorPlan1")]}) is None
 
 
 def test_a_partial_ablation_does_not_shrink_the_ablation_table():
@@ -269,7 +269,7 @@ def test_a_partial_ablation_does_not_shrink_the_ablation_table():
         "ppo_perception__conf_0.25": [run("FloorPlan1", 10.0)],
         "ppo_baseline": [run("FloorPlan1", 20.0), run("FloorPlan2", 40.0)],
     }
-    table = aggregate.ablation_table(groups)
+    table = tables.ablation_table(groups)
     assert table.startswith("On FloorPlan1, FloorPlan2 (the scenes every variant ran)")
     assert "| ppo_perception | 70.0 |" in table and "| ppo_baseline | 30.0 |" in table
     assert "| ppo_perception__conf_0.25 |" not in table
@@ -277,7 +277,7 @@ def test_a_partial_ablation_does_not_shrink_the_ablation_table():
         "until they have run every one of these scenes: ppo_perception__conf_0.25 (so far FloorPlan1)."
     )
     groups["ppo_perception__conf_0.25"].append(run("FloorPlan2", 30.0))  # now complete: a row, (10 + 30) / 2
-    table = aggregate.ablation_table(groups)
+    table = tables.ablation_table(groups)
     assert "| ppo_perception__conf_0.25 | 20.0 |" in table and "until they have run" not in table
 
 
@@ -376,7 +376,7 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     aggregate.collect(str(runs), str(tmp_path / "data"))
     for r in aggregate.load(str(tmp_path / "data")):
         groups[r["exp_name"]].append(r)
-    table = aggregate.interval_table(groups, reps=200)
+    table = tables.interval_table(groups, reps=200)
     rows = {line.split(" | ")[0][2:]: line for line in table.splitlines() if "| Success rate (%) |" in line}
     assert rows["ppo_perception"].startswith("| ppo_perception | Success rate (%) | 57.5 [")
     assert "] | 56.5 [" in rows["ppo_perception"] and "| 0.81 [" in rows["ppo_perception"]
@@ -384,47 +384,47 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     assert "] | 38.5 [" in rows["ppo_baseline"] and rows["ppo_baseline"].endswith("| – | 4 |")
     assert "masks_box" not in table and "On FloorPlan1, FloorPlan2" in table
     # Table I averages each seed over the kitchens first: perception 46, 49, 52, 79; the baseline 35, 37, 39, 43
-    assert "| Success rate (%) | 56.5 ± 15.2 | 38.5 ± 3.4 |" in aggregate.table_one(groups)
-    per_scene = aggregate.per_scene_table(groups)
+    assert "| Success rate (%) | 56.5 ± 15.2 | 38.5 ± 3.4 |" in tables.table_one(groups)
+    per_scene = tables.per_scene_table(groups)
     assert "| FloorPlan1 | 13.0 ± 2.6 (n=4) | 48.0 ± 28.2 (n=4) |" in per_scene
     assert "| FloorPlan2 | 64.0 ± 4.3 (n=4) | 65.0 ± 2.6 (n=4) |" in per_scene
 
-    c = aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200)
+    c = statistics.compare(groups, "ppo_perception", "ppo_baseline", reps=200)
     assert c["diff"][0] == pytest.approx(19.5) and c["p"][0] == pytest.approx(0.8125)
     # Resampled within each kitchen, perception's IQM is at least (30 + 30 + 62 + 62) / 4 = 46 and the baseline's at
     # most (16 + 16 + 70 + 70) / 4 = 43, so the interval lies above 3 (and below 79 - 35 = 44).
     assert 3.0 <= c["diff"][1] <= 19.5 <= c["diff"][2] <= 44.0 and c["excludes_zero"]
-    hard = aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200, scenes=["FloorPlan1"])
-    easy = aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200, scenes=["FloorPlan2"])
+    hard = statistics.compare(groups, "ppo_perception", "ppo_baseline", reps=200, scenes=["FloorPlan1"])
+    easy = statistics.compare(groups, "ppo_perception", "ppo_baseline", reps=200, scenes=["FloorPlan2"])
     assert (hard["diff"][0], hard["p"][0]) == (pytest.approx(23.0), pytest.approx(1.0))
     assert (easy["diff"][0], easy["p"][0]) == (pytest.approx(2.0), pytest.approx(0.625))
     mixed = dict(c, diff=(15.2, 7.0, 24.0), p=(0.62, 0.38, 0.88))  # IQM apart, P(improvement) not clear of 0.5
     assert "but the P(improvement) interval includes 0.5" in aggregate.comparison_sentence("a", "b", mixed)
     np.random.seed(12345)  # rliable draws from numpy's global RNG: compare() seeds it, so the interval is the same
-    assert aggregate.compare(groups, "ppo_perception", "ppo_baseline", reps=200) == c
+    assert statistics.compare(groups, "ppo_perception", "ppo_baseline", reps=200) == c
     sentence = aggregate.comparison_sentence("ppo_perception", "ppo_baseline", c)
     assert "(4 and 4 seeds x 2 scenes): IQM success +19.5 [" in sentence and "P(improvement) 0.81 [" in sentence
     assert "excludes 0 (0 = no difference): ppo_perception is better" in sentence
-    same = aggregate.compare({"a": groups["ppo_perception"], "b": groups["ppo_perception"]}, "a", "b", reps=200)
+    same = statistics.compare({"a": groups["ppo_perception"], "b": groups["ppo_perception"]}, "a", "b", reps=200)
     assert same["diff"][0] == 0.0 and not same["excludes_zero"]
     assert "includes 0 (0 = no difference)" in aggregate.comparison_sentence("a", "b", same)
     # the variant is compared with the default on the one scene it ran
-    assert aggregate.comparison_pairs(groups) == [("ppo_perception", "ppo_baseline"),
+    assert statistics.comparison_pairs(groups) == [("ppo_perception", "ppo_baseline"),
                                                   ("ppo_perception__masks_box", "ppo_perception")]  # fmt: skip
     # a variant is compared with the group it modifies: the longest name it extends at a flag boundary
     names = dict.fromkeys(["ppo_baseline", "ppo_baseline__prev-action", "ppo_perception__detections_gt_masks_gt",
                            "ppo_perception__detections_gt_masks_gt_prev-action", "ppo_perception__masks_gt", "random"])  # fmt: skip
-    assert aggregate.base_of("ppo_perception__detections_gt_masks_gt_prev-action", names) == (
+    assert statistics.base_of("ppo_perception__detections_gt_masks_gt_prev-action", names) == (
         "ppo_perception__detections_gt_masks_gt"
     )
-    assert aggregate.base_of("ppo_baseline__prev-action", names) == "ppo_baseline"
-    assert aggregate.base_of("ppo_perception__detections_gt_masks_gt", names) is None  # no ppo_perception here
-    assert aggregate.base_of("ppo_perception__masks_gt", dict(names, ppo_perception=None)) == "ppo_perception"
-    assert aggregate.base_of("ppo_baseline", names) is None and aggregate.base_of("random", names) is None
+    assert statistics.base_of("ppo_baseline__prev-action", names) == "ppo_baseline"
+    assert statistics.base_of("ppo_perception__detections_gt_masks_gt", names) is None  # no ppo_perception here
+    assert statistics.base_of("ppo_perception__masks_gt", dict(names, ppo_perception=None)) == "ppo_perception"
+    assert statistics.base_of("ppo_baseline", names) is None and statistics.base_of("random", names) is None
     # where both agents ran the same variant, perception is compared with the baseline there too
     budget = dict.fromkeys(["ppo_baseline", "ppo_baseline_400k", "ppo_perception", "ppo_perception_400k",
                             "ppo_perception__masks_gt", "oracle"])  # fmt: skip
-    assert aggregate.comparison_pairs(budget) == [
+    assert statistics.comparison_pairs(budget) == [
         ("ppo_perception", "ppo_baseline"), ("ppo_perception_400k", "ppo_baseline_400k"),
         ("ppo_baseline_400k", "ppo_baseline"), ("ppo_perception_400k", "ppo_perception"),
         ("ppo_perception__masks_gt", "ppo_perception"),
@@ -436,7 +436,7 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     assert linked[1] == top[1] + " Details: [results/table1/README.md](results/table1/README.md)."
     assert "+19.5 [" in top[1] and "excludes 0 (0 = no difference): perception is better" in top[1]
     one_seed = dict(groups, ppo_perception=[r for r in groups["ppo_perception"] if r["seed"] == 1])
-    c1 = aggregate.compare(one_seed, "ppo_perception", "ppo_baseline", reps=200)
+    c1 = statistics.compare(one_seed, "ppo_perception", "ppo_baseline", reps=200)
     assert "rests on a single seed of ppo_perception" in aggregate.comparison_sentence(
         "ppo_perception", "ppo_baseline", c1
     )
@@ -472,7 +472,7 @@ def test_sample_efficiency_is_the_mean_over_seeds_and_scenes(tmp_path):
     assert aggregate.collect(str(runs), str(tmp_path / "data"), recollect=True) == 3
     assert (tmp_path / "data" / "r1FloorPlan1" / "curves.csv").read_text() == curves
     loaded = aggregate.load(str(tmp_path / "data"))
-    steps, mean, low, high, seeds, scenes = aggregate.sample_efficiency(loaded, 200, points=3)
+    steps, mean, low, high, seeds, scenes = plots.sample_efficiency(loaded, 200, points=3)
     assert list(steps) == [0.0, 100.0] and (seeds, scenes) == (2, 2)  # the evaluations all runs made, not a grid
     assert mean == pytest.approx([15.0, 55.0])
     assert (low <= mean).all() and (mean <= high).all() and low[0] >= 5.0 and high[-1] <= 70.0
@@ -481,7 +481,7 @@ def test_sample_efficiency_is_the_mean_over_seeds_and_scenes(tmp_path):
         if r["seed"] == 2:
             path = Path(r["curves_path"])
             path.write_text(path.read_text().replace(",0,", ",10,").replace(",100,", ",110,"))
-    steps, mean, *_ = aggregate.sample_efficiency(loaded, 200, points=3)
+    steps, mean, *_ = plots.sample_efficiency(loaded, 200, points=3)
     assert list(steps) == [10.0, 55.0, 100.0]
     assert mean == pytest.approx([(4 + 20 + 14 + 30) / 4, (22 + 38 + 32 + 48) / 4, (40 + 56 + 50 + 66) / 4])
 
@@ -693,14 +693,14 @@ def test_a_forked_script_goes_through_the_sweep_and_the_aggregation(tmp_path, mo
             (d / "eval.json").write_text(json.dumps(ev))
     aggregate.collect(str(runs), str(tmp_path / "data"))
     groups = aggregate.group_runs(aggregate.load(str(tmp_path / "data")))
-    assert aggregate.comparison_pairs(groups) == [("ppo_perception", "ppo_baseline"),
+    assert statistics.comparison_pairs(groups) == [("ppo_perception", "ppo_baseline"),
                                                   ("ppo_perception_depth", "ppo_perception"),
                                                   ("ppo_lstm", "ppo_baseline")]  # fmt: skip
-    table = aggregate.ablation_table(groups)
+    table = tables.ablation_table(groups)
     rows = [line.split(" | ")[0][2:] for line in table.splitlines() if line.startswith("| ppo_")]
     assert rows == ["ppo_perception", "ppo_perception_depth", "ppo_lstm", "ppo_baseline"]
     assert "| ppo_lstm | 61.5 ± 0.7 |" in table and "| ppo_perception_depth | 71.5 ± 0.7 |" in table
-    provenance = aggregate.provenance_table(groups)
+    provenance = tables.provenance_table(groups)
     assert "| ppo_lstm | ppo_lstm.py | 0123456789ab | dirty | Test CPU, 2 cores, AMX: no | 2 |" in provenance
     assert "| ppo_perception_depth | ppo_perception_depth.py | 0123456789ab | clean | Test CPU" in provenance
     old_run = "| ppo_perception | not recorded | not recorded | not recorded | Test CPU, 2 cores, AMX: no | 2 |"

@@ -14,6 +14,7 @@ import pytest
 import torch
 
 import run_utils
+from envs import machine
 
 # A 3 MB block, as `x.float() / 255.0` of a 64x3x64x64 minibatch makes, in a fresh process (glibc's thresholds are
 # per process). glibc's mallinfo2 counts the blocks that have their own mmap (hblks) and the free bytes the heap keeps
@@ -59,7 +60,7 @@ def test_keep_freed_memory_keeps_a_minibatch_block_in_the_heap():
 
 def test_resolve_precision():
     assert run_utils.resolve_precision("fp32", "cpu") == "fp32" and run_utils.resolve_precision("bf16", "cpu") == "bf16"
-    assert run_utils.resolve_precision("auto", "cpu") == ("bf16" if run_utils.has_amx() else "fp32")
+    assert run_utils.resolve_precision("auto", "cpu") == ("bf16" if machine.has_amx() else "fp32")
     with pytest.raises(ValueError, match="valid: auto, fp32, bf16"):
         run_utils.resolve_precision("fp8", "cpu")
 

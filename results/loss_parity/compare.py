@@ -20,6 +20,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 import run_utils  # noqa: E402
+from envs import machine  # noqa: E402
 
 TAGS = ("losses/policy_loss", "losses/value_loss", "losses/entropy", "losses/approx_kl", "losses/clipfrac",
         "charts/episodic_return")  # fmt: skip
@@ -41,7 +42,7 @@ def train(tree, script, flags, workdir):
 def compare(old_commit, scripts, flags, new_flags=""):
     """Markdown lines: per script and tag, the number of logged values and whether old and new are equal."""
     lines = [f"Old code: {old_commit}; new code: {run_utils.git_state()[0]} (dirty: {run_utils.git_state()[1]}).",
-             f"Machine: {run_utils.describe_machine()}; flags: `{flags}`" + (f", new code also `{new_flags}`." if new_flags else "."),
+             f"Machine: {machine.describe_machine()}; flags: `{flags}`" + (f", new code also `{new_flags}`." if new_flags else "."),
              "",
              "| script | tag | values | equal | max abs difference |", "|---|---|---|---|---|"]  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:

@@ -25,8 +25,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import run_utils
-from envs import minithor
+from envs import machine, minithor
 from envs.thor import make_env
 
 SAME_STEP = gym.vector.AutoresetMode.SAME_STEP
@@ -123,7 +122,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     if not 1 <= args.groups <= args.num_envs:
         p.error(f"--groups must be in 1..{args.num_envs}, got {args.groups}")
-    print(f"CPU: {run_utils.describe_machine()}; load average before: {os.getloadavg()[0]:.2f}; {args.num_envs} envs "
+    print(f"CPU: {machine.describe_machine()}; load average before: {os.getloadavg()[0]:.2f}; {args.num_envs} envs "
           f"{args.size}x{args.size}, warm-up {args.warmup} vector steps, rounds of {args.steps}")  # fmt: skip
     modes = ("sync", "async", "groups")
     misses = count_pose_misses()

@@ -30,6 +30,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 import run_utils  # noqa: E402
+from envs import machine  # noqa: E402
 from perception.runtime import resolve_runtime  # noqa: E402
 
 SETTINGS = dict(num_envs=8, num_steps=128, minibatch_size=64, update_epochs=4, learning_rate=3e-4)
@@ -129,7 +130,7 @@ if __name__ == "__main__":
         sys.exit(0)
     load = os.getloadavg()[0]
     print(
-        f"CPU: {run_utils.describe_machine()}; load average before: {load:.2f}; {args.steps} steps a run; {args.task}"
+        f"CPU: {machine.describe_machine()}; load average before: {load:.2f}; {args.steps} steps a run; {args.task}"
     )
     chosen = resolve_runtime("auto", "cpu", run_utils.resolve_precision("auto", "cpu"))
     runs = {"sb3": None, "ppo_baseline": ("ppo_baseline", None), "ppo_perception (torch)": ("ppo_perception", "torch")}

@@ -29,6 +29,7 @@ import torch.nn.functional as F
 
 import ppo_baseline
 import run_utils
+from envs import machine
 
 
 def best_seconds(fn, repeats: int) -> float:
@@ -115,7 +116,7 @@ def main(argv=None) -> None:
     torch.set_num_threads(args.threads)
     allocator = run_utils.keep_freed_memory()  # as the scripts run
     print(
-        f"CPU: {run_utils.describe_machine()}; torch {torch.__version__}, {torch.get_num_threads()} thread(s); {allocator}"
+        f"CPU: {machine.describe_machine()}; torch {torch.__version__}, {torch.get_num_threads()} thread(s); {allocator}"
     )
     peak = matmul_gflops()
     print(f"practical peak: torch.mm 2048^3 fp32 at {peak:.1f} GFLOP/s")

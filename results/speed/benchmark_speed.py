@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-import run_utils
+from envs import machine
 from results.tools.aggregate import read_scalars
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -82,7 +82,7 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     if args.iterations < 4:
         p.error(f"--iterations must be >= 4 (the first two are start-up), got {args.iterations}")
-    print(f"CPU: {run_utils.describe_machine()}; torch threads: default; load average before: {os.getloadavg()[0]:.2f}; "
+    print(f"CPU: {machine.describe_machine()}; torch threads: default; load average before: {os.getloadavg()[0]:.2f}; "
           f"disk caches: {args.disk_cache}")  # fmt: skip
     with tempfile.TemporaryDirectory(prefix="benchmark_old_") as tmp:
         old = Path(tmp) / "tree"

@@ -17,7 +17,7 @@ import os
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 
-import run_utils
+from envs import machine
 from results.speed.benchmark_speed import ROOT, SCRIPTS, run_once
 
 
@@ -30,7 +30,7 @@ def main(argv=None) -> None:
     if args.iterations < 4:
         p.error(f"--iterations must be >= 4 (the first two are start-up), got {args.iterations}")
     print(
-        f"CPU: {run_utils.describe_machine()}; load average before: {os.getloadavg()[0]:.2f}; {args.iterations} iterations"
+        f"CPU: {machine.describe_machine()}; load average before: {os.getloadavg()[0]:.2f}; {args.iterations} iterations"
     )
     with tempfile.TemporaryDirectory(prefix="benchmark_threads_") as tmp:
         results, extra = {}, args.extra.split()

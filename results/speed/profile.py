@@ -23,7 +23,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
-import run_utils  # noqa: E402
+from envs import machine  # noqa: E402
 
 NUM_ENVS, NUM_STEPS = 8, 128  # the scripts' defaults
 SKIP = 2  # iterations left out at the start
@@ -114,7 +114,7 @@ if __name__ == "__main__":
     for script, extra in (("ppo_baseline.py", []), ("ppo_perception.py", args.perception_args.split())):
         with tempfile.TemporaryDirectory() as workdir:
             profiles[script.removesuffix(".py")] = profile(run(script, args.iterations, workdir, extra))
-    head = (f"CPU: {run_utils.describe_machine()}; MiniThor v2 FloorPlan1, {NUM_ENVS} envs x {NUM_STEPS} steps, one "
+    head = (f"CPU: {machine.describe_machine()}; MiniThor v2 FloorPlan1, {NUM_ENVS} envs x {NUM_STEPS} steps, one "
             f"torch thread (precision, runtime: as each run chose them); means over iterations {SKIP + 1}-{args.iterations}")  # fmt: skip
     text = head + "\n\n" + table(profiles) + "\n"
     print(text)

@@ -59,9 +59,10 @@ def policy_of(run_dir: str):
     script = importlib.import_module(checkpoint["script"][: -len(".py")])
     args = argparse.Namespace(**checkpoint["args"])
     precision = run_utils.resolve_precision(args.precision, torch.device("cpu"))  # as the run resolved it
+    frame = getattr(args, "render_size", run_utils.PRE_RENDER_SIZE_FLAG)  # the run's frame (older runs: 128 px)
     env = ThorPickupEnv(
         scene=args.scene, backend="minithor", task=args.task, layouts=EVAL_LAYOUTS[args.task],
-        max_episode_steps=args.max_episode_steps,
+        max_episode_steps=args.max_episode_steps, width=frame, height=frame, pickup_rule=getattr(args, "pickup_rule", None),
         ground_truth="gt" in (getattr(args, "masks", ""), getattr(args, "detections", "")),
     )  # fmt: skip
 
@@ -70,9 +71,10 @@ def policy_of(run_dir: str):
 
     size = script.POLICY_INPUT_SIZE
     if hasattr(script, "perceive"):
-        from perception.yolo_sam import Perception
+        from perception.yolo_sam import Perception, task_weights
 
-        perception = Perception(yolo_weights=args.yolo_weights, sam_checkpoint=args.sam_checkpoint, masks=args.masks,
+        yolo_weights, sam_checkpoint = task_weights(args.task, args.yolo_weights, args.sam_checkpoint)  # as the run did
+        perception = Perception(yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, masks=args.masks,
                                 detections=args.detections, conf=args.conf, cache_bytes=0)  # fmt: skip
         channels = perception.num_channels + 3 * (args.obs == "rgb+percept")
 

@@ -27,49 +27,37 @@ import math
 import os
 import re
 import shutil
-import warnings
 from pathlib import Path
 
 import numpy as np
 
-from results.tools.study import is_perception, launcher_command, logs_of, read_note, studies_in
-
-METRICS = (  # eval.json key, row label
-    ("success_rate", "Success rate (%)"),
-    ("avg_cumulative_reward", "Cumulative reward"),
-    ("navigation_efficiency", "Navigation efficiency (%)"),
-    ("interaction_efficiency", "Interaction attempts"),
+from results.tools.normalized import normalized_text
+from results.tools.plots import CURVE_TAGS, plot_curves, plot_sample_efficiency
+from results.tools.statistics import (
+    REFERENCES,
+    _rliable,
+    compare,
+    comparison_pairs,
+    fmt_interval,
+    mean_std,
 )
-# The paper's Table I (AI2-THOR FloorPlan1-4, 5 runs, 1M steps): mean, std.
-PAPER = {
-    "ppo_perception": dict(success_rate=(73.5, 2.1), avg_cumulative_reward=(136.4, 5.6),
-                           navigation_efficiency=(82.1, 1.9), interaction_efficiency=(1.2, 0.1)),
-    "ppo_baseline": dict(success_rate=(48.2, 4.5), avg_cumulative_reward=(81.1, 9.3),
-                         navigation_efficiency=(61.7, 3.1), interaction_efficiency=(2.1, 0.3)),
-}  # fmt: skip
-CURVE_TAGS = ("charts/success_rate", "charts/episodic_return", "eval/success_rate")
-# results/tools/reference_policies.py: chance and the ceiling on the agents' episodes (no training, no curves)
-REFERENCES = ("random", "oracle")
+from results.tools.study import is_perception, launcher_command, logs_of, read_note, studies_in
+from results.tools.tables import (
+    COST_TAGS,
+    ablation_table,
+    behaviour_table,
+    chance_table,
+    cost_table,
+    full_scene_agents,
+    interval_table,
+    per_scene_table,
+    per_seed,
+    per_target_table,
+    provenance_table,
+    table_one,
+)
+
 TABLE_ONE_STUDY = "table1"  # the study whose runs are Table I: results/README.md's headline and table
-NOT_RECORDED = "not recorded"  # provenance a run's eval.json lacks (runs from before it carried its commit)
-COST_TAGS = ("charts/SPS", "perf/perception_ms", "perf/env_step_ms", "perf/forward_ms", "perf/update_ms",
-             "perf/peak_memory_mb")  # fmt: skip
-
-
-def mean_std(values) -> tuple[float, float, int]:
-    """Mean and sample standard deviation of the finite values (std is nan with fewer than two). The mean is rounded
-    to 9 decimals, so that one value reached by two summation orders (59.4499999 over runs, 59.4500001 over seeds)
-    prints the same in every table."""
-    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
-    if len(v) == 0:
-        return math.nan, math.nan, 0
-    return round(float(v.mean()), 9), float(v.std(ddof=1)) if len(v) > 1 else math.nan, len(v)
-
-
-def fmt(mean: float, std: float, digits: int = 1) -> str:
-    if math.isnan(mean):
-        return "–"
-    return f"{mean:.{digits}f}" if math.isnan(std) else f"{mean:.{digits}f} ± {std:.{digits}f}"
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -194,322 +182,6 @@ def load(data_dir: str) -> list[dict]:
 # ---------------------------------------------------------------------------------------------------------------
 # Tables
 # ---------------------------------------------------------------------------------------------------------------
-def complete_seeds(runs: list[dict]) -> list:
-    """The seeds that ran every scene these runs cover (a sweep in progress has seeds with some scenes still to go)."""
-    scenes = {r["scene"] for r in runs}
-    by_seed = collections.defaultdict(set)
-    for r in runs:
-        by_seed[r["seed"]].add(r["scene"])
-    return sorted(seed for seed, have in by_seed.items() if have == scenes)
-
-
-def per_seed(runs: list[dict], key: str) -> list[float]:
-    """One value per seed: the mean over that seed's scenes (how 'over 5 runs in FloorPlan1-4' reads), for the seeds
-    that ran every scene, so that each value averages the same scenes."""
-    complete = set(complete_seeds(runs))
-    by_seed = collections.defaultdict(list)
-    for r in runs:
-        if r["seed"] in complete:
-            by_seed[r["seed"]].append(r[key])
-    return [mean_std(v)[0] for _, v in sorted(by_seed.items())]
-
-
-def table_one(groups: dict) -> str:
-    agents = [a for a in ("ppo_perception", "ppo_baseline") if a in groups]
-    refs = [a for a in REFERENCES if a in groups]
-    head = (
-        ["Metric"]
-        + [f"{a} (ours)" for a in agents]
-        + [f"{a} (paper, AI2-THOR)" for a in PAPER]
-        + [f"{a} (same episodes)" for a in refs]
-    )
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for key, label in METRICS:
-        ours = [fmt(*mean_std(per_seed(groups[a], key))[:2]) for a in agents]
-        paper = [fmt(*PAPER[a][key]) for a in PAPER]
-        ref = [fmt(*mean_std(per_seed(groups[a], key))[:2]) for a in refs]
-        lines.append("| " + " | ".join([label] + ours + paper + ref) + " |")
-    seeds = {a: len(complete_seeds(groups[a])) for a in agents}
-    scenes = {a: sorted({r["scene"] for r in groups[a]}) for a in agents}
-    lines.append("")
-    lines.append("Ours: " + "; ".join(f"{a}: {seeds[a]} seed{'s' if seeds[a] != 1 else ''} × {', '.join(scenes[a])}"
-                                      for a in agents) + " (seeds that ran every one of these scenes; the per-scene "
-                 "table has every run).")  # fmt: skip
-    return "\n".join(lines)
-
-
-def chance_table(groups: dict) -> str:
-    """Each learner's mean final success over the scenes it ran, beside random and the oracle on those same scenes
-    (the same evaluation episodes), and its margin over random."""
-    ref = {a: {r["scene"]: r["success_rate"] for r in groups[a]} for a in REFERENCES if a in groups}
-    head = ["Agent", "scenes", "success (%; the scenes' means over their seeds, averaged)", "random (%)", "oracle (%)",
-            "over random (points)"]  # fmt: skip
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for a in sorted(x for x in groups if x not in REFERENCES):
-        scenes = sorted({r["scene"] for r in groups[a]})
-        ours = mean_std(mean_std(r["success_rate"] for r in groups[a] if r["scene"] == sc)[0] for sc in scenes)[0]
-        rnd, ora = (mean_std(ref.get(p, {}).get(sc, math.nan) for sc in scenes)[0] for p in REFERENCES)
-        lines.append(f"| {a} | {len(scenes)} | {ours:.1f} | {rnd:.1f} | {ora:.1f} | {ours - rnd:+.1f} |")
-    return "\n".join(lines)
-
-
-def per_scene_table(groups: dict) -> str:
-    agents = sorted(a for a in groups if a not in REFERENCES) + [a for a in REFERENCES if a in groups]
-    scenes = sorted({r["scene"] for a in agents for r in groups[a]})
-    lines = ["| Scene | " + " | ".join(agents) + " |", "|" + "---|" * (len(agents) + 1)]
-    for scene in scenes:
-        cells = []
-        for a in agents:
-            m, s, n = mean_std(r["success_rate"] for r in groups[a] if r["scene"] == scene)
-            cells.append(f"{fmt(m, s)} (n={n})" if n else "–")
-        lines.append(f"| {scene} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def ablation_table(groups: dict) -> str:
-    """The perception variants (and the baseline and its variants, for reference) on the scenes every variant ran.
-    With the default perception agent present, those are its scenes: a variant that has not yet run all of them is
-    named below the table instead of shrinking everyone's scenes to its own (a sweep's partial ablation)."""
-    names = sorted(a for a in groups if is_perception(a))
-    names += sorted(a for a in groups if is_other_agent(a))  # a fork of neither script: its own row
-    names += sorted(a for a in groups if a.startswith("ppo_baseline"))  # the baseline (and its variants), for reference
-    ran = {a: {r["scene"] for r in groups[a]} for a in names}
-    scenes = ran["ppo_perception"] if "ppo_perception" in ran else set.intersection(*ran.values())
-    partial = [a for a in names if not scenes <= ran[a]]
-    head = ["Variant"] + [label for _, label in METRICS] + ["runs"]
-    lines = [
-        f"On {', '.join(sorted(scenes))} (the scenes every variant ran); mean ± std over seeds.",
-        "",
-        "| " + " | ".join(head) + " |",
-        "|" + "---|" * len(head),
-    ]
-    for a in names:
-        if a in partial:
-            continue
-        runs = [r for r in groups[a] if r["scene"] in scenes]
-        cells = [fmt(*mean_std(per_seed(runs, key))[:2]) for key, _ in METRICS]
-        lines.append(f"| {a} | " + " | ".join(cells) + f" | {len(runs)} |")
-    if partial:
-        lines += ["", "Not in the table until they have run every one of these scenes: "
-                  + "; ".join(f"{a} (so far {', '.join(sorted(ran[a]))})" for a in partial) + "."]  # fmt: skip
-    return "\n".join(lines)
-
-
-def per_target_table(groups: dict) -> str | None:
-    """Success per target type, pooled over the evaluation episodes of every run that keeps them (eval.json's
-    per_episode, since 492bb5e), per agent; None when no run has them."""
-    with_log = {a: [r for r in runs if r.get("per_episode")] for a, runs in groups.items()}
-    agents = sorted(a for a, runs in with_log.items() if runs and a not in REFERENCES)
-    agents += [a for a in REFERENCES if with_log.get(a)]
-    if not agents:
-        return None
-    won = collections.defaultdict(lambda: collections.defaultdict(list))  # target -> agent -> [success, ...]
-    for a in agents:
-        for r in with_log[a]:
-            for ep in r["per_episode"]:
-                won[ep["target_type"]][a].append(bool(ep["success"]))
-    order = sorted(won, key=lambda t: (-sum(len(v) for v in won[t].values()), t))
-    lines = [
-        "Runs with per-episode records: "
-        + "; ".join(f"{a}: {len(with_log[a])} ({', '.join(sorted({r['scene'] for r in with_log[a]}))})" for a in agents)
-        + ". Each cell: success % of that target's episodes (episodes).",
-        "",
-        "| Target | " + " | ".join(agents) + " |",
-        "|" + "---|" * (len(agents) + 1),
-    ]
-    for t in order:
-        cells = [f"{100 * np.mean(won[t][a]):.0f} ({len(won[t][a])})" if won[t][a] else "–" for a in agents]
-        lines.append(f"| {t} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def behaviour_table(groups: dict) -> str | None:
-    """How each agent succeeds or fails, per scene, from the per-episode records: success when the episode starts at
-    a pose that can already pick the target (start distance 0, where trying PickupObject at once may win) and when it
-    starts farther, the pickups per episode that took a wrong object (unpenalized) and the attempts; None when no run
-    has records."""
-    agents = sorted(a for a, runs in groups.items() if a not in REFERENCES and any(r.get("per_episode") for r in runs))
-    agents += [a for a in REFERENCES if any(r.get("per_episode") for r in groups.get(a, []))]
-    if not agents:
-        return None
-
-    def pct(eps):
-        return f"{100 * np.mean([e['success'] for e in eps]):.0f} ({len(eps)})" if eps else "–"
-
-    def per_ep(runs, key):  # older runs' records lack newer counters (wrong_pickups): say how many runs have them
-        have = [e[key] for r in runs for e in r["per_episode"] if key in e]
-        counted = sum(any(key in e for e in r["per_episode"]) for r in runs)
-        return (
-            (f"{np.mean(have):.1f}" + (f" ({counted} of {len(runs)} runs)" if counted < len(runs) else ""))
-            if have
-            else "–"
-        )
-
-    head = ["Agent", "Scene", "runs", "success, start at a pickup pose (%)", "success, start farther (%)",
-            "wrong pickups / episode", "pickup attempts / episode"]  # fmt: skip
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for a in agents:
-        for scene in sorted({r["scene"] for r in groups[a] if r.get("per_episode")}):
-            runs = [r for r in groups[a] if r["scene"] == scene and r.get("per_episode")]
-            eps = [e for r in runs for e in r["per_episode"]]
-            near = [e for e in eps if e["optimal_path_length"] == 0]
-            far = [e for e in eps if e["optimal_path_length"] > 0]
-            cells = [a, scene, str(len(runs)), pct(near), pct(far), per_ep(runs, "wrong_pickups"),
-                     per_ep(runs, "interaction_attempts")]  # fmt: skip
-            lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def score_matrix(runs: list[dict], scenes: list[str], key: str = "success_rate") -> np.ndarray:
-    """(seeds, scenes) values of one eval.json metric, for the seeds that ran every one of the scenes (rliable's
-    layout); success rates and efficiencies stay in %, as in the tables."""
-    by_seed = collections.defaultdict(dict)
-    for r in runs:
-        value = r.get(key)
-        by_seed[r["seed"]][r["scene"]] = math.nan if value is None else float(value)
-    rows = [[s[scene] for scene in scenes] for _, s in sorted(by_seed.items()) if all(sc in s for sc in scenes)]
-    return np.asarray(rows, dtype=float).reshape(-1, len(scenes))
-
-
-# attempts per episode: fewer is better, so improvement is P(X < Y), i.e. of the negated scores
-LOWER_IS_BETTER = {"interaction_efficiency"}
-
-
-def _rliable():
-    # rliable hands its RandomState to arch, which warns that it will want a Generator: not ours to act on
-    warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
-    try:
-        from rliable import library as rly
-        from rliable import metrics
-    except ImportError as e:  # rliable pulls in arch, which needs pandas < 3 (requirements.txt pins it)
-        raise RuntimeError(f"rliable does not import ({e}); pip install -r requirements.txt") from e
-    return rly, metrics
-
-
-def interval_estimates(score_dict: dict, func, reps: int, seed: int):
-    """rliable's get_interval_estimates, reproducible: its stratified bootstraps draw their indices from numpy's
-    global RNG (np.random.choice), not from the random_state they are given, so that RNG is seeded here (and put
-    back after)."""
-    rly, _ = _rliable()
-    state = np.random.get_state()
-    np.random.seed(seed)
-    try:
-        return rly.get_interval_estimates(score_dict, func, reps=reps, random_state=np.random.RandomState(seed))
-    finally:
-        np.random.set_state(state)
-
-
-def full_scene_agents(groups: dict) -> tuple[list[str], list[str]]:
-    """(agents that ran every scene any learner ran, those scenes): the agents the interval statistics compare."""
-    learners = sorted(a for a in groups if a not in REFERENCES)
-    scenes = sorted({r["scene"] for a in learners for r in groups[a]})
-    agents = [a for a in learners if {r["scene"] for r in groups[a]} == set(scenes)]
-    return [a for a in agents if len(score_matrix(groups[a], scenes))], scenes
-
-
-def interval_table(groups: dict, reps: int = 2000, seed: int = 0) -> str:
-    """Per metric: interquartile mean and mean with stratified-bootstrap 95 % intervals (rliable, Agarwal et al.
-    2021) over seeds x scenes, for the agents that ran every scene; the probability that each improves on
-    ppo_baseline, with its interval."""
-    try:
-        _, metrics = _rliable()
-    except RuntimeError as e:
-        return str(e)
-    agents, scenes = full_scene_agents(groups)
-    if not agents:
-        return "No agent ran every scene."
-
-    def aggregate(x):
-        return np.array([metrics.aggregate_iqm(x), metrics.aggregate_mean(x)])
-
-    lines = [f"On {', '.join(scenes)}; 95 % stratified-bootstrap intervals ({reps} resamples). Interaction "
-             "attempts: fewer is better, so their P(improvement) is the chance of fewer.", "",
-             "| Agent | metric | IQM | mean | P(improves on ppo_baseline) | seeds |", "|---|---|---|---|---|---|"]  # fmt: skip
-    for a in agents:
-        for key, label in METRICS:
-            x = score_matrix(groups[a], scenes, key)
-            if not np.isfinite(x).all():  # e.g. navigation efficiency of a run without a success
-                lines.append(f"| {a} | {label} | – | – | – | {len(x)} |")
-                continue
-            point, ci = interval_estimates({a: x}, aggregate, reps, seed)
-            cells = [fmt_interval(point[a][i], ci[a][0][i], ci[a][1][i]) for i in range(2)]
-            p_cell = "–"
-            if a != "ppo_baseline" and "ppo_baseline" in agents:
-                y = score_matrix(groups["ppo_baseline"], scenes, key)
-                if np.isfinite(y).all():
-                    p_cell = fmt_interval(*improvement(x, y, key, reps, seed), digits=2)
-            lines.append(f"| {a} | {label} | {cells[0]} | {cells[1]} | {p_cell} | {len(x)} |")
-    if min(len(score_matrix(groups[a], scenes)) for a in agents) < 2:
-        lines += ["", "With one seed per scene the stratified bootstrap has no runs to resample within a scene, so "
-                  "the intervals collapse to the point estimates: they need at least two seeds."]  # fmt: skip
-    return "\n".join(lines)
-
-
-def fmt_interval(point: float, low: float, high: float, digits: int = 1, sign: str = "") -> str:
-    point, low, high = (round(float(v), 9) for v in (point, low, high))  # as mean_std: one value prints one way
-    return f"{point:{sign}.{digits}f} [{low:{sign}.{digits}f}, {high:{sign}.{digits}f}]"
-
-
-def improvement(x: np.ndarray, y: np.ndarray, key: str, reps: int, seed: int = 0):
-    """rliable's probability that X improves on Y (per scene, averaged), its 95 % interval: (point, low, high)."""
-    _, metrics = _rliable()
-    if key in LOWER_IS_BETTER:
-        x, y = -x, -y
-    p, ci = interval_estimates({"p": (x, y)}, metrics.probability_of_improvement, reps, seed)
-    return float(p["p"]), float(ci["p"][0][0]), float(ci["p"][1][0])
-
-
-def iqm_difference(x: np.ndarray, y: np.ndarray, reps: int, seed: int = 0):
-    """IQM(X) - IQM(Y) and its 95 % stratified-bootstrap interval (X and Y resampled independently, within each
-    scene): (point, low, high)."""
-    _, metrics = _rliable()
-
-    def diff(a, b):
-        return np.array([metrics.aggregate_iqm(a) - metrics.aggregate_iqm(b)])
-
-    d, ci = interval_estimates({"d": (x, y)}, diff, reps, seed)
-    return float(d["d"][0]), float(ci["d"][0][0]), float(ci["d"][1][0])
-
-
-def is_other_agent(name: str) -> bool:
-    """A learner that is neither a perception agent nor the baseline or a variant of it (e.g. a fork ppo_lstm)."""
-    return name not in REFERENCES and not is_perception(name) and not name.startswith("ppo_baseline")
-
-
-def base_of(name: str, groups) -> str | None:
-    """The group a variant modifies: the longest other group name that `name` extends at a flag boundary
-    ("ppo_perception__detections_gt_masks_gt_prev-action" -> "ppo_perception__detections_gt_masks_gt" where it ran,
-    else "ppo_perception"); None for an agent that extends none."""
-    bases = [g for g in groups if g != name and g not in REFERENCES and name.startswith(g + "_")]
-    return max(bases, key=len, default=None)
-
-
-def comparison_pairs(groups: dict) -> list[tuple[str, str]]:
-    """The comparisons the tables answer: perception vs the baseline, also where both ran the same variant
-    ("ppo_perception_400k" vs "ppo_baseline_400k", "ppo_perception__prev-action" vs "ppo_baseline__prev-action"),
-    then each variant vs the group it modifies (base_of: a perception ablation vs the default perception agent, a
-    variant of an ablation vs that ablation, a baseline variant vs the baseline), then any other agent (a fork such as
-    ppo_lstm) vs the baseline."""
-    agent, baseline = "ppo_perception", "ppo_baseline"
-    variants = [""] + sorted(a[len(agent) :] for a in groups if a.startswith(agent + "_"))
-    pairs = [(agent + v, baseline + v) for v in variants if agent + v in groups and baseline + v in groups]
-    pairs += [(a, base_of(a, groups)) for a in sorted(groups) if base_of(a, groups)]
-    if baseline in groups:  # a fork of neither script is compared with the baseline, as perception is
-        pairs += [(a, baseline) for a in sorted(groups) if is_other_agent(a) and not base_of(a, groups)]
-    return pairs
-
-
-def compare(groups: dict, x_name: str, y_name: str, reps: int = 2000, seed: int = 0, scenes=None) -> dict | None:
-    """Success of x_name against y_name on the scenes both ran (or those of `scenes`), for the seeds that ran all of
-    them."""
-    both = {r["scene"] for r in groups[x_name]} & {r["scene"] for r in groups[y_name]}
-    scenes = sorted(both if scenes is None else both & set(scenes))
-    x, y = score_matrix(groups[x_name], scenes), score_matrix(groups[y_name], scenes)
-    if not scenes or not len(x) or not len(y):
-        return None
-    d = iqm_difference(x, y, reps, seed)
-    return dict(scenes=scenes, seeds=(len(x), len(y)), diff=d, p=improvement(x, y, "success_rate", reps, seed),
-                excludes_zero=d[1] > 0 or d[2] < 0)  # fmt: skip
 
 
 def evidence(c: dict) -> str:
@@ -624,147 +296,9 @@ def write_headline(readme_path: str, lines: list[str]) -> bool:
     return True
 
 
-def cost_table(groups: dict) -> str:
-    head = ["Agent", "SPS", "perception ms/frame", "env step ms", "forward ms", "update s", "peak memory (MB)",
-            "wall-clock per run (min)", "steps per run"]  # fmt: skip
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for a in sorted(a for a in groups if a not in REFERENCES):
-
-        def col(tag, digits=0):
-            return fmt(*mean_std(r["cost"].get(tag, math.nan) for r in groups[a])[:2], digits=digits)
-
-        wall = mean_std(r["cost"].get("wall_clock_s", math.nan) / 60 for r in groups[a])
-        steps = mean_std(r["global_step"] for r in groups[a])
-        lines.append(
-            f"| {a} | {col('charts/SPS')} | {col('perf/perception_ms', 2)} | {col('perf/env_step_ms', 2)} | "
-            f"{col('perf/forward_ms', 2)} | {col('perf/update_s', 2)} | {col('perf/peak_memory_mb')} | "
-            f"{fmt(*wall[:2])} | {steps[0]:.0f} |"
-        )
-    return "\n".join(lines)
-
-
 # ---------------------------------------------------------------------------------------------------------------
 # Curves
 # ---------------------------------------------------------------------------------------------------------------
-def read_curve(path: str, tag: str):
-    steps, values = [], []
-    if os.path.exists(path):
-        for line in open(path).read().splitlines()[1:]:
-            t, step, value = line.rsplit(",", 2)
-            if t == tag:
-                steps.append(int(step))
-                values.append(float(value))
-    return np.asarray(steps), np.asarray(values)
-
-
-def plot_curves(groups: dict, out_dir: str, references: dict | None = None) -> list[str]:
-    """One PNG per curve tag: mean ± std over runs per agent; success-rate plots also draw each reference policy's
-    mean success (over its scenes) as a horizontal line."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    written = []
-    for tag in CURVE_TAGS:
-        fig, ax = plt.subplots(figsize=(6, 4))
-        for a in sorted(groups):
-            curves = [read_curve(r["curves_path"], tag) for r in groups[a]]
-            curves = [(s, v) for s, v in curves if len(s) > 1]
-            if not curves:
-                continue
-            grid = np.linspace(max(s[0] for s, _ in curves), min(s[-1] for s, _ in curves), 50)  # no extrapolation
-            ys = np.stack([np.interp(grid, s, v) for s, v in curves])
-            mean, std = ys.mean(0), ys.std(0, ddof=1) if len(ys) > 1 else np.zeros(len(grid))
-            ax.plot(grid, mean, label=f"{a} (n={len(ys)})")
-            ax.fill_between(grid, mean - std, mean + std, alpha=0.2)
-        for (name, runs), style in zip((references or {}).items(), (":", "--")):
-            if tag.endswith("success_rate"):
-                ax.axhline(
-                    mean_std(r["success_rate"] for r in runs)[0],
-                    color="gray",
-                    linestyle=style,
-                    label=f"{name} ({len(runs)} scene evals)",
-                )
-        ax.set_xlabel("environment steps")
-        ax.set_ylabel(tag)
-        what = "held-out evaluation" if tag.startswith("eval/") else "training episodes ended in each iteration"
-        ax.set_title(f"{tag} on MiniThor\n{what}; mean ± std over runs", fontsize=9)
-        if ax.lines:
-            ax.legend(fontsize=8)
-        fig.tight_layout()
-        path = os.path.join(out_dir, tag.replace("/", "_") + ".png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        written.append(path)
-    return written
-
-
-def sample_efficiency(runs: list[dict], reps: int = 2000, seed: int = 0, points: int = 9):
-    """Eval success vs environment steps: (steps, mean, low, high), the mean over seeds x scenes with rliable's
-    stratified-bootstrap 95 % interval at each step. The steps are the evaluations every run made (runs with one
-    budget and --eval-interval evaluate at the same steps), so each point is measured, not interpolated; runs with
-    no two evaluation steps in common are interpolated onto `points` steps that all of them span."""
-    _, metrics = _rliable()
-    curves = [(r, read_curve(r["curves_path"], "eval/success_rate")) for r in runs]
-    curves = [(r, s, v) for r, (s, v) in curves if len(s) > 1]
-    if not curves:
-        return None
-    shared = sorted(set.intersection(*(set(s.tolist()) for _, s, _ in curves)))
-    if len(shared) > 1:
-        steps = np.asarray(shared, dtype=float)
-    else:
-        steps = np.linspace(max(s[0] for _, s, _ in curves), min(s[-1] for _, s, _ in curves), points)
-    scenes = sorted({r["scene"] for r, _, _ in curves})
-    by_seed = collections.defaultdict(dict)
-    for r, s, v in curves:
-        by_seed[r["seed"]][r["scene"]] = np.interp(steps, s, v)
-    rows = [[c[sc] for sc in scenes] for _, c in sorted(by_seed.items()) if all(sc in c for sc in scenes)]
-    if not rows:
-        return None
-    scores = np.asarray(rows)  # (seeds, scenes, steps)
-
-    def mean_per_step(x):
-        return np.array([metrics.aggregate_mean(x[..., t]) for t in range(x.shape[-1])])
-
-    point, ci = interval_estimates({"a": scores}, mean_per_step, reps, seed)
-    return steps, point["a"], ci["a"][0], ci["a"][1], len(rows), len(scenes)
-
-
-def plot_sample_efficiency(groups: dict, out_dir: str, references: dict | None = None, reps: int = 2000) -> str:
-    """results/sample_efficiency.png: eval success vs steps per agent (mean over seeds x scenes, 95 % interval),
-    with random and the oracle (their mean over the same scenes) as horizontal lines."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    scenes = set()
-    for a in sorted(groups):
-        curve = sample_efficiency(groups[a], reps)
-        if curve is None:
-            continue
-        steps, mean, low, high, n_seeds, n_scenes = curve
-        scenes |= {r["scene"] for r in groups[a]}
-        (line,) = ax.plot(
-            steps, mean, marker=".", label=f"{a} ({n_seeds} seed{'s' * (n_seeds != 1)} x {n_scenes} scenes)"
-        )
-        ax.fill_between(steps, low, high, alpha=0.2, color=line.get_color())
-    for (name, runs), style in zip((references or {}).items(), (":", "--")):
-        on = [r["success_rate"] for r in runs if r["scene"] in scenes] or [r["success_rate"] for r in runs]
-        ax.axhline(mean_std(on)[0], color="gray", linestyle=style, label=f"{name} (same episodes)")
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("eval success rate (%)")
-    ax.set_title("Sample efficiency on MiniThor: held-out evaluation success\nmean over seeds x scenes, 95 % "
-                 "stratified-bootstrap interval (rliable)", fontsize=9)  # fmt: skip
-    if ax.lines:
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = os.path.join(out_dir, "sample_efficiency.png")
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
 
 
 def group_runs(runs: list[dict]) -> dict:
@@ -790,8 +324,6 @@ def sources_text(study_dir: str) -> str:
 
 def write_readme(runs: list[dict], out_dir: str, with_headline: bool = False) -> str:
     """out_dir/README.md and its plots: titled by the question of out_dir/note.md, the note below the title."""
-    from results.tools.normalized import normalized_text  # it builds on this module's statistics
-
     groups = group_runs(runs)
     title, _, note = read_note(out_dir)
     main_groups = {a: groups[a] for a in ("ppo_perception", "ppo_baseline") if a in groups}
@@ -870,21 +402,6 @@ def write_readme(runs: list[dict], out_dir: str, with_headline: bool = False) ->
     with open(path, "w") as f:
         f.write("\n".join(text) + "\n")
     return path
-
-
-def provenance_table(groups: dict) -> str:
-    """Per agent, the script, commit, tree state and CPU its runs' eval.json name, with the run count: the
-    provenance that no one keeps by hand. A run from before eval.json carried them says "not recorded"."""
-    rows = collections.Counter()
-    for a in sorted(a for a in groups if a not in REFERENCES) + [a for a in REFERENCES if a in groups]:
-        for r in groups[a]:
-            commit, dirty = r.get("git_commit"), r.get("git_dirty")
-            tree = NOT_RECORDED if dirty is None else "dirty" if dirty else "clean"
-            rows[(a, r.get("script") or NOT_RECORDED, commit[:12] if commit else NOT_RECORDED, tree,
-                  r.get("cpu") or NOT_RECORDED)] += 1  # fmt: skip
-    lines = ["| Agent | script | commit | tree | CPU | runs |", "|---|---|---|---|---|---|"]
-    lines += ["| " + " | ".join(key) + f" | {n} |" for key, n in rows.items()]
-    return "\n".join(lines)
 
 
 def index_text(results_dir: str, reps: int = 2000) -> str:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from results.tools.aggregate import (
+from results.tools.statistics import (
     REFERENCES,
     _rliable,
     comparison_pairs,

@@ -40,9 +40,9 @@ from pathlib import Path
 import submitit
 
 import run_utils
+from envs.machine import describe_machine as describe  # the CPU line of LOG.md (the one import of it here)
 from envs.thor import SCENE_SPLITS
 from results.tools.study import is_perception
-from run_utils import describe_machine as describe  # the CPU line of LOG.md (the one import of it here)
 
 ROOT = Path(__file__).resolve().parents[2]  # the repository root, where the ppo_*.py scripts are
 LOG_HEADER = """# Sweep log

@@ -1,7 +1,7 @@
 """Measurements behind MiniThor v2's choices (issue 29), written to results/minithor_v2/:
 
-    python -m envs.v2_report start-steps --scenes FloorPlan1 FloorPlan2 FloorPlan3 FloorPlan4 --episodes 50
-    python -m envs.v2_report reference --scenes all --episodes 20
+    python -m results.minithor_v2.report start-steps --scenes FloorPlan1 FloorPlan2 FloorPlan3 FloorPlan4 --episodes 50
+    python -m results.minithor_v2.report reference --scenes all --episodes 20
 
 start-steps: for each min_start_steps, the share of free-win starts (the target can be picked up from the start
 cell) and the success of a uniformly random policy, on v2's evaluation episodes (layouts "eval", reset seeds
@@ -22,7 +22,7 @@ import numpy as np
 
 from envs.thor import ThorPickupEnv, resolve_scenes
 
-OUT_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "results", "minithor_v2")
+OUT_DIR = os.path.dirname(os.path.abspath(__file__))  # results/minithor_v2: the study this writes
 EVAL_SEED_OFFSET = 10**6  # the PPO scripts' evaluation seeds
 
 
@@ -239,7 +239,7 @@ def main(argv=None) -> None:
     os.makedirs(OUT_DIR, exist_ok=True)
     out = os.path.join(OUT_DIR, f"{args.study}.json")
     meta = dict(
-        command="python -m envs.v2_report " + " ".join(sys.argv[1:] if argv is None else argv),
+        command="python -m results.minithor_v2.report " + " ".join(sys.argv[1:] if argv is None else argv),
         cpu=cpu_model(),
         seconds=round(time.time() - t0, 1),
     )

@@ -29,7 +29,7 @@ RENDER_SIZE_RANGE = (64, 1024)  # at least the policy's 64 x 64 input; at most w
 SEED_RANGE = 2**31 - 1  # InitialRandomSpawn seeds are 31-bit, as v1 drew them
 
 PICKUP_RULES = {
-    "lenient": "c = 1 for a failed action, 0 otherwise; a wrong pickup costs nothing (v1's rule, and v2's so far)",
+    "lenient": "c = 1 for a failed action, 0 otherwise; a wrong pickup costs nothing (v1's and v2's rule)",
     "wrong-invalid": "as lenient, and a pickup that takes a non-target object is an invalid action too (c = 1)",
     "interaction-x10": "a failed or wrong pickup and a failed DropHandObject: c = 10; other failed actions: c = 1",
     "interaction-x50": "a failed or wrong pickup and a failed DropHandObject: c = 50; other failed actions: c = 1",

@@ -6,8 +6,8 @@ weights (perception/weights.py) all read their per-task defaults from TASKS; a n
     anywhere the target can be reached from, MiniThor's v1 look (one colour per type), 128 px frames.
   - "v2": the default, frozen for the tables (tests/test_minithor_v2_frozen.py): training and evaluation layouts
     disjoint, starts at least 4 grid steps from every pose that can pick the target up (results/minithor_v2), the v2
-    look (shapes, materials and lighting redrawn every episode), 256 px frames (results/render_size_v2), the pickup
-    rule chosen in results/pickup_rule_v2.
+    look (shapes, materials and lighting redrawn every episode), 256 px frames (results/render_size_v2), and the
+    lenient pickup rule: no stricter rule lowered the gamble without lowering success (results/pickup_rule_v2).
 """
 
 from __future__ import annotations

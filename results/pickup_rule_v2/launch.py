@@ -3,8 +3,7 @@ under each rule of envs/episodes.py's PICKUP_RULES (how the reward's c charges a
 a training kitchen in neither table (Table I's FloorPlan1-4, the test split's 21-25): seeds 1-5 for lenient and
 wrong-invalid (two seeds could not separate them), seeds 1-2 for the others, 204,800 steps, evaluated every 25k steps
 on v2's held-out layouts and at the end on 100 episodes; random and the oracle scored under each rule on those
-same 100 episodes. v2's default rule (episodes.DEFAULT_PICKUP_RULE, lenient until then) is to be
-chosen from it.
+same 100 episodes. v2's rule (envs/tasks.py: lenient) was chosen from it (note.md).
 
     python -m results.pickup_rule_v2.launch                  # print the commands
     python -m results.pickup_rule_v2.launch --run            # run them, 2 at a time; rerun to resume (--workers 1: one)

@@ -6,8 +6,6 @@ from results.tools.aggregate import group_runs
 from results.tools.normalized import normalize, normalized_comparison, normalized_text, verdict
 from results.tools.statistics import score_matrix
 
-pytest.importorskip("rliable")
-
 # an easy kitchen (random 50 %, oracle 100 %) and a hard one (random 0 %, oracle 20 %)
 RANDOM, ORACLE = np.array([50.0, 0.0]), np.array([100.0, 20.0])
 # X masters the easy kitchen and fails the hard one; Y is fair on the easy one and near the ceiling of the hard one

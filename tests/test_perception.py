@@ -280,9 +280,14 @@ def test_dataset_writer(tmp_path):
     assert "train: images/train" in text and "  0: Apple\n  1: Mug\n" in text
 
 
+def assert_committed_weights():
+    """The committed weights are part of the repository: missing, they are a failure, not a skip."""
+    missing = [p for p in (ys.DEFAULT_YOLO_WEIGHTS, ys.DEFAULT_SAM_CHECKPOINT) if not os.path.exists(p)]
+    assert not missing, f"committed weights missing: {missing} (git lfs pull, or a clone that kept them)"
+
+
 def test_default_weights_load_and_detect():
-    if not (os.path.exists(ys.DEFAULT_YOLO_WEIGHTS) and os.path.exists(ys.DEFAULT_SAM_CHECKPOINT)):
-        pytest.skip("committed weights not present")
+    assert_committed_weights()
     p = ys.Perception()
     assert tuple(p.names.values()) == ys.CLASSES
     enc = p.encode(np.zeros((2, 128, 128, 3), np.uint8), np.array([0, 1]))
@@ -295,8 +300,7 @@ def test_direct_yolo_equals_predict(weights, imgsz):
     a detector whose input size is twice the frame's (the frames upsampled as its letterbox does, the boxes scaled
     back)."""
     if weights == "default":
-        if not os.path.exists(ys.DEFAULT_YOLO_WEIGHTS):
-            pytest.skip("committed weights not present")
+        assert_committed_weights()
         weights, conf, targets = ys.DEFAULT_YOLO_WEIGHTS, 0.05, ys.CLASSES
     else:
         torch.manual_seed(0)
@@ -344,8 +348,7 @@ def minithor_frames(n=8, seed=0):
 
 @pytest.fixture(scope="module")
 def default_perception():
-    if not (os.path.exists(ys.DEFAULT_YOLO_WEIGHTS) and os.path.exists(ys.DEFAULT_SAM_CHECKPOINT)):
-        pytest.skip("committed weights not present")
+    assert_committed_weights()
     return ys.Perception()
 
 

@@ -19,9 +19,9 @@ BOX_IOU, MASK_IOU = 0.99, 0.98
 
 
 def committed_weights():
-    pytest.importorskip("onnxruntime")
-    if not (os.path.exists(ys.DEFAULT_YOLO_WEIGHTS) and os.path.exists(ys.DEFAULT_SAM_CHECKPOINT)):
-        pytest.skip("committed weights not present")
+    import onnxruntime  # noqa: F401  (in requirements.txt: missing, it is a failure)
+    missing = [p for p in (ys.DEFAULT_YOLO_WEIGHTS, ys.DEFAULT_SAM_CHECKPOINT) if not os.path.exists(p)]
+    assert not missing, f"committed weights missing: {missing}"  # part of the repository: a failure, not a skip
 
 
 @pytest.fixture(scope="module")

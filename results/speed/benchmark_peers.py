@@ -10,7 +10,9 @@ epochs, lr 3e-4, gamma 0.99, GAE 0.95, clip 0.2, the project's reward r = delta_
 the frame area-resized to 64x64 (SB3 through a wrapper, ppo_baseline in policy_view()). SB3 keeps its own default
 network for a dict observation (NatureCNN + one-hot target, 64x64 MLP heads). Steady-state SPS: environment steps
 per second from the end of the 2nd iteration to the end of the run (start-up, the first rollout and the first
-update's allocations left out), from the TensorBoard wall times (ppo_baseline) or a rollout callback (SB3).
+update's allocations left out), from the TensorBoard wall times (ppo_baseline) or a rollout callback (SB3). Every run
+reads MiniThor's GetInteractablePoses answers from the same store, filled first
+(`python -m envs.minithor_tools --fill-pose-store FloorPlan1`), so that no trainer computes them.
 """
 
 import argparse
@@ -30,7 +32,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 import run_utils  # noqa: E402
-from envs import machine  # noqa: E402
+from envs import machine, pose_store  # noqa: E402
 from perception.runtime import resolve_runtime  # noqa: E402
 
 SETTINGS = dict(num_envs=8, num_steps=128, minibatch_size=64, update_epochs=4, learning_rate=3e-4)
@@ -64,8 +66,13 @@ class AreaResizedView(gym.Wrapper):
         return self.view(obs), float(reward), terminated, truncated, info
 
 
-def sb3_steady_sps(steps, env_kwargs):
-    """Train SB3's PPO for `steps` in this process; steady-state SPS."""
+# SB3's network: its default for a dict observation, or the baseline's sizes (Nature CNN to 512 features, the heads
+# straight on them: the one-hot target beside the features, as the baseline's embedding is)
+SB3_NETS = {"default": {}, "baseline": dict(net_arch=[], features_extractor_kwargs=dict(cnn_output_dim=512))}
+
+
+def sb3_steady_sps(steps, env_kwargs, net="default"):
+    """Train SB3's PPO for `steps` in this process (net: SB3_NETS); steady-state SPS."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -87,7 +94,7 @@ def sb3_steady_sps(steps, env_kwargs):
     envs = DummyVecEnv([lambda: Monitor(AreaResizedView(ThorPickupEnv(**env_kwargs)))] * 8)
     model = PPO("MultiInputPolicy", envs, n_steps=128, batch_size=64, n_epochs=4, learning_rate=3e-4, gamma=0.99,
                 gae_lambda=0.95, clip_range=0.2, ent_coef=0.01, vf_coef=0.5, max_grad_norm=0.5, seed=1, device="cpu",
-                verbose=0)  # fmt: skip
+                policy_kwargs=SB3_NETS[net], verbose=0)  # fmt: skip
     model.learn(total_timesteps=steps, callback=Marks())
     marks.append((model.num_timesteps, time.perf_counter()))
     (s0, t0), (s1, t1) = marks[SKIP_ITERATIONS], marks[-1]
@@ -106,6 +113,9 @@ def script_steady_sps(script, steps, extra, runtime=None):
         env = dict(
             os.environ,
             THOR_PICKUP_CACHE=os.path.join(cwd, "cache"),
+            # the MiniThor pose answers from the store SB3's worker reads too (without this the empty cache above would
+            # also empty them, and the script alone would compute every GetInteractablePoses answer: issue 38)
+            MINITHOR_POSE_CACHE=str(pose_store.store_dir() or "off"),
             **({"PERCEPTION_RUNTIME": runtime} if runtime else {}),
         )
         subprocess.run(cmd, cwd=cwd, env=env, check=True, capture_output=True)
@@ -123,28 +133,30 @@ if __name__ == "__main__":
     p.add_argument("--rounds", type=int, default=1, help="rounds, each: SB3, ppo_baseline, perception on each runtime")
     p.add_argument("--task", default="v2", choices=["v1", "v2"], help="the MiniThor task both train on")
     p.add_argument("--sb3-worker", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--sb3-net", choices=sorted(SB3_NETS), default="default", help=argparse.SUPPRESS)
     args = p.parse_args()
     env_kwargs = dict(backend="minithor", scene="FloorPlan1", task=args.task)
     if args.sb3_worker:
-        print(sb3_steady_sps(args.steps, env_kwargs))
+        print(sb3_steady_sps(args.steps, env_kwargs, args.sb3_net))
         sys.exit(0)
     load = os.getloadavg()[0]
     print(
         f"CPU: {machine.describe_machine()}; load average before: {load:.2f}; {args.steps} steps a run; {args.task}"
     )
     chosen = resolve_runtime("auto", "cpu", run_utils.resolve_precision("auto", "cpu"))
-    runs = {"sb3": None, "ppo_baseline": ("ppo_baseline", None), "ppo_perception (torch)": ("ppo_perception", "torch")}
+    runs = {"sb3": "default", "sb3, baseline's net": "baseline", "ppo_baseline": ("ppo_baseline", None),
+            "ppo_perception (torch)": ("ppo_perception", "torch")}
     if chosen != "torch":
         runs[f"ppo_perception ({chosen})"] = ("ppo_perception", chosen)
     if importlib.util.find_spec("stable_baselines3") is None:
         print("stable-baselines3 is not installed (pip install stable-baselines3): its row is left out")
-        del runs["sb3"]
+        del runs["sb3"], runs["sb3, baseline's net"]
     sps = {name: [] for name in runs}
     for round_ in range(args.rounds):
         for name, what in runs.items():
-            if what is None:
+            if isinstance(what, str):  # an SB3 network (SB3_NETS)
                 worker = [sys.executable, "-m", "results.speed.benchmark_peers", "--sb3-worker", "--steps", str(args.steps),
-                          "--task", args.task]  # fmt: skip
+                          "--task", args.task, "--sb3-net", what]  # fmt: skip
                 out = subprocess.run(worker, cwd=ROOT, check=True, capture_output=True, text=True).stdout
                 sps[name].append(float(out.strip().splitlines()[-1]))
             else:
@@ -154,7 +166,7 @@ if __name__ == "__main__":
     for name, value in mean.items():
         print(f"{name}: sps={value:.1f}")
     baseline = mean["ppo_baseline"]
-    if "sb3" in mean:
-        print(f"ppo_baseline / sb3 = {baseline / mean['sb3']:.2f}")
+    for name in (n for n in mean if n.startswith("sb3")):
+        print(f"ppo_baseline / {name} = {baseline / mean[name]:.2f}")
     for name in (n for n in mean if n.startswith("ppo_perception")):
         print(f"{name} / ppo_baseline = {mean[name] / baseline:.2f}")

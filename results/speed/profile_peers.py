@@ -4,6 +4,7 @@ sample is put in one phase by its stack. SB3 runs twice: with its default networ
 CNN to 256 features, then 64 x 64 MLP heads) and with the baseline's sizes (512 features, the heads on them).
 
     pip install py-spy stable-baselines3        # benchmark-only: not requirements of the project or its tests
+    python -m envs.minithor_tools --fill-pose-store FloorPlan1      # first: no trainer computes pose answers
     python -m results.speed.profile_peers --steps 8192 --out results/speed/profile_peers_<commit>_<cpu>.md
 
 Phases, from the innermost frame outwards:
@@ -33,7 +34,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
-from envs import machine  # noqa: E402
+from envs import machine, pose_store  # noqa: E402
 
 PHASES = ("start-up", "env", "preprocess", "rollout forward", "rollout bookkeeping", "update forward", "backward",
           "optimizer", "logging", "evaluation", "other")  # fmt: skip
@@ -120,7 +121,8 @@ def phases(raw: Path, line_phases) -> collections.Counter:
 
 
 def profile(cmd: list[str], cwd: str, out: Path, rate: int) -> None:
-    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=str(ROOT), THOR_PICKUP_CACHE=os.path.join(cwd, "cache"))
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=str(ROOT), THOR_PICKUP_CACHE=os.path.join(cwd, "cache"),
+               MINITHOR_POSE_CACHE=str(pose_store.store_dir() or "off"))  # every trainer reads the same pose answers
     py_spy = shutil.which("py-spy") or sys.exit("py-spy is not installed: pip install py-spy")
     subprocess.run([py_spy, "record", "--nonblocking", "-r", str(rate), "-f", "raw", "-o", str(out), "--", *cmd], cwd=cwd, env=env,
                    check=True, capture_output=True)  # fmt: skip

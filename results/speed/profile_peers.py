@@ -115,8 +115,9 @@ def outer_phase(frames: list[str], line_phases: dict[int, str] | None) -> str:
 def phases(raw: Path, line_phases) -> collections.Counter:
     counts = collections.Counter()
     for line in raw.read_text().splitlines():
-        stack, n = line.rsplit(" ", 1)
-        counts[phase_of(stack, line_phases)] += int(n)
+        stack, _, n = line.rpartition(" ")
+        if n.isdigit():  # a stack and its sample count (py-spy may add a line of its own)
+            counts[phase_of(stack, line_phases)] += int(n)
     return counts
 
 

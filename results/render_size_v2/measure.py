@@ -7,10 +7,10 @@ side by side on one machine:
     python -m results.render_size_v2.measure detector           # the committed v2 detector on fresh frames per size
     python -m results.render_size_v2.measure finetune --sizes 256 --hours 0.5   # the same short fine-tune per size
 
-Each writes <what>.json here (finetune: finetune_<size>.json; one size per process, so two sizes can run side by
-side, one core each; rerun after an interruption: the data is kept and the training resumes) with the CPU and the commit; README.md is the table and the choice. `--old-tree` is a
-checkout of the code before the compiled renderer (git worktree add /tmp/old 1bed8f4~2), so both renderers run in one
-measurement, interleaved.
+Each writes <what>.json here with the CPU and the commit (finetune: finetune_<size>.json; one size per process, so
+two sizes can run side by side, one core each; rerun after an interruption: the data is kept and the training
+resumes); README.md is the table and the choice. `--old-tree` is a checkout of the code before the compiled
+renderer (git worktree add /tmp/old 1bed8f4~2), so both renderers run in one measurement, interleaved.
 """
 
 from __future__ import annotations
@@ -148,13 +148,28 @@ def script_sps(sizes, steps, old_tree=None, scripts=("ppo_baseline", "ppo_percep
     return dict(steps=steps, sps=out, old_tree=old_tree, **machine())
 
 
+IGNORED_PIXELS_AT_128 = 16  # ground truth smaller than this at 128 px (the same share of larger frames) is ignored
+
+
+def fresh_frames(size, frames, scenes):
+    """(images, masks, classes, min_pixels) of `frames` fresh frames at `size` of `scenes`' held-out layouts, and the
+    ground-truth size perception.evaluate ignores below at that size."""
+    from perception import dataset, evaluate
+
+    with tempfile.TemporaryDirectory() as tmp:
+        dataset.collect(dataset.Args(out=tmp, frames=frames, val_fraction=1.0, scenes=scenes, layouts="eval",
+                                     size=size, seed=1))  # fmt: skip
+        images, masks, classes = evaluate.load_split(tmp, "val")
+    return images, masks, classes, round(episodes.same_share(IGNORED_PIXELS_AT_128, size, size))
+
+
 def detector_quality(sizes, frames):
     """The committed v2 detector and SAM (TASK_WEIGHTS["v2"], trained on 128 px frames seen at 256) on fresh frames
     of FloorPlan1-4's held-out layouts rendered at each size, as perception.evaluate scores them (ground truth of
     fewer than 16 px at 128, the same share of larger frames, ignored): what a size gives before any fine-tune."""
     import torch
 
-    from perception import dataset, evaluate
+    from perception import evaluate
     from perception.yolo_sam import TASK_WEIGHTS, Perception
 
     torch.set_num_threads(1)
@@ -162,11 +177,7 @@ def detector_quality(sizes, frames):
     p = Perception(yolo_weights=yolo, sam_checkpoint=sam, sam_type="mini", conf=0.001, runtime="torch")
     out = {}
     for size in sizes:
-        with tempfile.TemporaryDirectory() as tmp:
-            dataset.collect(dataset.Args(out=tmp, frames=frames, val_fraction=1.0, scenes="paper", layouts="eval",
-                                         size=size, seed=1))  # fmt: skip
-            images, masks, classes = evaluate.load_split(tmp, "val")
-        min_pixels = round(episodes.same_share(16, size, size))
+        images, masks, classes, min_pixels = fresh_frames(size, frames, "paper")
         r = evaluate.evaluate(p, images, masks, classes, min_pixels=min_pixels, recall_conf=0.05)
         out[size] = dict(r, min_pixels=min_pixels, recall_min_pixels=evaluate.recall_min_pixels(size, size))
         print(size, json.dumps(out[size]), flush=True)
@@ -181,7 +192,8 @@ FINETUNE_TEST_SCENES = ",".join(f"FloorPlan{n}" for n in range(5, 21))
 def finetune(size, hours, frames, test_frames, runs="runs/perception"):
     """The committed v2 detector fine-tuned for `hours` (one torch thread, no dataloader workers) on frames rendered
     at `size` and fed at that size (no upsampling), then scored, as `detector` scores, on fresh frames of
-    FINETUNE_TEST_SCENES's held-out layouts (FloorPlan5-20) at that size, beside the committed detector before the fine-tune.
+    FINETUNE_TEST_SCENES's held-out layouts (FloorPlan5-20) at that size, beside the committed detector before the
+    fine-tune.
     Resumable: the data is kept under runs/, and an interrupted training goes on from its last.pt."""
     import torch
 
@@ -201,11 +213,7 @@ def finetune(size, hours, frames, test_frames, runs="runs/perception"):
         resume = ["--resume"] if last.exists() else []
         subprocess.run([sys.executable, "-m", "perception.train_yolo", *argv, *resume], check=True)
     scores = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        dataset.collect(dataset.Args(out=tmp, frames=test_frames, val_fraction=1.0, scenes=FINETUNE_TEST_SCENES,
-                                     layouts="eval", size=size, seed=1))  # fmt: skip
-        images, masks, classes = evaluate.load_split(tmp, "val")
-    min_pixels = round(episodes.same_share(16, size, size))
+    images, masks, classes, min_pixels = fresh_frames(size, test_frames, FINETUNE_TEST_SCENES)
     for label, detector in (("committed", yolo), ("fine-tuned", str(weights))):
         p = Perception(yolo_weights=detector, sam_checkpoint=sam, sam_type="mini", conf=0.001, runtime="torch")
         scores[label] = dict(evaluate.evaluate(p, images, masks, classes, min_pixels=min_pixels, recall_conf=0.05),

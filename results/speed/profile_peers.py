@@ -91,8 +91,10 @@ def phase_of(stack: str, line_phases: dict[int, str] | None) -> str:
     the innermost frame outwards; otherwise the script's own phase (a rollout's Python: its bookkeeping)."""
     frames = stack.split(";")
     outer = outer_phase(frames, line_phases)
-    if outer == "start-up" or any(re.search(EVALUATION, f) for f in frames):
-        return "start-up" if outer == "start-up" else "evaluation"
+    if outer == "start-up":
+        return outer
+    if any(re.search(EVALUATION, f) for f in frames):
+        return "evaluation"
     for frame in reversed(frames):
         for pattern, phase in LIBRARY_PHASES:
             if re.search(pattern, frame):

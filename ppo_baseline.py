@@ -25,7 +25,6 @@ import run_utils  # isort:skip
 from envs import pose_store  # isort:skip
 from envs.thor import EVAL_LAYOUTS, ThorPickupEnv, make_env  # isort:skip
 
-POLICY_INPUT_SIZE = 64  # the CNN sees the frame area-resized to 64x64: 5x cheaper updates than at 128
 EVAL_EPISODES = 20  # episodes of each periodic evaluation (about +/- 10 points of binomial noise)
 CHECKPOINT_INTERVAL = 10  # iterations between checkpoints (and one at the end and on SIGINT/SIGTERM)
 IMAGE_INTERVAL = 25  # iterations between the first-person frames logged to TensorBoard
@@ -53,6 +52,8 @@ class Args:
     """MiniThor v2 (no free wins, varied looks, held-out evaluation layouts), or v1, the committed v1 results' task"""
     render_size: Optional[int] = None
     """the frame's side in pixels, as the simulator renders it (default: the task's, v2 256, v1 128; README)"""
+    policy_input_size: int = 64
+    """the side of the CNN's square input, area-resized from the frame (both agents alike; 64: 5x cheaper than 128)"""
     backend: Literal["auto", "thor", "minithor"] = "auto"
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
     max_episode_steps: int = 200
@@ -210,8 +211,8 @@ def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
 
 
 class Agent(nn.Module):
-    """Nature CNN over the policy's C x 64x64 uint8 input (-> 64x4x4) + an embedding of the target type -> policy and
-    value. precision "bf16" autocasts the convolutions only. With prev_action, an embedding of prev_action_index()
+    """Nature CNN over the policy's C x S x S uint8 input (S = 64 -> 64x4x4) + an embedding of the target type ->
+    policy and value. precision "bf16" autocasts the convolutions only. With prev_action, an embedding of prev_action_index()
     joins the target's (without, the prev argument is ignored)."""
 
     def __init__(self, envs, num_channels, input_size, precision="fp32", embed_dim=32, prev_action=False):
@@ -302,11 +303,12 @@ if __name__ == "__main__":
     assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
 
     num_channels = 3  # the RGB frame
-    agent = Agent(envs, num_channels, POLICY_INPUT_SIZE, machine["precision"], prev_action=args.prev_action).to(device)
+    agent = Agent(envs, num_channels, args.policy_input_size, machine["precision"], prev_action=args.prev_action)
+    agent.to(device)
     optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
 
     # ALGO Logic: Storage setup
-    view_shape = (num_channels, POLICY_INPUT_SIZE, POLICY_INPUT_SIZE)  # policy_view()'s output, uint8
+    view_shape = (num_channels, args.policy_input_size, args.policy_input_size)  # policy_view()'s output, uint8
     obs_view = torch.zeros((args.num_steps, args.num_envs) + view_shape, dtype=torch.uint8, device=device)
     obs_target = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)
     obs_prev = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)  # prev_action_index()
@@ -329,7 +331,7 @@ if __name__ == "__main__":
     def policy_logits(obs, info, last_action, last_failed):
         """The evaluation's policy: one frame -> logits, fed exactly as in the rollout."""
         prev = prev_action_index([last_action or 0], [last_failed], last_action is None)
-        view = policy_view(obs["rgb"][None], POLICY_INPUT_SIZE, device)
+        view = policy_view(obs["rgb"][None], args.policy_input_size, device)
         target = torch.as_tensor([obs["target"]], device=device)
         with torch.no_grad():
             return agent.actor(agent.hidden(view, target, torch.as_tensor(prev, device=device))).cpu()
@@ -343,9 +345,8 @@ if __name__ == "__main__":
         agent.train()
         eval_seconds = round(time.perf_counter() - t_eval, 1)
         run_utils.write_eval_json(
-            f"{run_dir}/eval.json", metrics, script=script, exp_name=args.exp_name, scene=args.scene,
-            task=args.task, pickup_rule=args.pickup_rule, render_size=args.render_size, backend=args.backend,
-            seed=args.seed, global_step=global_step, final=final, eval_seconds=eval_seconds,
+            f"{run_dir}/eval.json", metrics, script=script, **run_utils.result_labels(args), global_step=global_step,
+            final=final, eval_seconds=eval_seconds,
             **dict(settings, env_pose_cache=pose_store.describe() if args.backend == "minithor" else env_cache),
         )  # fmt: skip
         for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
@@ -360,7 +361,7 @@ if __name__ == "__main__":
     # TRY NOT TO MODIFY: start the game
     start_time = time.time()
     next_obs, _ = envs.reset(seed=reset_seed)
-    next_view = policy_view(next_obs["rgb"], POLICY_INPUT_SIZE, device)
+    next_view = policy_view(next_obs["rgb"], args.policy_input_size, device)
     next_target = torch.as_tensor(next_obs["target"], device=device)
     next_prev = torch.zeros(args.num_envs, dtype=torch.long, device=device)  # every env at its episode's first step
     ep_return = np.zeros(args.num_envs)
@@ -396,7 +397,7 @@ if __name__ == "__main__":
             rewards[step] = torch.as_tensor(reward, dtype=torch.float32, device=device)
             terminations[step] = torch.as_tensor(terminated, dtype=torch.float32, device=device)
             truncations[step] = torch.as_tensor(truncated, dtype=torch.float32, device=device)
-            next_view = policy_view(next_obs["rgb"], POLICY_INPUT_SIZE, device)
+            next_view = policy_view(next_obs["rgb"], args.policy_input_size, device)
             next_target = torch.as_tensor(next_obs["target"], device=device)
             step_prev = prev_action_index(action.cpu().numpy(), info["collision"], False)  # what the next obs follows
             next_prev = torch.as_tensor(np.where(done, 0, step_prev), device=device)  # a reset env starts afresh
@@ -407,7 +408,7 @@ if __name__ == "__main__":
             if len(cut):
                 final_target = torch.as_tensor([infos["final_obs"][i]["target"] for i in cut], device=device)
                 final_rgb = np.stack([o["rgb"] for o in infos["final_obs"][cut]])
-                final_view = policy_view(final_rgb, POLICY_INPUT_SIZE, device)
+                final_view = policy_view(final_rgb, args.policy_input_size, device)
                 with torch.no_grad():
                     final_values[step, torch.as_tensor(cut, device=device)] = agent.get_value(
                         final_view, final_target, torch.as_tensor(step_prev[cut], device=device)

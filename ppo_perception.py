@@ -28,7 +28,6 @@ from envs.thor import EVAL_LAYOUTS, ThorPickupEnv, make_env  # isort:skip
 from perception.cache import default_cache_dir  # isort:skip
 from perception.yolo_sam import Perception, overlay, task_weights  # isort:skip
 
-POLICY_INPUT_SIZE = 64  # the CNN sees the frame area-resized to 64x64: 5x cheaper updates than at 128
 EVAL_EPISODES = 20  # episodes of each periodic evaluation (about +/- 10 points of binomial noise)
 CHECKPOINT_INTERVAL = 10  # iterations between checkpoints (and one at the end and on SIGINT/SIGTERM)
 IMAGE_INTERVAL = 25  # iterations between the first-person frames logged to TensorBoard
@@ -57,6 +56,8 @@ class Args:
     """MiniThor v2 (no free wins, varied looks, held-out evaluation layouts), or v1, the committed v1 results' task"""
     render_size: Optional[int] = None
     """the frame's side in pixels, as the simulator renders it (default: the task's, v2 256, v1 128; README)"""
+    policy_input_size: int = 64
+    """the side of the CNN's square input, area-resized from the frame (both agents alike; 64: 5x cheaper than 128)"""
     backend: Literal["auto", "thor", "minithor"] = "auto"
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
     max_episode_steps: int = 200
@@ -75,6 +76,8 @@ class Args:
     """where the masks come from: sam (prompted by the boxes), box (filled boxes), gt (the simulator's, ablation)"""
     detections: Literal["yolo", "gt"] = "yolo"
     """where the boxes come from: yolo, or gt (the simulator's objects of the target types, ablation)"""
+    encoding: str = "targets"
+    """the CNN's channels: targets (target, its types, confidence), vocabulary, semantic, ... (perception/encoding.py)"""
     conf: float = 0.05
     """the detector's confidence threshold (the CONF channel gives the policy each detection's score)"""
 
@@ -225,8 +228,8 @@ def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
 
 
 class Agent(nn.Module):
-    """Nature CNN over the policy's C x 64x64 uint8 input (-> 64x4x4) + an embedding of the target type -> policy and
-    value. precision "bf16" autocasts the convolutions only. With prev_action, an embedding of prev_action_index()
+    """Nature CNN over the policy's C x S x S uint8 input (S = 64 -> 64x4x4) + an embedding of the target type ->
+    policy and value. precision "bf16" autocasts the convolutions only. With prev_action, an embedding of prev_action_index()
     joins the target's (without, the prev argument is ignored)."""
 
     def __init__(self, envs, num_channels, input_size, precision="fp32", embed_dim=32, prev_action=False):
@@ -285,7 +288,7 @@ if __name__ == "__main__":
         perception = Perception(
             yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, masks=args.masks, conf=args.conf,
             detections=args.detections, device=device, precision=machine["precision"], runtime="auto",
-            cache_bytes=PERCEPTION_CACHE_MB * 2**20, cache_dir=str(default_cache_dir()),
+            cache_bytes=PERCEPTION_CACHE_MB * 2**20, cache_dir=str(default_cache_dir()), encoding=args.encoding,
         )  # fmt: skip
     except (FileNotFoundError, ValueError, RuntimeError) as e:  # e.g. a missing weights file: before any run directory
         run_utils.fail(str(e))
@@ -330,11 +333,12 @@ if __name__ == "__main__":
     assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
 
     num_channels = perception.num_channels + 3 * (args.obs == "rgb+percept")
-    agent = Agent(envs, num_channels, POLICY_INPUT_SIZE, machine["precision"], prev_action=args.prev_action).to(device)
+    agent = Agent(envs, num_channels, args.policy_input_size, machine["precision"], prev_action=args.prev_action)
+    agent.to(device)
     optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
 
     # ALGO Logic: Storage setup
-    view_shape = (num_channels, POLICY_INPUT_SIZE, POLICY_INPUT_SIZE)  # perceive()'s output, uint8
+    view_shape = (num_channels, args.policy_input_size, args.policy_input_size)  # perceive()'s output, uint8
     obs_view = torch.zeros((args.num_steps, args.num_envs) + view_shape, dtype=torch.uint8, device=device)
     obs_target = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)
     obs_prev = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)  # prev_action_index()
@@ -353,7 +357,7 @@ if __name__ == "__main__":
         start_iteration, next_eval_step = last_iteration + 1, saved_eval_step if args.eval_interval else math.inf
         reset_seed = args.seed + global_step  # new episodes: the ones in progress were not saved
     stop = run_utils.StopSignals()
-    shape = dict(size=POLICY_INPUT_SIZE, with_rgb=args.obs == "rgb+percept")  # perceive()'s output shape
+    shape = dict(size=args.policy_input_size, with_rgb=args.obs == "rgb+percept")  # perceive()'s output shape
 
     def policy_logits(obs, info, last_action, last_failed):
         """The evaluation's policy: one frame -> logits, fed exactly as in the rollout."""
@@ -373,9 +377,8 @@ if __name__ == "__main__":
         agent.train()
         eval_seconds = round(time.perf_counter() - t_eval, 1)
         run_utils.write_eval_json(
-            f"{run_dir}/eval.json", metrics, script=script, exp_name=args.exp_name, scene=args.scene,
-            task=args.task, pickup_rule=args.pickup_rule, render_size=args.render_size, backend=args.backend,
-            seed=args.seed, global_step=global_step, final=final, eval_seconds=eval_seconds,
+            f"{run_dir}/eval.json", metrics, script=script, **run_utils.result_labels(args), global_step=global_step,
+            final=final, eval_seconds=eval_seconds,
             **dict(settings, env_pose_cache=pose_store.describe() if args.backend == "minithor" else env_cache),
         )  # fmt: skip
         for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):

@@ -34,7 +34,10 @@ EPISODE_LOG_KEYS = ("scene", "target_type", "success", "length", "optimal_path_l
                     "wrong_pickups", "collisions", "invalid_cost")  # fmt: skip
 # eval.json's means over all the evaluation episodes (interaction_efficiency is the paper's: attempts per success)
 EPISODE_MEANS = ("interaction_attempts", "wrong_pickups", "invalid_cost")
+MIN_POLICY_INPUT_SIZE = 36  # the smallest input the Nature CNN (8/4, 4/2, 3/1) leaves a 1x1 map of
 PRE_RENDER_SIZE_FLAG = 128  # the frame every run rendered before --render-size existed (its checkpoints lack it)
+# what a checkpoint saved before these flags existed was trained with: a resumed or re-evaluated policy keeps its eyes
+PRE_FLAG_VALUES = dict(render_size=PRE_RENDER_SIZE_FLAG, policy_input_size=64, encoding="targets")
 CHECKPOINT_FORMAT = 2  # bumped when the checkpoint's contents change; older checkpoints are refused in one line
 CHECKPOINT_KEYS = ("format", "script", "model", "optimizer", "args", "run_name", "global_step", "iteration",
                    "next_eval_step", "rng")  # fmt: skip
@@ -66,6 +69,9 @@ def check_args(args):
         return f"the batch num_envs * num_steps = {batch} does not split into minibatches of {args.minibatch_size}"
     if args.total_timesteps < batch:
         return f"--total-timesteps {args.total_timesteps} is less than one batch ({batch} = num_envs * num_steps)"
+    if args.policy_input_size < MIN_POLICY_INPUT_SIZE:
+        return (f"--policy-input-size must be >= {MIN_POLICY_INPUT_SIZE} (the Nature CNN's three convolutions), "
+                f"got {args.policy_input_size}")  # fmt: skip
     if args.render_size is not None:
         from envs.episodes import check_render_size
 
@@ -96,7 +102,9 @@ def parse_args(args_class, script):
         except ValueError as e:
             fail(str(e))
         saved = {k: v for k, v in checkpoint["args"].items() if k in {f.name for f in fields(args_class)}}
-        saved.setdefault("render_size", PRE_RENDER_SIZE_FLAG)  # what it was trained on: its eyes stay the same
+        for name, value in PRE_FLAG_VALUES.items():
+            if name in {f.name for f in fields(args_class)}:
+                saved.setdefault(name, value)
         args = tyro.cli(args_class, default=args_class(**{**saved, "resume": args.resume}))
     problem = check_args(args)
     if problem:
@@ -324,6 +332,16 @@ def git_state(cwd=ROOT):
         return commit, dirty
     except (OSError, subprocess.SubprocessError):
         return None, None
+
+
+# the arguments that say what a result is of (the task, the agent's input), in every eval.json of either script
+RESULT_LABELS = ("exp_name", "scene", "task", "pickup_rule", "render_size", "backend", "seed", "policy_input_size",
+                 "encoding", "detections", "masks", "obs")  # fmt: skip
+
+
+def result_labels(args):
+    """{name: value} of the RESULT_LABELS the script has (the baseline has no encoding)."""
+    return {name: getattr(args, name) for name in RESULT_LABELS if hasattr(args, name)}
 
 
 def write_eval_json(path, metrics, **labels):

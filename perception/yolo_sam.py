@@ -7,12 +7,10 @@ Pipeline, for B frames at once (one per vector env):
   2. segmentation: one SAM image-encoder call for the frames that have boxes, then one prompt-encoder + mask-decoder
      call for all boxes of all frames (boxes flattened, each box paired with its frame's image embedding);
      ``masks="box"`` fills the boxes instead, ``masks="gt"`` takes the simulator's instance masks;
-  3. encoding: a fixed-size float32 tensor (B, C=3, H, W) at the frame's resolution.
+  3. encoding: a fixed-size float32 tensor (B, C, H, W) at the frame's resolution, its channels named by the
+     `encoding` (perception/encoding.py; "targets", the default: target, objects of the target types, confidence).
 
-Encoding layout (``Perception.num_channels == 3``), values in [0, 1]:
-  ch0  TARGET   1 where a detection of the episode's target type covers the pixel, else 0;
-  ch1  OBJECTS  1 where any detection (any of the known types) covers the pixel, else 0;
-  ch2  CONF     max detector confidence over the target-type detections covering the pixel (1 for ground truth).
+What perception can name is perception/vocabulary.py: the 19 target types and the kitchen types a COCO detector has.
 A detection "is of the target type" when its detector class maps to that THOR type: the project's MiniThor detector
 predicts THOR types directly; the official COCO detector (yolov5su.pt) goes through THOR_TO_COCO, so "cup" counts for
 both Mug and Cup, and types COCO lacks (Bread, Egg, Pan, ...) are never detected by it.
@@ -46,6 +44,7 @@ from perception.boxes import (  # noqa: F401  (the scripts and tools read them h
     boxes_from_masks,
 )
 from perception.cache import DetectionCache, DiskDetectionCache, frame_key
+from perception.encoding import ENCODINGS, encode_detections, resolve_encoding  # noqa: F401  (read here too)
 from perception.overlay import draw_overlay, overlay  # noqa: F401  (the scripts' overlay image reads it here)
 from perception.segmenter import (  # noqa: F401  (the scripts and tools read them here too)
     MINI_SAM_CONFIG,
@@ -60,6 +59,7 @@ from perception.segmenter import (  # noqa: F401  (the scripts and tools read th
     upscale_masks,
     uses_box_mask_prompt,
 )
+from perception.vocabulary import TARGETS, THOR_TO_COCO, THOR_WITHOUT_COCO, VOCABULARY, label_types  # noqa: F401
 from perception.weights import (  # noqa: F401  (the scripts and tools read them here too)
     DEFAULT_SAM_CHECKPOINT,
     DEFAULT_SAM_TYPE,
@@ -82,52 +82,7 @@ from perception.weights import (  # noqa: F401  (the scripts and tools read them
     torch_file_problem,
 )
 
-# the project's object types (envs.thor.DEFAULT_TARGETS); the MiniThor detector's class list, in this order
-CLASSES = (
-    "Mug",
-    "Apple",
-    "Knife",
-    "Bread",
-    "Book",
-    "Fork",
-    "CellPhone",
-    "Pot",
-    "Cup",
-    "Egg",
-    "Tomato",
-    "Potato",
-    "Spatula",
-    "Spoon",
-    "ButterKnife",
-    "Kettle",
-    "Plate",
-    "Bowl",
-    "Pan",
-)
-NUM_CHANNELS = 3
-
-# THOR objectType -> COCO class name of the official detector (only the types COCO has)
-THOR_TO_COCO = {
-    "Apple": "apple",
-    "Mug": "cup",
-    "Cup": "cup",
-    "Knife": "knife",
-    "ButterKnife": "knife",
-    "Fork": "fork",
-    "Spoon": "spoon",
-    "Bowl": "bowl",
-    "Bottle": "bottle",
-    "WineBottle": "bottle",
-    "CellPhone": "cell phone",
-    "Book": "book",
-    "Vase": "vase",
-    "HousePlant": "potted plant",
-    "Microwave": "microwave",
-    "Toaster": "toaster",
-    "Sink": "sink",
-    "Fridge": "refrigerator",
-}
-THOR_WITHOUT_COCO = ("Bread", "Tomato", "Potato", "Lettuce", "Egg", "Pan", "Pot")
+CLASSES = TARGETS  # the episode's target types (envs.thor.DEFAULT_TARGETS): the 19-class MiniThor detector's classes
 
 
 # ---------------------------------------------------------------------------------------------------------- YOLO
@@ -184,32 +139,12 @@ def class_target_matrix(names, targets):
     return m
 
 
-# ----------------------------------------------------------------------------------------------------------- SAM
-
-
-# ---------------------------------------------------------------------------------------------- helpers, encoding
-
-
-def encode_detections(dets, target_idx, H, W):
-    """The (B, 3, H, W) float32 encoding (layout in the module docstring) from per-frame detections
-    dict(masks (N, H, W) bool, scores (N,), match (N, T) bool)."""
-    enc = np.zeros((len(dets), NUM_CHANNELS, H, W), np.float32)
-    for b, d in enumerate(dets):
-        if len(d["scores"]) == 0:
-            continue
-        masks = d["masks"]
-        is_t = d["match"][:, target_idx[b]]
-        enc[b, 1] = masks.any(0)
-        if is_t.any():
-            enc[b, 0] = masks[is_t].any(0)
-            enc[b, 2] = (masks[is_t] * d["scores"][is_t, None, None]).max(0)
-    return torch.from_numpy(enc)
-
-
 # ------------------------------------------------------------------------------------------------------ Perception
 class Perception:
-    """Frozen detector + segmenter producing the (B, 3, H, W) encoding for the agent's CNN.
+    """Frozen detector + segmenter producing the (B, C, H, W) encoding for the agent's CNN.
 
+    encoding: a name of perception/encoding.py's ENCODINGS: the channels, and the THOR types kept for them (the
+    detector's other classes, and the simulator's other objects under detections="gt", are dropped).
     masks: "sam" (SAM from the boxes) | "box" (filled boxes) | "gt" (the simulator's instance masks; with YOLO
     detections each box takes the mask of the ground-truth object whose box overlaps it most).
     detections: "yolo" | "gt" (ground-truth objects of the target types, from info["gt"], confidence 1).
@@ -246,6 +181,7 @@ class Perception:
         cache_bytes=0,
         cache_dir=None,
         runtime="torch",
+        encoding="targets",
     ):
         if masks not in ("sam", "box", "gt"):
             raise ValueError(f"masks must be one of sam, box, gt; got '{masks}'")
@@ -257,14 +193,23 @@ class Perception:
         sam_type = sam_type or sam_type_of(sam_checkpoint)  # None: from the checkpoint's file name
         self.targets, self.masks, self.detections = tuple(targets), masks, detections
         self.device, self.conf, self.iou, self.precision = torch.device(device), conf, iou, precision
-        self.num_channels = NUM_CHANNELS
+        self.encoding = resolve_encoding(encoding)
+        self.num_channels = self.encoding.num_channels
+        self.kept_types = self.targets if self.encoding.types is None else self.encoding.types
         self.yolo = self.sam = self._yolo_net = None
         self.yolo_fast = yolo_fast
         if detections == "yolo":
             self.yolo = load_yolo(yolo_weights)
             self.names = self.yolo.names
             self.match = class_target_matrix(self.names, self.targets)
-            self.keep_classes = [c for c in self.names if self.match[c].any()]
+            self.keep_classes = [c for c, n in self.names.items() if set(label_types(n)) & set(self.kept_types)]
+            if set(self.kept_types) - set(TARGETS) and not any(
+                set(label_types(self.names[c])) - set(TARGETS) for c in self.keep_classes
+            ):
+                raise ValueError(
+                    f"--encoding {self.encoding.name} draws the room's types, but the detector {yolo_weights} names "
+                    "only target types: give it a vocabulary detector (perception/README.md) or use --encoding targets"
+                )
             self.yolo_imgsz = yolo_imgsz or (self.yolo.overrides.get("imgsz") or 640)
             self.yolo.to(self.device)
         if masks == "sam":
@@ -354,6 +299,7 @@ class Perception:
             conf=self.conf,
             iou=self.iou,
             targets=self.targets,
+            kept_types=self.kept_types,  # the detector classes NMS keeps
             masks=self.masks,
             sam=dict(type=sam_type, sha256=sam_sha256, img_size=sam_img_size, compile=compile)
             if self.masks == "sam"
@@ -406,9 +352,8 @@ class Perception:
             if gt is None:
                 raise ValueError("detections='gt' needs the env's info['gt'] (ThorPickupEnv(ground_truth=True))")
             for g in gt:
-                keep = [i for i, t in enumerate(g["types"]) if t in self.targets]
-                m = np.zeros((len(keep), T), bool)
-                m[np.arange(len(keep)), [self.targets.index(g["types"][i]) for i in keep]] = True
+                keep = [i for i, t in enumerate(g["types"]) if t in self.kept_types]
+                m = np.array([[g["types"][i] == t for t in self.targets] for i in keep], bool).reshape(-1, T)
                 masks = np.asarray(g["masks"], bool)[keep]
                 boxes = np.asarray(g["boxes"], np.float32).reshape(-1, 4)[keep]  # the env's boxes = mask extents
                 dets.append(
@@ -537,7 +482,7 @@ class Perception:
     @torch.no_grad()
     def encode(self, frames, target_idx, gt=None, return_detections=False):
         """frames (B, H, W, 3) uint8 RGB, target_idx (B,) int64 into `targets`, gt the envs' info["gt"] (needed by
-        the gt ablations) -> float32 (B, 3, H, W) on `device`, layout in the module docstring; with
+        the gt ablations) -> float32 (B, C, H, W) on `device`, the channels of `encoding`; with
         return_detections, (that, the B per-frame detection dicts), which overlay() draws."""
         frames = np.asarray(frames)
         self.frames += len(frames)
@@ -572,7 +517,7 @@ class Perception:
                 self.disk_cache.put_many(computed)
             dets = [d if d is not None else computed[k] for d, k in zip(dets, keys)]
         t2 = time.perf_counter()
-        enc = encode_detections(dets, np.asarray(target_idx), *frames.shape[1:3]).to(self.device)
+        enc = encode_detections(dets, np.asarray(target_idx), *frames.shape[1:3], self.encoding).to(self.device)
         self.times.update(
             detect_ms=(t1 - t0) * 1000, segment_ms=(t2 - t1) * 1000, encode_ms=(time.perf_counter() - t2) * 1000
         )

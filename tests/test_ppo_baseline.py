@@ -25,7 +25,7 @@ EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "
              "per_episode", "script", "exp_name", "scene", "backend", "seed", "global_step", "final", "eval_seconds",
              # what the run ran at, and the machine settings (they change SPS, not the algorithm)
              "git_commit", "git_dirty", "torch", "precision", "task", "threads", "device", "cpu", "allocator",
-             "env_pose_cache", "pickup_rule", "render_size",
+             "env_pose_cache", "pickup_rule", "render_size", "policy_input_size",
              # means over the evaluation episodes
              "interaction_attempts", "wrong_pickups", "invalid_cost"}  # fmt: skip
 EPISODE_KEYS = {"reset_seed", "episode_return", "scene", "target_type", "success", "length", "optimal_path_length",

@@ -45,7 +45,14 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     assert all(e.value > 0 for e in acc.Scalars("perf/perception_ms"))
     assert all(0 <= e.value < 1 for e in acc.Scalars("perf/perception_reused"))
     metrics = json.loads((run_dir / "eval.json").read_text())
-    assert set(metrics) == EVAL_KEYS | {"perception_disk_cache", "perception_runtime"}
+    assert set(metrics) == EVAL_KEYS | {
+        "perception_disk_cache",
+        "perception_runtime",
+        "encoding",
+        "detections",
+        "masks",
+        "obs",
+    }
     assert metrics["script"] == "ppo_perception.py" and metrics["perception_runtime"] == "onnxruntime"  # auto, on CPU
     assert metrics["perception_disk_cache"].startswith(str(tmp_path / "cache" / "detections-"))
     assert (metrics["global_step"], metrics["exp_name"], metrics["episodes"]) == (256, "ppo_perception", 1)
@@ -95,9 +102,10 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
 @pytest.mark.slow
 def test_ground_truth_ablation_runs_and_evaluates_elsewhere(tmp_path):
     """--detections gt --masks gt trains without the detector (its weights file is not even read) and says so; its
-    policy then plays --eval-only on another kitchen."""
+    policy then plays --eval-only on another kitchen, with the encoding and input size it was trained with."""
     result = run_script([*SMOKE, "--total-timesteps", "128", "--eval-interval", "0", "--masks", "gt",
-                         "--detections", "gt", "--yolo-weights", "not/needed.pt", "--prev-action"], tmp_path)  # fmt: skip
+                         "--detections", "gt", "--yolo-weights", "not/needed.pt", "--prev-action",
+                         "--encoding", "semantic", "--policy-input-size", "96"], tmp_path)  # fmt: skip
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     (run_dir,) = (tmp_path / "runs").iterdir()
     metrics = json.loads((run_dir / "eval.json").read_text())
@@ -105,6 +113,9 @@ def test_ground_truth_ablation_runs_and_evaluates_elsewhere(tmp_path):
     checkpoint = torch.load(run_dir / "checkpoint.pt", weights_only=True)
     assert "prev_embedding.weight" in checkpoint["model"]
     assert (checkpoint["args"]["detections"], checkpoint["args"]["masks"]) == ("gt", "gt")
+    assert (metrics["encoding"], metrics["policy_input_size"]) == ("semantic", 96)
+    assert checkpoint["model"]["network.0.weight"].shape[1] == 4  # target, pickupables, structure, confidence
+    assert checkpoint["model"]["trunk.0.weight"].shape[1] == 64 * 8 * 8 + 2 * 32  # 96 px -> 8x8 after the CNN
     assert "perf/perception_ms" in scalars(run_dir).Tags()["scalars"]
     # --eval-only on a test-split kitchen: its own folder under runs/eval/, the training run's files untouched
     before = {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()}
@@ -118,6 +129,7 @@ def test_ground_truth_ablation_runs_and_evaluates_elsewhere(tmp_path):
     )
     evaluated = json.loads((eval_dir / "eval.json").read_text())
     assert (evaluated["scene"], evaluated["episodes"], evaluated["trained_scene"]) == ("FloorPlan23", 2, "FloorPlan1")
+    assert (evaluated["encoding"], evaluated["policy_input_size"]) == ("semantic", 96)
     assert {e["scene"] for e in evaluated["per_episode"]} == {"FloorPlan23"}
     check_per_episode(evaluated)
 

@@ -69,13 +69,14 @@ def policy_of(run_dir: str):
     class Spaces:  # what the Agents read from a vector env
         single_observation_space, single_action_space = env.observation_space, env.action_space
 
-    size = script.POLICY_INPUT_SIZE
+    size = getattr(args, "policy_input_size", run_utils.PRE_FLAG_VALUES["policy_input_size"])
     if hasattr(script, "perceive"):
         from perception.yolo_sam import Perception, task_weights
 
         yolo_weights, sam_checkpoint = task_weights(args.task, args.yolo_weights, args.sam_checkpoint)  # as the run did
         perception = Perception(yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, masks=args.masks,
-                                detections=args.detections, conf=args.conf, cache_bytes=0)  # fmt: skip
+                                detections=args.detections, conf=args.conf, cache_bytes=0,
+                                encoding=getattr(args, "encoding", run_utils.PRE_FLAG_VALUES["encoding"]))  # fmt: skip
         channels = perception.num_channels + 3 * (args.obs == "rgb+percept")
 
         def view(obs, info):

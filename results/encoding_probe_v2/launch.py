@@ -1,0 +1,57 @@
+"""What must perception carry for the policy to learn? (issue 36, item 2). The perception agent with ground-truth
+boxes and masks (--detections gt --masks gt: the ceiling of any detector) under each encoding of perception/encoding.py,
+on FloorPlan5, a training kitchen in neither table (Table I's FloorPlan1-4, the test split's FloorPlan21-25): seeds 1
+and 2, 204,800 steps, evaluated every 25k steps on v2's held-out layouts and at the end on 100 episodes. The RGB
+baseline, random and the oracle on those same episodes come from results/pickup_rule_v2 (same kitchen, steps, seeds,
+rule and episodes: its ppo_baseline__pickup-rule_lenient runs).
+
+    python -m results.encoding_probe_v2.launch                # print the commands
+    python -m results.encoding_probe_v2.launch --run          # run them, 2 at a time; rerun to resume
+    python -m results.encoding_probe_v2.table                 # the table (note.md quotes it)
+
+The encodings go first, seed by seed, and within a seed the most telling pair first (today's encoding against the
+semantic one), so that a study cut short still compares encodings on the same seeds. Then the policy's input size (96
+and 128 against 64) with the semantic encoding beside the baseline at those sizes, then the RGB-beside-perception
+ablation.
+"""
+
+import sys
+
+from results.tools.sweep import launch, sweep_commands, variant_name
+
+SCENE = "FloorPlan5"
+SEEDS = (1, 2)
+FINAL_EPISODES = 100
+EXTRA = (
+    "--backend minithor --task v2 --total-timesteps 204800 --threads 1 --eval-interval 25000 "
+    f"--final-eval-episodes {FINAL_EPISODES}"
+)
+GT = "--detections gt --masks gt"
+ENCODINGS = ("targets", "semantic", "vocabulary", "semantic+outlines")  # the order a seed's runs go in
+SIZES = (96, 128)  # the policy's input side beside the default 64, with SIZE_ENCODING
+SIZE_ENCODING = "semantic"
+
+
+def phases():
+    """The run sets, (agent, flags) each, in three phases: the encodings, the input sizes, the RGB ablation."""
+    encodings = [("ppo_perception", f"{GT} --encoding {e}") for e in ENCODINGS]
+    sizes = []
+    for size in SIZES:
+        sizes.append(("ppo_perception", f"{GT} --encoding {SIZE_ENCODING} --policy-input-size {size}"))
+        sizes.append(("ppo_baseline", f"--policy-input-size {size}"))
+    return encodings, sizes, [("ppo_perception", f"{GT} --encoding {SIZE_ENCODING} --obs rgb+percept")]
+
+
+def commands(python="python"):
+    """Phase by phase, and within a phase seed by seed."""
+    runs = []
+    for phase in phases():
+        for seed in SEEDS:
+            for agent, flags in phase:
+                extra = f"{flags} --exp-name {variant_name(agent, flags)} {EXTRA}"
+                runs += sweep_commands([agent], [SCENE], [seed], (), extra, python)
+    return runs
+
+
+if __name__ == "__main__":
+    sys.exit(launch(commands(), "results/encoding_probe_v2/LOG.md", sys.argv))

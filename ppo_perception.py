@@ -26,7 +26,7 @@ import run_utils  # isort:skip
 from envs import pose_store  # isort:skip
 from envs.thor import EVAL_LAYOUTS, ThorPickupEnv, make_env  # isort:skip
 from perception.cache import default_cache_dir  # isort:skip
-from perception.yolo_sam import Perception, overlay, task_weights  # isort:skip
+from perception.yolo_sam import Perception, overlay, task_weights, weights_mismatch  # isort:skip
 
 EVAL_EPISODES = 20  # episodes of each periodic evaluation (about +/- 10 points of binomial noise)
 CHECKPOINT_INTERVAL = 10  # iterations between checkpoints (and one at the end and on SIGINT/SIGTERM)
@@ -292,6 +292,9 @@ if __name__ == "__main__":
         )  # fmt: skip
     except (FileNotFoundError, ValueError, RuntimeError) as e:  # e.g. a missing weights file: before any run directory
         run_utils.fail(str(e))
+    mismatch = weights_mismatch(checkpoint.get("perception"), perception.record) if checkpoint else None
+    if mismatch:  # new default weights never silently change what an old policy sees
+        run_utils.fail(f"--resume {args.resume}: {mismatch}")
     run_name, run_dir = run_utils.run_names(args, checkpoint)  # resumed: the run's own; --eval-only: its own
     if args.track:
         run_utils.init_wandb(args, run_name)
@@ -388,7 +391,7 @@ if __name__ == "__main__":
 
     def save_checkpoint(iteration):
         run_utils.save_checkpoint(f"{run_dir}/checkpoint.pt", script, agent, optimizer, args, run_name, global_step,
-                                  iteration, next_eval_step)  # fmt: skip
+                                  iteration, next_eval_step, perception=perception.record)  # fmt: skip
 
     # TRY NOT TO MODIFY: start the game
     start_time = time.time()

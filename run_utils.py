@@ -193,9 +193,9 @@ def set_rng_states(rng, device):
         torch.cuda.set_rng_state_all(rng["cuda"])
 
 
-def save_checkpoint(path, script, agent, optimizer, args, run_name, global_step, iteration, next_eval_step):
-    """Everything needed to continue the run (nanoGPT-style), written atomically: never half a checkpoint. An
-    --eval-only run trains nothing and writes none."""
+def save_checkpoint(path, script, agent, optimizer, args, run_name, global_step, iteration, next_eval_step, **extra):
+    """Everything needed to continue the run (nanoGPT-style), and `extra` (perception: what the policy sees
+    through), written atomically: never half a checkpoint. An --eval-only run trains nothing and writes none."""
     if args.eval_only:
         return
     checkpoint = dict(
@@ -209,6 +209,7 @@ def save_checkpoint(path, script, agent, optimizer, args, run_name, global_step,
         iteration=iteration,
         next_eval_step=next_eval_step,
         rng=rng_states(),
+        **extra,
     )
     torch.save(checkpoint, f"{path}.tmp")
     os.replace(f"{path}.tmp", path)

@@ -1,5 +1,6 @@
 # Collects a detector/segmenter dataset from the env's ground truth (YOLO-format images/labels + masks + data.yaml).
 # Usage and the dataset behind the committed weights: README.md, section "Perception".
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -7,10 +8,17 @@ from typing import Optional
 import numpy as np
 import tyro
 
-from perception.yolo_sam import CLASSES, boxes_from_masks
+from perception.boxes import boxes_from_masks
+from perception.vocabulary import TARGETS, VOCABULARY
+
+CLASS_LISTS = dict(vocabulary=VOCABULARY, targets=TARGETS)  # --classes: the whole vocabulary, or v1/v2's 19 targets
+# the random walk's action probabilities (envs.thor.ACTIONS order): mostly moves and turns, now and then a look up or
+# down, a PickupObject (the held object then shows in the frames, as the agents see it) and a drop; without pickups
+# (--no-pickups, the datasets before the vocabulary) the objects stay in place
+ACTION_PROBABILITIES = dict(pickups=(0.46, 0.2, 0.2, 0.05, 0.05, 0.03, 0.01), none=(0.5, 0.2, 0.2, 0.05, 0.05, 0, 0))
 
 
-def yolo_label_lines(types, masks, classes=CLASSES, min_pixels=4):
+def yolo_label_lines(types, masks, classes=VOCABULARY, min_pixels=4):
     """YOLO label lines "cls cx cy w h" (normalised, 6 decimals) for the objects of `classes` with >= min_pixels
     pixels; boxes are the masks' pixel-edge extents."""
     masks = np.asarray(masks, bool)
@@ -26,7 +34,7 @@ def yolo_label_lines(types, masks, classes=CLASSES, min_pixels=4):
     return lines
 
 
-def write_sample(root, split, name, frame, gt, classes=CLASSES, min_pixels=4):
+def write_sample(root, split, name, frame, gt, classes=VOCABULARY, min_pixels=4):
     """images/<split>/<name>.png (RGB), labels/<split>/<name>.txt, masks/<split>/<name>.npz (masks of the kept
     objects, their class ids) under root."""
     import cv2
@@ -54,7 +62,7 @@ def load_masks(path):
     return np.unpackbits(z["masks"], axis=-1, count=shape[2]).astype(bool).reshape(shape), z["cls"]
 
 
-def write_data_yaml(root, classes=CLASSES):
+def write_data_yaml(root, classes=VOCABULARY):
     root = Path(root).resolve()
     names = "".join(f"  {i}: {c}\n" for i, c in enumerate(classes))
     (root / "data.yaml").write_text(f"path: {root}\ntrain: images/train\nval: images/val\nnames:\n{names}")
@@ -89,11 +97,19 @@ class Args:
     """random-action steps per episode before a reset (new object placement and start pose)"""
     min_pixels: int = 4
     """objects with fewer visible pixels get no label"""
+    pickups: bool = True
+    """the random walk also picks up and drops objects (so held objects show), as the agents do"""
+    classes: str = "vocabulary"
+    """the labelled types: vocabulary (perception/vocabulary.py, 35 types) or targets (the 19 target types)"""
 
 
 def collect(args):
     from envs.thor import SCENE_SPLITS, ThorPickupEnv, resolve_backend, resolve_scenes
 
+    if args.classes not in CLASS_LISTS:
+        raise SystemExit(f"--classes {args.classes}: choose one of {', '.join(CLASS_LISTS)}")
+    classes = CLASS_LISTS[args.classes]
+    walk = ACTION_PROBABILITIES["pickups" if args.pickups else "none"]
     backend = resolve_backend(args.backend)
     scenes = resolve_scenes(args.scenes, backend)
     n_val = int(round(args.frames * args.val_fraction))
@@ -130,16 +146,17 @@ def collect(args):
                 if step % args.every == 0 and counts[split] < n and not np.array_equal(obs["rgb"], last):
                     last = obs["rgb"].copy()
                     name = f"{scene}_{seed0 + episode - 1:05d}_{step:03d}"
-                    boxes += len(write_sample(args.out, split, name, obs["rgb"], info["gt"], CLASSES, args.min_pixels))
+                    boxes += len(write_sample(args.out, split, name, obs["rgb"], info["gt"], classes, args.min_pixels))
                     counts[split] += 1
-                # mostly moves and turns, now and then a look up/down; no pickups so the objects stay in place
-                a = int(rng.choice(5, p=[0.5, 0.2, 0.2, 0.05, 0.05]))
+                a = int(rng.choice(len(walk), p=walk) if args.pickups else rng.choice(5, p=walk[:5]))
                 obs, _, terminated, truncated, info = env.step(a)
                 if terminated or truncated:
                     break
         for env in envs.values():
             env.close()
-    path = write_data_yaml(args.out)
+    path = write_data_yaml(args.out, classes)
+    recipe = dict(vars(args), frames_written=counts, boxes=boxes, action_probabilities=walk)
+    (Path(args.out) / "recipe.json").write_text(json.dumps(recipe, indent=2))  # how the frames were drawn
     print(f"wrote {counts['train']} train + {counts['val']} val frames, {boxes} boxes, {path}")
     return path
 

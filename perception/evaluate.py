@@ -2,7 +2,8 @@
 # Results: README.md, section "Perception" (fp32 vs bf16 on the MiniThor val split).
 """Evaluates a `Perception` configuration on a split written by `python -m perception.dataset`.
 
-- detector mAP50: `Perception.detect` on every frame at a low confidence threshold (0.001, as ultralytics' val), each
+- detector mAP50, over the dataset's classes (data.yaml: the vocabulary, or the 19 targets) and over the target types
+  alone: `Perception.detect` on every frame at a low confidence threshold (0.001, as ultralytics' val), each
   prediction matched to at most one ground-truth box of its class at IoU >= 0.5 (highest IoU first, as ultralytics'
   `match_predictions`), then ultralytics' own `ap_per_class`; ground-truth boxes are the mask extents (the labels);
 - `--min-pixels N`: ground-truth objects of fewer visible pixels are ignored, as COCO's area ranges do: they are no
@@ -26,6 +27,7 @@ import tyro
 
 from envs.episodes import same_share
 from perception.dataset import load_masks
+from perception.vocabulary import TARGETS, VOCABULARY, label_types
 from perception.yolo_sam import (
     CLASSES,
     DEFAULT_SAM_CHECKPOINT,
@@ -74,6 +76,17 @@ RECALL_MIN_PIXELS = 25  # the smallest in-view target the recall counts, at 128 
 def recall_min_pixels(height, width):
     """... and the same share of any other frame (100 px at 256 x 256)."""
     return same_share(RECALL_MIN_PIXELS, height, width)
+
+
+def data_classes(root):
+    """The class names of a dataset (its data.yaml, written by perception.dataset), by id."""
+    import yaml
+
+    path = Path(root) / "data.yaml"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: not a dataset of python -m perception.dataset (no data.yaml)")
+    names = yaml.safe_load(path.read_text())["names"]
+    return tuple(names[i] for i in sorted(names)) if isinstance(names, dict) else tuple(names)
 
 
 def load_split(root, split):
@@ -161,24 +174,26 @@ def found(pred_boxes, pred_cls, gt_boxes, gt_cls, threshold=0.5):
 
 
 @torch.no_grad()
-def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05):
-    """dict(map50, recall, mask_iou, box_iou, round_mask_iou, round_box_iou, frames, boxes, ...) for Perception p
-    (detections="yolo", masks="sam"); see the module docstring."""
+def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05, class_names=CLASSES):
+    """dict(map50, map50_targets, recall, mask_iou, box_iou, round_mask_iou, round_box_iou, frames, boxes, ...) for
+    Perception p (detections="yolo", masks="sam"); classes index class_names (data_classes()); see the module
+    docstring."""
     from envs.appearance import SHAPES
 
     tp, conf, pred_cls, target_cls, hits = [], [], [], [], []
     names = {v: k for k, v in p.names.items()}  # detector class name -> its id
+    target_ids = [k for k, v in p.names.items() if set(label_types(v)) & set(TARGETS)]  # a COCO "cup": Mug and Cup
+    gt_is_target = []
     for s in range(0, len(frames), batch):
         chunk = slice(s, min(s + batch, len(frames)))
         dets = p.detect(frames[chunk])  # as Perception.encode: no autocast around the detector
         for d, gm, gc in zip(dets, masks[chunk], classes[chunk]):
             gb, pixels = boxes_from_masks(gm), gm.sum((1, 2))
             pc = np.array([names[lab] for lab in d["labels"]], np.int64)
-            # dataset ids index CLASSES; with the COCO detector a THOR type goes through THOR_TO_COCO, and types
-            # COCO lacks get -1 (never predicted: AP 0)
-            gc_det = np.array(
-                [names.get(CLASSES[c], names.get(THOR_TO_COCO.get(CLASSES[c]), -1)) for c in gc], np.int64
-            )
+            # dataset ids index class_names; with the COCO detector a THOR type goes through THOR_TO_COCO, and types
+            # the detector lacks get -1 (never predicted: AP 0)
+            gt_names = [class_names[c] for c in gc]
+            gc_det = np.array([names.get(t, names.get(THOR_TO_COCO.get(t), -1)) for t in gt_names], np.int64)
             kept = pixels >= min_pixels
             t = match_at_iou(d["boxes"], pc, gb[kept], gc_det[kept])
             keep = ~ignored_predictions(d["boxes"], pc, t, gb[~kept], gc_det[~kept])
@@ -186,15 +201,20 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05)
             conf.append(d["scores"][keep])
             pred_cls.append(pc[keep])
             target_cls.append(gc_det[kept])
-            big, above = pixels >= recall_min_pixels(*frames.shape[1:3]), d["scores"] >= recall_conf
+            gt_is_target.append(np.array([t in TARGETS for t in gt_names], bool).reshape(-1)[kept])
+            big = (pixels >= recall_min_pixels(*frames.shape[1:3])) & np.isin(gt_names, TARGETS)  # targets only
+            above = d["scores"] >= recall_conf
             hits.append(found(d["boxes"][above], pc[above], gb[big], gc_det[big]))
     with p._autocast():
         ious, box_ious = mask_iou(p.sam, frames, masks, batch, p.onnx_sam, per_object=True)
     cat = np.concatenate
-    is_round = np.array([CLASSES[c] in SHAPES for c in cat(classes)], bool)
+    is_round = np.array([class_names[c] in SHAPES for c in cat(classes)], bool)
     hits = cat(hits)
+    tp, conf, pred_cls, target_cls = cat(tp), cat(conf), cat(pred_cls), cat(target_cls)
+    is_t, gt_is_t = np.isin(pred_cls, target_ids), cat(gt_is_target)
     return dict(
-        map50=map50(cat(tp), cat(conf), cat(pred_cls), cat(target_cls)),
+        map50=map50(tp, conf, pred_cls, target_cls),
+        map50_targets=map50(tp[is_t], conf[is_t], pred_cls[is_t], target_cls[gt_is_t]),
         recall=float(hits.mean()) if len(hits) else float("nan"),
         recall_objects=len(hits),
         mask_iou=float(ious.mean()),
@@ -204,7 +224,7 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05)
         round_objects=int(is_round.sum()),
         frames=len(frames),
         boxes=len(ious),
-        map_objects=len(cat(target_cls)),
+        map_objects=len(target_cls),
     )
 
 
@@ -212,7 +232,9 @@ if __name__ == "__main__":
     args = tyro.cli(Args)
     torch.set_num_threads(args.threads)
     frames, masks, classes = load_split(args.data, args.split)
+    class_names = data_classes(args.data)
     p = Perception(
+        targets=VOCABULARY,  # with the targets encoding: every vocabulary class the detector has is kept
         yolo_weights=args.yolo_weights,
         sam_checkpoint=args.sam_checkpoint,
         sam_type=args.sam_type,
@@ -221,7 +243,7 @@ if __name__ == "__main__":
         conf=0.001,
         runtime=args.runtime,
     )
-    r = evaluate(p, frames, masks, classes, args.batch, args.min_pixels, args.recall_conf)
+    r = evaluate(p, frames, masks, classes, args.batch, args.min_pixels, args.recall_conf, class_names)
     print(
         f"{args.data} {args.split}: {r['frames']} frames, {r['boxes']} objects; precision {args.precision}, "
         f"runtime {p.runtime}, "
@@ -229,7 +251,8 @@ if __name__ == "__main__":
         f"({Path(args.sam_checkpoint).name})"
     )
     print(
-        f"map50={r['map50']:.3f} ({r['map_objects']} objects of >= {args.min_pixels} px) "
+        f"map50={r['map50']:.3f} ({r['map_objects']} objects of >= {args.min_pixels} px, {len(class_names)} classes) "
+        f"map50_targets={r['map50_targets']:.3f} "
         f"recall={r['recall']:.3f} (conf {args.recall_conf}, IoU 0.5, {r['recall_objects']} objects of >= "
         f"{recall_min_pixels(*frames.shape[1:3]):.0f} px)\nmask_iou={r['mask_iou']:.3f} box_iou={r['box_iou']:.3f}; "
         "round shapes: "

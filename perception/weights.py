@@ -181,3 +181,36 @@ def download_sam_checkpoint(sam_type, cache_dir=SAM_CACHE):
         raise RuntimeError(f"{url}: checksum mismatch (sha256 {got_sha256}, expected {sha256}); file removed")
     tmp.rename(path)
     return str(path)
+
+
+def weights_record(yolo_weights, sam_type, sam_checkpoint, encoding, kept_types):
+    """What a policy sees through: the detector and segmenter files (path and SHA-256; None where ground truth or
+    filled boxes stand in), the encoding and the types it keeps. Saved in each perception checkpoint."""
+
+    def one(path):
+        return dict(path=str(path), sha256=file_sha256(path) if path and os.path.isfile(path) else None)
+
+    return dict(
+        yolo=one(yolo_weights) if yolo_weights else None,
+        sam=dict(one(sam_checkpoint), type=sam_type) if sam_type else None,
+        encoding=encoding,
+        kept_types=list(kept_types),
+    )
+
+
+def weights_mismatch(saved, now):
+    """One line naming what differs between a checkpoint's weights_record and the one the run would use now, and
+    the fix; None when they agree (or the checkpoint predates the record)."""
+    if not saved:
+        return None
+    for part, flag in (("yolo", "--yolo-weights"), ("sam", "--sam-checkpoint")):
+        before, after = saved.get(part), now.get(part)
+        if (before or {}).get("sha256") != (after or {}).get("sha256"):
+            was = f"{before['path']} (sha256 {str(before['sha256'])[:12]})" if before else "none"
+            would = f"{after['path']} (sha256 {str(after['sha256'])[:12]})" if after else "none"
+            return (f"the policy was trained with {part} {was} but would now see through {would}: pass {flag} "
+                    "with the file it was trained with, so that new default weights do not change what it sees")  # fmt: skip
+    if saved["encoding"] != now["encoding"] or list(saved["kept_types"]) != list(now["kept_types"]):
+        return (f"the policy was trained on --encoding {saved['encoding']} ({len(saved['kept_types'])} types) but "
+                f"would now get {now['encoding']} ({len(now['kept_types'])} types): pass --encoding {saved['encoding']}")  # fmt: skip
+    return None

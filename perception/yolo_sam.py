@@ -80,6 +80,8 @@ from perception.weights import (  # noqa: F401  (the scripts and tools read them
     sam_type_of,
     task_weights,
     torch_file_problem,
+    weights_mismatch,
+    weights_record,
 )
 
 CLASSES = TARGETS  # the episode's target types (envs.thor.DEFAULT_TARGETS): the 19-class MiniThor detector's classes
@@ -203,8 +205,10 @@ class Perception:
             self.names = self.yolo.names
             self.match = class_target_matrix(self.names, self.targets)
             self.keep_classes = [c for c, n in self.names.items() if set(label_types(n)) & set(self.kept_types)]
-            if set(self.kept_types) - set(TARGETS) and not any(
-                set(label_types(self.names[c])) - set(TARGETS) for c in self.keep_classes
+            if (
+                self.encoding.types is not None
+                and set(self.kept_types) - set(TARGETS)
+                and not any(set(label_types(self.names[c])) - set(TARGETS) for c in self.keep_classes)
             ):
                 raise ValueError(
                     f"--encoding {self.encoding.name} draws the room's types, but the detector {yolo_weights} names "
@@ -236,6 +240,10 @@ class Perception:
         self.weights = describe_weights(
             yolo_weights if self.yolo else None, sam_type if self.sam else None, sam_checkpoint if self.sam else None
         )
+        self.record = weights_record(  # saved in the checkpoint: what the policy sees through (weights_mismatch)
+            (getattr(self.yolo, "ckpt_path", None) or yolo_weights) if self.yolo else None, sam_type if self.sam else None, sam_checkpoint if self.sam else None,
+            self.encoding.name, self.kept_types,
+        )  # fmt: skip
         cacheable = detections == "yolo" and masks != "gt"
         self.cache = DetectionCache(cache_bytes) if cache_bytes and cacheable else None
         self.disk_cache = None

@@ -114,3 +114,31 @@ def test_ground_truth_keeps_the_encodings_types():
 def test_an_encoding_of_the_room_needs_a_detector_that_names_it():
     with pytest.raises(ValueError, match="--encoding semantic draws the room's types, but the detector .* names only"):
         ys.Perception(masks="box", encoding="semantic")  # the committed 19-class MiniThor detector
+
+
+def test_a_checkpoints_weights_record_names_what_changed():
+    from perception.weights import weights_mismatch
+
+    saved = dict(yolo=dict(path="a/yolo.pt", sha256="1" * 64), sam=dict(path="a/sam.pt", sha256="2" * 64, type="mini"),
+                 encoding="targets", kept_types=list(vocab.TARGETS))  # fmt: skip
+    assert weights_mismatch(saved, dict(saved)) is None and weights_mismatch(None, saved) is None  # old checkpoint
+    moved = dict(saved, yolo=dict(path="b/copy.pt", sha256="1" * 64))
+    assert weights_mismatch(saved, moved) is None  # the same file elsewhere is the same eyes
+    new_yolo = dict(saved, yolo=dict(path="perception/weights/new.pt", sha256="3" * 64))
+    assert weights_mismatch(saved, new_yolo) == (
+        "the policy was trained with yolo a/yolo.pt (sha256 111111111111) but would now see through "
+        "perception/weights/new.pt (sha256 333333333333): pass --yolo-weights with the file it was trained with, so "
+        "that new default weights do not change what it sees"
+    )
+    assert "pass --sam-checkpoint" in weights_mismatch(saved, dict(saved, sam=None))
+    other = dict(saved, encoding="vocabulary", kept_types=list(vocab.VOCABULARY))
+    assert weights_mismatch(saved, other) == (
+        "the policy was trained on --encoding targets (19 types) but would now get vocabulary (35 types): pass "
+        "--encoding targets"
+    )
+
+
+def test_perception_records_its_weights_by_content():
+    p = ys.Perception(masks="box")
+    assert p.record["yolo"]["sha256"] == ys.file_sha256(ys.DEFAULT_YOLO_WEIGHTS) and p.record["sam"] is None
+    assert p.record["encoding"] == "targets" and p.record["kept_types"] == list(ys.CLASSES)

@@ -417,7 +417,9 @@ def test_sam_download_checks_sha256_and_md5_prefix(tmp_path, monkeypatch):
     sha, md5 = hashlib.sha256(data).hexdigest(), hashlib.md5(data).hexdigest()
     monkeypatch.setattr(weights, "is_online", lambda: True)
     monkeypatch.setattr(weights.urllib.request, "urlretrieve", lambda url, dst: open(dst, "wb").write(data))
-    monkeypatch.setitem(weights.SAM_CHECKPOINTS, "vit_t", (f"https://example.org/sam_vit_t_{md5[:6]}.pth", sha, len(data)))
+    monkeypatch.setitem(
+        weights.SAM_CHECKPOINTS, "vit_t", (f"https://example.org/sam_vit_t_{md5[:6]}.pth", sha, len(data))
+    )
     path = weights.download_sam_checkpoint("vit_t", cache_dir=tmp_path)
     assert open(path, "rb").read() == data and path.endswith(f"sam_vit_t_{md5[:6]}.pth")
     monkeypatch.setitem(weights.SAM_CHECKPOINTS, "vit_u", (f"https://example.org/sam_vit_u_{md5[:6]}.pth", "0" * 64, 1))

@@ -20,6 +20,7 @@ BOX_IOU, MASK_IOU = 0.99, 0.98
 
 def committed_weights():
     import onnxruntime  # noqa: F401  (in requirements.txt: missing, it is a failure)
+
     missing = [p for p in (ys.DEFAULT_YOLO_WEIGHTS, ys.DEFAULT_SAM_CHECKPOINT) if not os.path.exists(p)]
     assert not missing, f"committed weights missing: {missing}"  # part of the repository: a failure, not a skip
 

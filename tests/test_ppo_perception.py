@@ -117,6 +117,13 @@ def test_ground_truth_ablation_runs_and_evaluates_elsewhere(tmp_path):
     assert checkpoint["model"]["network.0.weight"].shape[1] == 4  # target, pickupables, structure, confidence
     assert checkpoint["model"]["trunk.0.weight"].shape[1] == 64 * 8 * 8 + 2 * 32  # 96 px -> 8x8 after the CNN
     assert "perf/perception_ms" in scalars(run_dir).Tags()["scalars"]
+    assert checkpoint["perception"]["encoding"] == "semantic" and checkpoint["perception"]["yolo"] is None
+    # another encoding than the policy's stops in one line naming it, before any run directory
+    result = run_script(
+        ["--eval-only", "--resume", str(run_dir / "checkpoint.pt"), "--encoding", "vocabulary"], tmp_path
+    )
+    assert result.returncode == 2 and "trained on --encoding semantic" in result.stderr, result.stderr[-2000:]
+    assert len(result.stderr.strip().splitlines()) == 1 and not (tmp_path / "runs" / "eval").exists()
     # --eval-only on a test-split kitchen: its own folder under runs/eval/, the training run's files untouched
     before = {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()}
     result = run_script(["--eval-only", "--resume", str(run_dir / "checkpoint.pt"), "--scene", "FloorPlan23",

@@ -370,7 +370,9 @@ def test_minithor_episode_contract():
     assert math.isfinite(env.distance_m) and env.distance_m >= 0
     assert env.distance_m == env.steps_to_goal[start] * env.grid_size == grid_steps(env.cells, start, goals) * 0.25
     gt = info["gt"]
-    assert gt["masks"].shape[1:] == (episodes.RENDER_SIZES["v2"],) * 2 and len(gt["types"]) == len(gt["boxes"]) == len(gt["masks"])
+    assert gt["masks"].shape[1:] == (episodes.RENDER_SIZES["v2"],) * 2 and len(gt["types"]) == len(gt["boxes"]) == len(
+        gt["masks"]
+    )
     for box, mask in zip(gt["boxes"], gt["masks"]):
         ys, xs = np.nonzero(mask)
         assert box.tolist() == [xs.min(), ys.min(), xs.max() + 1, ys.max() + 1]

@@ -158,7 +158,7 @@ def fresh_frames(size, frames, scenes):
 
     with tempfile.TemporaryDirectory() as tmp:
         dataset.collect(dataset.Args(out=tmp, frames=frames, val_fraction=1.0, scenes=scenes, layouts="eval",
-                                     size=size, seed=1))  # fmt: skip
+                                     size=size, seed=1, classes="targets", pickups=False))  # fmt: skip
         images, masks, classes = evaluate.load_split(tmp, "val")
     return images, masks, classes, round(episodes.same_share(IGNORED_PIXELS_AT_128, size, size))
 
@@ -205,7 +205,7 @@ def finetune(size, hours, frames, test_frames, runs="runs/perception"):
     data, name = Path(runs) / f"size_{size}", f"size_{size}"
     weights, last = Path(runs) / f"{name}.pt", Path(runs) / name / "weights" / "last.pt"
     if not (data / "data.yaml").exists():
-        dataset.collect(dataset.Args(out=str(data), frames=frames, seed=7, size=size))
+        dataset.collect(dataset.Args(out=str(data), frames=frames, seed=7, size=size, classes="targets", pickups=False))
     start = time.time()
     if not weights.exists():
         argv = ["--data", str(data / "data.yaml"), "--model", yolo, "--imgsz", str(size), "--time", str(hours),

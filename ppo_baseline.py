@@ -12,18 +12,14 @@ import time
 from dataclasses import dataclass
 from typing import Literal, Optional
 
-import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
 import torch.optim as optim
 from torch.distributions.categorical import Categorical
-from torch.utils.tensorboard import SummaryWriter
 
 import run_utils  # isort:skip
-from envs import pose_store  # isort:skip
-from envs.thor import EVAL_LAYOUTS, ThorPickupEnv, make_env  # isort:skip
 
 EVAL_EPISODES = 20  # episodes of each periodic evaluation (about +/- 10 points of binomial noise)
 CHECKPOINT_INTERVAL = 10  # iterations between checkpoints (and one at the end and on SIGINT/SIGTERM)
@@ -215,7 +211,7 @@ class Agent(nn.Module):
     policy and value. precision "bf16" autocasts the convolutions only. With prev_action, an embedding of prev_action_index()
     joins the target's (without, the prev argument is ignored)."""
 
-    def __init__(self, envs, num_channels, input_size, precision="fp32", embed_dim=32, prev_action=False):
+    def __init__(self, envs, num_channels, input_size, precision="fp32", prev_action=False, embed_dim=32):
         super().__init__()
         obs_space = envs.single_observation_space
         h, w, c = input_size, input_size, num_channels
@@ -259,6 +255,19 @@ class Agent(nn.Module):
         return action, probs.log_prob(action), probs.entropy(), self.critic(hidden)
 
 
+def evaluation_policy(agent, size, device):
+    """The evaluation's policy (run_utils.evaluate): one frame -> logits, fed exactly as in the rollout."""
+
+    def policy_logits(obs, info, last_action, last_failed):
+        prev = prev_action_index([last_action or 0], [last_failed], last_action is None)
+        view = policy_view(obs["rgb"][None], size, device)
+        target = torch.as_tensor([obs["target"]], device=device)
+        with torch.no_grad():
+            return agent.actor(agent.hidden(view, target, torch.as_tensor(prev, device=device))).cpu()
+
+    return policy_logits
+
+
 if __name__ == "__main__":
     script = os.path.basename(__file__)
     args, checkpoint = run_utils.parse_args(Args, script)  # bad input stops here, in one line
@@ -266,21 +275,7 @@ if __name__ == "__main__":
     num_iterations = 0 if args.eval_only else args.total_timesteps // batch_size  # --eval-only: no update
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     machine = run_utils.machine_settings(args, device)  # threads, allocator and "auto" precision, on this machine
-    run_name, run_dir = run_utils.run_names(args, checkpoint)  # resumed: the run's own; --eval-only: its own
-    if args.track:
-        run_utils.init_wandb(args, run_name)
-    start_step = checkpoint["global_step"] if checkpoint else 0
-    # purge_step: a resumed run drops whatever the crashed run logged after its checkpoint
-    writer = SummaryWriter(run_dir, purge_step=start_step + 1 if checkpoint else None)
-    writer.add_text(
-        "hyperparameters",
-        "|param|value|\n|-|-|\n%s" % ("\n".join([f"|{key}|{value}|" for key, value in vars(args).items()])),
-        start_step,
-    )
-
-    env_cache = pose_store.describe() if args.backend == "minithor" else "none (AI2-THOR answers itself)"
-    settings = dict(machine, env_pose_cache=env_cache, **run_utils.policy_origin(args, checkpoint))
-    writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in settings.items()), start_step)
+    run_name, run_dir, writer, settings = run_utils.open_run(args, checkpoint, machine)  # resumed: its own run
 
     # TRY NOT TO MODIFY: seeding
     random.seed(args.seed)
@@ -288,92 +283,42 @@ if __name__ == "__main__":
     torch.manual_seed(args.seed)
     torch.backends.cudnn.deterministic = True
 
-    # env setup. SAME_STEP autoreset: a finished env resets in step(); infos["final_obs"] is its last obs (bootstrap)
-    env_kwargs = dict(task=args.task, max_episode_steps=args.max_episode_steps, pickup_rule=args.pickup_rule,
-                      width=args.render_size, height=args.render_size)  # fmt: skip
-    try:
-        envs = gym.vector.SyncVectorEnv(
-            [make_env(args.scene, args.backend, args.seed, i, **env_kwargs) for i in range(args.num_envs)],
-            autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
-        )
-        # v2 evaluates on object layouts that training never sees
-        eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, layouts=EVAL_LAYOUTS[args.task], **env_kwargs)
-    except ValueError as e:
-        run_utils.fail(str(e))
-    assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
+    # env setup: the training envs (SAME_STEP autoreset) and an evaluation env on held-out layouts
+    envs, eval_env = run_utils.make_envs(args)
 
-    num_channels = 3  # the RGB frame
-    agent = Agent(envs, num_channels, args.policy_input_size, machine["precision"], prev_action=args.prev_action)
-    agent.to(device)
+    agent = Agent(envs, 3, args.policy_input_size, machine["precision"], args.prev_action).to(device)  # RGB input
     optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
 
-    # ALGO Logic: Storage setup
-    view_shape = (num_channels, args.policy_input_size, args.policy_input_size)  # policy_view()'s output, uint8
+    # ALGO Logic: Storage setup (obs_prev: prev_action_index())
+    view_shape = (3, args.policy_input_size, args.policy_input_size)  # the RGB frame as policy_view() gives it, uint8
     obs_view = torch.zeros((args.num_steps, args.num_envs) + view_shape, dtype=torch.uint8, device=device)
-    obs_target = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)
-    obs_prev = torch.zeros((args.num_steps, args.num_envs), dtype=torch.long, device=device)  # prev_action_index()
+    obs_target, obs_prev = torch.zeros((2, args.num_steps, args.num_envs), dtype=torch.long, device=device)
     actions = torch.zeros((args.num_steps, args.num_envs) + envs.single_action_space.shape).to(device)
-    logprobs = torch.zeros((args.num_steps, args.num_envs)).to(device)
-    rewards = torch.zeros((args.num_steps, args.num_envs)).to(device)
-    terminations = torch.zeros((args.num_steps, args.num_envs)).to(device)
-    truncations = torch.zeros((args.num_steps, args.num_envs)).to(device)
-    final_values = torch.zeros((args.num_steps, args.num_envs)).to(device)
-    values = torch.zeros((args.num_steps, args.num_envs)).to(device)
+    logprobs, rewards, values = torch.zeros((3, args.num_steps, args.num_envs), device=device)
+    terminations, truncations, final_values = torch.zeros((3, args.num_steps, args.num_envs), device=device)
 
-    global_step, start_iteration, reset_seed = 0, 1, args.seed
-    next_eval_step = args.eval_interval if args.eval_interval else math.inf
-    if checkpoint:
-        global_step, last_iteration, saved_eval_step = run_utils.restore(checkpoint, agent, optimizer, device)
-        start_iteration, next_eval_step = last_iteration + 1, saved_eval_step if args.eval_interval else math.inf
-        reset_seed = args.seed + global_step  # new episodes: the ones in progress were not saved
+    global_step, start_iteration, reset_seed, next_eval = run_utils.restore(args, checkpoint, agent, optimizer, device)
     stop = run_utils.StopSignals()
-
-    def policy_logits(obs, info, last_action, last_failed):
-        """The evaluation's policy: one frame -> logits, fed exactly as in the rollout."""
-        prev = prev_action_index([last_action or 0], [last_failed], last_action is None)
-        view = policy_view(obs["rgb"][None], args.policy_input_size, device)
-        target = torch.as_tensor([obs["target"]], device=device)
-        with torch.no_grad():
-            return agent.actor(agent.hidden(view, target, torch.as_tensor(prev, device=device))).cpu()
-
-    def run_eval(episodes, final=False):
-        video_path = f"videos/{run_name}/eval_step{global_step}.mp4" if args.capture_video else None
-        t_eval = time.perf_counter()
-        agent.eval()
-        reward_fn = lambda info: compute_reward(info, args.alpha, args.beta, args.gamma_c)  # noqa: E731
-        metrics = run_utils.evaluate(eval_env, policy_logits, episodes, args.seed, reward_fn, video_path)
-        agent.train()
-        eval_seconds = round(time.perf_counter() - t_eval, 1)
-        run_utils.write_eval_json(
-            f"{run_dir}/eval.json", metrics, script=script, **run_utils.result_labels(args), global_step=global_step,
-            final=final, eval_seconds=eval_seconds,
-            **dict(settings, env_pose_cache=pose_store.describe() if args.backend == "minithor" else env_cache),
-        )  # fmt: skip
-        for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
-            writer.add_scalar(f"eval/{key}", math.nan if metrics[key] is None else metrics[key], global_step)
-        writer.add_scalar("perf/eval_s", eval_seconds, global_step)  # wall time of this evaluation
-        print(f"eval global_step={global_step}, success_rate={metrics['success_rate']:.1f}%")
+    evaluation = run_utils.Evaluation(args, script, eval_env, agent, writer, compute_reward, settings, next_eval)
+    policy_logits = evaluation_policy(agent, args.policy_input_size, device)
 
     def save_checkpoint(iteration):
         run_utils.save_checkpoint(f"{run_dir}/checkpoint.pt", script, agent, optimizer, args, run_name, global_step,
-                                  iteration, next_eval_step)  # fmt: skip
+                                  iteration, evaluation.next_step, stop.received)  # fmt: skip
 
     # TRY NOT TO MODIFY: start the game
-    start_time = time.time()
+    start_time, start_step = time.time(), global_step
     next_obs, _ = envs.reset(seed=reset_seed)
     next_view = policy_view(next_obs["rgb"], args.policy_input_size, device)
     next_target = torch.as_tensor(next_obs["target"], device=device)
     next_prev = torch.zeros(args.num_envs, dtype=torch.long, device=device)  # every env at its episode's first step
-    ep_return = np.zeros(args.num_envs)
-    ep_terms = np.zeros((args.num_envs, 3))  # alpha * delta_d, beta * success, -gamma_c * c
-    timers = run_utils.Timers()
-    iteration = start_iteration - 1
+    ep_return, ep_terms = np.zeros(args.num_envs), np.zeros((args.num_envs, 3))  # alpha*dd, beta*s, -gamma_c*c
+    timers, iteration = run_utils.Timers(), start_iteration - 1
 
     for iteration in range(start_iteration, num_iterations + 1):
         # Annealing the rate
         frac = 1.0 - (iteration - 1.0) / num_iterations
         optimizer.param_groups[0]["lr"] = frac * args.learning_rate
-
         finished = []
         for step in range(0, args.num_steps):
             global_step += args.num_envs
@@ -394,9 +339,8 @@ if __name__ == "__main__":
             done = np.logical_or(terminated, truncated)
             info, episodes = step_info(infos, done)
             reward = compute_reward(info, args.alpha, args.beta, args.gamma_c)
-            rewards[step] = torch.as_tensor(reward, dtype=torch.float32, device=device)
-            terminations[step] = torch.as_tensor(terminated, dtype=torch.float32, device=device)
-            truncations[step] = torch.as_tensor(truncated, dtype=torch.float32, device=device)
+            step_data = torch.as_tensor(np.stack([reward, terminated, truncated]), dtype=torch.float32, device=device)
+            rewards[step], terminations[step], truncations[step] = step_data
             next_view = policy_view(next_obs["rgb"], args.policy_input_size, device)
             next_target = torch.as_tensor(next_obs["target"], device=device)
             step_prev = prev_action_index(action.cpu().numpy(), info["collision"], False)  # what the next obs follows
@@ -419,16 +363,13 @@ if __name__ == "__main__":
             for i in np.nonzero(done)[0]:
                 ep = episodes[i]
                 print(f"global_step={global_step}, episodic_return={ep_return[i]:.2f}, success={ep['success']}")
-                writer.add_scalar("charts/episodic_return", ep_return[i], global_step)
-                writer.add_scalar("charts/episodic_length", ep["length"], global_step)
-                writer.add_scalar("charts/reward_delta_d", ep_terms[i, 0], global_step)
-                writer.add_scalar("charts/reward_success", ep_terms[i, 1], global_step)
-                writer.add_scalar("charts/reward_collision", ep_terms[i, 2], global_step)
+                for tag, value in zip(("episodic_return", "episodic_length", "reward_delta_d", "reward_success",
+                                       "reward_collision"), (ep_return[i], ep["length"], *ep_terms[i])):  # fmt: skip
+                    writer.add_scalar(f"charts/{tag}", value, global_step)
                 finished.append(ep)
                 ep_return[i], ep_terms[i] = 0.0, 0.0
 
-        # task metrics of the episodes that ended in this rollout
-        if finished:
+        if finished:  # task metrics of the episodes that ended in this rollout
             successes = [ep for ep in finished if ep["success"]]
             writer.add_scalar("charts/success_rate", 100.0 * len(successes) / len(finished), global_step)
             nav_eff = np.mean([ep["navigation_efficiency"] for ep in successes]) if successes else math.nan
@@ -464,7 +405,6 @@ if __name__ == "__main__":
                 for start in range(0, batch_size, args.minibatch_size):
                     end = start + args.minibatch_size
                     mb_inds = b_inds[start:end]
-
                     _, newlogprob, entropy, newvalue = agent.get_action_and_value(
                         b_view[mb_inds], b_target[mb_inds], b_actions.long()[mb_inds], b_prev[mb_inds]
                     )
@@ -480,9 +420,7 @@ if __name__ == "__main__":
                     nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
                     optimizer.step()
 
-        y_pred, y_true = b_values.cpu().numpy(), b_returns.cpu().numpy()
-        var_y = np.var(y_true)
-        explained_var = np.nan if var_y == 0 else 1 - np.var(y_true - y_pred) / var_y
+        explained_var = run_utils.explained_variance(b_values, b_returns)
 
         # TRY NOT TO MODIFY: record rewards for plotting purposes
         writer.add_scalar("charts/learning_rate", optimizer.param_groups[0]["lr"], global_step)
@@ -501,20 +439,16 @@ if __name__ == "__main__":
         writer.add_scalar("perf/update_ms", 1000.0 * timers.pop("update"), global_step)
         writer.add_scalar("perf/peak_memory_mb", run_utils.peak_memory_mb(device), global_step)
 
-        if global_step >= next_eval_step:
-            while next_eval_step <= global_step:
-                next_eval_step += args.eval_interval
-            run_eval(EVAL_EPISODES)
+        if evaluation.due(global_step):
+            evaluation.run(policy_logits, EVAL_EPISODES, global_step)
         if stop.received or iteration % CHECKPOINT_INTERVAL == 0:
-            save_checkpoint(iteration)
+            save_checkpoint(iteration)  # after a signal, it says how to resume
         if stop.received:
-            print(f"got signal {stop.received}: saved {run_dir}/checkpoint.pt; continue with --resume <that file>")
             break
 
     if not stop.received:
-        run_eval(args.final_eval_episodes, final=True)  # always: its eval.json marks the run finished (sweep)
+        evaluation.run(policy_logits, args.final_eval_episodes, global_step, final=True)  # marks it finished (sweep)
         save_checkpoint(iteration)
-
     envs.close()
     eval_env.close()
     writer.close()

@@ -9,6 +9,7 @@ import ctypes
 import ctypes.util
 import importlib.util
 import json
+import math
 import os
 import random
 import signal
@@ -147,6 +148,98 @@ def run_names(args, checkpoint):
     return run_name, f"runs/{run_name}"
 
 
+def open_run(args, checkpoint, machine, perception=None):
+    """(run_name, run_dir, writer, settings): the run's folder (run_names), W&B when --track, its TensorBoard writer
+    with the hyperparameters table and the settings as text, and the settings themselves (what the run's speed depends
+    on and where its policy came from: the machine, the pose store, perception's caches and runtime; eval.json records
+    them too). A resumed run's writer drops whatever the crashed run logged after its checkpoint (purge_step)."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from envs import pose_store
+
+    env_cache = pose_store.describe() if args.backend == "minithor" else "none (AI2-THOR answers itself)"
+    more = perception.speed_settings() if perception is not None else {}
+    settings = dict(machine, env_pose_cache=env_cache, **more, **policy_origin(args, checkpoint))
+    run_name, run_dir = run_names(args, checkpoint)
+    if args.track:
+        init_wandb(args, run_name)
+    start_step = checkpoint["global_step"] if checkpoint else 0
+    writer = SummaryWriter(run_dir, purge_step=start_step + 1 if checkpoint else None)
+    writer.add_text(
+        "hyperparameters",
+        "|param|value|\n|-|-|\n%s" % ("\n".join([f"|{key}|{value}|" for key, value in vars(args).items()])),
+        start_step,
+    )
+    writer.add_text("perf/settings", "  \n".join(f"{k}: {v}" for k, v in settings.items()), start_step)
+    if perception is not None:  # the weights' file names and SHA-256: a result's label
+        writer.add_text("perception/weights", perception.weights, start_step)
+    return run_name, run_dir, writer, settings
+
+
+def make_envs(args, **more):
+    """(envs, eval_env): args.num_envs training envs in a SyncVectorEnv with SAME_STEP autoreset (a finished env
+    resets in step(), and infos["final_obs"] holds its last observation, for the truncation bootstrap), and one env on
+    the task's held-out evaluation layouts, which training never sees; both with the run's task, episode length,
+    pickup rule, render size and `more` (ground_truth). Bad settings stop the script in one line."""
+    import gymnasium as gym
+
+    from envs.thor import EVAL_LAYOUTS, ThorPickupEnv, make_env
+
+    env_kwargs = dict(task=args.task, max_episode_steps=args.max_episode_steps, pickup_rule=args.pickup_rule,
+                      width=args.render_size, height=args.render_size, **more)  # fmt: skip
+    try:
+        envs = gym.vector.SyncVectorEnv(
+            [make_env(args.scene, args.backend, args.seed, i, **env_kwargs) for i in range(args.num_envs)],
+            autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
+        )
+        eval_env = ThorPickupEnv(scene=args.scene, backend=args.backend, layouts=EVAL_LAYOUTS[args.task], **env_kwargs)
+    except ValueError as e:
+        fail(str(e))
+    assert isinstance(envs.single_action_space, gym.spaces.Discrete), "only discrete action space is supported"
+    return envs, eval_env
+
+
+class Evaluation:
+    """A run's held-out evaluations: `run(policy_logits, episodes, global_step)` plays them (evaluate(), the return
+    summed with the script's compute_reward), writes
+    runs/<run>/eval.json (the metrics, RESULT_LABELS, the settings) and the eval/ scalars; `due(global_step)` says
+    whether the next periodic one (every --eval-interval steps) is due, and moves it on."""
+
+    def __init__(self, args, script, eval_env, agent, writer, compute_reward, settings, next_step):
+        self.args, self.script, self.env, self.agent, self.run_dir = args, script, eval_env, agent, writer.log_dir
+        self.writer, self.settings, self.next_step = writer, settings, next_step
+        self.reward_fn = lambda info: compute_reward(info, args.alpha, args.beta, args.gamma_c)  # the script's reward
+
+    def due(self, global_step):
+        if global_step < self.next_step:
+            return False
+        while self.next_step <= global_step:
+            self.next_step += self.args.eval_interval
+        return True
+
+    def run(self, policy_logits, episodes, global_step, final=False):
+        args = self.args
+        video_path = (
+            f"videos/{os.path.basename(self.run_dir)}/eval_step{global_step}.mp4" if args.capture_video else None
+        )
+        t_eval = time.perf_counter()
+        self.agent.eval()
+        metrics = evaluate(self.env, policy_logits, episodes, args.seed, self.reward_fn, video_path)
+        self.agent.train()
+        eval_seconds = round(time.perf_counter() - t_eval, 1)
+        settings = dict(self.settings)
+        if args.backend == "minithor":  # the pose store's hits so far
+            from envs import pose_store
+
+            settings["env_pose_cache"] = pose_store.describe()
+        write_eval_json(f"{self.run_dir}/eval.json", metrics, script=self.script, **result_labels(args),
+                        global_step=global_step, final=final, eval_seconds=eval_seconds, **settings)  # fmt: skip
+        for key in ("success_rate", "avg_cumulative_reward", "navigation_efficiency", "interaction_efficiency"):
+            self.writer.add_scalar(f"eval/{key}", math.nan if metrics[key] is None else metrics[key], global_step)
+        self.writer.add_scalar("perf/eval_s", eval_seconds, global_step)  # wall time of this evaluation
+        print(f"eval global_step={global_step}, success_rate={metrics['success_rate']:.1f}%")
+
+
 def policy_origin(args, checkpoint):
     """--eval-only: the evaluated policy and what it was trained on, for eval.json and perf/settings; else {}."""
     if not args.eval_only:
@@ -193,9 +286,12 @@ def set_rng_states(rng, device):
         torch.cuda.set_rng_state_all(rng["cuda"])
 
 
-def save_checkpoint(path, script, agent, optimizer, args, run_name, global_step, iteration, next_eval_step, **extra):
+def save_checkpoint(
+    path, script, agent, optimizer, args, run_name, global_step, iteration, next_eval_step, stopping=None, **extra
+):
     """Everything needed to continue the run (nanoGPT-style), and `extra` (perception: what the policy sees
-    through), written atomically: never half a checkpoint. An --eval-only run trains nothing and writes none."""
+    through), written atomically: never half a checkpoint. An --eval-only run trains nothing and writes none. When
+    `stopping` (a signal), it says how to resume."""
     if args.eval_only:
         return
     checkpoint = dict(
@@ -213,10 +309,16 @@ def save_checkpoint(path, script, agent, optimizer, args, run_name, global_step,
     )
     torch.save(checkpoint, f"{path}.tmp")
     os.replace(f"{path}.tmp", path)
+    if stopping:  # the signal StopSignals received: the script stops after this
+        print(f"got signal {stopping}: saved {path}; continue with --resume <that file>")
 
 
-def restore(checkpoint, agent, optimizer, device):
-    """Load a checkpoint's model, optimizer and RNG states; returns its (global_step, iteration, next_eval_step)."""
+def restore(args, checkpoint, agent, optimizer, device):
+    """(global_step, start_iteration, reset_seed, next_eval_step) of a new run (checkpoint None), or of a resumed one
+    after loading its model, optimizer and RNG states; a resumed run starts new episodes (the ones in progress were
+    not saved)."""
+    if not checkpoint:
+        return 0, 1, args.seed, args.eval_interval if args.eval_interval else math.inf
     try:
         agent.load_state_dict(checkpoint["model"])
         optimizer.load_state_dict(checkpoint["optimizer"])
@@ -224,7 +326,13 @@ def restore(checkpoint, agent, optimizer, device):
         fail(f"--resume: the checkpoint does not fit this agent ({' '.join(str(e).split())[:300]})")
     set_rng_states(checkpoint["rng"], device)
     print(f"resuming {checkpoint['run_name']} from global_step={checkpoint['global_step']}")
-    return checkpoint["global_step"], checkpoint["iteration"], checkpoint["next_eval_step"]
+    global_step, next_eval_step = checkpoint["global_step"], checkpoint["next_eval_step"]
+    return (
+        global_step,
+        checkpoint["iteration"] + 1,
+        args.seed + global_step,
+        next_eval_step if args.eval_interval else math.inf,
+    )
 
 
 def load_checkpoint(path, script=None):
@@ -410,6 +518,13 @@ def peak_memory_mb(device):
     import resource
 
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
+
+
+def explained_variance(values, returns):
+    """1 - Var(returns - values) / Var(returns) of a rollout, nan when the returns do not vary."""
+    y_pred, y_true = values.cpu().numpy(), returns.cpu().numpy()
+    var_y = np.var(y_true)
+    return np.nan if var_y == 0 else 1 - np.var(y_true - y_pred) / var_y
 
 
 class Timers:

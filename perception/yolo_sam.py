@@ -326,6 +326,11 @@ class Perception:
             code_sha256=code.hexdigest(),
         )
 
+    def speed_settings(self):
+        """What the run's speed depends on here (a run's perf/settings and eval.json): the disk cache and runtime."""
+        disk_cache = str(self.disk_cache.path) if self.disk_cache is not None else "off"
+        return dict(perception_disk_cache=disk_cache, perception_runtime=self.runtime)
+
     def cache_stats(self):
         """The caches' perf figures since this process started, by perf/ tag name: the memory cache's hit rate and
         size, the disk cache's hit rate (among the memory cache's misses) and size, and the share of frames that

@@ -90,6 +90,6 @@ def test_no_import_points_up_a_layer():
 def test_the_graph_sees_the_imports_it_checks():
     """A graph that found nothing would pass the checks above: the scripts' known arrows are in it."""
     graph = import_graph()
-    assert {"envs.thor", "run_utils"} <= graph["ppo_baseline"]
+    assert "run_utils" in graph["ppo_baseline"] and "envs.thor" in graph["run_utils"]  # lazy, in make_envs
     assert "perception.yolo_sam" in graph["ppo_perception"]
     assert "envs.minithor" in graph["envs.thor"]  # a lazy import (inside start_controller) counts

@@ -6,7 +6,7 @@
     prompt encoder + mask decoder in the batch-of-prompts form (`segmenter.sam_prompt_decode`), exported to ONNX with
     dynamic batch and run by ONNX Runtime's CPU provider;
   - "auto": "onnxruntime" on CPU in fp32 where onnxruntime is installed (measured ~1.3-1.5x faster there, see
-    perception/README.md, "Runtime"), else "torch" (CUDA and CPU bf16 keep their torch paths); $PERCEPTION_RUNTIME
+    results/perception_runtime_v1/README.md, "Runtime"), else "torch" (CUDA and CPU bf16 keep their torch paths); $PERCEPTION_RUNTIME
     (torch | onnxruntime) overrides it on a machine, e.g. to compare a run against an older commit's torch outputs.
 
 An export lives in cache_dir("onnx") (perception/cache.py's root, $THOR_PICKUP_CACHE) as <name>-<digest>.onnx, where

@@ -1,4 +1,4 @@
-# Speed and accuracy of the inference runtimes of perception/runtime.py; figures in perception/README.md, "Runtime".
+# Speed and accuracy of the inference runtimes of perception/runtime.py; figures in results/perception_runtime_v1/README.md.
 """PyTorch vs ONNX Runtime for the frozen perception networks, side by side in one process, one thread.
 
     python -m perception.runtime_benchmark                  # Perception.encode per stage under each runtime

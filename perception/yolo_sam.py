@@ -22,7 +22,7 @@ official file name (downloaded to a cache and checked against its SHA-256 when o
 
 `python -m perception.benchmark` (perception/benchmark.py) times batched vs per-image perception at 8 environments.
 Runtime: ``runtime="onnxruntime"`` (or ``"auto"``) runs the YOLO network and SAM's encoder and decoder on ONNX Runtime,
-exported by perception/runtime.py; perception/README.md, section "Runtime", has its figures.
+exported by perception/runtime.py; results/perception_runtime_v1/README.md has its figures.
 """
 
 import copy
@@ -222,7 +222,7 @@ class Perception:
                 p.requires_grad_(False)
             if precision == "bf16" and self.device.type == "cpu":
                 # bf16 weights for the ViT encoder on CPU (oneDNN, AMX where the CPU has it); the small decoder
-                # stays fp32: its many tiny matmuls run slower in bf16 on CPU (README, "Benchmark")
+                # stays fp32: its many tiny matmuls run slower in bf16 on CPU (results/perception_runtime_v1)
                 self.sam.image_encoder.to(torch.bfloat16)
             if compile:
                 self.sam.image_encoder = torch.compile(self.sam.image_encoder)

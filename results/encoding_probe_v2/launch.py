@@ -30,6 +30,9 @@ GT = "--detections gt --masks gt"
 ENCODINGS = ("targets", "semantic", "vocabulary", "semantic+outlines")  # the order a seed's runs go in
 SIZES = (96, 128)  # the policy's input side beside the default 64, with SIZE_ENCODING
 SIZE_ENCODING = "semantic"
+# steps per second per worker, two workers on the 2-core AMD EPYC, evaluations included (LOG.md's wall_s): the first
+# two runs here (1437 and 1668 s) and results/pickup_rule_v2's baseline runs (1499-1826 s), for the estimate
+SPS = {"ppo_perception": (125, "encoding_probe_v2 seed 1, eec749c"), "ppo_baseline": (115, "pickup_rule_v2, 2097847")}
 
 
 def phases():
@@ -54,4 +57,4 @@ def commands(python="python"):
 
 
 if __name__ == "__main__":
-    sys.exit(launch(commands(), "results/encoding_probe_v2/LOG.md", sys.argv))
+    sys.exit(launch(commands(), "results/encoding_probe_v2/LOG.md", sys.argv, SPS))

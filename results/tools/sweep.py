@@ -272,10 +272,31 @@ def run_sweep(commands: list[str], executor, workers: int, log_path: str, runs_d
     return failed
 
 
-def launch(commands: list[str], log_path: str, argv: list[str]) -> int:
+def estimate(commands: list[str], sps: dict, workers: int, runs_dir: str = "runs") -> str:
+    """One line: the runs not yet finished, their steps (at most: a resumed run has done part of them) and the wall
+    time at the given SPS per worker ({agent: (SPS, where it was measured)}), `workers` running side by side."""
+    todo = [cmd for cmd in commands if plan(cmd, runs_dir)[1] != "done"]
+    steps, seconds, sources = 0, 0.0, set()
+    for cmd in todo:
+        argv = shlex.split(cmd)
+        agent = Path(argv[1]).stem
+        n = int(flag(argv, "--total-timesteps", 1_000_000))
+        rate, source = sps.get(agent, sps.get("default", (None, None)))
+        steps += n
+        if rate:
+            seconds += n / rate
+            sources.add(f"{agent} {rate:g} SPS ({source})")
+    if not todo:
+        return "estimate: every run has finished"
+    hours = f"~{seconds / workers / 3600:.1f} h on {workers} workers" if seconds else "no SPS given"
+    return f"estimate: {len(todo)} runs left, at most {steps:,} steps, {hours}; per worker: {'; '.join(sorted(sources))}"
+
+
+def launch(commands: list[str], log_path: str, argv: list[str], sps: dict | None = None) -> int:
     """The study launchers' command line (results/<study>/launch.py): print the commands; with --run, run them on the
     local executor (--workers N, 2 by default), logging to log_path (the study's LOG.md), first counting the runs
-    committed in --restore-from DIR (a study's data/) as finished. Returns the exit status."""
+    committed in --restore-from DIR (a study's data/) as finished. With sps ({agent: (SPS per worker, where it was
+    measured)}), the wall time left is printed and logged first. Returns the exit status."""
     print("\n".join(commands))
     if "--run" not in argv:
         return 0
@@ -283,6 +304,10 @@ def launch(commands: list[str], log_path: str, argv: list[str]) -> int:
     if "--restore-from" in argv:
         data_dir = argv[argv.index("--restore-from") + 1]
         print(f"restored {restore_finished(data_dir)} finished runs from {data_dir}", file=sys.stderr)
+    if sps:
+        line = estimate(commands, sps, workers)
+        print(line, file=sys.stderr)
+        log_line(log_path, line)
     executor = make_executor("local", "runs/submitit", timeout_min=24 * 60, workers=workers)
     return run_sweep(commands, executor, workers, log_path) and 1
 

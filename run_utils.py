@@ -224,7 +224,7 @@ class Evaluation:
         )
         t_eval = time.perf_counter()
         self.agent.eval()
-        metrics = evaluate(self.env, policy_logits, episodes, args.seed, self.reward_fn, video_path)
+        metrics = evaluate(self.env, sampled(policy_logits, args.seed), episodes, self.reward_fn, video_path)
         self.agent.train()
         eval_seconds = round(time.perf_counter() - t_eval, 1)
         settings = dict(self.settings)
@@ -374,30 +374,50 @@ class StopSignals:
 # ---- evaluation ----------------------------------------------------------------------------------------------------
 
 
-def evaluate(env, policy_logits, episodes, seed, reward_fn, video_path=None):
-    """Play `episodes` held-out episodes (reset seeds 10**6 + k) and return the paper's four metrics, the means of
-    EPISODE_MEANS and a record per episode. policy_logits(obs, info, last_action, last_failed) -> (1, n_actions)
-    logits on the CPU; last_action is None at an episode's first step (last_failed: info["collision"]). Actions are
-    sampled with a generator of their own, so evaluating leaves the training RNG streams alone. With video_path the
-    first episode is written there as an H.264 mp4."""
+def play_episode(env, obs, info, act, reward_fn, frames=None, on_step=None):
+    """Play one episode from its reset (obs, info) to its end; returns (the env's episode stats, the return summed
+    with reward_fn). act(obs, info, last_action, last_failed) -> the action, last_action None at the episode's first
+    step and last_failed info["collision"]; frames: a list the frames are appended to; on_step(action, info): called
+    after every step. The one episode loop of the project: the scripts' evaluations, the reference policies and the
+    reports all play through it."""
+    ep_return, done, action, failed = 0.0, False, None, False
+    while not done:
+        action = act(obs, info, action, failed)
+        obs, _, terminated, truncated, info = env.step(action)
+        failed = info["collision"]
+        ep_return += float(reward_fn(info))
+        done = terminated or truncated
+        if frames is not None:
+            frames.append(obs["rgb"])
+        if on_step is not None:
+            on_step(action, info)
+    return info["episode"], ep_return
+
+
+def sampled(policy_logits, seed):
+    """An act() for play_episode that samples from policy_logits(obs, info, last_action, last_failed) -> (1, n)
+    logits on the CPU, with a torch generator of its own: evaluating leaves the training RNG streams alone, and the
+    same seed plays the same actions."""
     generator = torch.Generator().manual_seed(seed)
+
+    def act(obs, info, last_action, last_failed):
+        logits = policy_logits(obs, info, last_action, last_failed)
+        return int(torch.multinomial(torch.softmax(logits, dim=1), 1, generator=generator))
+
+    return act
+
+
+def evaluate(env, act, episodes, reward_fn, video_path=None, on_step=None):
+    """Play `episodes` held-out episodes (reset seeds 10**6 + k) with act (play_episode; a policy's logits through
+    sampled()) and return the paper's four metrics, the means of EPISODE_MEANS and a record per episode. With
+    video_path the first episode is written there as an H.264 mp4."""
     returns, successes, nav_effs, attempts, per_episode = [], [], [], [], []
     for k in range(episodes):
         obs, info = env.reset(seed=EVAL_SEED_OFFSET + k)
         frames = [obs["rgb"]] if video_path and k == 0 else None
-        ep_return, done, action, failed = 0.0, False, None, False
-        while not done:
-            logits = policy_logits(obs, info, action, failed)
-            action = int(torch.multinomial(torch.softmax(logits, dim=1), 1, generator=generator))
-            obs, _, terminated, truncated, info = env.step(action)
-            failed = info["collision"]
-            ep_return += float(reward_fn(info))
-            done = terminated or truncated
-            if frames is not None:
-                frames.append(obs["rgb"])
+        ep, ep_return = play_episode(env, obs, info, act, reward_fn, frames, on_step)
         if frames is not None:
             write_video(video_path, frames, env.metadata["render_fps"])
-        ep = info["episode"]
         record = {key: ep[key] for key in EPISODE_LOG_KEYS}
         per_episode.append(dict(reset_seed=EVAL_SEED_OFFSET + k, episode_return=ep_return, **record))
         returns.append(ep_return)

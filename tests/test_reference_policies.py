@@ -22,28 +22,12 @@ EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "
              "wrong_pickups", "invalid_cost"}  # fmt: skip
 
 
-def test_metrics_by_hand():
-    """Efficiencies are means over the successful episodes only, as in the PPO scripts' evaluate(); the attempts,
-    wrong pickups and c per episode are means over every episode."""
-    episodes = [
-        dict(success=True, navigation_efficiency=50.0, interaction_attempts=1, wrong_pickups=0, invalid_cost=0.0),
-        dict(success=True, navigation_efficiency=100.0, interaction_attempts=3, wrong_pickups=2, invalid_cost=3.0),
-        dict(
-            success=False, navigation_efficiency=math.nan, interaction_attempts=20, wrong_pickups=7, invalid_cost=30.0
-        ),
-    ]
-    m = rp.metrics(episodes, [10.5, 9.0, -0.5])
-    assert m == dict(
-        success_rate=pytest.approx(200 / 3),
-        avg_cumulative_reward=pytest.approx(19 / 3),
-        navigation_efficiency=75.0,
-        interaction_efficiency=2.0,
-        interaction_attempts=8.0,
-        wrong_pickups=3.0,
-        invalid_cost=11.0,
-        episodes=3,
-    )
-    assert rp.metrics(episodes[2:], [-0.5])["navigation_efficiency"] is None
+def test_the_reward_is_the_scripts_default_reward(ppo):
+    """The references' return is the scripts' default reward, not a copy that could drift from it."""
+    args = ppo.Args()
+    assert (rp.ALPHA, rp.BETA, rp.GAMMA_C) == (args.alpha, args.beta, args.gamma_c)
+    info = dict(delta_d=0.25, success=True, c=3.0)
+    assert rp.step_reward(info) == pytest.approx(float(ppo.compute_reward(info, args.alpha, args.beta, args.gamma_c)))
 
 
 def test_shortest_plan_on_a_corridor():
@@ -160,7 +144,7 @@ class RecordingEnv:
         RecordingEnv.actions.append(action)
         self.steps += 1
         done = self.steps == self.length
-        episode = {key: 0 for key in rp.EPISODE_LOG_KEYS} | dict(success=False, navigation_efficiency=math.nan)
+        episode = {key: 0 for key in run_utils.EPISODE_LOG_KEYS} | dict(success=False, navigation_efficiency=math.nan)
         return {}, 0.0, False, done, dict(delta_d=0.0, success=False, collision=False, c=0.0, episode=episode)
 
     def close(self):
@@ -219,7 +203,7 @@ def test_reference_policies_play_the_scripts_evaluation_episodes(ppo, monkeypatc
     script_env = dict(max_episode_steps=args.max_episode_steps, task=args.task, layouts="eval")  # the scripts' eval_env
     assert args.task == "v2" and RecordingEnv.built == [dict(scene="FloorPlan3", backend="minithor", **script_env)]
     assert RecordingEnv.resets == [run_utils.EVAL_SEED_OFFSET + k for k in range(3)] == [10**6, 10**6 + 1, 10**6 + 2]
-    assert run_utils.EPISODE_LOG_KEYS == rp.EPISODE_LOG_KEYS  # and each eval.json records its episodes alike
+
 
 
 def test_reference_episodes_are_those_a_committed_agent_run_played():

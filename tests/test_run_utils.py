@@ -194,12 +194,14 @@ def test_evaluate_computes_the_four_metrics_from_its_episodes(tmp_path):
         seen.append(last_action)
         return torch.tensor([[-1e9, 0.0]])
 
-    metrics = run_utils.evaluate(CorridorEnv(), move_on, 2, 0, reward_fn, video_path=tmp_path / "v" / "ep.mp4")
+    metrics = run_utils.evaluate(
+        CorridorEnv(), run_utils.sampled(move_on, 0), 2, reward_fn, video_path=tmp_path / "v" / "ep.mp4"
+    )
     assert (metrics["success_rate"], metrics["avg_cumulative_reward"], metrics["episodes"]) == (100.0, 13.0, 2)
     assert metrics["navigation_efficiency"] == 1.0 and metrics["interaction_efficiency"] == 1.0
     assert seen == [None, 1, 1] * 2
     assert [e["reset_seed"] for e in metrics["per_episode"]] == [10**6, 10**6 + 1]
-    bump = run_utils.evaluate(CorridorEnv(), lambda *a: torch.tensor([[0.0, -1e9]]), 1, 0, reward_fn)
+    bump = run_utils.evaluate(CorridorEnv(), run_utils.sampled(lambda *a: torch.tensor([[0.0, -1e9]]), 0), 1, reward_fn)
     assert (bump["success_rate"], bump["avg_cumulative_reward"], bump["navigation_efficiency"]) == (0.0, -5.0, None)
     assert bump["per_episode"][0]["collisions"] == 10
     # the means over every episode (interaction_efficiency: over the successes, none here)
@@ -216,7 +218,9 @@ def test_evaluate_samples_with_its_own_generator():
     lengths = [
         [
             e["length"]
-            for e in run_utils.evaluate(CorridorEnv(), lambda *a: torch.zeros(1, 2), 5, 7, reward_fn)["per_episode"]
+            for e in run_utils.evaluate(
+                CorridorEnv(), run_utils.sampled(lambda *a: torch.zeros(1, 2), 7), 5, reward_fn
+            )["per_episode"]
         ]
         for _ in range(2)
     ]

@@ -102,27 +102,29 @@ def policy_of(run_dir: str):
 
 
 def count_states(env, logits, seed: int, episodes: int, script):
-    """(counts[state][action], failures[state][action], successes) over `episodes` evaluation episodes."""
+    """(counts[state][action], failures[state][action], successes) over `episodes` evaluation episodes, played by the
+    scripts' evaluation loop (run_utils.evaluate) with the run's policy (logits None: uniform over the actions)."""
     generator = torch.Generator().manual_seed(seed)
     counts = collections.defaultdict(collections.Counter)
     failures = collections.defaultdict(collections.Counter)
-    successes = 0
-    for k in range(episodes):
-        obs, info = env.reset(seed=run_utils.EVAL_SEED_OFFSET + k)
-        done, prev = False, script.prev_action_index([0], [0], True)
-        while not done:
-            if logits is None:  # the random policy: uniform over the actions
-                action = int(torch.randint(len(ACTIONS), (1,), generator=generator))
-            else:
-                action = int(torch.multinomial(torch.softmax(logits(obs, info, prev), 1), 1, generator=generator))
-            state = state_of(env) + (" @ pickup cell" if env.distance_m == 0 else "")
-            obs, _, terminated, truncated, info = env.step(action)
-            counts[state][ACTIONS[action]] += 1
-            failures[state][ACTIONS[action]] += info["collision"]
-            prev = script.prev_action_index([action], [info["collision"]], False)
-            done = terminated or truncated
-        successes += info["episode"]["success"]
-    return counts, failures, successes
+    decided = []  # the state each action was chosen in
+
+    def act(obs, info, last_action, last_failed):
+        prev = script.prev_action_index([last_action or 0], [last_failed], last_action is None)
+        if logits is None:  # the random policy: uniform over the actions
+            action = int(torch.randint(len(ACTIONS), (1,), generator=generator))
+        else:
+            action = int(torch.multinomial(torch.softmax(logits(obs, info, prev), 1), 1, generator=generator))
+        decided.append(state_of(env) + (" @ pickup cell" if env.distance_m == 0 else ""))
+        return action
+
+    def on_step(action, info):
+        state = decided.pop()
+        counts[state][ACTIONS[action]] += 1
+        failures[state][ACTIONS[action]] += info["collision"]
+
+    result = run_utils.evaluate(env, act, episodes, lambda info: 0.0, on_step=on_step)
+    return counts, failures, sum(e["success"] for e in result["per_episode"])
 
 
 def table(name: str, counts, failures, successes: int, episodes: int) -> str:

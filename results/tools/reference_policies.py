@@ -21,16 +21,16 @@ import argparse
 import json
 import math
 import os
-import sys
 import time
 
 import numpy as np
-from tqdm import tqdm
 
+import run_utils
 from envs.episodes import PICKUP_RULES
 from envs.oracle import oracle_actions
 from envs.thor import ACTIONS, EVAL_LAYOUTS, ThorPickupEnv, resolve_backend, scene_list
-from run_utils import EPISODE_LOG_KEYS, EPISODE_MEANS, EVAL_SEED_OFFSET  # the scripts' evaluation seeds and records
+
+EVAL_SEED_OFFSET = run_utils.EVAL_SEED_OFFSET  # the scripts' evaluation seeds (10**6 + k), read here by the tools
 
 EVAL_ENV = dict(max_episode_steps=200)  # the scripts' default episode length; their render is the env's default
 
@@ -47,57 +47,38 @@ def step_reward(info) -> float:
     return ALPHA * info["delta_d"] + BETA * float(info["success"]) - GAMMA_C * info["c"]
 
 
+def reference_actor(env, policy: str, rng, plan=None):
+    """act() for run_utils.play_episode: "random" draws each action uniformly with rng; "oracle" follows
+    oracle_actions(env), planned at each episode's first step (or `plan`, an iterator of its actions, for a caller
+    that watches it), and draws uniformly once its plan has run out."""
+    current = dict(actions=None)
+
+    def act(obs, info, last_action, last_failed):
+        if policy == "oracle" and last_action is None:  # a new episode: plan from its start
+            current["actions"] = plan if plan is not None else oracle_actions(env)
+        action = next(current["actions"], None) if current["actions"] is not None else None
+        return int(rng.integers(len(ACTIONS))) if action is None else action
+
+    return act
+
+
 def play(env, policy: str, rng, actions=None) -> tuple[dict, float]:
-    """One episode of `policy` in env (already reset); returns (the env's episode stats, the return). `actions`: the
-    oracle's plan (default: oracle_actions(env)), for a caller that watches it."""
-    if policy == "oracle" and actions is None:
-        actions = oracle_actions(env)
-    ep_return, done, info = 0.0, False, {}
-    while not done:
-        action = next(actions, None) if actions is not None else None
-        if action is None:  # random, or an oracle without a plan left: uniform over the actions
-            action = int(rng.integers(len(ACTIONS)))
-        _, _, terminated, truncated, info = env.step(action)
-        ep_return += step_reward(info)
-        done = terminated or truncated
-    return info["episode"], ep_return
-
-
-def metrics(episodes: list[dict], returns: list[float]) -> dict:
-    """The paper's four metrics and the means of EPISODE_MEANS, computed as the PPO scripts' evaluate() does
-    (efficiencies over successes, the means over every episode)."""
-    won = [ep for ep in episodes if ep["success"]]
-    return dict(
-        success_rate=100.0 * len(won) / len(episodes),
-        avg_cumulative_reward=float(np.mean(returns)),
-        navigation_efficiency=float(np.mean([ep["navigation_efficiency"] for ep in won])) if won else None,
-        interaction_efficiency=float(np.mean([ep["interaction_attempts"] for ep in won])) if won else None,
-        **{key: float(np.mean([ep[key] for ep in episodes])) for key in EPISODE_MEANS},
-        episodes=len(episodes),
-    )
+    """One episode of `policy` in env (already reset) through the scripts' episode loop; returns (the env's episode
+    stats, the return). `actions`: the oracle's plan (default: oracle_actions(env)), for a caller that watches it."""
+    return run_utils.play_episode(env, None, {}, reference_actor(env, policy, rng, actions), step_reward)
 
 
 def evaluate_policy(
     policy: str, scene: str, backend: str, num_episodes: int, seed: int = 0, task: str = "v2", **env_kwargs
 ) -> dict:
+    """The scripts' evaluation (run_utils.evaluate: the same episodes, loop, metrics and per-episode records) of a
+    reference policy; random's actions drawn from one generator seeded with seed."""
     env = ThorPickupEnv(scene=scene, backend=backend, **(eval_env_kwargs(task) | env_kwargs))
-    rng = np.random.default_rng(seed)
-    episodes, returns, per_episode = [], [], []
-    for k in tqdm(
-        range(num_episodes), desc=f"{policy} {scene}", unit="episode", leave=False, disable=not sys.stderr.isatty()
-    ):
-        env.reset(seed=EVAL_SEED_OFFSET + k)
-        ep, ep_return = play(env, policy, rng)
-        episodes.append(ep)
-        returns.append(ep_return)
-        # as the PPO scripts' eval.json keeps each episode (their EPISODE_LOG_KEYS)
-        per_episode.append(
-            dict(
-                reset_seed=EVAL_SEED_OFFSET + k, episode_return=ep_return, **{key: ep[key] for key in EPISODE_LOG_KEYS}
-            )
-        )
+    result = run_utils.evaluate(
+        env, reference_actor(env, policy, np.random.default_rng(seed)), num_episodes, step_reward
+    )
     env.close()
-    return metrics(episodes, returns) | dict(pickup_rule=env.pickup_rule, per_episode=per_episode)
+    return result | dict(pickup_rule=env.pickup_rule)
 
 
 def main(argv=None) -> None:

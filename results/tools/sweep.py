@@ -289,7 +289,9 @@ def estimate(commands: list[str], sps: dict, workers: int, runs_dir: str = "runs
     if not todo:
         return "estimate: every run has finished"
     hours = f"~{seconds / workers / 3600:.1f} h on {workers} workers" if seconds else "no SPS given"
-    return f"estimate: {len(todo)} runs left, at most {steps:,} steps, {hours}; per worker: {'; '.join(sorted(sources))}"
+    return (
+        f"estimate: {len(todo)} runs left, at most {steps:,} steps, {hours}; per worker: {'; '.join(sorted(sources))}"
+    )
 
 
 def launch(commands: list[str], log_path: str, argv: list[str], sps: dict | None = None) -> int:

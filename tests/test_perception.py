@@ -255,7 +255,7 @@ def test_class_mapping():
 
 
 def test_classes_match_env_targets():
-    thor = pytest.importorskip("envs.thor")
+    import envs.thor as thor
     assert ys.CLASSES == tuple(thor.DEFAULT_TARGETS)
 
 

@@ -192,8 +192,8 @@ def test_bad_perception_arguments_stop_with_one_line(args, words, tmp_path):
 
 
 def test_diff_against_the_baseline_is_short():
-    """ppo_perception.py is ppo_baseline.py plus perception: at most 150 changed lines (106 at the refactor); the
-    scripts keep CleanRL's proportions (<= 520 and <= 600 lines). A jump means drift that is not perception."""
+    """ppo_perception.py is ppo_baseline.py plus perception: at most 150 changed lines (129 today); the scripts keep
+    CleanRL's proportions (<= 520 and <= 600 lines, __main__ <= 200). A jump means drift that is not perception."""
     baseline = (ROOT / "ppo_baseline.py").read_text().splitlines()
     fork = SCRIPT.read_text().splitlines()
     changed = [
@@ -203,3 +203,7 @@ def test_diff_against_the_baseline_is_short():
     ]
     assert len(changed) <= 150, f"{len(changed)} changed lines"
     assert len(baseline) <= 520 and len(fork) <= 600, (len(baseline), len(fork))
+    # the training loops read like CleanRL's (ppo_atari.py's __main__: 184 lines): plumbing lives in run_utils
+    mains = [len(lines) - next(i for i, line in enumerate(lines) if line.startswith("if __name__")) for lines in
+             (baseline, fork)]  # fmt: skip
+    assert max(mains) <= 200, mains

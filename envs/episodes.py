@@ -22,7 +22,9 @@ LAYOUT_SETS = 25  # ALFRED's pose sets per kitchen (envs/scenes/*/object-poses.j
 # pose sets per split: evaluation (and the detector's test frames) use layouts that training never sees
 LAYOUT_SPLITS = {"train": range(0, 20), "eval": range(20, 25), "all": range(0, LAYOUT_SETS)}
 DEFAULT_LAYOUTS = {name: task.layouts for name, task in TASKS.items()}
-EVAL_LAYOUTS = {name: task.eval_layouts for name, task in TASKS.items()}  # the agents' evaluation, random's, the oracle's
+EVAL_LAYOUTS = {
+    name: task.eval_layouts for name, task in TASKS.items()
+}  # the agents' evaluation, random's, the oracle's
 DEFAULT_MIN_START_STEPS = {name: task.min_start_steps for name, task in TASKS.items()}  # results/minithor_v2
 RENDER_SIZES = {name: task.render_size for name, task in TASKS.items()}  # v2's: results/render_size_v2
 RENDER_SIZE_RANGE = (64, 1024)  # at least the policy's 64 x 64 input; at most what a step can afford
@@ -45,6 +47,7 @@ INTERACTION_COSTS = {
     "interaction-x10": (X10_COST, X10_COST),
     "interaction-x50": (X50_COST, X50_COST),
 }
+
 
 def same_share(pixels_at_128: float, height: int, width: int) -> float:
     """A pixel count set for 128 x 128 frames as the same share of a height x width frame (25 px at 128: 100 at 256),

@@ -212,7 +212,9 @@ def main(argv=None):
         metavar="SCENE",
         help="compute every pose answer a reset of these scenes can ask for into the pose-answer file",
     )
-    parser.add_argument("--size", type=int, help="render size of --fill-pose-store and --benchmark (default: the task's)")
+    parser.add_argument(
+        "--size", type=int, help="render size of --fill-pose-store and --benchmark (default: the task's)"
+    )
     parser.add_argument(
         "--task", default="v2", choices=["v1", "v2"], help="the task whose resets --fill-pose-store serves"
     )

@@ -169,7 +169,12 @@ def check_targets(targets) -> None:
 
 
 def start_controller(
-    backend: str, scene: str, width: int, height: int, ground_truth: bool, timeout_s: float,
+    backend: str,
+    scene: str,
+    width: int,
+    height: int,
+    ground_truth: bool,
+    timeout_s: float,
     task: str = episodes.DEFAULT_TASK,
 ):
     """Start the simulator with the paper's settings. Both backends take the same arguments; MiniThor also takes

@@ -26,6 +26,7 @@ def hand_detections():
 
 def test_the_vocabulary_is_the_targets_then_the_kitchen_types_coco_has():
     import envs.thor as thor
+
     assert vocab.TARGETS == tuple(thor.DEFAULT_TARGETS) == ys.CLASSES
     assert vocab.VOCABULARY[: len(vocab.TARGETS)] == vocab.TARGETS and len(set(vocab.VOCABULARY)) == 35
     # every type beyond the targets is there because COCO names it; the targets COCO lacks are the only gaps

@@ -256,6 +256,7 @@ def test_class_mapping():
 
 def test_classes_match_env_targets():
     import envs.thor as thor
+
     assert ys.CLASSES == tuple(thor.DEFAULT_TARGETS)
 
 

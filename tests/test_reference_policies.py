@@ -205,11 +205,10 @@ def test_reference_policies_play_the_scripts_evaluation_episodes(ppo, monkeypatc
     assert RecordingEnv.resets == [run_utils.EVAL_SEED_OFFSET + k for k in range(3)] == [10**6, 10**6 + 1, 10**6 + 2]
 
 
-
 def test_reference_episodes_are_those_a_committed_agent_run_played():
     """The first evaluation episodes of a committed Table I baseline run (its eval.json's per_episode: reset seed,
     target, start distance) are the episodes the references' env draws today."""
-    (run,) = glob.glob(str(ROOT / "results/table1/data/FloorPlan1__ppo_baseline__minithor__1__*/eval.json"))
+    (run,) = glob.glob(str(ROOT / "results/table1_v1/data/FloorPlan1__ppo_baseline__minithor__1__*/eval.json"))
     played = json.loads(Path(run).read_text())["per_episode"][:4]
     env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", **rp.eval_env_kwargs("v1"))
     for k, ep in enumerate(played):

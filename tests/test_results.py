@@ -313,7 +313,7 @@ def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(tmp_path):
     assert sweep.plan(other_seed, str(tmp_path)) == (other_seed, "new")
     default_variant = "python ppo_perception.py --seed 2 --scene FloorPlan3"  # exp_name ppo_perception: not a prefix
     assert sweep.plan(default_variant, str(tmp_path)) == (default_variant, "new")
-    # a new machine: runs/ is empty, results/table1/data holds the committed runs (a final one and a periodic one)
+    # a new machine: runs/ is empty, results/table1_v1/data holds the committed runs (a final one and a periodic one)
     data, fresh = tmp_path / "data", tmp_path / "fresh_runs"
     for name, final in (("FloorPlan3__ppo_perception__masks_box__minithor__3__300", True),
                         ("FloorPlan4__ppo_perception__masks_box__minithor__3__400", False)):  # fmt: skip
@@ -432,8 +432,8 @@ def test_interval_table_uses_rliable_on_seeds_by_scenes(tmp_path):
     top = aggregate.headline(groups, reps=200)
     assert len(top) == 2 and "**56.5 %** success vs RGB baseline **38.5 %**" in top[0] and "4 seeds" in top[0]
     assert "Details" not in top[1]  # results/README.md's own copy links nowhere; README.md's names the file
-    linked = aggregate.headline(groups, reps=200, link="results/table1/README.md")
-    assert linked[1] == top[1] + " Details: [results/table1/README.md](results/table1/README.md)."
+    linked = aggregate.headline(groups, reps=200, link="results/table1_v1/README.md")
+    assert linked[1] == top[1] + " Details: [results/table1_v1/README.md](results/table1_v1/README.md)."
     assert "+19.5 [" in top[1] and "excludes 0 (0 = no difference): perception is better" in top[1]
     one_seed = dict(groups, ppo_perception=[r for r in groups["ppo_perception"] if r["seed"] == 1])
     c1 = statistics.compare(one_seed, "ppo_perception", "ppo_baseline", reps=200)
@@ -463,7 +463,7 @@ def test_sample_efficiency_is_the_mean_over_seeds_and_scenes(tmp_path):
                      backend="minithor", avg_cumulative_reward=0.0, navigation_efficiency=None,
                      interaction_efficiency=1.0)))  # fmt: skip
     aggregate.collect(str(runs), str(tmp_path / "data"))
-    # runs/ rebuilt on a new machine from results/table1/data (eval.json only, no event files): the curves stay
+    # runs/ rebuilt on a new machine from results/table1_v1/data (eval.json only, no event files): the curves stay
     curves = (tmp_path / "data" / "r1FloorPlan1" / "curves.csv").read_text()
     assert curves.count("eval/success_rate") == 2
     for f in (runs / "r1FloorPlan1").glob("events.out.tfevents.*"):
@@ -639,10 +639,10 @@ def test_study_launchers_print_and_run_their_commands(tmp_path, monkeypatch, cap
     monkeypatch.setattr(sweep, "restore_finished", lambda data_dir: calls.update(restored=data_dir) or 3)
     assert sweep.launch(["a", "b"], "log.txt", ["launch"]) == 0 and not calls
     assert capsys.readouterr().out == "a\nb\n"
-    argv = ["launch", "--run", "--workers", "1", "--restore-from", "results/table1/data"]
+    argv = ["launch", "--run", "--workers", "1", "--restore-from", "results/table1_v1/data"]
     assert sweep.launch(["a"], "log.txt", argv) == 0
-    assert calls == dict(restored="results/table1/data", cmds=["a"], ex=("local", 1), log="log.txt")
-    assert "restored 3 finished runs from results/table1/data" in capsys.readouterr().err
+    assert calls == dict(restored="results/table1_v1/data", cmds=["a"], ex=("local", 1), log="log.txt")
+    assert "restored 3 finished runs from results/table1_v1/data" in capsys.readouterr().err
 
 
 def test_a_forked_script_goes_through_the_sweep_and_the_aggregation(tmp_path, monkeypatch, capsys):
@@ -733,8 +733,10 @@ def test_every_study_folder_has_its_parts():
     from results.tools.study import read_note, studies_in
 
     studies = studies_in(str(ROOT / "results"))
-    assert {os.path.basename(s) for s in studies} >= {"table1", "budget", "budget_10k", "floorplan1", "learning",
-                                                       "sam_v1"}  # fmt: skip
+    assert {os.path.basename(s) for s in studies} >= {"table1_v1", "budget_v1", "budget_10k_v1", "floorplan1_v1",
+                                                       "learning_v1", "sam_v1", "pickup_rule_v2"}  # fmt: skip
+    # one naming scheme: every study's folder names its task version
+    assert all(re.search(r"_v[12]$", os.path.basename(s)) for s in studies), [os.path.basename(s) for s in studies]
     index = (ROOT / "results" / "README.md").read_text()
     assert len(index.encode()) <= 8192
     for study in studies:
@@ -743,3 +745,26 @@ def test_every_study_folder_has_its_parts():
         assert (Path(study) / "README.md").read_text().startswith(f"# {title}\n"), study
         assert (Path(study) / "launch.py").is_file() and (Path(study) / "data").is_dir(), study
         assert f"]({os.path.basename(study)}/README.md)" in index
+
+
+def test_the_v2_studies_share_one_preset():
+    """Every command of v2's study launchers carries results/tools/presets.py's v2 flags; only the studied flags
+    and the length differ between studies."""
+    import shlex
+
+    from results.encoding_probe_v2 import launch as probe
+    from results.pickup_rule_v2 import launch as pickup
+    from results.pilot_v2 import launch as pilot
+    from results.tools.presets import PRESETS, preset
+
+    shared = shlex.split(PRESETS["v2"])
+    pairs = list(zip(shared[::2], shared[1::2]))
+    for commands in (probe.commands(), pickup.commands(), pilot.commands()):
+        assert commands
+        for cmd in commands:
+            argv = shlex.split(cmd)
+            assert all(argv[argv.index(k) + 1] == v for k, v in pairs if k in argv), cmd
+            assert all(k in argv for k, _ in pairs), cmd
+    assert preset("v2", 5).endswith("--total-timesteps 5")
+    with pytest.raises(ValueError, match="no preset for task 'v3'"):
+        preset("v3", 5)

@@ -17,15 +17,13 @@ ablation.
 
 import sys
 
+from results.tools.presets import preset
 from results.tools.sweep import launch, sweep_commands, variant_name
 
 SCENE = "FloorPlan5"
 SEEDS = (1, 2)
 FINAL_EPISODES = 100
-EXTRA = (
-    "--backend minithor --task v2 --total-timesteps 204800 --threads 1 --eval-interval 25000 "
-    f"--final-eval-episodes {FINAL_EPISODES}"
-)
+EXTRA = preset("v2", 204_800)  # results/tools/presets.py: 100 final episodes (FINAL_EPISODES), evaluations every 25k
 GT = "--detections gt --masks gt"
 ENCODINGS = ("targets", "semantic", "vocabulary", "semantic+outlines")  # the order a seed's runs go in
 SIZES = (96, 128)  # the policy's input side beside the default 64, with SIZE_ENCODING

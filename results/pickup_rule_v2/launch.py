@@ -21,17 +21,20 @@ import sys
 
 from envs.episodes import PICKUP_RULES
 from results.tools import reference_policies
+from results.tools.presets import preset
 from results.tools.sweep import launch, sweep_commands, variant_name
 
 SCENE = "FloorPlan5"
 # two seeds could not separate lenient from wrong-invalid (15 / 50 % against 11 / 35 %): those two get five; the
 # interaction-x rules, at 0 % on both seeds, keep their two
-SEEDS = {"lenient": [1, 2, 3, 4, 5], "wrong-invalid": [1, 2, 3, 4, 5], "interaction-x10": [1, 2], "interaction-x50": [1, 2]}
+SEEDS = {
+    "lenient": [1, 2, 3, 4, 5],
+    "wrong-invalid": [1, 2, 3, 4, 5],
+    "interaction-x10": [1, 2],
+    "interaction-x50": [1, 2],
+}
 FINAL_EPISODES = 100  # the runs' final evaluation, and the episodes the references play
-EXTRA = (
-    "--backend minithor --task v2 --total-timesteps 204800 --threads 1 --eval-interval 25000 "
-    f"--final-eval-episodes {FINAL_EPISODES}"
-)
+EXTRA = preset("v2", 204_800)  # results/tools/presets.py: 100 final episodes (FINAL_EPISODES), evaluations every 25k
 RULES = ("lenient", "interaction-x10", "wrong-invalid", "interaction-x50")  # the order the run sets go in
 assert sorted(SEEDS) == sorted(RULES)
 assert sorted(RULES) == sorted(PICKUP_RULES), "one run set per pickup rule"

@@ -18,10 +18,11 @@ import os
 import sys
 
 from perception.yolo_sam import TASK_WEIGHTS
+from results.tools.presets import preset
 from results.tools.sweep import launch, sweep_commands
 
 BUDGET = 1_000_000
-EXTRA = f"--backend minithor --task v2 --total-timesteps {BUDGET} --threads 1 --eval-interval 25000"
+EXTRA = preset("v2", BUDGET)  # results/tools/presets.py
 V2_WEIGHTS = tuple(os.path.relpath(path) for path in TASK_WEIGHTS["v2"])  # pinned by file, as the repository names it
 
 

@@ -1,6 +1,6 @@
 """The 12 ppo_perception runs with the mini SAM from before the box logit prior (c1fd3be's weights), beside the 12
 baseline runs of the first sweep: results/sam_v1/README.md. Their commands are the first 24 runs logged in
-results/budget_10k/sweep_commands.log (this study has no log of its own).
+results/budget_10k_v1/sweep_commands.log (this study has no log of its own).
 
     python -m results.sam_v1.launch          # print the commands
     python -m results.sam_v1.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
@@ -12,7 +12,7 @@ with `--sam-checkpoint sam_v1.pt` added to the perception commands.
 
 import sys
 
-from results.budget_10k.launch import EXTRA, SCENES
+from results.budget_10k_v1.launch import EXTRA, SCENES
 from results.tools.sweep import launch, sweep_commands
 
 

@@ -140,12 +140,14 @@ if __name__ == "__main__":
         print(sb3_steady_sps(args.steps, env_kwargs, args.sb3_net))
         sys.exit(0)
     load = os.getloadavg()[0]
-    print(
-        f"CPU: {machine.describe_machine()}; load average before: {load:.2f}; {args.steps} steps a run; {args.task}"
-    )
+    print(f"CPU: {machine.describe_machine()}; load average before: {load:.2f}; {args.steps} steps a run; {args.task}")
     chosen = resolve_runtime("auto", "cpu", run_utils.resolve_precision("auto", "cpu"))
-    runs = {"sb3": "default", "sb3, baseline's net": "baseline", "ppo_baseline": ("ppo_baseline", None),
-            "ppo_perception (torch)": ("ppo_perception", "torch")}
+    runs = {
+        "sb3": "default",
+        "sb3, baseline's net": "baseline",
+        "ppo_baseline": ("ppo_baseline", None),
+        "ppo_perception (torch)": ("ppo_perception", "torch"),
+    }
     if chosen != "torch":
         runs[f"ppo_perception ({chosen})"] = ("ppo_perception", chosen)
     if importlib.util.find_spec("stable_baselines3") is None:

@@ -1,7 +1,7 @@
 """Where a trained agent spends its evaluation steps, and what it does there, read from privileged simulator state.
 
     python -m results.tools.agent_states runs/FloorPlan1__ppo_perception__detections_gt_masks_gt__minithor__1__*
-    python -m results.tools.agent_states RUN [RUN ...] --episodes 30 --out results/floorplan1/agent_states.md
+    python -m results.tools.agent_states RUN [RUN ...] --episodes 30 --out results/floorplan1_v1/agent_states.md
 
 Each run's checkpoint.pt plays the first `--episodes` evaluation episodes (reset seeds 10^6 + k) the way the scripts'
 evaluate() does (the policy sampled from a generator seeded with the run's seed, at the run's precision), so they are

@@ -1,11 +1,11 @@
 """Collect a study's runs (runs/*/eval.json and their TensorBoard curves) into results/<study>/data/, then write the
 study's README.md and plots, and the index results/README.md.
 
-    python -m results.tools.aggregate results/table1               # collect from runs/, then write tables and plots
-    python -m results.tools.aggregate results/table1 --headline README.md   # and README.md's two-line headline
+    python -m results.tools.aggregate results/table1_v1               # collect from runs/, then write tables and plots
+    python -m results.tools.aggregate results/table1_v1 --headline README.md   # and README.md's two-line headline
     python -m results.tools.aggregate --no-collect                 # every study rebuilt from its committed data/
-    python -m results.tools.aggregate --no-collect results/budget  # one study (and the index)
-    python -m results.tools.aggregate results/table1 --recollect   # collect every run again (after changing collect)
+    python -m results.tools.aggregate --no-collect results/budget_v1  # one study (and the index)
+    python -m results.tools.aggregate results/table1_v1 --recollect   # collect every run again (after changing collect)
 
 A study's README is titled by the question on the first line of its note.md, and the note follows. Tables: the paper's
 Table I (metric x agent, mean +- std over seeds, each seed first averaged over its scenes), a per-scene table, the
@@ -14,7 +14,7 @@ interquartile means and probabilities of improvement with 95 % stratified-bootst
 comparison, a cost table and a provenance table (the script, commit and CPU each run's eval.json names); a
 sample-efficiency plot (eval success vs steps, 95 % intervals) and learning curves (mean +- std over runs) as PNGs.
 The paper's numbers stand beside ours, labelled as AI2-THOR results from the paper; random and the oracle beside both.
-results/README.md is the index: Table I's headline and table (results/table1), and one line per study.
+results/README.md is the index: Table I's headline and table (results/table1_v1), and one line per study.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ from results.tools.tables import (
     table_one,
 )
 
-TABLE_ONE_STUDY = "table1"  # the study whose runs are Table I: results/README.md's headline and table
+TABLE_ONE_STUDY = "table1_v1"  # the study whose runs are Table I: results/README.md's headline and table
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -458,7 +458,7 @@ def main(argv=None) -> None:
     p.add_argument(
         "studies",
         nargs="*",
-        help="study folders, e.g. results/table1 (with --no-collect, default: every study in results/)",
+        help="study folders, e.g. results/table1_v1 (with --no-collect, default: every study in results/)",
     )
     p.add_argument("--runs", default="runs", help="where the training scripts wrote their runs")
     p.add_argument("--no-collect", action="store_true", help="only rebuild from each study's data/")
@@ -467,7 +467,7 @@ def main(argv=None) -> None:
     p.add_argument("--headline", help="also put Table I's two-line headline between <!-- headline --> markers here")
     args = p.parse_args(argv)
     if not args.studies and not args.no_collect:
-        p.error("name the study the runs of --runs belong to (e.g. results/table1), or pass --no-collect")
+        p.error("name the study the runs of --runs belong to (e.g. results/table1_v1), or pass --no-collect")
     studies = [os.path.normpath(s) for s in args.studies] or studies_in("results")
     for study_dir in studies:
         data_dir = os.path.join(study_dir, "data")

@@ -1,6 +1,6 @@
 """What makes a kitchen hard, on exactly the agents' evaluation episodes: distances, clutter and the oracle's effort.
 
-    python -m results.tools.scene_difficulty        # every scene, 100 episodes, -> results/table1/scene_difficulty.md
+    python -m results.tools.scene_difficulty        # every scene, 100 episodes, -> results/table1_v1/scene_difficulty.md
     python -m results.tools.scene_difficulty --scenes FloorPlan1 --episodes 20 --out -
 
 Per scene, over the episodes reset with seeds 10**6 + k (those of the agents' final evaluation and of
@@ -84,7 +84,7 @@ def main(argv=None) -> None:
     p.add_argument("--scenes", nargs="+", help="default: every scene of the backend (envs.thor.scene_list)")
     p.add_argument("--episodes", type=int, default=100, help="evaluation episodes per scene (seeds 10**6 + k)")
     p.add_argument("--backend", default="minithor", choices=["auto", "thor", "minithor"])
-    p.add_argument("--out", default="results/table1/scene_difficulty.md", help="markdown file, or - for stdout")
+    p.add_argument("--out", default="results/table1_v1/scene_difficulty.md", help="markdown file, or - for stdout")
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")

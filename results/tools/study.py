@@ -1,6 +1,6 @@
 """What a study folder under results/ holds (its note, its logs, its launcher) and how its agents are named.
 
-A study folder (results/table1, results/budget, ...) has `launch.py` (the commands), `note.md` (hand-written: its
+A study folder (results/table1_v1, results/budget_v1, ...) has `launch.py` (the commands), `note.md` (hand-written: its
 first line `# <the study's question>` titles the generated README.md, and a first paragraph `**Answer:** ...` is the
 study's line in the index, results/README.md), `data/` (what the aggregation collected), the plots, `LOG.md` (written
 by the sweep) and, for the sweeps before LOG.md, `sweep_commands.log`.

@@ -16,7 +16,7 @@ finished by an earlier sweep waits for it (a lock per run) instead of doubling i
 the git commit, whether the tree was dirty, and the CPU), its end (exit status, wall time) or interruption, and a
 stopped sweep go to --log, a study's LOG.md; the jobs' own stdout/stderr are in --jobs-dir.
 `--print-commands` only prints the commands, one per line. On a new machine (runs/ gone), `--restore-from
-results/table1/data` first puts a study's committed eval.json files back into runs/, so they count as finished.
+results/table1_v1/data` first puts a study's committed eval.json files back into runs/, so they count as finished.
 """
 
 from __future__ import annotations
@@ -335,7 +335,7 @@ def main(argv=None) -> int:
     p.add_argument(
         "--restore-from",
         metavar="DATA_DIR",
-        help="first count the runs committed in DATA_DIR (e.g. results/table1/data) as finished: a new machine goes on",
+        help="first count the runs committed in DATA_DIR (e.g. results/table1_v1/data) as finished: a new machine goes on",
     )
     engine = p.add_argument_group("job engine (submitit)")
     engine.add_argument("--cluster", choices=["local", "slurm"], default="local", help="where the jobs run")

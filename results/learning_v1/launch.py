@@ -1,7 +1,7 @@
-"""The learning issue's first 200k-step sweep (seed 1, FloorPlan1-4), in the order it ran: results/learning/README.md.
+"""The learning issue's first 200k-step sweep (seed 1, FloorPlan1-4), in the order it ran: results/learning_v1/README.md.
 
-    python -m results.learning.launch          # print the commands
-    python -m results.learning.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
+    python -m results.learning_v1.launch          # print the commands
+    python -m results.learning_v1.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
 
 The ground-truth perception agent first (FloorPlan1, then with the RGB frame beside its channels), then the baseline
 and the rest of the ground-truth runs interleaved, then YOLO+SAM perception. The runs predate 866d52e (MiniThor hid
@@ -10,12 +10,11 @@ the held object): today's code does not reproduce their numbers, it reruns the s
 
 import sys
 
+from results.tools.presets import preset
 from results.tools.sweep import launch, sweep_commands
 
 SCENES = ["FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4"]
-EXTRA = (
-    "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --task v1 --final-eval-episodes 100"
-)
+EXTRA = preset("v1", 200_000)  # results/tools/presets.py
 
 
 def commands(python="python"):
@@ -29,4 +28,4 @@ def commands(python="python"):
 
 
 if __name__ == "__main__":
-    sys.exit(launch(commands(), "results/learning/LOG.md", sys.argv))
+    sys.exit(launch(commands(), "results/learning_v1/LOG.md", sys.argv))

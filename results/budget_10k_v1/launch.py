@@ -1,8 +1,8 @@
 """The first sweep: both agents and three perception ablations at 10,240 steps per run, where neither agent learned
-(results/budget_10k/README.md). Rebuilt from its log, results/budget_10k/sweep_commands.log.
+(results/budget_10k_v1/README.md). Rebuilt from its log, results/budget_10k_v1/sweep_commands.log.
 
-    python -m results.budget_10k.launch          # print the commands
-    python -m results.budget_10k.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
+    python -m results.budget_10k_v1.launch          # print the commands
+    python -m results.budget_10k_v1.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
 
 The log holds 45 starts: these 33 commands, and the 12 default ppo_perception commands once more before them, run
 with the mini SAM of c1fd3be (results/sam_v1, whose launcher prints those). The flags are the ones of that day's
@@ -25,4 +25,4 @@ def commands(python="python"):
 
 
 if __name__ == "__main__":
-    sys.exit(launch(commands(), "results/budget_10k/LOG.md", sys.argv))
+    sys.exit(launch(commands(), "results/budget_10k_v1/LOG.md", sys.argv))

@@ -2,9 +2,9 @@
 PickupObject far more often than it pays? One seed on FloorPlan1 at 49,152 steps (48 iterations), evaluated on v2's
 held-out layouts; the tables come later, at a budget a pilot chooses (issue 31).
 
-    python -m results.v2_probe.launch          # print the commands
-    python -m results.v2_probe.launch --run    # run them, 2 at a time; rerun to resume
-    python -m results.tools.aggregate results/v2_probe --runs runs
+    python -m results.probe_v2.launch          # print the commands
+    python -m results.probe_v2.launch --run    # run them, 2 at a time; rerun to resume
+    python -m results.tools.aggregate results/probe_v2 --runs runs
 """
 
 import os
@@ -35,4 +35,4 @@ def commands(python="python"):
 
 
 if __name__ == "__main__":
-    sys.exit(launch(commands(), "results/v2_probe/LOG.md", sys.argv))
+    sys.exit(launch(commands(), "results/probe_v2/LOG.md", sys.argv))

@@ -1,9 +1,9 @@
 """Why the ground-truth perception agent misses the learning issue's 70 % on FloorPlan1 (44.0 +/- 3.6 % over 3 seeds
-at 200k steps; 71-84 % on FloorPlan2-4), and what fixes it: results/floorplan1/README.md.
+at 200k steps; 71-84 % on FloorPlan2-4), and what fixes it: results/floorplan1_v1/README.md.
 
 `python -m results.tools.agent_states` (privileged state of each evaluation step) shows the seed-1 agent spending 20 % of its
 steps on a pickup cell with the target in reach but another object nearer, pressing MoveAhead there (66 % of those
-steps are blocked moves, 97 % of its MoveAheads there; results/floorplan1/agent_states.md). A blocked move leaves the frame as it was, so the memoryless policy sees the same
+steps are blocked moves, 97 % of its MoveAheads there; results/floorplan1_v1/agent_states.md). A blocked move leaves the frame as it was, so the memoryless policy sees the same
 input again and samples the same action; at gamma_c 0.01 it costs almost nothing, and the distance term is flat there
 (delta_d is measured between cells, not headings). Two fixes, each against Table I's runs at the defaults:
 
@@ -11,8 +11,8 @@ input again and samples the same action; at gamma_c 0.01 it costs almost nothing
   pickups, a failed one costs 0.1 too, and succeeded in 1 % of the final evaluation), 0.03 (three seeds);
 - `--prev-action`: the policy also sees its previous action and whether it failed, so it can tell that it bumped.
 
-    python -m results.floorplan1.launch          # print the commands
-    python -m results.floorplan1.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
+    python -m results.floorplan1_v1.launch          # print the commands
+    python -m results.floorplan1_v1.launch --run    # run them, 2 at a time; rerun to resume (--workers 1: one at a time)
 
 Budget: 200k steps a run, as Table I, and 400k for three FloorPlan1 runs. On the 2-core AMX Xeon, two at a time: gt
 runs 4-10 min (400k: ~20), baseline ~11, YOLO+SAM ~34 (the first 19 runs: ~2 h; the 8 after them: ~2 h, one
@@ -21,11 +21,10 @@ at a time beside Table I's sweep).
 
 import sys
 
+from results.tools.presets import preset
 from results.tools.sweep import launch, sweep_commands, variant_name
 
-EXTRA = (
-    "--backend minithor --total-timesteps 200000 --threads 1 --eval-interval 25000 --task v1 --final-eval-episodes 100"
-)
+EXTRA = preset("v1", 200_000)  # results/tools/presets.py
 GT = "--detections gt --masks gt"
 # (flags, agent, scenes, seeds[, budget]), in the order they ran; Table I's gt runs have gamma_c 0.01 and no --prev-action. 0.1 came
 # first: by 75k steps its agent had stopped trying pickups and succeeded in no evaluation episode, so one seed, 0.3 none.
@@ -71,4 +70,4 @@ def commands(python="python"):
 
 
 if __name__ == "__main__":
-    sys.exit(launch(commands(), "results/floorplan1/LOG.md", sys.argv))
+    sys.exit(launch(commands(), "results/floorplan1_v1/LOG.md", sys.argv))

@@ -2,7 +2,7 @@
 
 Ran once, at 5527b0f (MiniThor still hid the held object), from the repository root, on the checkpoint of
 runs/FloorPlan1__ppo_perception__detections_gt_masks_gt__minithor__1__1797314852 (the 200k-step gt-perception run):
-`PYTHONPATH=. python results/learning/held_object/diagnostic.py`. It printed, for 40 sampled evaluation episodes:
+`PYTHONPATH=. python results/learning_v1/held_object/diagnostic.py`. It printed, for 40 sampled evaluation episodes:
 success 20, failed holding a wrong object 4, failed empty-handed 16; 243 wrong pickups and 239 drops; 21.4 % of the
 steps spent holding a wrong object. At later commits the simulator draws the held object and the numbers differ.
 """

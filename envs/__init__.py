@@ -1,4 +1,4 @@
-"""Environments: the AI2-THOR pickup task (thor.py) and MiniThor, its in-process stand-in (minithor.py).
+"""Environments: the AI2-THOR pickup task (thor.py) and MiniThor, its in-process stand-in (minithor/).
 
 `import envs` registers the task with gymnasium, by name only (the simulators load when an env is made):
     gymnasium.make("ThorPickup-v0", scene="FloorPlan1", backend="minithor")

@@ -2,7 +2,7 @@
 
 What it mirrors: AI2-THOR ships several models and materials per type and randomizes them with its own actions,
 `RandomizeMaterials` (each object a material of its kind; also walls, floors and counters) and `RandomizeLighting`
-(brightness and colour per light). MiniThor's handlers of those actions (envs/minithor.py) draw from here:
+(brightness and colour per light). MiniThor's handlers of those actions (envs/minithor/actions.py) draw from here:
 
   - shapes that follow the type (SHAPES): round types are ellipsoids or cylinders, plates and pans discs, so a mask
     differs from its box; every shape is FACES_PER_OBJECT planar quads (padding quads have no area and are culled);
@@ -132,7 +132,7 @@ def _pad(corners, normals):
 
 def _place(local, centre, yaw):
     c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
-    rot = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])  # as minithor._box_corners
+    rot = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])  # as minithor.geometry._box_corners
     return np.asarray(centre, float) + local @ rot.T, rot
 
 

@@ -1,4 +1,4 @@
-"""MiniThor's tools, beside the simulator (envs/minithor.py): pictures of each scene, a speed benchmark, and the
+"""MiniThor's tools, beside the simulator (envs/minithor/): pictures of each scene, a speed benchmark, and the
 pose-answer file filled ahead of a sweep.
 
     python -m envs.minithor_tools --pictures docs/images/scenes   # a first-person view and a map per scene

@@ -3,15 +3,15 @@
 Why: a reset asks for the poses from which the target objects can be picked up, and MiniThor computes each answer by
 rendering every candidate pose (~70-90 ms an object on a 2-core AMD EPYC, ~46 ms on an AMX Xeon). The answers depend
 only on the scene's files, the object spawn, the object and the camera settings, so the process-wide cache in
-minithor._VIEW_CACHES fills once per run: ~800 (pose set, object) pairs per kitchen, about a minute, front-loaded,
-paid again by every run. This file hands them to the next run instead.
+minithor.controller._VIEW_CACHES fills once per run: ~800 (pose set, object) pairs per kitchen, about a minute,
+front-loaded, paid again by every run. This file hands them to the next run instead.
 
 Exactness: the file's name is a digest of everything an answer depends on: the scene's files, the view (scene,
-width, height, fieldOfView, visibilityDistance), the source of minithor.py (which computes the answers), the Python,
-numpy and OpenCV versions and the CPU model (float rounding may differ between CPU kinds), so that an edit of the
-renderer starts a new file; FORMAT covers the stored layout (pack, unpack), so edits elsewhere in this file keep it.
-The poses are stored as float64 and rebuilt as the dicts MiniThor returns (tests/test_minithor.py checks equality
-with computed answers).
+width, height, fieldOfView, visibilityDistance), the source of every module of envs/minithor/ and of envs/raster.py
+(which compute the answers), the Python, numpy and OpenCV versions and the CPU model (float rounding may differ
+between CPU kinds), so that an edit of the renderer starts a new file; FORMAT covers the stored layout (pack,
+unpack), so edits elsewhere in this file keep it. The poses are stored as float64 and rebuilt as the dicts MiniThor
+returns (tests/test_minithor.py checks equality with computed answers).
 
 Where: $MINITHOR_POSE_CACHE, else $THOR_PICKUP_CACHE (the directory perception's disk cache uses by default too; the
 file names differ), else $XDG_CACHE_HOME/thor-pickup/minithor (~/.cache/thor-pickup/minithor).
@@ -33,7 +33,8 @@ from envs.machine import cpu_model
 
 FORMAT = 1  # bump when the stored layout changes
 VARIABLE = "MINITHOR_POSE_CACHE"
-_SOURCES = (Path(__file__).with_name("minithor.py"), Path(__file__).with_name("raster.py"))  # what computes the answers
+# what computes the answers: every module of MiniThor (envs/minithor/, in name order) and the raster kernels
+_SOURCES = (*sorted(Path(__file__).with_name("minithor").glob("*.py")), Path(__file__).with_name("raster.py"))
 _OPENED = []  # what open_store() did in this process, for describe(): PoseStore or the refusal's message
 
 

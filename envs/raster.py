@@ -7,12 +7,12 @@ temporaries (a gather, a texture pass and a clip per channel); here each pixel i
 What it computes, the way a GPU rasterizer does:
   - `draw_polygons`: each front-facing camera-space polygon is clipped at the near plane, projected, and covers the
     pixels whose centres lie inside it (edge functions); a covered pixel takes the polygon's face id where the face's
-    inverse depth (its plane, `minithor._planes`: 1/depth = a*xn + b*yn + c) is larger than the buffer's. So order
-    never matters, and RGB, depth and masks all come from the same face ids: they agree pixel for pixel.
+    inverse depth (its plane, `minithor.camera._planes`: 1/depth = a*xn + b*yn + c) is larger than the buffer's. So
+    order never matters, and RGB, depth and masks all come from the same face ids: they agree pixel for pixel.
   - `shade`: per pixel, its face's lit colour times 1 + contrast x the face texture's pattern at the surface point
     (envs/appearance.py describes the materials), its instance, and optionally its depth and segmentation colour.
 
-v1 keeps its OpenCV renderer in envs/minithor.py, bit for bit (tests/test_minithor_v1_frozen.py).
+v1 keeps its OpenCV renderer in envs/minithor/render.py, bit for bit (tests/test_minithor_v1_frozen.py).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-# MiniThor physics, rendering and metadata checks (envs/minithor.py); hand-chosen cells from envs/scenes/FloorPlan1.
+# MiniThor physics, rendering and metadata checks (envs/minithor/); hand-chosen cells from envs/scenes/FloorPlan1.
 import hashlib
 import json
 import os

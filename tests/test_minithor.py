@@ -174,7 +174,7 @@ def test_a_pose_seen_again_looks_as_when_first_drawn(c, monkeypatch):
         return [teleport(controller, p["x"], p["z"], rotation, horizon)] + [controller.step(**a) for a in actions]
 
     cached = run(c)
-    monkeypatch.setattr(minithor, "POSE_CACHE_SIZE", 0)
+    monkeypatch.setattr(minithor.render, "POSE_CACHE_SIZE", 0)
     fresh = run(make_controller(c.minithorVersion))
     for a, b in zip(cached, fresh):
         for image in ("frame", "depth_frame", "instance_segmentation_frame"):
@@ -349,7 +349,7 @@ def test_pose_answers_on_disk_are_exact_and_per_view(tmp_path, monkeypatch):
     from envs import pose_store
 
     monkeypatch.setenv(pose_store.VARIABLE, "off")
-    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    monkeypatch.setattr(minithor.controller, "_VIEW_CACHES", {})
     computed, store = pickupable_answers()
     assert store is None and sum(map(bool, computed)) >= 3
     monkeypatch.setenv(pose_store.VARIABLE, str(tmp_path / "poses"))
@@ -357,21 +357,21 @@ def test_pose_answers_on_disk_are_exact_and_per_view(tmp_path, monkeypatch):
     compute = minithor.Controller._interactable_poses
     monkeypatch.setattr(minithor.Controller, "_interactable_poses", lambda *a: misses.append(1) or compute(*a))
     for run in range(2):
-        monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+        monkeypatch.setattr(minithor.controller, "_VIEW_CACHES", {})
         answers, store = pickupable_answers()
         assert answers == computed
         assert (store.hits, len(misses)) == ((0, len(computed)) if run == 0 else (len(computed), len(computed)))
     assert len(store.store) == len(computed) and store.path.parent == tmp_path / "poses"
     assert pose_store.unpack(pose_store.pack(computed[0])) == computed[0]
-    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    monkeypatch.setattr(minithor.controller, "_VIEW_CACHES", {})
     assert pickupable_answers(width=48)[1].path != store.path
     (tmp_path / "a_file").write_text("")
     monkeypatch.setenv(pose_store.VARIABLE, str(tmp_path / "a_file"))
-    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    monkeypatch.setattr(minithor.controller, "_VIEW_CACHES", {})
     with pytest.warns(UserWarning, match="computes its pose answers instead"):
         assert pickupable_answers() == (computed, None)
     monkeypatch.setenv(pose_store.VARIABLE, str(tmp_path / "poses"))
-    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    monkeypatch.setattr(minithor.controller, "_VIEW_CACHES", {})
     db = store.store._connection()
     db.execute("UPDATE entries SET value = ?", (b"12345",))  # 5 bytes: no float64 row
     with pytest.warns(UserWarning, match="switched off for this run"):
@@ -385,10 +385,10 @@ def test_fill_pose_store_leaves_nothing_for_a_reset_to_compute(tmp_path, monkeyp
     from envs.thor import ThorPickupEnv
 
     monkeypatch.setenv(pose_store.VARIABLE, str(tmp_path))
-    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    monkeypatch.setattr(minithor.controller, "_VIEW_CACHES", {})
     ((calls, computed),) = minithor_tools.fill_pose_store(["FloorPlan3"], 32, 32, pose_sets=2, task="v1").values()
     assert computed >= calls > 10  # the fill's first reset may compute answers of a pose set beyond the first two
-    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})
+    monkeypatch.setattr(minithor.controller, "_VIEW_CACHES", {})
     env = ThorPickupEnv(scene="FloorPlan3", backend="minithor", width=32, height=32, task="v1")
     env.reset(seed=0)
     store = env.controller._pose_store
@@ -398,7 +398,9 @@ def test_fill_pose_store_leaves_nothing_for_a_reset_to_compute(tmp_path, monkeyp
         if o["pickupable"] and o["objectType"] in env.targets:
             env._interactable_poses(o["objectId"])
     assert store.lookups - store.hits == before and store.hits > 5
-    monkeypatch.setattr(minithor, "_VIEW_CACHES", {})  # a fresh process: every answer must come from the file
+    monkeypatch.setattr(
+        minithor.controller, "_VIEW_CACHES", {}
+    )  # a fresh process: every answer must come from the file
     assert minithor_tools.fill_pose_store(["FloorPlan3"], 32, 32, pose_sets=2, task="v1") == {"FloorPlan3": (calls, 0)}
     assert re.search(rf"{re.escape(str(store.path))}: (\d+) of \1 lookups found$", pose_store.describe())
 

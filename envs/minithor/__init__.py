@@ -43,11 +43,8 @@ Pictures, maps and the speed benchmark live beside it in envs/minithor_tools.py 
 envs/catalog.py lists the scenes.
 """
 
-import sys
-import types
-
 from envs import pose_store
-from envs.minithor import controller, materials, render
+from envs.minithor import controller, render  # noqa: F401  (the cache settings live there: tests patch them)
 from envs.minithor.camera import CAMERA_HEIGHT, FAR, HAND_OFFSET, HORIZON_MAX, HORIZON_MIN, NEAR
 from envs.minithor.camera import _camera as _camera
 from envs.minithor.camera import _planes as _planes
@@ -106,22 +103,3 @@ __all__ = [
     "TOP_BELOW_OBJECTS", "TOP_MIN_OBJECTS", "TOP_SHARE_OF_COMMONEST", "VERSIONS", "WALL_CABINET_DROP",
     "WALL_CABINET_SIZE", "WALL_HEIGHT", "WALL_RGB", "object_id", "pose_store",
 ]  # fmt: skip
-
-# The caches' settings, each read only by the module that holds it: set here (a test's monkeypatch.setattr(minithor,
-# "POSE_CACHE_SIZE", 0) or a fresh _VIEW_CACHES), they are set there too, as when MiniThor was one module.
-_FORWARDED = {
-    "_VIEW_CACHES": controller,
-    "CACHE_BYTES": controller,
-    "POSE_CACHE_SIZE": render,
-    "STATIC_RGB_BYTES": materials,
-}
-
-
-class _Package(types.ModuleType):
-    def __setattr__(self, name, value):
-        if name in _FORWARDED:
-            setattr(_FORWARDED[name], name, value)
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package

@@ -1,6 +1,6 @@
 """The encoding probe's table (note.md quotes it): per run set, the final evaluation (100 held-out episodes of
-FloorPlan5, seeds side by side and pooled), beside the RGB baseline, random and the oracle on the same episodes (from
-results/pickup_rule_v2, the same kitchen, steps, seeds, rule and episodes).
+FloorPlan5, seeds side by side and pooled), beside the RGB baseline, random and the oracle on the same episodes (their
+runs copied into data/ from results/pickup_rule_v2: the same kitchen, steps, seeds, rule and episodes).
 
     python -m results.encoding_probe_v2.table [--data results/encoding_probe_v2/data]
 """
@@ -18,8 +18,7 @@ from results.encoding_probe_v2.launch import SEEDS, phases
 from results.tools.sweep import variant_name
 
 HERE = Path(__file__).resolve().parent
-PICKUP_RULE_DATA = HERE.parent / "pickup_rule_v2" / "data"
-BASELINE_64 = "ppo_baseline__pickup-rule_lenient"  # the baseline at 64 px, v2's rule, in PICKUP_RULE_DATA
+BASELINE_64 = "ppo_baseline__pickup-rule_lenient"  # the baseline at 64 px under v2's rule (results/pickup_rule_v2)
 
 
 def load(*data_dirs):
@@ -48,17 +47,17 @@ def row(name, results):
 
 
 def table(data_dir):
-    runs = load(data_dir, PICKUP_RULE_DATA)
+    runs = load(data_dir)
     lines = ["| agent (input) | success % (seed 1 / 2) | pooled | nav. eff. | PickupObject / ep | episodes |",
              "|---|---|---|---|---|---|"]  # fmt: skip
-    lines.append(row("random", {s: r for s, r in runs["random__pickup-rule_lenient"].items()}))
+    lines.append(row("random", {s: r for s, r in runs["random"].items()}))
     lines.append(row("RGB baseline, 64 px", {s: runs[BASELINE_64][s] for s in SEEDS if s in runs[BASELINE_64]}))
     for phase in phases():
         for agent, flags in phase:
             name = variant_name(agent, flags)
             label = flags.replace("--detections gt --masks gt", "ground truth").replace("--", "")
             lines.append(row(f"{agent.replace('ppo_', '')}: {label}", runs.get(name, {})))
-    lines.append(row("oracle", {s: r for s, r in runs["oracle__pickup-rule_lenient"].items()}))
+    lines.append(row("oracle", {s: r for s, r in runs["oracle"].items()}))
     return "\n".join(lines)
 
 

@@ -15,7 +15,7 @@ CLASS_LISTS = dict(vocabulary=VOCABULARY, targets=TARGETS)  # --classes: the who
 # the random walk's action probabilities (envs.thor.ACTIONS order): mostly moves and turns, now and then a look up or
 # down, a PickupObject (the held object then shows in the frames, as the agents see it) and a drop; without pickups
 # (--no-pickups, the datasets before the vocabulary) the objects stay in place
-ACTION_PROBABILITIES = dict(pickups=(0.46, 0.2, 0.2, 0.05, 0.05, 0.03, 0.01), none=(0.5, 0.2, 0.2, 0.05, 0.05, 0, 0))
+ACTION_PROBABILITIES = dict(pickups=(0.46, 0.2, 0.2, 0.05, 0.05, 0.03, 0.01), none=(0.5, 0.2, 0.2, 0.05, 0.05))
 
 
 def yolo_label_lines(types, masks, classes=VOCABULARY, min_pixels=4):
@@ -148,7 +148,7 @@ def collect(args):
                     name = f"{scene}_{seed0 + episode - 1:05d}_{step:03d}"
                     boxes += len(write_sample(args.out, split, name, obs["rgb"], info["gt"], classes, args.min_pixels))
                     counts[split] += 1
-                a = int(rng.choice(len(walk), p=walk) if args.pickups else rng.choice(5, p=walk[:5]))
+                a = int(rng.choice(len(walk), p=walk))
                 obs, _, terminated, truncated, info = env.step(a)
                 if terminated or truncated:
                     break

@@ -201,8 +201,9 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05,
             conf.append(d["scores"][keep])
             pred_cls.append(pc[keep])
             target_cls.append(gc_det[kept])
-            gt_is_target.append(np.array([t in TARGETS for t in gt_names], bool).reshape(-1)[kept])
-            big = (pixels >= recall_min_pixels(*frames.shape[1:3])) & np.isin(gt_names, TARGETS)  # targets only
+            is_target = np.isin(np.asarray(gt_names, dtype=object), TARGETS)
+            gt_is_target.append(is_target[kept])
+            big = (pixels >= recall_min_pixels(*frames.shape[1:3])) & is_target  # the recall counts targets only
             above = d["scores"] >= recall_conf
             hits.append(found(d["boxes"][above], pc[above], gb[big], gc_det[big]))
     with p._autocast():

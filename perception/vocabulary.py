@@ -13,6 +13,8 @@ The project's MiniThor detector predicts THOR types directly (its classes are VO
 and Cup, and types COCO lacks (THOR_WITHOUT_COCO: Bread, Egg, Pan, ...) are never detected by it.
 """
 
+import functools
+
 # the episode's target types (envs.thor.DEFAULT_TARGETS, tested equal), in the MiniThor detector's class order
 TARGETS = (
     "Mug", "Apple", "Knife", "Bread", "Book", "Fork", "CellPhone", "Pot", "Cup", "Egg", "Tomato", "Potato",
@@ -43,12 +45,14 @@ GROUPS = {
 }
 
 
+@functools.lru_cache(maxsize=None)  # called per detection and frame by the encoding: the same few labels
 def label_types(label):
     """The THOR types a detector label stands for: every THOR type of that COCO class for a COCO name ("cup": Mug and
     Cup), else the label itself (a THOR type: the MiniThor detectors, ground truth)."""
     return tuple(t for t, coco in THOR_TO_COCO.items() if coco == label) or (label,)
 
 
+@functools.lru_cache(maxsize=None)
 def in_group(label, group):
     """Whether a detector label counts for a group of GROUPS (a COCO name: when one of its THOR types does)."""
     return any(t in GROUPS[group] for t in label_types(label))

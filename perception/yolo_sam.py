@@ -137,7 +137,7 @@ def class_target_matrix(names, targets):
     m = np.zeros((max(names) + 1, len(targets)), dtype=bool)
     for c, name in names.items():
         for t, ttype in enumerate(targets):
-            m[c, t] = name == ttype or THOR_TO_COCO.get(ttype) == name
+            m[c, t] = ttype in label_types(name)  # a COCO "cup" counts for Mug and Cup
     return m
 
 

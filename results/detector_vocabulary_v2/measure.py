@@ -38,16 +38,11 @@ START = dict(n="perception/weights/yolov5nu_minithor_v2.pt", s="yolov5su.yaml") 
 def machine():
     import torch
 
+    import run_utils
     from envs.machine import describe_machine
 
-    return dict(machine=describe_machine(), torch_threads=torch.get_num_threads(), commit=git_commit())
-
-
-def git_commit():
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
-    except OSError:
-        return "unknown"
+    commit, dirty = run_utils.git_state()
+    return dict(machine=describe_machine(), torch_threads=torch.get_num_threads(), commit=commit, git_dirty=dirty)
 
 
 def make_data():

@@ -21,14 +21,13 @@ HERE = Path(__file__).resolve().parent
 BASELINE_64 = "ppo_baseline__pickup-rule_lenient"  # the baseline at 64 px under v2's rule (results/pickup_rule_v2)
 
 
-def load(*data_dirs):
-    """{exp_name: {seed: eval.json}} of the final evaluations in the folders' */eval.json."""
+def load(data_dir):
+    """{exp_name: {seed: eval.json}} of the final evaluations in data_dir/*/eval.json."""
     runs = defaultdict(dict)
-    for data_dir in data_dirs:
-        for path in sorted(Path(data_dir).glob("*/eval.json")):
-            result = json.loads(path.read_text())
-            if result.get("final", True):
-                runs[result["exp_name"]][result["seed"]] = result
+    for path in sorted(Path(data_dir).glob("*/eval.json")):
+        result = json.loads(path.read_text())
+        if result.get("final", True):
+            runs[result["exp_name"]][result["seed"]] = result
     return runs
 
 

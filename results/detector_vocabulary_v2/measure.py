@@ -3,7 +3,7 @@
     python -m results.detector_vocabulary_v2.measure data                 # the frames (runs/perception/vocab_v2_data)
     python -m results.detector_vocabulary_v2.measure speed                # ms per frame, nano and small, this CPU
     python -m results.detector_vocabulary_v2.measure train --model n --hours 10   # rerun: resumes (--resume)
-    python -m results.detector_vocabulary_v2.measure curve                # the per-epoch logs into curves/
+    python -m results.detector_vocabulary_v2.measure save                 # at every stop: curves/, training.json, weights
     python -m results.detector_vocabulary_v2.measure evaluate --model n   # fresh held-out frames, the targets
 
 The data: DATA_FRAMES frames of FloorPlan1-20's training layouts at v2's 256 px (never FloorPlan21-25, never the
@@ -17,6 +17,7 @@ imgsz 256 on one torch thread, each a resumable ultralytics run under runs/perce
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import subprocess
@@ -91,37 +92,100 @@ def speed(repeats=30, batch=8):
     return out
 
 
+def record():
+    """training.json: every training segment (one ultralytics run each) and the committed candidate weights."""
+    path = HERE / "training.json"
+    return json.loads(path.read_text()) if path.exists() else dict(segments=[], candidate={})
+
+
+def lineage_hours(rec, model):
+    """Hours of training behind the model's committed candidate: its segment and every segment it started from."""
+    by_name = {s["run"]: s for s in rec["segments"]}
+    hours, run = 0.0, rec["candidate"].get(model, {}).get("run")
+    while run in by_name:
+        hours += by_name[run]["hours"]
+        run = by_name[run].get("started_from_run")
+    return hours
+
+
 def train(model, hours):
-    """Starts, or resumes, the ultralytics run vocab_v2_yolov5{model}u for `hours` in all (its own time budget)."""
-    name = f"vocab_v2_yolov5{model}u"
-    last = RUNS / name / "weights" / "last.pt"
-    argv = ["--data", str(DATA / "data.yaml"), "--model", START[model], "--imgsz", str(IMGSZ), "--time", str(hours),
+    """Resumes this machine's latest run of the model (--resume: optimizer, epoch, schedule), or, on a machine without
+    it, starts a new segment from the committed candidate weights (the best of earlier sessions; START before there is
+    one) with what is left of `hours` in all."""
+    rec = record()
+    mine = [s for s in rec["segments"] if s["model"] == model]
+    latest = mine[-1] if mine else None
+    if latest and not latest["epochs"] and not (RUNS / latest["run"] / "weights" / "last.pt").exists():
+        rec["segments"].remove(latest)  # cut off before its first epoch ended: nothing of it was kept
+        mine, latest = mine[:-1], (mine[-2] if len(mine) > 1 else None)
+    if latest and (RUNS / latest["run"] / "weights" / "last.pt").exists():
+        name, start, extra = latest["run"], START[model], ["--resume"]
+    else:
+        candidate = rec["candidate"].get(model)
+        name = f"vocab_v2_yolov5{model}u_s{len(mine) + 1}"
+        start = candidate["path"] if candidate else START[model]
+        left = hours - lineage_hours(rec, model)
+        if left <= 0.05:
+            print(f"yolov5{model}u: {hours} h trained already (training.json); nothing to do")
+            return 0
+        hours, extra = left, []
+        origin = dict(started_from=start, started_from_run=candidate["run"] if candidate else None)
+        trainer = {**machine(), "torch_threads": 1}  # the trainer's thread (--threads 1), not this process's
+        rec["segments"].append(dict(model=model, run=name, hours=0.0, epochs=0, **origin, **trainer))
+        (HERE / "training.json").write_text(json.dumps(rec, indent=1) + "\n")
+    argv = ["--data", str(DATA / "data.yaml"), "--model", start, "--imgsz", str(IMGSZ), "--time", f"{hours:.2f}",
             "--threads", "1", "--workers", "0", "--project", str(RUNS), "--name", name, "--epochs", "1000",
-            "--out", str(RUNS / f"{name}.pt")]  # fmt: skip
-    if last.exists():
-        argv.append("--resume")
+            "--out", str(RUNS / f"{name}.pt"), *extra]  # fmt: skip
     print(" ".join(["python -m perception.train_yolo", *argv]), flush=True)
     return subprocess.run(
         [sys.executable, "-m", "perception.train_yolo", *argv], env=dict(os.environ, OMP_NUM_THREADS="1")
     ).returncode
 
 
-def curve():
-    """Each run's per-epoch results.csv copied into curves/ (committed at every stop)."""
+def epochs_of(csv):
+    """An ultralytics results.csv as one dict of floats per epoch."""
+    header, *rows = csv.read_text().split()
+    keys = [k.strip() for k in header.split(",")]
+    return [dict(zip(keys, map(float, row.split(",")))) for row in rows]
+
+
+def save():
+    """At every stop: each segment's per-epoch log into curves/, its hours and best epoch into training.json, and its
+    best weights, stripped of the optimizer, as the committed candidate whenever they beat the candidate's val mAP50
+    (always the same validation frames: the data is drawn from a fixed seed)."""
     import shutil
 
+    from ultralytics.utils.torch_utils import strip_optimizer
+
+    rec = record()
     (HERE / "curves").mkdir(exist_ok=True)
-    for model in MODELS:
-        csv = RUNS / f"vocab_v2_yolov5{model}u" / "results.csv"
-        if csv.exists():
-            shutil.copy(csv, HERE / "curves" / f"yolov5{model}u.csv")
-            rows = csv.read_text().strip().splitlines()
-            print(f"yolov5{model}u: {len(rows) - 1} epochs; last: {rows[-1]}")
+    for seg in rec["segments"]:
+        csv = RUNS / seg["run"] / "results.csv"
+        if not csv.exists():
+            continue  # another machine's segment: its curve is committed already
+        shutil.copy(csv, HERE / "curves" / f"{seg['run']}.csv")
+        rows = epochs_of(csv)
+        best = max(rows, key=lambda r: r["metrics/mAP50(B)"])
+        seg.update(epochs=len(rows), hours=round(rows[-1]["time"] / 3600, 3), best_epoch=int(best["epoch"]),
+                   best_val_map50=best["metrics/mAP50(B)"])  # fmt: skip
+        best_pt = RUNS / seg["run"] / "weights" / "best.pt"
+        committed = rec["candidate"].get(seg["model"], {})
+        if best_pt.exists() and best["metrics/mAP50(B)"] > committed.get("val_map50", -1.0):
+            path = f"perception/weights/yolov5{seg['model']}u_minithor_v2_vocabulary.pt"
+            strip_optimizer(str(best_pt), s=path)
+            digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            rec["candidate"][seg["model"]] = dict(path=path, sha256=digest, run=seg["run"], epoch=int(best["epoch"]),
+                                                  val_map50=best["metrics/mAP50(B)"])  # fmt: skip
+            print(f"{path}: epoch {int(best['epoch'])} of {seg['run']}, val mAP50 {best['metrics/mAP50(B)']:.4f}")
+        print(f"{seg['run']}: {len(rows)} epochs, {seg['hours']} h; best val mAP50 {best['metrics/mAP50(B)']:.4f}")
+    for model in rec["candidate"]:
+        rec["candidate"][model]["hours_in_lineage"] = round(lineage_hours(rec, model), 3)
+    (HERE / "training.json").write_text(json.dumps(rec, indent=1) + "\n")
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", choices=("data", "speed", "train", "curve"))
+    parser.add_argument("what", choices=("data", "speed", "train", "save"))
     parser.add_argument("--model", choices=tuple(MODELS), default="n")
     parser.add_argument("--hours", type=float, default=10.0)
     a = parser.parse_args()
@@ -133,4 +197,4 @@ if __name__ == "__main__":
     elif a.what == "train":
         sys.exit(train(a.model, a.hours))
     else:
-        curve()
+        save()

@@ -9,8 +9,11 @@ What it computes, the way a GPU rasterizer does:
     pixels whose centres lie inside it (edge functions); a covered pixel takes the polygon's face id where the face's
     inverse depth (its plane, `minithor.camera._planes`: 1/depth = a*xn + b*yn + c) is larger than the buffer's. So
     order never matters, and RGB, depth and masks all come from the same face ids: they agree pixel for pixel.
-  - `shade`: per pixel, its face's lit colour times 1 + contrast x the face texture's pattern at the surface point
-    (envs/appearance.py describes the materials), its instance, and optionally its depth and segmentation colour.
+  - `shade_runs`: per pixel, its face's lit colour times 1 + contrast x the face texture's pattern at the surface
+    point (envs/appearance.py describes the materials), from a pose's static scene cached as runs of one face id
+    (`encode_runs`: ~7 KB a pose at 256 px, so a kitchen's every pose fits); `shade_and_look_up` the objects' pixels
+    over it and, in the same pass, every pixel's instance and optionally its depth (the segmentation colours are
+    drawn by Event when read).
 
 v1 keeps its OpenCV renderer in envs/minithor/render.py, bit for bit (tests/test_minithor_v1_frozen.py).
 """
@@ -111,6 +114,35 @@ def draw_polygons(buf, planes, quads, face_ids, xn, yn, f, near):
     return written
 
 
+@njit(cache=True, nogil=True)
+def encode_runs(buf):
+    """A face-id buffer (H, W) as runs of one id in row-major order: (starts (runs + 1,) int32, the last the pixel
+    count; ids (runs,) int16). A pose's static scene has about a thousand runs at 256 px: some 7 KB instead of 128."""
+    flat = buf.ravel()
+    n = 1
+    for i in range(1, flat.size):
+        if flat[i] != flat[i - 1]:
+            n += 1
+    starts, ids = np.empty(n + 1, np.int32), np.empty(n, np.int16)
+    starts[0], ids[0], r = 0, flat[0], 0
+    for i in range(1, flat.size):
+        if flat[i] != flat[i - 1]:
+            r += 1
+            starts[r], ids[r] = i, flat[i]
+    starts[n] = flat.size
+    return starts, ids
+
+
+@njit(cache=True, nogil=True)
+def decode_runs(starts, ids, buf):
+    """encode_runs' runs back into the face-id buffer buf (H, W)."""
+    flat = buf.ravel()
+    for r in range(ids.size):
+        fid = ids[r]
+        for i in range(starts[r], starts[r + 1]):  # a loop, not a slice: a slice per run costs twice the fill
+            flat[i] = fid
+
+
 @njit(cache=True, nogil=True, fastmath=True)
 def _value_noise(table, u, v):
     """Smooth noise in [-1, 1]: the 256 x 256 lattice's values at the four corners of (u, v)'s cell, blended."""
@@ -137,7 +169,13 @@ def _wave(t):
 RUN_MATH = {"nnan", "ninf", "nsz", "contract", "afn"}
 
 
-@njit(cache=True, nogil=True, fastmath=RUN_MATH)
+# inline="always": a run's helpers compiled into their caller, without a call per run (the static scene at 256 px has
+# about 1,200 runs; their calls cost 15 % of its shading). Inlined code takes its caller's fast-math flags, so every
+# caller of these is compiled with RUN_MATH.
+INLINE = dict(cache=True, nogil=True, fastmath=RUN_MATH, inline="always")
+
+
+@njit(**INLINE)
 def _run_pattern(kind, xn, x0, x1, pa, pby, pc, c0, c1, c2y, c3, c4, c5, c6y, c7, table, u, v, out):
     """out[x0:x1] = one face's texture pattern at a run of pixels x0..x1-1 of one row (pby, c2y, c6y: the row's
     terms; u, v: scratch). First the surface coordinates, then the pattern in one loop per texture kind, so that
@@ -167,18 +205,58 @@ def _run_pattern(kind, xn, x0, x1, pa, pby, pc, c0, c1, c2y, c3, c4, c5, c6y, c7
         out[x0:x1] = ZERO
 
 
-@njit(cache=True, nogil=True, fastmath=RUN_MATH)
-def shade(buf, planes, xn, yn, lit, texture, contrast, coefficients, noise_table, first_face, rgb):
-    """RGB (H, W, 3) uint8 of the pixels of buf (H, W) whose face id is first_face or more (the others keep what rgb
-    holds): the face's lit colour times 1 + contrast x its texture's pattern at the pixel's surface point. lit
-    (faces, 3), texture, contrast and coefficients (faces, 8: texture_coefficients) are per face id.
+@njit(**INLINE)
+def _shade_run(y, x, end, fid, planes, xn, yy, lit, texture, contrast, c, noise_table, u, v, pattern, rgb):
+    """rgb[y, x:end] of a run of face fid in row y (yy: its normalised coordinate): the face's lit colour times
+    1 + contrast x its texture's pattern. A run reads its face's tables once and its pattern in one loop."""
+    kind = texture[fid]
+    if kind == 0:
+        pattern[x:end] = ZERO
+    else:
+        _run_pattern(kind, xn, x, end, planes[fid, 0], planes[fid, 1] * yy, planes[fid, 2],
+                     c[fid, 0], c[fid, 1], c[fid, 2] * yy, c[fid, 3],
+                     c[fid, 4], c[fid, 5], c[fid, 6] * yy, c[fid, 7], noise_table, u, v, pattern)  # fmt: skip
+    k, r, g, b = contrast[fid], lit[fid, 0], lit[fid, 1], lit[fid, 2]
+    for i in range(x, end):
+        factor = ONE + k * pattern[i]
+        rgb[y, i, 0] = np.uint8(min(max(r * factor, ZERO), MAX_RGB))
+        rgb[y, i, 1] = np.uint8(min(max(g * factor, ZERO), MAX_RGB))
+        rgb[y, i, 2] = np.uint8(min(max(b * factor, ZERO), MAX_RGB))
 
-    Row by row, in runs of one face id: a run reads its face's tables once and its pattern in one loop."""
+
+# the same, called (not inlined) from shade_and_look_up, whose own arithmetic (depth) must stay exact
+_shade_run_called = njit(cache=True, nogil=True, fastmath=RUN_MATH)(_shade_run.py_func)
+
+
+@njit(cache=True, nogil=True, fastmath=RUN_MATH)
+def shade_runs(starts, ids, planes, xn, yn, lit, texture, contrast, coefficients, noise_table, rgb):
+    """RGB (H, W, 3) uint8 of a whole face-id buffer given as encode_runs' runs (a cached static scene): per pixel,
+    its face's lit colour times 1 + contrast x its texture's pattern at the pixel's surface point. lit (faces, 3),
+    texture, contrast and coefficients (faces, 8: texture_coefficients) are per face id."""
+    width = rgb.shape[1]
+    pattern, u, v = np.empty(width, np.float32), np.empty(width, np.float32), np.empty(width, np.float32)
+    for r in range(ids.size):
+        start, stop, fid = starts[r], starts[r + 1], ids[r]
+        while start < stop:  # a run in row-major order may span rows: shade it row by row
+            y, x = start // width, start % width
+            end = min(width, x + stop - start)
+            if fid >= 1:
+                _shade_run(y, x, end, fid, planes, xn, yn[y], lit, texture, contrast, coefficients, noise_table,
+                           u, v, pattern, rgb)  # fmt: skip
+            start += end - x
+
+
+@njit(cache=True, nogil=True)  # fast-math lives in _shade_run only: the depth is exact float32 arithmetic
+def shade_and_look_up(buf, planes, xn, yn, lit, texture, contrast, coefficients, noise_table, first_face, rgb,
+                      face_inst, inst, counts, depth, far):  # fmt: skip
+    """shade_runs() of the pixels of buf (H, W) whose face id is first_face or more (the others keep what rgb holds),
+    and, per pixel of the whole buffer in the same pass: counts (instances + 1) of its face's instance (face_inst);
+    inst (H, W) that instance and depth (H, W) from its face's plane (far where nothing is drawn), each only when it
+    has the frame's shape (pass a (1, 1) array to skip it). Row by row, in runs of one face id."""
     height, width = buf.shape
     pattern, u, v = np.empty(width, np.float32), np.empty(width, np.float32), np.empty(width, np.float32)
-    c = coefficients
+    want_inst, want_depth = inst.shape[0] == height, depth.shape[0] == height
     for y in range(height):
-        yy = yn[y]
         x = 0
         while x < width:
             fid = buf[y, x]
@@ -186,54 +264,25 @@ def shade(buf, planes, xn, yn, lit, texture, contrast, coefficients, noise_table
             while end < width and buf[y, end] == fid:
                 end += 1
             if fid >= first_face:
-                kind = texture[fid]
-                if kind == 0:
-                    pattern[x:end] = ZERO
-                else:
-                    _run_pattern(kind, xn, x, end, planes[fid, 0], planes[fid, 1] * yy, planes[fid, 2],
-                                 c[fid, 0], c[fid, 1], c[fid, 2] * yy, c[fid, 3],
-                                 c[fid, 4], c[fid, 5], c[fid, 6] * yy, c[fid, 7], noise_table, u, v, pattern)  # fmt: skip
-                k, r, g, b = contrast[fid], lit[fid, 0], lit[fid, 1], lit[fid, 2]
-                for i in range(x, end):
-                    factor = ONE + k * pattern[i]
-                    rgb[y, i, 0] = np.uint8(min(max(r * factor, ZERO), MAX_RGB))
-                    rgb[y, i, 1] = np.uint8(min(max(g * factor, ZERO), MAX_RGB))
-                    rgb[y, i, 2] = np.uint8(min(max(b * factor, ZERO), MAX_RGB))
-            x = end
-
-
-@njit(cache=True, nogil=True)
-def look_up(buf, planes, xn, yn, face_inst, inst, counts, depth, face_seg, seg, far):
-    """Per pixel of buf (H, W): counts (instances + 1) of its face's instance (face_inst); inst (H, W) that instance,
-    depth (H, W) from its face's plane (far where nothing is drawn) and seg (H, W, 3) its face's colour (face_seg),
-    each only when it has the frame's shape (pass a (1, 1) array to skip it). Row by row, in runs of one face id:
-    a run reads its face's tables once."""
-    height, width = buf.shape
-    want_inst, want_depth, want_seg = inst.shape[0] == height, depth.shape[0] == height, seg.shape[0] == height
-    for y in range(height):
-        x = 0
-        while x < width:
-            fid = buf[y, x]
-            end = x + 1
-            while end < width and buf[y, end] == fid:
-                end += 1
+                _shade_run_called(y, x, end, fid, planes, xn, yn[y], lit, texture, contrast, coefficients, noise_table,
+                           u, v, pattern, rgb)  # fmt: skip
             k = face_inst[fid]
             counts[k] += end - x
             if want_inst:
                 inst[y, x:end] = k
             if want_depth:
-                pa, row = planes[fid, 0], planes[fid, 1] * yn[y]
-                pc = planes[fid, 2]
-                for i in range(x, end):
-                    inv = pa * xn[i] + row + pc
-                    depth[y, i] = ONE / max(inv, MIN_INV_DEPTH) if inv > 0 else far
-            if want_seg:
-                r, g, b = face_seg[fid, 0], face_seg[fid, 1], face_seg[fid, 2]
-                for i in range(x, end):
-                    seg[y, i, 0] = r
-                    seg[y, i, 1] = g
-                    seg[y, i, 2] = b
+                _depth_run(y, x, end, fid, planes, xn, yn, far, depth)
             x = end
+
+
+@njit(cache=True, nogil=True)
+def _depth_run(y, x, end, fid, planes, xn, yn, far, depth):
+    """depth[y, x:end] from face fid's plane, in exact float32 arithmetic (no fast-math: depth is pinned)."""
+    pa, row = planes[fid, 0], planes[fid, 1] * yn[y]
+    pc = planes[fid, 2]
+    for i in range(x, end):
+        inv = pa * xn[i] + row + pc
+        depth[y, i] = ONE / max(inv, MIN_INV_DEPTH) if inv > 0 else far
 
 
 @njit(cache=True, nogil=True)

@@ -28,7 +28,7 @@ def draw(quads, planes, buf=None):
     return buf, written
 
 
-# -- the numpy reference of raster.shade and raster.texture_coefficients: whole-array, written independently ---------
+# -- the numpy reference of raster.shade_runs and raster.texture_coefficients: whole-array, written independently ---------
 def _value_noise(u, v):
     """Smooth noise in [-1, 1]: the lattice values (NOISE_TABLE) at the four corners of (u, v)'s cell, blended."""
     fu, fv = np.floor(u), np.floor(v)
@@ -165,3 +165,32 @@ def test_compiled_texture_coefficients_match_the_reference():
     out = np.empty((40, 8), np.float32)
     raster.texture_coefficients(t1, t2, origins, period, cam, rot, out)
     assert np.allclose(out, texture_coefficients(t1, t2, origins, period, cam, rot), rtol=1e-5, atol=1e-5)
+
+
+def test_a_buffer_round_trips_through_its_runs():
+    buf = np.array([[1, 1, 2], [2, 2, 0]], np.int32)  # row-major: 1 1 | 2 2 2 | 0 (a run may span rows)
+    starts, ids = raster.encode_runs(buf)
+    assert starts.tolist() == [0, 2, 5, 6] and ids.tolist() == [1, 2, 0] and ids.dtype == np.int16
+    out = np.full_like(buf, -1)
+    raster.decode_runs(starts, ids, out)
+    assert (out == buf).all()
+
+
+def test_the_static_scenes_are_kept_as_runs_within_the_byte_budget(monkeypatch):
+    c = Controller(scene="FloorPlan1", width=64, height=64, minithorVersion="v2")
+    cache = c._cache
+    cache.clear()
+    cache.nbytes = 0
+    for action in ("RotateLeft", "LookDown", "RotateLeft", "LookUp"):
+        c.step(action=action)
+    entries = list(cache.values())
+    assert len(entries) >= 3 and cache.nbytes == sum(starts.nbytes + ids.nbytes for starts, ids, _ in entries)
+    # each entry decodes to the pose's static buffer; over budget, the least recently used go first
+    buf, _ = c._static()
+    assert buf.dtype == np.int32 and buf.shape == (64, 64) and (buf > 0).any()
+    newest = next(reversed(cache))
+    monkeypatch.setattr(minithor.render, "CACHE_BYTES", 1)
+    c.step(action="RotateRight")  # a pose already seen: a hit, nothing added
+    c.step(action="MoveAhead")
+    assert len(cache) == 1 and next(iter(cache)) != newest  # only the newest pose's runs stay
+    assert cache.nbytes == sum(starts.nbytes + ids.nbytes for starts, ids, _ in cache.values())

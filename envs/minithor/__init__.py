@@ -49,7 +49,7 @@ from envs.minithor.camera import CAMERA_HEIGHT, FAR, HAND_OFFSET, HORIZON_MAX, H
 from envs.minithor.camera import _camera as _camera
 from envs.minithor.camera import _planes as _planes
 from envs.minithor.controller import _VIEW_CACHES as _VIEW_CACHES
-from envs.minithor.controller import CACHE_BYTES, SPAWN_STATE, VERSIONS, Controller
+from envs.minithor.controller import SPAWN_STATE, VERSIONS, Controller
 from envs.minithor.event import Event
 from envs.minithor.geometry import (
     BOX_CORNER_SIGNS,
@@ -88,7 +88,7 @@ from envs.minithor.geometry import _static_geometry as _static_geometry
 from envs.minithor.materials import STATIC_RGB_BYTES
 from envs.minithor.metadata import OPENABLE
 from envs.minithor.objects import DEFAULT_OBJECT, OBJECTS, object_id
-from envs.minithor.render import POSE_CACHE_SIZE, SHIFT
+from envs.minithor.render import CACHE_BYTES, POSE_CACHE_SIZE, SHIFT
 from envs.minithor.scenes import AGENT_Y, ROOM_MARGIN
 from envs.minithor.scenes import _load_scene as _load_scene
 from envs.minithor.spawn import PLACEMENT_VARIANTS, SIZE_CLASSES

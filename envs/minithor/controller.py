@@ -5,7 +5,6 @@ materials.py, metadata.py)."""
 import hashlib
 import math
 import pickle
-from collections import OrderedDict
 
 import numpy as np
 
@@ -17,11 +16,10 @@ from envs.minithor.geometry import FACE_SHADE, _box_corners, _box_faces
 from envs.minithor.materials import MaterialsMixin
 from envs.minithor.metadata import MetadataMixin, _meta_template, _vec
 from envs.minithor.objects import DEFAULT_OBJECT, OBJECTS, _seg_colour
-from envs.minithor.render import RenderMixin
+from envs.minithor.render import RenderMixin, StaticCache
 from envs.minithor.scenes import _load_scene
 from envs.minithor.spawn import _object_box, _spawn, _vary_placement
 
-CACHE_BYTES = 128 * 2**20  # static id buffers kept per view (scene and camera settings)
 # What Controller._build_spawn derives from a scene's pose set: kept per pose set, each spawn gets a copy.
 SPAWN_STATE = (
     "_objects", "_ids", "_n_rec", "_templates", "_obj_faces", "_obj_normals", "_obj_centres", "_obj_rgb", "_centres",
@@ -95,13 +93,13 @@ class Controller(ActionsMixin, RenderMixin, MaterialsMixin, MetadataMixin):
         if self.scene is None or self.scene["name"] != scene:
             self.scene = _load_scene(scene)
             self._spawns = {}  # pickled SPAWN_STATE by pose set
+            self._static_tangents = None  # v2's texture axes of the static faces (MaterialsMixin._look_tables)
         if getattr(self, "_view", None) != view:  # renders and pose answers stay valid across resets of one scene
             self._view = view
             if view not in _VIEW_CACHES:
                 store = pose_store.open_store(view, scene_folders()[scene], SCENE_FILES)
-                _VIEW_CACHES[view] = (OrderedDict(), {}, store)
+                _VIEW_CACHES[view] = (StaticCache(), {}, store)
             self._cache, self._interactable_cache, self._pose_store = _VIEW_CACHES[view]
-            self._cache_size = max(16, CACHE_BYTES // (self.width * self.height * 2))
         f = (self.height / 2) / math.tan(math.radians(self.fieldOfView) / 2)  # fieldOfView is vertical, as Unity
         self._f = f
         self._xn = ((np.arange(self.width) + 0.5 - self.width / 2) / f).astype(np.float32)

@@ -59,12 +59,17 @@ class MaterialsMixin:
         """Per face id, for the objects' resting poses: lit colour, tangents and texture origins (v2). Kept until
         an object, a material or the light changes."""
         if self._look_state is None:
-            normals = np.concatenate([[[0.0, 0.0, 0.0]], self.scene["normals"], self._obj_normals.reshape(-1, 3)])
+            obj_normals = self._obj_normals.reshape(-1, 3)
+            normals = np.concatenate([[[0.0, 0.0, 0.0]], self.scene["normals"], obj_normals])
             origins = np.concatenate(
                 [np.zeros((1 + len(self.scene["faces"]), 3)), np.repeat(self._obj_centres, self._faces_per_object, 0)]
             )
             lit = (self._materials["base"] * appearance.face_light(normals, self._lighting)).astype(np.float32)
-            self._look_state = (lit, *appearance.tangents(normals), origins)
+            if self._static_tangents is None:  # the static faces' never change (tangents() is row by row)
+                self._static_tangents = appearance.tangents(normals[: 1 + len(self.scene["faces"])])
+            obj_t1, obj_t2 = appearance.tangents(obj_normals)
+            t1, t2 = (np.concatenate([s, o]) for s, o in zip(self._static_tangents, (obj_t1, obj_t2)))
+            self._look_state = (lit, t1, t2, origins)
         return self._look_state
 
     def _shade_v2(self, buf, planes, cam):
@@ -86,27 +91,27 @@ class MaterialsMixin:
         raster.texture_coefficients(t1, t2, origins, m["period"], cam, rot, coefficients)
         noise = appearance.NOISE_TABLE
         shading = (planes, self._xn, self._yn_row, lit, m["texture"], m["contrast"], coefficients, noise)
-        frame = self._static_frame(buf, shading)
-        raster.shade(buf, *shading, self._n_static + 1, frame)  # the objects' pixels over the static scene's
+        frame = self._static_frame(shading)
         h, w = buf.shape
         counts = np.zeros(len(self._ids) + 1, np.int64)
         inst = np.empty((h, w) if self.renderInstanceSegmentation else (1, 1), np.int32)  # the masks' source
         depth = np.empty((h, w) if self.renderDepthImage else (1, 1), np.float32)
-        no_seg = np.empty((1, 1, 3), np.uint8)  # Event draws the segmentation frame from buf when it is read
-        raster.look_up(buf, planes, self._xn, self._yn_row, self._face_inst, inst, counts, depth, self._face_seg,
-                       no_seg, np.float32(FAR))  # fmt: skip
+        # the objects' pixels over the static scene's, and the instances, counts and depth of every pixel; Event
+        # draws the segmentation frame from buf when it is read
+        raster.shade_and_look_up(buf, *shading, self._n_static + 1, frame, self._face_inst, inst, counts, depth,
+                                 np.float32(FAR))  # fmt: skip
         segmented, depth = self.renderInstanceSegmentation, depth if self.renderDepthImage else None
         return frame, inst if segmented else None, counts, depth, (self._face_seg, buf) if segmented else None, cam
 
-    def _static_frame(self, buf, shading):
+    def _static_frame(self, shading):
         """A copy of this pose's static scene in RGB, shaded once per pose while the materials and the light stay
         (most of a frame's pixels; a step then shades only the objects' pixels over it)."""
         key = self._pose_key()
         frame = self._static_rgb.get(key)
         if frame is None:
-            static_buf = self._static()[0]
-            frame = np.zeros((*buf.shape, 3), np.uint8)
-            raster.shade(static_buf, *shading, 1, frame)
+            starts, ids, _ = self._static_runs()
+            frame = np.zeros((self.height, self.width, 3), np.uint8)
+            raster.shade_runs(starts, ids, *shading, frame)
             self._static_rgb[key] = frame
             if len(self._static_rgb) > max(1, STATIC_RGB_BYTES // frame.nbytes):
                 self._static_rgb.popitem(last=False)

@@ -72,10 +72,9 @@ class MetadataMixin:
         n = len(self._ids)
         self._distance = np.linalg.norm(self._centres - cam, axis=1)
         self._visible = (counts[:n] > 0) & (self._distance <= self.visibilityDistance)
-        objects = [
-            dict(t, visible=v, distance=d)
-            for t, v, d in zip(self._templates, self._visible.tolist(), self._distance.round(4).tolist())
-        ]
+        objects = [t.copy() for t in self._templates]  # a dict's copy, then two keys set: twice as fast as dict(t, ...)
+        for o, v, d in zip(objects, self._visible.tolist(), self._distance.round(4).tolist()):
+            o["visible"], o["distance"] = v, d
         if self._held is not None:
             objects[self._held]["visible"] = False
         return self._finish(action, success, error, action_return, objects, frame, depth, seg, inst, counts, cam)

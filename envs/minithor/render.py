@@ -14,6 +14,15 @@ SHIFT = 4  # sub-pixel bits for cv2.fillConvexPoly
 # Finished images kept per Controller for its last poses while no object changes: an agent often comes back to a
 # pose (it turns back, looks back up, bumps into something), and then the frame is the same.
 POSE_CACHE_SIZE = 16
+CACHE_BYTES = 128 * 2**20  # static scenes kept per view (scene and camera settings), as id buffers or runs
+
+
+class StaticCache(OrderedDict):
+    """A view's static scenes by pose, least recently used first, with the bytes they hold."""
+
+    def __init__(self):
+        super().__init__()
+        self.nbytes = 0
 
 
 def _copy(array):
@@ -26,15 +35,17 @@ class RenderMixin:
     # RENDERING
     def _pose_key(self):
         """The agent pose the static scene's caches are keyed by (rounded, so a teleport to the same pose hits)."""
-        return round(self._position[0], 3), round(self._position[2], 3), round(self._yaw, 2), round(self._horizon, 2)
+        x, _, z = self._position.tolist()  # Python floats: numpy scalars round ten times slower
+        return round(x, 3), round(z, 3), round(float(self._yaw), 2), round(float(self._horizon), 2)
 
     def _static(self):
-        """Id buffer (int16) and per-face inverse-depth planes of the static scene for this pose (cached)."""
+        """Id buffer and per-face inverse-depth planes of the static scene for this pose (cached). v1: the cached
+        int16 buffer itself, to be read only; v2: a new int32 buffer, decoded from the cached runs."""
         key = self._pose_key()
         hit = self._cache.get(key)
         if hit is not None:
             self._cache.move_to_end(key)
-            return hit
+            return self._static_buffer(hit)
         scene = self.scene
         cam, rot = _camera(self._position, self._yaw, self._horizon)
         planes = np.zeros((len(scene["faces"]) + 1, 3), np.float32)
@@ -44,7 +55,8 @@ class RenderMixin:
             idx = np.flatnonzero(front)
             raster.draw_polygons(buf, planes, (scene["faces"][idx] - cam) @ rot.T, (idx + 1).astype(np.int32),
                                  self._xn, self._yn_row, self._f, NEAR)  # fmt: skip
-            return self._keep_static(key, buf, planes)
+            self._keep_static(key, buf, planes)
+            return buf, planes  # not cached itself: the caller's to draw into
         polys = self._project_many((scene["faces"] - cam) @ rot.T, front)
         dist = np.linalg.norm(scene["group_centre"] - cam, axis=1)[scene["group"]]
         kinds = scene["group_kind"][scene["group"]]
@@ -57,14 +69,35 @@ class RenderMixin:
                     cv2.fillConvexPoly(buf, polys[k], int(k + 1), cv2.LINE_8, SHIFT)
         for box in boxes.values():
             self._draw_ztest(buf, box, planes)
-        return self._keep_static(key, buf, planes)
+        return self._static_buffer(self._keep_static(key, buf, planes))
 
     def _keep_static(self, key, buf, planes):
-        hit = (buf.astype(np.int16), planes)
-        self._cache[key] = hit
-        if len(self._cache) > self._cache_size:
-            self._cache.popitem(last=False)
+        """Cache the pose's static scene: v1's as an int16 buffer, v2's as runs (raster.encode_runs), so that every
+        pose of a kitchen fits (FloorPlan1 at 256 px: 2,064 poses, about 15 MB of runs against 264 MB of buffers)."""
+        hit = (buf.astype(np.int16),) if self.minithorVersion == "v1" else raster.encode_runs(buf)
+        self._cache[key] = hit = (*hit, planes)
+        self._cache.nbytes += sum(a.nbytes for a in hit[:-1])
+        while self._cache.nbytes > CACHE_BYTES and len(self._cache) > 1:
+            *old, _ = self._cache.popitem(last=False)[1]  # its arrays, then its planes
+            self._cache.nbytes -= sum(a.nbytes for a in old)
         return hit
+
+    def _static_runs(self):
+        """v2: the cached runs and planes of this pose's static scene, (starts, ids, planes), drawn on a miss."""
+        hit = self._cache.get(self._pose_key())
+        if hit is None:
+            self._static()
+            hit = self._cache[self._pose_key()]
+        return hit
+
+    def _static_buffer(self, hit):
+        """The cache entry as (id buffer, planes)."""
+        if self.minithorVersion == "v1":
+            return hit
+        starts, ids, planes = hit
+        buf = np.empty((self.height, self.width), np.int32)
+        raster.decode_runs(starts, ids, buf)
+        return buf, planes
 
     def _project_many(self, q, mask):
         """{face: cv2 points (shifted ints)} for camera-space quads q (n,4,3) under mask that reach the screen."""
@@ -140,11 +173,10 @@ class RenderMixin:
 
     def _compose_v2(self, cam, rot):
         """v2: the cached static scene's id buffer with the objects' front faces depth-tested over it."""
-        static_buf, static_planes = self._static()
+        buf, static_planes = self._static()  # a new buffer: the objects are drawn into it
         faces, front, obj_planes, kept, _ = self._kept_object_faces(cam, rot)
         fpo = self._faces_per_object
         planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
-        buf = static_buf.astype(np.int32)
         fronts = np.flatnonzero(front)
         ids = (self._n_static + 1 + fpo * kept[fronts // fpo] + fronts % fpo).astype(np.int32)
         raster.draw_polygons(buf, planes, (faces[fronts] - cam) @ rot.T, ids, self._xn, self._yn_row, self._f, NEAR)

@@ -206,17 +206,53 @@ def _run_pattern(kind, xn, x0, x1, pa, pby, pc, c0, c1, c2y, c3, c4, c5, c6y, c7
 
 
 @njit(**INLINE)
+def _colour(k, r, g, b, value):
+    """A pixel's RGB for its face's pattern value: lit colour times 1 + contrast x value, clipped to 0..255."""
+    factor = ONE + k * value
+    return (np.uint8(min(max(r * factor, ZERO), MAX_RGB)), np.uint8(min(max(g * factor, ZERO), MAX_RGB)),
+            np.uint8(min(max(b * factor, ZERO), MAX_RGB)))  # fmt: skip
+
+
+@njit(**INLINE)
+def _two_colour_run(kind, y, x0, x1, pa, pby, pc, c0, c1, c2y, c3, c4, c5, c6y, c7, k, r, g, b, xn, u, v, rgb):
+    """rgb[y, x0:x1] for a plain, striped or checkered face: its pattern is 0 or +-1, so its pixels take one of two
+    colours, each computed once (exactly what the per-pixel arithmetic gives: 1 + k * +-1 and 1 + k * 0 round the
+    same with or without a fused multiply-add). The surface coordinates are computed as _run_pattern does."""
+    if kind == 0:
+        r0, g0, b0 = _colour(k, r, g, b, ZERO)
+        for i in range(x0, x1):
+            rgb[y, i, 0], rgb[y, i, 1], rgb[y, i, 2] = r0, g0, b0
+        return
+    for i in range(x0, x1):
+        z = ONE / max(pa * xn[i] + pby + pc, MIN_INV_DEPTH)
+        u[i] = c0 + z * (c1 * xn[i] + c2y + c3)
+        v[i] = c4 + z * (c5 * xn[i] + c6y + c7)
+    r1, g1, b1 = _colour(k, r, g, b, ONE)
+    r2, g2, b2 = _colour(k, r, g, b, -ONE)
+    if kind == STRIPES:
+        for i in range(x0, x1):
+            even = (np.int32(np.floor(TWO * u[i])) & 1) == 0
+            rgb[y, i, 0], rgb[y, i, 1], rgb[y, i, 2] = (r1, g1, b1) if even else (r2, g2, b2)
+    else:  # CHECKER
+        for i in range(x0, x1):
+            even = ((np.int32(np.floor(u[i])) + np.int32(np.floor(v[i]))) & 1) == 0
+            rgb[y, i, 0], rgb[y, i, 1], rgb[y, i, 2] = (r1, g1, b1) if even else (r2, g2, b2)
+
+
+@njit(**INLINE)
 def _shade_run(y, x, end, fid, planes, xn, yy, lit, texture, contrast, c, noise_table, u, v, pattern, rgb):
     """rgb[y, x:end] of a run of face fid in row y (yy: its normalised coordinate): the face's lit colour times
     1 + contrast x its texture's pattern. A run reads its face's tables once and its pattern in one loop."""
     kind = texture[fid]
-    if kind == 0:
-        pattern[x:end] = ZERO
-    else:
-        _run_pattern(kind, xn, x, end, planes[fid, 0], planes[fid, 1] * yy, planes[fid, 2],
-                     c[fid, 0], c[fid, 1], c[fid, 2] * yy, c[fid, 3],
-                     c[fid, 4], c[fid, 5], c[fid, 6] * yy, c[fid, 7], noise_table, u, v, pattern)  # fmt: skip
     k, r, g, b = contrast[fid], lit[fid, 0], lit[fid, 1], lit[fid, 2]
+    if kind == 0 or kind == STRIPES or kind == CHECKER:  # two colours at most: each computed once, then chosen
+        _two_colour_run(kind, y, x, end, planes[fid, 0], planes[fid, 1] * yy, planes[fid, 2],
+                        c[fid, 0], c[fid, 1], c[fid, 2] * yy, c[fid, 3],
+                        c[fid, 4], c[fid, 5], c[fid, 6] * yy, c[fid, 7], k, r, g, b, xn, u, v, rgb)  # fmt: skip
+        return
+    _run_pattern(kind, xn, x, end, planes[fid, 0], planes[fid, 1] * yy, planes[fid, 2],
+                 c[fid, 0], c[fid, 1], c[fid, 2] * yy, c[fid, 3],
+                 c[fid, 4], c[fid, 5], c[fid, 6] * yy, c[fid, 7], noise_table, u, v, pattern)  # fmt: skip
     for i in range(x, end):
         factor = ONE + k * pattern[i]
         rgb[y, i, 0] = np.uint8(min(max(r * factor, ZERO), MAX_RGB))
@@ -235,10 +271,13 @@ def shade_runs(starts, ids, planes, xn, yn, lit, texture, contrast, coefficients
     texture, contrast and coefficients (faces, 8: texture_coefficients) are per face id."""
     width = rgb.shape[1]
     pattern, u, v = np.empty(width, np.float32), np.empty(width, np.float32), np.empty(width, np.float32)
+    y, row_start = 0, 0
     for r in range(ids.size):
         start, stop, fid = starts[r], starts[r + 1], ids[r]
         while start < stop:  # a run in row-major order may span rows: shade it row by row
-            y, x = start // width, start % width
+            while start >= row_start + width:
+                y, row_start = y + 1, row_start + width
+            x = start - row_start
             end = min(width, x + stop - start)
             if fid >= 1:
                 _shade_run(y, x, end, fid, planes, xn, yn[y], lit, texture, contrast, coefficients, noise_table,
@@ -286,11 +325,12 @@ def _depth_run(y, x, end, fid, planes, xn, yn, far, depth):
 
 
 @njit(cache=True, nogil=True)
-def texture_coefficients(t1, t2, origins, period, cam, rot, out):
-    """Per face (n, 8, float32 out): the texture coordinates (u, v), in periods, as u = k0 + z (k1 xn + k2 yn + k3) of
-    a pixel's normalised coordinates (xn, yn) and depth z: the surface point is cam + z (xn r0 + yn r1 + r2), rot's
-    rows r, and u = (point - origin) . t1 / period (v likewise with t2)."""
-    for i in range(t1.shape[0]):
+def texture_coefficients(rows, t1, t2, origins, period, cam, rot, out):
+    """Per face of rows (face ids; out (faces, 8) float32, its other rows untouched): the texture coordinates (u, v),
+    in periods, as u = k0 + z (k1 xn + k2 yn + k3) of a pixel's normalised coordinates (xn, yn) and depth z: the
+    surface point is cam + z (xn r0 + yn r1 + r2), rot's rows r, and u = (point - origin) . t1 / period (v likewise
+    with t2)."""
+    for i in rows:
         for col, axis in ((0, t1), (4, t2)):
             inv_period = 1.0 / period[i]
             k0 = 0.0

@@ -163,8 +163,11 @@ def test_compiled_texture_coefficients_match_the_reference():
     origins, period = rng.normal(size=(40, 3)), rng.uniform(0.02, 0.4, 40).astype(np.float32)
     cam, rot = minithor._camera(np.array([1.0, 0.9, -2.0]), 90.0, 30.0)
     out = np.empty((40, 8), np.float32)
-    raster.texture_coefficients(t1, t2, origins, period, cam, rot, out)
+    raster.texture_coefficients(np.arange(40), t1, t2, origins, period, cam, rot, out)
     assert np.allclose(out, texture_coefficients(t1, t2, origins, period, cam, rot), rtol=1e-5, atol=1e-5)
+    some = np.full((40, 8), -7.0, np.float32)  # only the rows asked for are written
+    raster.texture_coefficients(np.array([3, 5]), t1, t2, origins, period, cam, rot, some)
+    assert (some[[3, 5]] == out[[3, 5]]).all() and (np.delete(some, [3, 5], 0) == -7.0).all()
 
 
 def test_a_buffer_round_trips_through_its_runs():

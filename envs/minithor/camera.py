@@ -31,10 +31,9 @@ def _planes(faces, normals, cam, rot):
     which faces look at the camera."""
     nc = normals @ rot.T
     d = np.einsum("ij,ij->i", normals, faces[:, 0] - cam)
-    out = np.zeros((len(faces), 3))
     front = d < -1e-9
-    out[front] = nc[front] / d[front, None]
-    return out, front
+    with np.errstate(divide="ignore", invalid="ignore"):  # back faces' quotients are discarded
+        return np.where(front[:, None], nc / d[:, None], 0.0), front  # a select: faster than masked assignment
 
 
 def _clip_near(poly):

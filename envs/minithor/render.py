@@ -179,6 +179,7 @@ class RenderMixin:
         planes = np.concatenate([static_planes, obj_planes.reshape(-1, 3)])
         fronts = np.flatnonzero(front)
         ids = (self._n_static + 1 + fpo * kept[fronts // fpo] + fronts % fpo).astype(np.int32)
+        self._drawn_objects = kept  # the objects that may have pixels: only their faces are shaded
         raster.draw_polygons(buf, planes, (faces[fronts] - cam) @ rot.T, ids, self._xn, self._yn_row, self._f, NEAR)
         return buf, planes, cam
 

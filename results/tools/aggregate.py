@@ -1,11 +1,11 @@
 """Collect a study's runs (runs/*/eval.json and their TensorBoard curves) into results/<study>/data/, then write the
 study's README.md and plots, and the index results/README.md.
 
-    python -m results.tools.aggregate results/table1_v1               # collect from runs/, then write tables and plots
-    python -m results.tools.aggregate results/table1_v1 --headline README.md   # and README.md's two-line headline
+    python -m results.tools.aggregate results/table1_v2               # collect from runs/, then write tables and plots
+    python -m results.tools.aggregate results/table1_v2 --headline README.md   # and README.md's two-line headline
     python -m results.tools.aggregate --no-collect                 # every study rebuilt from its committed data/
     python -m results.tools.aggregate --no-collect results/budget_v1  # one study (and the index)
-    python -m results.tools.aggregate results/table1_v1 --recollect   # collect every run again (after changing collect)
+    python -m results.tools.aggregate results/table1_v2 --recollect   # collect every run again (after changing collect)
 
 A study's README is titled by the question on the first line of its note.md, and the note follows. Tables: the paper's
 Table I (metric x agent, mean +- std over seeds, each seed first averaged over its scenes), a per-scene table, the
@@ -14,7 +14,8 @@ interquartile means and probabilities of improvement with 95 % stratified-bootst
 comparison, a cost table and a provenance table (the script, commit and CPU each run's eval.json names); a
 sample-efficiency plot (eval success vs steps, 95 % intervals) and learning curves (mean +- std over runs) as PNGs.
 The paper's numbers stand beside ours, labelled as AI2-THOR results from the paper; random and the oracle beside both.
-results/README.md is the index: Table I's headline and table (results/table1_v1), and one line per study.
+results/README.md is the index: Table I's headline and table (results/table1_v2, the frozen v2 task; until it has runs,
+a line that says so and links v1's archived Table I, results/table1_v1), and one line per study.
 """
 
 from __future__ import annotations
@@ -57,7 +58,8 @@ from results.tools.tables import (
     table_one,
 )
 
-TABLE_ONE_STUDY = "table1_v1"  # the study whose runs are Table I: results/README.md's headline and table
+TABLE_ONE_STUDY = "table1_v2"  # the study whose runs are Table I: results/README.md's headline and table
+ARCHIVED_TABLE_ONE = "table1_v1"  # v1's Table I: linked from the index as the archive, never its headline
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -410,6 +412,11 @@ def index_text(results_dir: str, reps: int = 2000) -> str:
     table_dir = os.path.join(results_dir, TABLE_ONE_STUDY)
     groups = group_runs(load(os.path.join(table_dir, "data")))
     top = headline(groups, reps=reps, link=f"{TABLE_ONE_STUDY}/README.md") if groups else []
+    archive = os.path.join(results_dir, ARCHIVED_TABLE_ONE)
+    if not top and os.path.isdir(archive):  # until the frozen task's Table I exists: say so, v1's only linked
+        top = [f"**No Table I on the frozen task yet** (its runs: `{TABLE_ONE_STUDY}/`). The archived Table I on "
+               f"MiniThor v1 cannot answer the question (the top README says why): "
+               f"[{ARCHIVED_TABLE_ONE}/]({ARCHIVED_TABLE_ONE}/README.md)."]  # fmt: skip
     text = [
         "# Results",
         "",
@@ -417,14 +424,19 @@ def index_text(results_dir: str, reps: int = 2000) -> str:
         "data/ are its sources). One folder per study: its question, launcher, note, data, plots and sweep log.",
         "",
         *(["  \n".join(top), ""] if top else []),
-        f"## Table I ([{TABLE_ONE_STUDY}/]({TABLE_ONE_STUDY}/README.md))",
+        f"## Table I ([{TABLE_ONE_STUDY}/]({TABLE_ONE_STUDY}/README.md))"
+        if os.path.isdir(table_dir)
+        else f"## Table I (`{TABLE_ONE_STUDY}/`, not started)",
         "",
         table_one(groups) if {"ppo_perception", "ppo_baseline"} & set(groups) else "No Table I runs yet.",
         "",
         "## Studies",
         "",
     ]
-    studies = sorted(studies_in(results_dir), key=lambda d: os.path.basename(d) != TABLE_ONE_STUDY)  # Table I first
+    first = (TABLE_ONE_STUDY, ARCHIVED_TABLE_ONE)  # Table I first, then its v1 archive, then the rest by name
+    studies = sorted(
+        studies_in(results_dir), key=lambda d: first.index(b) if (b := os.path.basename(d)) in first else 2
+    )
     for study_dir in studies:
         title, answer, _ = read_note(study_dir)
         name = os.path.basename(study_dir)
@@ -473,7 +485,7 @@ def main(argv=None) -> None:
         data_dir = os.path.join(study_dir, "data")
         if not args.no_collect:
             print(f"collected {collect(args.runs, data_dir, args.recollect)} runs from {args.runs}/ into {data_dir}/")
-        is_table_one = os.path.basename(study_dir) == TABLE_ONE_STUDY
+        is_table_one = os.path.basename(study_dir) in (TABLE_ONE_STUDY, ARCHIVED_TABLE_ONE)
         print(f"wrote {write_readme(load(data_dir), study_dir, with_headline=is_table_one)}")
     results_dir = os.path.dirname(studies[0]) if studies else "results"
     with open(os.path.join(results_dir, "README.md"), "w") as f:  # the index, whichever studies changed
@@ -484,7 +496,10 @@ def main(argv=None) -> None:
         link = os.path.relpath(os.path.join(table_dir, "README.md"), os.path.dirname(os.path.abspath(args.headline)))
         groups = group_runs(load(os.path.join(table_dir, "data")))
         lines = headline(groups, link=link)
-        lines = lines and [*lines, "", table_one(groups)]  # README.md shows Table I itself, not only its headline
+        if not lines:  # no Table I runs yet: the headline README.md has stays
+            print(f"no Table I runs in {table_dir}/data: the headline of {args.headline} is left as it is")
+            return
+        lines = [*lines, "", table_one(groups)]  # README.md shows Table I itself, not only its headline
         print(f"headline {'written to' if write_headline(args.headline, lines) else 'NOT written to'} {args.headline}")
 
 

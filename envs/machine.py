@@ -26,6 +26,13 @@ def has_amx():
     return "amx_bf16" in cpu_info("flags").split()
 
 
+def has_avx512():
+    return "avx512f" in cpu_info("flags").split()
+
+
 def describe_machine():
-    """One line for logs and benchmark output, e.g. 'AMD EPYC, 2 cores, AMX: no'."""
-    return f"{cpu_model()}, {os.cpu_count()} cores, AMX: {'yes' if has_amx() else 'no'}"
+    """One line for logs and benchmark output, e.g. 'AMD EPYC, 2 cores, AVX-512: no, AMX: no'. The same model name
+    comes with and without AVX-512 here, and the two differ in speed (and in float rounding where a library picks its
+    kernels by it), so the line says which."""
+    yes_no = {True: "yes", False: "no"}
+    return f"{cpu_model()}, {os.cpu_count()} cores, AVX-512: {yes_no[has_avx512()]}, AMX: {yes_no[has_amx()]}"

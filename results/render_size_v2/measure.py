@@ -29,7 +29,7 @@ import numpy as np
 
 import run_utils
 from envs import episodes, thor
-from envs.machine import cpu_model
+from envs.machine import describe_machine
 from envs.minithor import AGENT_Y, Controller
 
 HERE = Path(__file__).resolve().parent
@@ -39,7 +39,7 @@ SMALL_PIXELS = 64  # a mask under this many pixels is a few pixels across
 
 
 def machine():
-    return dict(cpu=cpu_model(), git_commit=run_utils.git_state()[0], date=time.strftime("%Y-%m-%d"))
+    return dict(cpu=describe_machine(), git_commit=run_utils.git_state()[0], date=time.strftime("%Y-%m-%d"))
 
 
 def agent_views(scene, rng, layouts_per_scene, poses_per_layout):

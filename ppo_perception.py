@@ -22,7 +22,9 @@ from torch.distributions.categorical import Categorical
 
 import run_utils  # isort:skip
 from perception.cache import default_cache_dir  # isort:skip
-from perception.yolo_sam import Perception, overlay, task_weights, weights_mismatch  # isort:skip
+from perception.overlay import overlay  # isort:skip
+from perception.weights import task_weights, weights_mismatch  # isort:skip
+from perception.yolo_sam import Perception  # isort:skip
 
 EVAL_EPISODES = 20  # episodes of each periodic evaluation (about +/- 10 points of binomial noise)
 CHECKPOINT_INTERVAL = 10  # iterations between checkpoints (and one at the end and on SIGINT/SIGTERM)

@@ -16,18 +16,16 @@ import numpy as np
 import torch
 from segment_anything import SamPredictor
 
-from perception.yolo_sam import (
-    DEFAULT_SAM_CHECKPOINT,
-    DEFAULT_SAM_TYPE,
-    DEFAULT_YOLO_WEIGHTS,
-    Perception,
+from perception.encoding import encode_detections
+from perception.segmenter import (
     add_box_logit_prior,
     box_mask_prompt,
     build_sam,
-    encode_detections,
     sam_predict_batched,
     uses_box_mask_prompt,
 )
+from perception.weights import DEFAULT_SAM_CHECKPOINT, DEFAULT_SAM_TYPE, DEFAULT_YOLO_WEIGHTS
+from perception.yolo_sam import Perception
 
 
 @torch.no_grad()

@@ -26,20 +26,12 @@ import torch
 import tyro
 
 from envs.episodes import same_share
+from perception.boxes import box_iou, box_masks, boxes_from_masks
 from perception.dataset import load_masks
-from perception.vocabulary import TARGETS, VOCABULARY, label_types
-from perception.yolo_sam import (
-    CLASSES,
-    DEFAULT_SAM_CHECKPOINT,
-    DEFAULT_SAM_TYPE,
-    DEFAULT_YOLO_WEIGHTS,
-    THOR_TO_COCO,
-    Perception,
-    box_iou,
-    box_masks,
-    boxes_from_masks,
-    sam_predict_batched,
-)
+from perception.segmenter import sam_predict_batched
+from perception.vocabulary import TARGETS, THOR_TO_COCO, VOCABULARY, label_types
+from perception.weights import DEFAULT_SAM_CHECKPOINT, DEFAULT_SAM_TYPE, DEFAULT_YOLO_WEIGHTS
+from perception.yolo_sam import CLASSES, Perception
 
 
 @dataclass

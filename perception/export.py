@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import tyro
 
-from perception.yolo_sam import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS, Perception
+from perception.weights import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS
+from perception.yolo_sam import Perception
 
 
 @dataclass

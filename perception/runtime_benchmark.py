@@ -21,7 +21,9 @@ from segment_anything.utils.transforms import ResizeLongestSide
 
 from envs.machine import cpu_model, describe_machine
 from perception import runtime as rt
-from perception.yolo_sam import Perception, box_iou, box_mask_prompt
+from perception.boxes import box_iou
+from perception.segmenter import box_mask_prompt
+from perception.yolo_sam import Perception
 
 CONF = 0.05  # ppo_perception.py's default detection threshold
 

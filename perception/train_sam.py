@@ -9,8 +9,9 @@ import torch
 import torch.nn.functional as F
 import tyro
 
+from perception.boxes import box_masks, boxes_from_masks
 from perception.evaluate import load_split, mask_iou
-from perception.yolo_sam import box_masks, boxes_from_masks, build_sam_mini, sam_decode, sam_embed
+from perception.segmenter import build_sam_mini, sam_decode, sam_embed
 
 
 @dataclass
@@ -38,7 +39,7 @@ class Args:
     init: str = ""
     """continue from this checkpoint (the same format as --out) instead of a random init"""
     box_logit_prior: float = 4.0
-    """the box prior on the mask logits (yolo_sam.MINI_SAM_CONFIG); when the model did not have this one, the
+    """the box prior on the mask logits (segmenter.MINI_SAM_CONFIG); when the model did not have this one, the
     decoder's mask output layers start at zero, so training starts from the filled boxes"""
     val_data: str = ""
     """dataset whose val split is evaluated at the end (default: --data)"""

@@ -38,49 +38,21 @@ import numpy as np
 import torch
 
 from perception import runtime as rt
-from perception.boxes import (  # noqa: F401  (the scripts and tools read them here too)
-    box_iou,
-    box_masks,
-    boxes_from_masks,
-)
+from perception.boxes import box_iou, box_masks
 from perception.cache import DetectionCache, DiskDetectionCache, frame_key
-from perception.encoding import ENCODINGS, encode_detections, resolve_encoding  # noqa: F401  (read here too)
-from perception.overlay import draw_overlay, overlay  # noqa: F401  (the scripts' overlay image reads it here)
-from perception.segmenter import (  # noqa: F401  (the scripts and tools read them here too)
-    MINI_SAM_CONFIG,
-    add_box_logit_prior,
-    box_mask_prompt,
-    build_sam,
-    build_sam_mini,
-    sam_decode,
-    sam_embed,
-    sam_predict_batched,
-    sam_prompt_decode,
-    upscale_masks,
-    uses_box_mask_prompt,
-)
-from perception.vocabulary import TARGETS, THOR_TO_COCO, THOR_WITHOUT_COCO, VOCABULARY, label_types  # noqa: F401
-from perception.weights import (  # noqa: F401  (the scripts and tools read them here too)
+from perception.encoding import encode_detections, resolve_encoding
+from perception.segmenter import build_sam, sam_predict_batched, sam_prompt_decode
+from perception.vocabulary import TARGETS, label_types
+from perception.weights import (
     DEFAULT_SAM_CHECKPOINT,
-    DEFAULT_SAM_TYPE,
     DEFAULT_YOLO_WEIGHTS,
     OFFICIAL_YOLO_URL,
-    SAM_CACHE,
     SAM_CHECKPOINTS,
-    TASK_WEIGHTS,
-    WEIGHTS_DIR,
-    ZIP_MAGIC,
     describe_weights,
-    download_sam_checkpoint,
-    file_digests,
     file_sha256,
     is_online,
-    load_sam_state,
-    load_torch_file,
     sam_type_of,
-    task_weights,
     torch_file_problem,
-    weights_mismatch,
     weights_record,
 )
 

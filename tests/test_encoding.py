@@ -6,6 +6,8 @@ import pytest
 from perception import encoding as pe
 from perception import vocabulary as vocab
 from perception import yolo_sam as ys
+from perception.boxes import boxes_from_masks
+from perception.weights import DEFAULT_YOLO_WEIGHTS, file_sha256
 
 
 def hand_detections():
@@ -16,7 +18,7 @@ def hand_detections():
     masks[1, 4:8, 0:4] = True
     masks[2, 5:7, 5:7] = True
     return dict(
-        boxes=ys.boxes_from_masks(masks),
+        boxes=boxes_from_masks(masks),
         scores=np.array([0.6, 0.9, 0.3], np.float32),
         match=np.array([[1], [0], [0]], bool),
         labels=["Mug", "Fridge", "Vase"],
@@ -101,7 +103,7 @@ def test_an_unknown_encoding_names_the_choices():
 def test_ground_truth_keeps_the_encodings_types():
     masks = np.zeros((3, 8, 8), bool)
     masks[0, 0, 0] = masks[1, 1, 1] = masks[2, 2, 2] = True
-    gt = dict(types=["Mug", "Fridge", "CounterTop"], boxes=ys.boxes_from_masks(masks), masks=masks)
+    gt = dict(types=["Mug", "Fridge", "CounterTop"], boxes=boxes_from_masks(masks), masks=masks)
     frames = np.zeros((1, 8, 8, 3), np.uint8)
     for name, kept in (("targets", ["Mug"]), ("semantic", ["Mug", "Fridge"])):
         p = ys.Perception(masks="gt", detections="gt", encoding=name)
@@ -141,5 +143,5 @@ def test_a_checkpoints_weights_record_names_what_changed():
 
 def test_perception_records_its_weights_by_content():
     p = ys.Perception(masks="box")
-    assert p.record["yolo"]["sha256"] == ys.file_sha256(ys.DEFAULT_YOLO_WEIGHTS) and p.record["sam"] is None
+    assert p.record["yolo"]["sha256"] == file_sha256(DEFAULT_YOLO_WEIGHTS) and p.record["sam"] is None
     assert p.record["encoding"] == "targets" and p.record["kept_types"] == list(ys.CLASSES)

@@ -14,13 +14,32 @@ from perception import (
     weights,  # noqa: E402
 )
 from perception import yolo_sam as ys  # noqa: E402
+from perception.boxes import box_iou, box_masks, boxes_from_masks  # noqa: E402
+from perception.cache import DetectionCache, frame_key  # noqa: E402
 from perception.dataset import load_masks, write_data_yaml, write_sample, yolo_label_lines  # noqa: E402
+from perception.encoding import encode_detections  # noqa: E402
+from perception.overlay import overlay  # noqa: E402
+from perception.segmenter import (  # noqa: E402
+    MINI_SAM_CONFIG,
+    add_box_logit_prior,
+    box_mask_prompt,
+    build_sam,
+    build_sam_mini,
+    sam_predict_batched,
+)
+from perception.vocabulary import THOR_TO_COCO, THOR_WITHOUT_COCO  # noqa: E402
+from perception.weights import (  # noqa: E402
+    DEFAULT_SAM_CHECKPOINT,
+    DEFAULT_YOLO_WEIGHTS,
+    describe_weights,
+    download_sam_checkpoint,
+)
 
 
 @pytest.fixture(scope="module")
 def sam_model():
     torch.manual_seed(0)
-    return ys.build_sam_mini(None)
+    return build_sam_mini(None)
 
 
 @pytest.fixture
@@ -47,7 +66,7 @@ def test_batched_sam_equals_per_image_predictor(sam, multimask, box_prompt):
     # False: the official checkpoints' prompting (boxes only, no box prior on the logits)
     sam.config.update(box_mask_prompt=box_prompt, box_logit_prior=1.0 if box_prompt else 0.0)
     frames, boxes = random_frames_and_boxes()
-    out = ys.sam_predict_batched(sam, frames, boxes, multimask_output=multimask)
+    out = sam_predict_batched(sam, frames, boxes, multimask_output=multimask)
     predictor = SamPredictor(sam)
     for b in range(len(frames)):
         logits, iou, low_res = out[b]
@@ -57,11 +76,11 @@ def test_batched_sam_equals_per_image_predictor(sam, multimask, box_prompt):
             mask_input = None
             if box_prompt:
                 model_box = torch.as_tensor(predictor.transform.apply_boxes(box[None], (128, 128)))
-                mask_input = ys.box_mask_prompt(sam, model_box)[0].numpy()
+                mask_input = box_mask_prompt(sam, model_box)[0].numpy()
             m_ref, iou_ref, low_ref = predictor.predict(
                 box=box, mask_input=mask_input, multimask_output=multimask, return_logits=True
             )
-            m_ref = ys.add_box_logit_prior(sam, torch.as_tensor(m_ref)[None], box[None], 128, 128)[0].numpy()
+            m_ref = add_box_logit_prior(sam, torch.as_tensor(m_ref)[None], box[None], 128, 128)[0].numpy()
             np.testing.assert_allclose(logits[i].numpy(), m_ref, atol=1e-4)
             np.testing.assert_allclose(iou[i].numpy(), iou_ref, atol=1e-5)
             np.testing.assert_allclose(low_res[i].numpy(), low_ref, atol=1e-4)
@@ -72,14 +91,14 @@ def test_batched_sam_equals_per_image_predictor(sam, multimask, box_prompt):
 def test_batched_sam_resizes_like_predictor_for_other_frame_sizes(sam):
     sam.config.update(box_mask_prompt=True, box_logit_prior=1.0)
     frames, boxes = random_frames_and_boxes(B=2, size=96, seed=1)
-    out = ys.sam_predict_batched(sam, frames, boxes)
+    out = sam_predict_batched(sam, frames, boxes)
     predictor = SamPredictor(sam)
     predictor.set_image(frames[0])
     model_boxes = predictor.transform.apply_boxes_torch(torch.as_tensor(boxes[0]), (96, 96))
     ref, _, _ = predictor.predict_torch(
-        None, None, model_boxes, ys.box_mask_prompt(sam, model_boxes), multimask_output=False, return_logits=True
+        None, None, model_boxes, box_mask_prompt(sam, model_boxes), multimask_output=False, return_logits=True
     )
-    ref = ys.add_box_logit_prior(sam, ref, boxes[0], 96, 96)
+    ref = add_box_logit_prior(sam, ref, boxes[0], 96, 96)
     assert out[0][0].shape == (3, 1, 96, 96)
     np.testing.assert_allclose(out[0][0].numpy(), ref.numpy(), atol=1e-4)
 
@@ -95,19 +114,19 @@ def test_box_logit_prior_starts_at_the_filled_box(sam, tmp_path):
         torch.nn.init.zeros_(mlp.layers[-1].weight)
         torch.nn.init.zeros_(mlp.layers[-1].bias)
     frames, boxes = random_frames_and_boxes(B=2)
-    logits = ys.sam_predict_batched(zeroed, frames, boxes)[0][0]
-    inside = ys.box_masks(boxes[0], 128, 128)
+    logits = sam_predict_batched(zeroed, frames, boxes)[0][0]
+    inside = box_masks(boxes[0], 128, 128)
     np.testing.assert_array_equal(logits[:, 0].numpy(), np.where(inside, 2.0, -2.0))
     old = dict(zeroed.config)
     del old["box_logit_prior"]
     torch.save(dict(config=old, model=zeroed.state_dict()), tmp_path / "old.pt")
-    assert ys.build_sam_mini(str(tmp_path / "old.pt")).config["box_logit_prior"] == 0.0
-    assert ys.build_sam_mini(None).config["box_logit_prior"] == ys.MINI_SAM_CONFIG["box_logit_prior"] > 0
+    assert build_sam_mini(str(tmp_path / "old.pt")).config["box_logit_prior"] == 0.0
+    assert build_sam_mini(None).config["box_logit_prior"] == MINI_SAM_CONFIG["box_logit_prior"] > 0
 
 
 def test_batched_sam_frames_without_boxes(sam):
     frames, _ = random_frames_and_boxes(B=2)
-    out = ys.sam_predict_batched(sam, frames, [np.zeros((0, 4), np.float32)] * 2)
+    out = sam_predict_batched(sam, frames, [np.zeros((0, 4), np.float32)] * 2)
     assert [o[0].shape for o in out] == [(0, 1, 128, 128)] * 2
 
 
@@ -117,7 +136,7 @@ def hand_gt():
     masks[0, 1:3, 1:4] = True
     masks[1, 5:7, 4:7] = True
     masks[2, 7, :] = True
-    return dict(types=["Mug", "Apple", "CounterTop"], boxes=ys.boxes_from_masks(masks), masks=masks)
+    return dict(types=["Mug", "Apple", "CounterTop"], boxes=boxes_from_masks(masks), masks=masks)
 
 
 def test_encoding_layout_from_ground_truth():
@@ -133,7 +152,7 @@ def test_encoding_layout_from_ground_truth():
     np.testing.assert_array_equal(enc[0, 1].numpy(), np.maximum(mug, apple))  # CounterTop is not a known type
     np.testing.assert_array_equal(enc[0, 2].numpy(), mug)  # ground-truth confidence is 1
     np.testing.assert_array_equal(enc[1, 0].numpy(), apple)  # target = Apple
-    assert ys.overlay(frames[1], dets[1], 1).shape == (16, 16, 3)
+    assert overlay(frames[1], dets[1], 1).shape == (16, 16, 3)
 
 
 def test_encoding_confidence_and_box_masks():
@@ -142,9 +161,9 @@ def test_encoding_confidence_and_box_masks():
         scores=np.array([0.5, 0.9, 0.3], np.float32),
         match=np.array([[1, 0], [1, 0], [0, 1]], bool),
     )
-    d["masks"] = ys.box_masks(d["boxes"], 8, 8)
+    d["masks"] = box_masks(d["boxes"], 8, 8)
     assert d["masks"][0].sum() == 16 and d["masks"][0][:4, :4].all()
-    enc = ys.encode_detections([d], np.array([0]), 8, 8).numpy()[0]
+    enc = encode_detections([d], np.array([0]), 8, 8).numpy()[0]
     assert enc[2, 0, 0] == 0.5 and enc[2, 3, 3] == pytest.approx(0.9) and enc[2, 5, 5] == pytest.approx(0.9)
     assert enc[0, 0, 7] == 0 and enc[1, 0, 7] == 1  # the other type is an object but not the target
     assert enc[:, 7, 0].sum() == 0
@@ -173,7 +192,7 @@ def test_perception_with_tiny_yolo_and_sam_runs(sam):
     enc, dets = p.encode(frames, np.array([0, 3, 5]), return_detections=True)
     assert enc.shape == (3, 3, 128, 128)
     assert ((enc >= 0) & (enc <= 1)).all()
-    assert ys.overlay(frames[0], dets[0], 0).shape == (256, 256, 3)
+    assert overlay(frames[0], dets[0], 0).shape == (256, 256, 3)
 
 
 def test_missing_weights_errors(tmp_path):
@@ -182,13 +201,13 @@ def test_missing_weights_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="nope.pt"):
         ys.load_yolo(str(tmp_path / "nope.pt"))
     with pytest.raises(FileNotFoundError, match=r"sam_vit_b_01ec64\.pth.*dl\.fbaipublicfiles\.com"):
-        ys.download_sam_checkpoint("vit_b", cache_dir=tmp_path)
+        download_sam_checkpoint("vit_b", cache_dir=tmp_path)
     with pytest.raises(FileNotFoundError, match=r"sam_vit_h_4b8939\.pth"):
-        ys.build_sam("vit_h", "sam_vit_h_4b8939.pth")
+        build_sam("vit_h", "sam_vit_h_4b8939.pth")
     with pytest.raises(FileNotFoundError, match="train_sam"):
-        ys.build_sam("mini", str(tmp_path / "missing.pt"))
+        build_sam("mini", str(tmp_path / "missing.pt"))
     with pytest.raises(ValueError, match="vit_b"):
-        ys.build_sam("vit_x", None)
+        build_sam("vit_x", None)
     with pytest.raises(ValueError, match="sam, box, gt"):
         ys.Perception(masks="points", detections="gt")
 
@@ -210,7 +229,7 @@ BAD_WEIGHTS = [("random bytes", "not a torch .pt file"), ("truncated", "truncate
 
 @pytest.mark.parametrize("kind, words", BAD_WEIGHTS)
 def test_bad_yolo_weights_give_one_line_naming_the_file(kind, words, tmp_path):
-    path = bad_weights_file(kind, ys.DEFAULT_YOLO_WEIGHTS, tmp_path / "yolo.pt")
+    path = bad_weights_file(kind, DEFAULT_YOLO_WEIGHTS, tmp_path / "yolo.pt")
     with pytest.raises(ValueError) as error:
         ys.load_yolo(path)
     message = str(error.value)
@@ -224,9 +243,9 @@ def test_bad_yolo_weights_give_one_line_naming_the_file(kind, words, tmp_path):
     "sam_type, kind, words", [("mini", *bad) for bad in BAD_WEIGHTS] + [("vit_b", *bad) for bad in BAD_WEIGHTS[:2]]
 )
 def test_bad_sam_checkpoints_give_one_line_naming_the_file(sam_type, kind, words, tmp_path):
-    path = bad_weights_file(kind, ys.DEFAULT_SAM_CHECKPOINT, tmp_path / "sam.pt")
+    path = bad_weights_file(kind, DEFAULT_SAM_CHECKPOINT, tmp_path / "sam.pt")
     with pytest.raises(ValueError) as error:
-        ys.build_sam(sam_type, path)
+        build_sam(sam_type, path)
     message = str(error.value)
     assert message.startswith(f"SAM checkpoint '{path}': ") and words in message and "\n" not in message, message
     if kind == "foreign":
@@ -236,14 +255,14 @@ def test_bad_sam_checkpoints_give_one_line_naming_the_file(sam_type, kind, words
 def test_a_sam_checkpoint_of_another_shape_gives_one_line(sam, tmp_path):
     torch.save(dict(config=dict(sam.config, encoder_depth=2), model=sam.state_dict()), tmp_path / "sam.pt")
     with pytest.raises(ValueError, match=r"sam\.pt': not a mini SAM checkpoint \(0 missing and \d+ unexpected"):
-        ys.build_sam_mini(str(tmp_path / "sam.pt"))
+        build_sam_mini(str(tmp_path / "sam.pt"))
 
 
 def test_class_mapping():
-    assert ys.THOR_TO_COCO["Mug"] == ys.THOR_TO_COCO["Cup"] == "cup"
-    assert ys.THOR_TO_COCO["ButterKnife"] == "knife" and ys.THOR_TO_COCO["CellPhone"] == "cell phone"
-    assert ys.THOR_TO_COCO["HousePlant"] == "potted plant" and ys.THOR_TO_COCO["Fridge"] == "refrigerator"
-    assert not set(ys.THOR_WITHOUT_COCO) & set(ys.THOR_TO_COCO)
+    assert THOR_TO_COCO["Mug"] == THOR_TO_COCO["Cup"] == "cup"
+    assert THOR_TO_COCO["ButterKnife"] == "knife" and THOR_TO_COCO["CellPhone"] == "cell phone"
+    assert THOR_TO_COCO["HousePlant"] == "potted plant" and THOR_TO_COCO["Fridge"] == "refrigerator"
+    assert not set(THOR_WITHOUT_COCO) & set(THOR_TO_COCO)
     coco = {0: "person", 41: "cup", 43: "knife", 47: "apple"}
     m = ys.class_target_matrix(coco, ("Mug", "Cup", "Bread", "ButterKnife", "Apple"))
     assert m.shape == (48, 5) and m.sum() == 4
@@ -283,7 +302,7 @@ def test_dataset_writer(tmp_path):
 
 def assert_committed_weights():
     """The committed weights are part of the repository: missing, they are a failure, not a skip."""
-    missing = [p for p in (ys.DEFAULT_YOLO_WEIGHTS, ys.DEFAULT_SAM_CHECKPOINT) if not os.path.exists(p)]
+    missing = [p for p in (DEFAULT_YOLO_WEIGHTS, DEFAULT_SAM_CHECKPOINT) if not os.path.exists(p)]
     assert not missing, f"committed weights missing: {missing} (git lfs pull, or a clone that kept them)"
 
 
@@ -302,7 +321,7 @@ def test_direct_yolo_equals_predict(weights, imgsz):
     back)."""
     if weights == "default":
         assert_committed_weights()
-        weights, conf, targets = ys.DEFAULT_YOLO_WEIGHTS, 0.05, ys.CLASSES
+        weights, conf, targets = DEFAULT_YOLO_WEIGHTS, 0.05, ys.CLASSES
     else:
         torch.manual_seed(0)
         conf, targets = 0.0, tuple(str(c) for c in range(10))  # a yaml-built model's class names are "0", "1", ...
@@ -397,7 +416,7 @@ def test_bf16_on_cpu_casts_backbones_and_agrees_with_fp32(default_perception):
     for a, b in zip(dets16, ref):  # bf16 boxes land on the fp32 ones (same class, IoU > 0.8)
         total += len(b["boxes"])
         if len(a["boxes"]) and len(b["boxes"]):
-            iou = ys.box_iou(b["boxes"], a["boxes"]) * (np.array(b["labels"])[:, None] == np.array(a["labels"]))
+            iou = box_iou(b["boxes"], a["boxes"]) * (np.array(b["labels"])[:, None] == np.array(a["labels"]))
             matched += int((iou.max(1) > 0.8).sum())
     assert total >= 5 and matched >= 0.8 * total
 
@@ -433,9 +452,9 @@ def test_weights_are_named_with_their_sha256(tmp_path):
     import hashlib
 
     (tmp_path / "w.pt").write_bytes(b"weights")
-    line = ys.describe_weights(str(tmp_path / "w.pt"), "mini", None)
+    line = describe_weights(str(tmp_path / "w.pt"), "mini", None)
     assert line == f"yolo w.pt sha256:{hashlib.sha256(b'weights').hexdigest()[:12]}; sam mini random init"
-    assert ys.describe_weights(None, None, None) == "yolo none (gt detections); sam none (box or gt masks)"
+    assert describe_weights(None, None, None) == "yolo none (gt detections); sam none (box or gt masks)"
 
 
 def test_detection_cache_gives_exactly_the_computed_encoding(default_perception):
@@ -452,9 +471,9 @@ def test_detection_cache_gives_exactly_the_computed_encoding(default_perception)
     np.testing.assert_array_equal(again, computed[::-1])
     # the first call's 9 lookups all miss (its 3 repeats are computed once, with their first); the second's 9 hit
     assert cached.cache.lookups == 18 and cached.cache.hits == 9
-    assert len(cached.cache) == len({ys.frame_key(f) for f in frames}) >= 3  # a blocked move repeats a frame too
-    small = ys.DetectionCache(max_bytes=1)  # room for none: every put is evicted again
-    small.put(b"k", cached.cache.get(ys.frame_key(frames[0])))
+    assert len(cached.cache) == len({frame_key(f) for f in frames}) >= 3  # a blocked move repeats a frame too
+    small = DetectionCache(max_bytes=1)  # room for none: every put is evicted again
+    small.put(b"k", cached.cache.get(frame_key(frames[0])))
     assert len(small) == 0 and small.bytes == 0
 
 
@@ -492,7 +511,7 @@ def test_disk_cache_is_shared_exact_and_per_setting(default_perception, tmp_path
     computed = default_perception.encode(frames, targets).numpy()
     first = ys.Perception(cache_dir=tmp_path)
     np.testing.assert_array_equal(first.encode(frames, targets).numpy(), computed)
-    assert first.computed == len({ys.frame_key(f) for f in frames}) == len(first.disk_cache) > 0
+    assert first.computed == len({frame_key(f) for f in frames}) == len(first.disk_cache) > 0
     second = ys.Perception(cache_dir=tmp_path)  # no memory cache: disk only
     assert second.disk_cache.path == first.disk_cache.path
     np.testing.assert_array_equal(second.encode(frames, targets).numpy(), computed)
@@ -563,5 +582,5 @@ def test_frame_key_is_exact():
     a = np.zeros((4, 4, 3), np.uint8)
     b = a.copy()
     b[3, 3, 2] = 1
-    assert ys.frame_key(a) == ys.frame_key(a.copy()) != ys.frame_key(b)
-    assert ys.frame_key(a) != ys.frame_key(a.reshape(4, 12, 1))  # same bytes, another shape
+    assert frame_key(a) == frame_key(a.copy()) != frame_key(b)
+    assert frame_key(a) != frame_key(a.reshape(4, 12, 1))  # same bytes, another shape

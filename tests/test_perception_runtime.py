@@ -11,7 +11,10 @@ os.environ.setdefault("YOLO_OFFLINE", "1")
 
 from perception import runtime as rt  # noqa: E402
 from perception import yolo_sam as ys  # noqa: E402
+from perception.boxes import box_iou  # noqa: E402
 from perception.runtime_benchmark import held_out_frames  # noqa: E402
+from perception.segmenter import build_sam_mini, upscale_masks  # noqa: E402
+from perception.weights import DEFAULT_SAM_CHECKPOINT, DEFAULT_YOLO_WEIGHTS  # noqa: E402
 
 CONF = 0.05  # ppo_perception.py's default threshold: more boxes, and more of them near the threshold, than 0.25
 SCORE_MARGIN = 1e-3  # a detection this close to the threshold may be kept by one runtime and not the other
@@ -21,7 +24,7 @@ BOX_IOU, MASK_IOU = 0.99, 0.98
 def committed_weights():
     import onnxruntime  # noqa: F401  (in requirements.txt: missing, it is a failure)
 
-    missing = [p for p in (ys.DEFAULT_YOLO_WEIGHTS, ys.DEFAULT_SAM_CHECKPOINT) if not os.path.exists(p)]
+    missing = [p for p in (DEFAULT_YOLO_WEIGHTS, DEFAULT_SAM_CHECKPOINT) if not os.path.exists(p)]
     assert not missing, f"committed weights missing: {missing}"  # part of the repository: a failure, not a skip
 
 
@@ -54,7 +57,7 @@ def test_onnxruntime_matches_torch_on_held_out_frames(both, frames):
     matched = 0
     for dt, do in zip(dets_t, dets_o):
         for a, b in ((dt, do), (do, dt)):  # each way: a's clear detections must be in b
-            iou = ys.box_iou(a["boxes"], b["boxes"]) * (np.array(a["labels"])[:, None] == np.array(b["labels"])[None])
+            iou = box_iou(a["boxes"], b["boxes"]) * (np.array(a["labels"])[:, None] == np.array(b["labels"])[None])
             for i in range(len(a["boxes"])):
                 if a["scores"][i] < CONF + SCORE_MARGIN:
                     continue
@@ -114,12 +117,12 @@ def test_export_is_cached_and_keyed_by_the_weights(both, tmp_path):
     stamps = {k: os.stat(p).st_mtime_ns for k, p in first.items()}
     again = ys.Perception(runtime="onnxruntime").export_paths
     assert again == first and {k: os.stat(p).st_mtime_ns for k, p in again.items()} == stamps
-    ckpt = torch.load(ys.DEFAULT_SAM_CHECKPOINT, weights_only=True)
+    ckpt = torch.load(DEFAULT_SAM_CHECKPOINT, weights_only=True)
     ckpt["model"] = {
         k: v + 1e-3 if k.endswith("mask_decoder.iou_token.weight") else v for k, v in ckpt["model"].items()
     }
     torch.save(ckpt, tmp_path / "sam.pt")
-    yolo = ys.load_yolo(ys.DEFAULT_YOLO_WEIGHTS)
+    yolo = ys.load_yolo(DEFAULT_YOLO_WEIGHTS)
     with torch.no_grad():
         yolo.model.model[0].conv.weight[0, 0, 0, 0] += 1e-3
     yolo.save(tmp_path / "yolo.pt")
@@ -172,10 +175,10 @@ def test_disk_cache_keeps_runtimes_apart(both, tmp_path):
 @pytest.mark.parametrize("input_size, original_size", [((128, 128), (128, 128)), ((96, 128), (96, 128)),
                                                        ((128, 96), (256, 192)), ((128, 128), (64, 64))])  # fmt: skip
 def test_upscale_masks_equals_postprocess_masks(input_size, original_size):
-    sam = ys.build_sam_mini(None)
+    sam = build_sam_mini(None)
     low_res = torch.randn(7, 1, 32, 32) * 10
     ref = sam.postprocess_masks(low_res, input_size, original_size)
-    assert torch.equal(ys.upscale_masks(sam, low_res, input_size, original_size), ref)
+    assert torch.equal(upscale_masks(sam, low_res, input_size, original_size), ref)
 
 
 def test_clipping_equals_scale_boxes_at_the_input_size():

@@ -17,7 +17,7 @@ Budget, on the 2-core AMD EPYC, one torch thread a run: results/pilot_v2/note.md
 import os
 import sys
 
-from perception.yolo_sam import TASK_WEIGHTS
+from perception.weights import TASK_WEIGHTS
 from results.tools.presets import preset
 from results.tools.sweep import launch, sweep_commands
 

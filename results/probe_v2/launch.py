@@ -10,7 +10,7 @@ held-out layouts; the tables come later, at a budget a pilot chooses (issue 31).
 import os
 import sys
 
-from perception.yolo_sam import TASK_WEIGHTS
+from perception.weights import TASK_WEIGHTS
 from results.tools.sweep import launch, sweep_commands
 
 EXTRA = (

@@ -170,7 +170,8 @@ def detector_quality(sizes, frames):
     import torch
 
     from perception import evaluate
-    from perception.yolo_sam import TASK_WEIGHTS, Perception
+    from perception.weights import TASK_WEIGHTS
+    from perception.yolo_sam import Perception
 
     torch.set_num_threads(1)
     yolo, sam = TASK_WEIGHTS["v2"]
@@ -198,7 +199,8 @@ def finetune(size, hours, frames, test_frames, runs="runs/perception"):
     import torch
 
     from perception import dataset, evaluate
-    from perception.yolo_sam import TASK_WEIGHTS, Perception
+    from perception.weights import TASK_WEIGHTS
+    from perception.yolo_sam import Perception
 
     torch.set_num_threads(1)
     yolo, sam = TASK_WEIGHTS["v2"]

@@ -71,7 +71,8 @@ def policy_of(run_dir: str):
 
     size = getattr(args, "policy_input_size", run_utils.PRE_FLAG_VALUES["policy_input_size"])
     if hasattr(script, "perceive"):
-        from perception.yolo_sam import Perception, task_weights
+        from perception.weights import task_weights
+        from perception.yolo_sam import Perception
 
         yolo_weights, sam_checkpoint = task_weights(args.task, args.yolo_weights, args.sam_checkpoint)  # as the run did
         perception = Perception(yolo_weights=yolo_weights, sam_checkpoint=sam_checkpoint, masks=args.masks,

@@ -10,7 +10,8 @@ ppo_perception's --conf trades; perception.evaluate gives the detector's mAP50.
 import numpy as np
 
 from envs.thor import ThorPickupEnv, scene_list
-from perception.yolo_sam import Perception, box_iou
+from perception.boxes import box_iou
+from perception.yolo_sam import Perception
 from results.tools.reference_policies import EVAL_SEED_OFFSET
 
 MIN_PIXELS, MIN_IOU, EPISODES, STEPS = 20, 0.3, 12, 60

@@ -11,7 +11,7 @@ What it computes, the way a GPU rasterizer does:
     order never matters, and RGB, depth and masks all come from the same face ids: they agree pixel for pixel.
   - `shade_runs`: per pixel, its face's lit colour times 1 + contrast x the face texture's pattern at the surface
     point (envs/appearance.py describes the materials), from a pose's static scene cached as runs of one face id
-    (`encode_runs`: ~7 KB a pose at 256 px, so a kitchen's every pose fits); `shade_and_look_up` the objects' pixels
+    (`encode_runs`: ~6 KB a pose at 256 px, so a kitchen's every pose fits); `shade_and_look_up` the objects' pixels
     over it and, in the same pass, every pixel's instance and optionally its depth (the segmentation colours are
     drawn by Event when read).
 
@@ -117,7 +117,7 @@ def draw_polygons(buf, planes, quads, face_ids, xn, yn, f, near):
 @njit(cache=True, nogil=True)
 def encode_runs(buf):
     """A face-id buffer (H, W) as runs of one id in row-major order: (starts (runs + 1,) int32, the last the pixel
-    count; ids (runs,) int16). A pose's static scene has about a thousand runs at 256 px: some 7 KB instead of 128."""
+    count; ids (runs,) int16). A pose's static scene has about a thousand runs at 256 px: some 6 KB instead of 128."""
     flat = buf.ravel()
     n = 1
     for i in range(1, flat.size):

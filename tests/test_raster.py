@@ -187,7 +187,7 @@ def test_the_static_scenes_are_kept_as_runs_within_the_byte_budget(monkeypatch):
     for action in ("RotateLeft", "LookDown", "RotateLeft", "LookUp"):
         c.step(action=action)
     entries = list(cache.values())
-    assert len(entries) >= 3 and cache.nbytes == sum(starts.nbytes + ids.nbytes for starts, ids, _ in entries)
+    assert len(entries) >= 3 and cache.nbytes == sum(a.nbytes for entry in entries for a in entry)  # runs, planes
     # each entry decodes to the pose's static buffer; over budget, the least recently used go first
     buf, _ = c._static()
     assert buf.dtype == np.int32 and buf.shape == (64, 64) and (buf > 0).any()
@@ -196,4 +196,4 @@ def test_the_static_scenes_are_kept_as_runs_within_the_byte_budget(monkeypatch):
     c.step(action="RotateRight")  # a pose already seen: a hit, nothing added
     c.step(action="MoveAhead")
     assert len(cache) == 1 and next(iter(cache)) != newest  # only the newest pose's runs stay
-    assert cache.nbytes == sum(starts.nbytes + ids.nbytes for starts, ids, _ in cache.values())
+    assert cache.nbytes == sum(a.nbytes for entry in cache.values() for a in entry)

@@ -73,13 +73,13 @@ class RenderMixin:
 
     def _keep_static(self, key, buf, planes):
         """Cache the pose's static scene: v1's as an int16 buffer, v2's as runs (raster.encode_runs), so that every
-        pose of a kitchen fits (FloorPlan1 at 256 px: 2,064 poses, about 15 MB of runs against 264 MB of buffers)."""
+        pose of a kitchen fits (FloorPlan1 at 256 px: 2,064 poses, 13 MB of runs and 8 MB of planes; as buffers,
+        264 MB)."""
         hit = (buf.astype(np.int16),) if self.minithorVersion == "v1" else raster.encode_runs(buf)
         self._cache[key] = hit = (*hit, planes)
-        self._cache.nbytes += sum(a.nbytes for a in hit[:-1])
+        self._cache.nbytes += sum(a.nbytes for a in hit)  # the planes too: 4 KB a pose beside 6 KB of runs
         while self._cache.nbytes > CACHE_BYTES and len(self._cache) > 1:
-            *old, _ = self._cache.popitem(last=False)[1]  # its arrays, then its planes
-            self._cache.nbytes -= sum(a.nbytes for a in old)
+            self._cache.nbytes -= sum(a.nbytes for a in self._cache.popitem(last=False)[1])
         return hit
 
     def _static_runs(self):

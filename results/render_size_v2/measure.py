@@ -126,26 +126,29 @@ def late_sps(run_dir, skip=0.5):
     return (events[-1].step - first.step) / (events[-1].wall_time - first.wall_time)
 
 
-def script_sps(sizes, steps, old_tree=None, scripts=("ppo_baseline", "ppo_perception")):
+def script_sps(sizes, steps, old_tree=None, scripts=("ppo_baseline", "ppo_perception"), rounds=1):
     """Both scripts' SPS at each render size over the second half of a run of `steps` (one thread, FloorPlan1, no
-    evaluation); with old_tree, that checkout's scripts at their 128 px first (today's figure)."""
+    evaluation); with old_tree, that checkout's scripts at their 128 px first (today's figure). rounds > 1: the whole
+    set again, interleaved, each figure a list of one SPS per round (the machine's speed drifts between runs)."""
     trees = [("new", HERE.parents[1], size) for size in sizes]
     if old_tree:
         trees.insert(0, ("old", Path(old_tree).resolve(), 128))
     out = {}
-    for tree, path, size in trees:
-        env = dict(os.environ, PYTHONPATH=str(path))
-        for script in scripts:
-            size_flag = ["--render-size", str(size)] if tree == "new" else []
-            with tempfile.TemporaryDirectory() as tmp:
-                cmd = [sys.executable, str(path / f"{script}.py"), "--scene", "FloorPlan1", *size_flag,
-                       "--total-timesteps", str(steps), "--threads", "1", "--eval-interval", "0",
-                       "--final-eval-episodes", "1", "--backend", "minithor"]  # fmt: skip
-                subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, check=True)
-                sps = late_sps(next(Path(tmp, "runs").glob("FloorPlan1__*")))
-            out.setdefault(tree, {}).setdefault(script, {})[size] = round(sps, 1)
-            print(tree, script, size, round(sps, 1), flush=True)
-    return dict(steps=steps, sps=out, old_tree=old_tree, **machine())
+    for _ in range(rounds):
+        for tree, path, size in trees:
+            env = dict(os.environ, PYTHONPATH=str(path))
+            for script in scripts:
+                size_flag = ["--render-size", str(size)] if tree == "new" else []
+                with tempfile.TemporaryDirectory() as tmp:
+                    cmd = [sys.executable, str(path / f"{script}.py"), "--scene", "FloorPlan1", *size_flag,
+                           "--total-timesteps", str(steps), "--threads", "1", "--eval-interval", "0",
+                           "--final-eval-episodes", "1", "--backend", "minithor"]  # fmt: skip
+                    subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, check=True)
+                    sps = round(late_sps(next(Path(tmp, "runs").glob("FloorPlan1__*"))), 1)
+                figures = out.setdefault(tree, {}).setdefault(script, {})
+                figures[size] = [*figures.get(size, []), sps] if rounds > 1 else sps
+                print(tree, script, size, sps, flush=True)
+    return dict(steps=steps, rounds=rounds, sps=out, old_tree=old_tree, **machine())
 
 
 IGNORED_PIXELS_AT_128 = 16  # ground truth smaller than this at 128 px (the same share of larger frames) is ignored
@@ -232,7 +235,9 @@ def main(argv=None):
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
     parser.add_argument("--old-tree", help="speed, sps: a checkout of the older code, measured beside this one")
     parser.add_argument("--steps", type=int, default=None, help="speed: benchmark steps; sps: steps per run")
-    parser.add_argument("--rounds", type=int, default=2, help="speed: interleaved rounds")
+    parser.add_argument(
+        "--rounds", type=int, default=None, help="speed (default 2), sps (default 1): interleaved rounds"
+    )
     parser.add_argument("--layouts", type=int, default=5, help="sizes: training layouts per kitchen")
     parser.add_argument("--poses", type=int, default=10, help="sizes: agent poses per layout")
     parser.add_argument("--scripts", nargs="+", default=["ppo_baseline", "ppo_perception"], help="sps: which")
@@ -245,9 +250,9 @@ def main(argv=None):
     if args.what == "sizes":
         result = object_sizes(args.sizes, thor.SCENE_SPLITS["train"], args.layouts, args.poses)
     elif args.what == "speed":
-        result = renderer_speed(args.sizes, args.old_tree, args.steps or 3000, args.rounds)
+        result = renderer_speed(args.sizes, args.old_tree, args.steps or 3000, args.rounds or 2)
     elif args.what == "sps":
-        result = script_sps(args.sizes, args.steps or 12288, args.old_tree, args.scripts)
+        result = script_sps(args.sizes, args.steps or 12288, args.old_tree, args.scripts, args.rounds or 1)
     elif args.what == "finetune":
         if len(args.sizes) != 1:
             parser.error("finetune takes one --sizes value per process (run two processes for two sizes)")

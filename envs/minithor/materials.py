@@ -91,11 +91,15 @@ class MaterialsMixin:
         # when the static scene is shaded (_static_frame); the other rows are never read
         coefficients = np.empty((len(t1), 8), np.float32)
         fpo, first = self._faces_per_object, self._n_static + 1
-        rows = (first + fpo * self._drawn_objects[:, None] + np.arange(fpo)).ravel()
-        raster.texture_coefficients(rows, t1, t2, origins, m["period"], cam, rot, coefficients)
+        drawn_rows = (first + fpo * self._drawn_objects[:, None] + np.arange(fpo)).ravel()
+
+        def fill_coefficients(face_ids):
+            raster.texture_coefficients(face_ids, t1, t2, origins, m["period"], cam, rot, coefficients)
+
+        fill_coefficients(drawn_rows)
         noise = appearance.NOISE_TABLE
         shading = (planes, self._xn, self._yn_row, lit, m["texture"], m["contrast"], coefficients, noise)
-        frame = self._static_frame(shading, (t1, t2, origins, m["period"], cam, rot))
+        frame = self._static_frame(shading, fill_coefficients)
         h, w = buf.shape
         counts = np.zeros(len(self._ids) + 1, np.int64)
         inst = np.empty((h, w) if self.renderInstanceSegmentation else (1, 1), np.int32)  # the masks' source
@@ -107,14 +111,14 @@ class MaterialsMixin:
         segmented, depth = self.renderInstanceSegmentation, depth if self.renderDepthImage else None
         return frame, inst if segmented else None, counts, depth, (self._face_seg, buf) if segmented else None, cam
 
-    def _static_frame(self, shading, texture_axes):
+    def _static_frame(self, shading, fill_coefficients):
         """A copy of this pose's static scene in RGB, shaded once per pose while the materials and the light stay
-        (most of a frame's pixels; a step then shades only the objects' pixels over it). texture_axes:
-        texture_coefficients' inputs, for the static faces' rows of shading's coefficients."""
+        (most of a frame's pixels; a step then shades only the objects' pixels over it). fill_coefficients(rows):
+        writes those faces' rows of shading's texture coefficients (the static faces' are needed only here)."""
         key = self._pose_key()
         frame = self._static_rgb.get(key)
         if frame is None:
-            raster.texture_coefficients(np.arange(1, self._n_static + 1), *texture_axes, shading[6])
+            fill_coefficients(np.arange(1, self._n_static + 1))
             starts, ids, _ = self._static_runs()
             frame = np.zeros((self.height, self.width, 3), np.uint8)
             raster.shade_runs(starts, ids, *shading, frame)

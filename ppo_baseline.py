@@ -287,7 +287,8 @@ if __name__ == "__main__":
     envs, eval_env = run_utils.make_envs(args)
 
     agent = Agent(envs, 3, args.policy_input_size, machine["precision"], args.prev_action).to(device)  # RGB input
-    optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
+    # foreach: one kernel per step for all parameters (a CPU's default loops over them), the same numbers
+    optimizer = optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5, foreach=True)
 
     # ALGO Logic: Storage setup (obs_prev: prev_action_index())
     view_shape = (3, args.policy_input_size, args.policy_input_size)  # the RGB frame as policy_view() gives it, uint8
@@ -417,7 +418,7 @@ if __name__ == "__main__":
 
                     optimizer.zero_grad()
                     loss.backward()
-                    nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
+                    nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm, foreach=True)
                     optimizer.step()
 
         explained_var = run_utils.explained_variance(b_values, b_returns)

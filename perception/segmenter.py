@@ -49,7 +49,9 @@ MINI_SAM_CONFIG = dict(
 
 
 def build_sam_mini(checkpoint=None, **overrides):
-    """The project's small SAM (segment_anything's own modules, shrunk); a checkpoint carries its config."""
+    """The project's small SAM (segment_anything's own modules, shrunk); a checkpoint carries its config. An
+    img_size override builds it at another input size, the checkpoint's position embeddings interpolated to its
+    grid (e.g. 256 px: a 16x16 grid, 64x64 low-res masks, from weights trained at 128)."""
     state = None
     cfg = dict(MINI_SAM_CONFIG)
     if checkpoint is not None:
@@ -63,6 +65,9 @@ def build_sam_mini(checkpoint=None, **overrides):
         cfg.update(ckpt["config"])
         state = ckpt["model"]
     cfg.update(overrides)
+    if state is not None and cfg["img_size"] != ckpt["config"].get("img_size", MINI_SAM_CONFIG["img_size"]):
+        # another input size (a finer token grid for larger frames): the position embeddings are interpolated
+        state = _resize_sam_state({k: v.float() for k, v in state.items()}, cfg["img_size"], cfg["patch_size"])
     s, p, d = cfg["img_size"], cfg["patch_size"], cfg["prompt_embed_dim"]
     sam = Sam(
         image_encoder=ImageEncoderViT(
@@ -100,11 +105,11 @@ def build_sam_mini(checkpoint=None, **overrides):
 
 
 def _resize_sam_state(state, img_size, patch_size=16):
-    """Interpolate an official checkpoint's absolute and (global-attention) relative position embeddings for an
-    image encoder built at another input size."""
+    """Interpolate a checkpoint's absolute and (global-attention) relative position embeddings for an image
+    encoder built at another input size (official checkpoints: 64x64 at 1024 px; the mini SAM's: its own grid)."""
     state = dict(state)
     g = img_size // patch_size
-    pos = state["image_encoder.pos_embed"]  # (1, 64, 64, C)
+    pos = state["image_encoder.pos_embed"]  # (1, g0, g0, C): 64 x 64 in the official checkpoints
     if pos.shape[1] != g:
         state["image_encoder.pos_embed"] = F.interpolate(
             pos.permute(0, 3, 1, 2), (g, g), mode="bicubic", align_corners=False

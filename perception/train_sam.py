@@ -1,4 +1,5 @@
-# Trains the project's small SAM (segment_anything modules, 128x128 input) on ground-truth masks with box prompts.
+# Trains the project's small SAM (segment_anything modules, 128x128 input; --img-size 256 for a 16x16 token grid) on
+# ground-truth masks with box prompts.
 # The committed weights, their mask IoU and the exact command: README.md, section "Perception".
 import time
 from dataclasses import dataclass
@@ -43,6 +44,9 @@ class Args:
     decoder's mask output layers start at zero, so training starts from the filled boxes"""
     val_data: str = ""
     """dataset whose val split is evaluated at the end (default: --data)"""
+    img_size: int = 0
+    """SAM's input side (a multiple of its 16 px patch): 0 keeps --init's (128 without one); another size
+    interpolates --init's position embeddings to the new token grid (segmenter.build_sam_mini)"""
 
 
 def dice_loss(logits, target):
@@ -53,6 +57,8 @@ def dice_loss(logits, target):
 
 if __name__ == "__main__":
     args = tyro.cli(Args)
+    if args.img_size < 0 or args.img_size % 16:
+        raise SystemExit(f"--img-size {args.img_size}: use 0 (keep --init's) or a multiple of SAM's 16 px patch")
     torch.manual_seed(args.seed)
     torch.set_num_threads(args.threads)
     rng = np.random.default_rng(args.seed)
@@ -63,7 +69,9 @@ if __name__ == "__main__":
         f"train {len(frames)} frames ({len(with_objects)} with objects, {sum(map(len, masks))} masks), "
         f"val {len(val_frames)} frames"
     )
-    sam = build_sam_mini(args.init or None).float().train()
+    sizes = dict(img_size=args.img_size) if args.img_size else {}
+    sam = build_sam_mini(args.init or None, **sizes).float().train()
+    print(f"SAM input {sam.image_encoder.img_size} px: a {sam.image_encoder.img_size // 16}^2 token grid")
     if sam.config["box_logit_prior"] != args.box_logit_prior or not args.init:
         sam.config["box_logit_prior"] = args.box_logit_prior
         for mlp in sam.mask_decoder.output_hypernetworks_mlps:  # logits = the prior: the masks start as the boxes

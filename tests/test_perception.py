@@ -124,6 +124,34 @@ def test_box_logit_prior_starts_at_the_filled_box(sam, tmp_path):
     assert build_sam_mini(None).config["box_logit_prior"] == MINI_SAM_CONFIG["box_logit_prior"] > 0
 
 
+def test_a_mini_sam_built_at_256_keeps_its_weights_on_a_16x16_grid(sam, tmp_path):
+    """train_sam --img-size 256 from a 128 px checkpoint: the position embeddings are interpolated to the 16 x 16 grid
+    (a constant embedding stays that constant), every other weight is the checkpoint's, and with zeroed mask outputs
+    the masks of a 256 px frame start as its filled boxes, exactly."""
+    import copy
+
+    small = copy.deepcopy(sam)
+    with torch.no_grad():
+        small.image_encoder.pos_embed.fill_(0.25)
+        for mlp in small.mask_decoder.output_hypernetworks_mlps:
+            torch.nn.init.zeros_(mlp.layers[-1].weight)
+            torch.nn.init.zeros_(mlp.layers[-1].bias)
+    torch.save(dict(config=small.config, model=small.state_dict()), tmp_path / "sam128.pt")
+    big = build_sam_mini(str(tmp_path / "sam128.pt"), img_size=256)
+    assert big.config["img_size"] == 256 and big.prompt_encoder.image_embedding_size == (16, 16)
+    assert big.image_encoder.pos_embed.shape == (1, 16, 16, small.config["encoder_embed_dim"])
+    torch.testing.assert_close(big.image_encoder.pos_embed, torch.full_like(big.image_encoder.pos_embed, 0.25))
+    assert big.image_encoder.blocks[0].attn.rel_pos_h.shape[0] == 2 * 16 - 1
+    same = [k for k in small.state_dict() if "pos_embed" not in k and ".rel_pos_" not in k]
+    assert all(torch.equal(small.state_dict()[k], big.state_dict()[k]) for k in same)
+    rng = np.random.default_rng(0)
+    frames = rng.integers(0, 256, (1, 256, 256, 3), dtype=np.uint8)
+    boxes = [np.array([[20.0, 30.0, 90.0, 70.0], [150.0, 160.0, 170.0, 200.0]], np.float32)]
+    logits = sam_predict_batched(big, frames, boxes)[0][0]
+    prior = big.config["box_logit_prior"]
+    np.testing.assert_array_equal(logits[:, 0].numpy(), np.where(box_masks(boxes[0], 256, 256), prior, -prior))
+
+
 def test_batched_sam_frames_without_boxes(sam):
     frames, _ = random_frames_and_boxes(B=2)
     out = sam_predict_batched(sam, frames, [np.zeros((0, 4), np.float32)] * 2)

@@ -183,11 +183,52 @@ def save():
     (HERE / "training.json").write_text(json.dumps(rec, indent=1) + "\n")
 
 
+TEST_SETS = dict(paper="FloorPlan1-4's held-out layouts", test="FloorPlan21-25 (never trained on)")
+TARGETS = dict(paper=0.70, test=0.55)  # mAP50 targets (issue 36, item 6); target recall >= 0.90 on both
+
+
+def evaluate_fresh(model, frames):
+    """The committed candidate, with the committed v2 SAM, on `frames` freshly rendered frames of each test set at
+    256 px (held-out layouts only, the whole vocabulary labelled, no pickups), as perception.evaluate scores them:
+    ground truth under 64 px (16 px at 128, the same share) ignored, target recall at ppo_perception's --conf 0.05
+    for targets of >= 100 px. Returns what evaluate.json holds."""
+    import tempfile
+
+    import torch
+
+    from envs.episodes import same_share
+    from perception import dataset, evaluate
+    from perception.vocabulary import VOCABULARY
+    from perception.weights import TASK_WEIGHTS
+    from perception.yolo_sam import Perception
+
+    torch.set_num_threads(1)
+    candidate = record()["candidate"].get(model)
+    if not candidate:
+        raise SystemExit(f"no committed yolov5{model}u candidate in training.json: train and save first")
+    sam = TASK_WEIGHTS["v2"][1]
+    p = Perception(targets=VOCABULARY, yolo_weights=candidate["path"], sam_checkpoint=sam, sam_type="mini",
+                   conf=0.001, runtime="torch")  # fmt: skip
+    min_pixels = round(same_share(16, IMGSZ, IMGSZ))
+    out = dict(model=model, weights=candidate, sam=sam, frames_per_set=frames, min_pixels=min_pixels, sets={})
+    for split, label in TEST_SETS.items():
+        with tempfile.TemporaryDirectory() as tmp:
+            dataset.collect(dataset.Args(out=tmp, frames=frames, val_fraction=1.0, scenes=split, layouts="eval",
+                                         size=IMGSZ, seed=1, pickups=False))  # fmt: skip
+            images, masks, classes = evaluate.load_split(tmp, "val")
+            names = evaluate.data_classes(tmp)
+        r = evaluate.evaluate(p, images, masks, classes, min_pixels=min_pixels, recall_conf=0.05, class_names=names)
+        out["sets"][split] = dict(r, scenes=label, map50_target=TARGETS[split], recall_target=0.90)
+        print(split, json.dumps(out["sets"][split]), flush=True)
+    return dict(out, **machine())
+
+
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", choices=("data", "speed", "train", "save"))
+    parser.add_argument("what", choices=("data", "speed", "train", "save", "evaluate"))
     parser.add_argument("--model", choices=tuple(MODELS), default="n")
     parser.add_argument("--hours", type=float, default=10.0)
+    parser.add_argument("--frames", type=int, default=300, help="evaluate: fresh frames per test set")
     a = parser.parse_args()
     if a.what == "data":
         make_data()
@@ -196,5 +237,7 @@ if __name__ == "__main__":
         (HERE / "speed.json").write_text(json.dumps(out, indent=1))
     elif a.what == "train":
         sys.exit(train(a.model, a.hours))
+    elif a.what == "evaluate":
+        (HERE / f"evaluate_{a.model}.json").write_text(json.dumps(evaluate_fresh(a.model, a.frames), indent=1) + "\n")
     else:
         save()

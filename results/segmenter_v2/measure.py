@@ -1,0 +1,110 @@
+"""A segmenter sized for v2's 256 px frames (issue 36, item 5): the mini SAM built at 256 px (a 16 x 16 token grid,
+64 x 64 low-res masks), fine-tuned from the committed v2 SAM, against that committed SAM (built at 128 px: an 8 x 8
+grid, so it sees a 256 px frame halved) and against the filled box itself, on the same frames and boxes.
+
+    python -m results.detector_vocabulary_v2.measure data                     # the frames, shared with the detector
+    python -m results.segmenter_v2.measure train --img-size 256 --minutes 60  # the 16 x 16 SAM (runs/perception/)
+    python -m results.segmenter_v2.measure train --img-size 128 --minutes 60  # the control: same data and budget
+    python -m results.segmenter_v2.measure evaluate                           # evaluate.json: IoU by size, ms
+
+The data is the vocabulary detector's (results/detector_vocabulary_v2: FloorPlan1-20's training layouts at 256 px,
+never FloorPlan21-25 or an evaluation layout); SAM trains on its train split and is compared on its validation split
+(episodes of their own), prompted with the ground-truth boxes. The control continues the committed SAM at its own
+128 px on the same data for the same time, so that a gain of the 256 px SAM is the grid's, not the extra training's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+RUNS = Path("runs/perception")
+DATA = RUNS / "vocab_v2_data"
+INIT = "perception/weights/sam_mini_minithor_v2.pt"  # the committed v2 SAM (128 px, trained on the 19 targets' masks)
+SIZE_BINS = ((0, 64), (64, 256), (256, 10**9))  # ground-truth mask pixels at 256 px: small, medium, large
+
+
+def trained(img_size):
+    return RUNS / f"sam_mini_v2_vocab_{img_size}.pt"
+
+
+def train(img_size, minutes):
+    """perception.train_sam at img_size from INIT on the data's train split; its log beside this file."""
+    cmd = [sys.executable, "-m", "perception.train_sam", "--data", str(DATA), "--init", INIT, "--img-size",
+           str(img_size), "--minutes", str(minutes), "--threads", "1", "--out", str(trained(img_size))]  # fmt: skip
+    print(" ".join(cmd[1:]), flush=True)
+    log = HERE / f"train_{img_size}_log.txt"
+    with open(log, "w") as f:
+        f.write(f"python {' '.join(cmd[1:])}\n")
+        f.flush()
+        return subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT).returncode
+
+
+def speed(sam, frames, boxes, repeats=10):
+    """Median ms per frame of SAM on batches of 8 frames with their boxes (encoder + decoder, one thread)."""
+    from perception.segmenter import sam_predict_batched
+
+    times = []
+    for r in range(repeats):
+        chunk = slice(8 * r, 8 * r + 8)
+        t = time.process_time()
+        sam_predict_batched(sam, frames[chunk], boxes[chunk])
+        times.append((time.process_time() - t) * 1000 / 8)
+    return float(np.median(times))
+
+
+def evaluate(frames_used):
+    """evaluate.json: per segmenter, mean mask IoU with the ground truth over all validation objects, the round
+    shapes and three size bins, beside the filled box's, and its ms per frame."""
+    import torch
+
+    from envs.appearance import SHAPES
+    from perception.boxes import boxes_from_masks
+    from perception.evaluate import data_classes, load_split, mask_iou
+    from perception.segmenter import build_sam_mini
+    from results.detector_vocabulary_v2.measure import machine
+
+    torch.set_num_threads(1)
+    frames, masks, classes = load_split(DATA, "val")
+    frames, masks, classes = frames[:frames_used], masks[:frames_used], classes[:frames_used]
+    names = data_classes(DATA)
+    pixels = np.concatenate([m.sum((1, 2)) for m in masks])
+    is_round = np.array([names[c] in SHAPES for c in np.concatenate(classes)], bool)
+    groups = dict(all=np.ones(len(pixels), bool), round=is_round)
+    groups.update({f"{lo}-{hi if hi < 10**9 else 'up'} px": (pixels >= lo) & (pixels < hi) for lo, hi in SIZE_BINS})
+    candidates = {"committed (128 px, 8x8)": INIT}
+    candidates.update({f"fine-tuned {s} px ({s // 16}x{s // 16})": str(trained(s)) for s in (128, 256)})
+    boxes = [boxes_from_masks(m) for m in masks]
+    out = dict(frames=len(frames), objects=int(len(pixels)), groups={k: int(v.sum()) for k, v in groups.items()})
+    rows = {}
+    with torch.no_grad():
+        for name, path in candidates.items():
+            if not Path(path).exists():
+                print(f"{name}: {path} not trained here; skipped")
+                continue
+            sam = build_sam_mini(path)
+            ious, box_ious = mask_iou(sam, frames, masks, per_object=True)
+            rows[name] = dict(weights=path, img_size=sam.config["img_size"], ms_per_frame=speed(sam, frames, boxes),
+                              **{g: round(float(ious[m].mean()), 4) for g, m in groups.items()})  # fmt: skip
+            rows["filled box"] = {g: round(float(box_ious[m].mean()), 4) for g, m in groups.items()}
+            print(name, rows[name], flush=True)
+    out.update(segmenters=rows, **machine())
+    (HERE / "evaluate.json").write_text(json.dumps(out, indent=1) + "\n")
+    print("filled box", rows.get("filled box"))
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("what", choices=("train", "evaluate"))
+    parser.add_argument("--img-size", type=int, default=256, help="train: SAM's input side (128 or 256)")
+    parser.add_argument("--minutes", type=float, default=60.0, help="train: wall-clock budget")
+    parser.add_argument("--frames", type=int, default=1050, help="evaluate: validation frames used (all: 1050)")
+    a = parser.parse_args()
+    sys.exit(train(a.img_size, a.minutes) if a.what == "train" else evaluate(a.frames))

@@ -48,8 +48,8 @@ class Args:
     """MiniThor v2 (no free wins, varied looks, held-out evaluation layouts), or v1, the committed v1 results' task"""
     render_size: Optional[int] = None
     """the frame's side in pixels, as the simulator renders it (default: the task's, v2 256, v1 128; README)"""
-    policy_input_size: int = 64
-    """the side of the CNN's square input, area-resized from the frame (both agents alike; 64: 5x cheaper than 128)"""
+    policy_input_size: Optional[int] = None
+    """the side of the CNN's square input, area-resized from the frame (default: the task's, 64; both agents alike)"""
     backend: Literal["auto", "thor", "minithor"] = "auto"
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
     max_episode_steps: int = 200

@@ -54,8 +54,8 @@ class Args:
     """MiniThor v2 (no free wins, varied looks, held-out evaluation layouts), or v1, the committed v1 results' task"""
     render_size: Optional[int] = None
     """the frame's side in pixels, as the simulator renders it (default: the task's, v2 256, v1 128; README)"""
-    policy_input_size: int = 64
-    """the side of the CNN's square input, area-resized from the frame (both agents alike; 64: 5x cheaper than 128)"""
+    policy_input_size: Optional[int] = None
+    """the side of the CNN's square input, area-resized from the frame (default: the task's, 64; both agents alike)"""
     backend: Literal["auto", "thor", "minithor"] = "auto"
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
     max_episode_steps: int = 200
@@ -74,8 +74,9 @@ class Args:
     """where the masks come from: sam (prompted by the boxes), box (filled boxes), gt (the simulator's, ablation)"""
     detections: Literal["yolo", "gt"] = "yolo"
     """where the boxes come from: yolo, or gt (the simulator's objects of the target types, ablation)"""
-    encoding: str = "targets"
-    """the CNN's channels: targets (target, its types, confidence), vocabulary, semantic, ... (perception/encoding.py)"""
+    encoding: str = ""
+    """the CNN's channels (perception/encoding.py): semantic (v2's default: target, pickupables, structure,
+    confidence), targets (v1's: target, its types, confidence), vocabulary, semantic+outlines"""
     conf: float = 0.05
     """the detector's confidence threshold (the CONF channel gives the policy each detection's score)"""
 

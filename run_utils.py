@@ -70,7 +70,7 @@ def check_args(args):
         return f"the batch num_envs * num_steps = {batch} does not split into minibatches of {args.minibatch_size}"
     if args.total_timesteps < batch:
         return f"--total-timesteps {args.total_timesteps} is less than one batch ({batch} = num_envs * num_steps)"
-    if args.policy_input_size < MIN_POLICY_INPUT_SIZE:
+    if args.policy_input_size is not None and args.policy_input_size < MIN_POLICY_INPUT_SIZE:
         return (f"--policy-input-size must be >= {MIN_POLICY_INPUT_SIZE} (the Nature CNN's three convolutions), "
                 f"got {args.policy_input_size}")  # fmt: skip
     if args.render_size is not None:
@@ -110,10 +110,15 @@ def parse_args(args_class, script):
     problem = check_args(args)
     if problem:
         fail(problem)
-    if args.render_size is None:  # resolved here, so the hyperparameters, the checkpoint and eval.json all say it
-        from envs.episodes import RENDER_SIZES
+    # the task's defaults, resolved here, so that the hyperparameters, the checkpoint and eval.json all say them
+    from envs.tasks import TASKS
 
-        args.render_size = RENDER_SIZES[args.task]
+    if args.render_size is None:
+        args.render_size = TASKS[args.task].render_size
+    if args.policy_input_size is None:
+        args.policy_input_size = TASKS[args.task].policy_input_size
+    if getattr(args, "encoding", None) == "":  # perception's
+        args.encoding = TASKS[args.task].encoding
     if args.eval_only and checkpoint is None:
         fail("--eval-only plays a trained policy: give it with --resume <run>/checkpoint.pt")
     if args.track and importlib.util.find_spec("wandb") is None:

@@ -7,7 +7,8 @@ weights (perception/weights.py) all read their per-task defaults from TASKS; a n
   - "v2": the default, frozen for the tables (tests/test_minithor_v2_frozen.py): training and evaluation layouts
     disjoint, starts at least 4 grid steps from every pose that can pick the target up (results/minithor_v2), the v2
     look (shapes, materials and lighting redrawn every episode), 256 px frames (results/render_size_v2), and the
-    lenient pickup rule: no stricter rule lowered the gamble without lowering success (results/pickup_rule_v2).
+    lenient pickup rule: no stricter rule lowered the gamble without lowering success (results/pickup_rule_v2);
+    perception through the kitchen's vocabulary in the `semantic` encoding (results/encoding_probe_v2).
 """
 
 from __future__ import annotations
@@ -25,13 +26,19 @@ class TaskVersion:
     pickup_rule: str  # how the reward's c charges PickupObject and DropHandObject (episodes.PICKUP_RULES)
     detector: str  # the committed perception weights for this task's frames (files in perception/weights/)
     segmenter: str
+    encoding: str  # ppo_perception's default --encoding (perception/encoding.py)
+    policy_input_size: int  # both agents' default --policy-input-size: the CNN's square input side
 
 
 TASKS = {
     "v1": TaskVersion(layouts="all", eval_layouts="all", min_start_steps=0, look="v1", render_size=128,
-                      pickup_rule="lenient", detector="yolov5nu_minithor.pt", segmenter="sam_mini_minithor.pt"),
-    # the detector was trained on v2's training kitchens and layouts at 128 px, seen at 256 (results/detector_v2)
+                      pickup_rule="lenient", detector="yolov5nu_minithor.pt", segmenter="sam_mini_minithor.pt",
+                      encoding="targets", policy_input_size=64),
+    # the detector: the kitchen's 35 types at 256 px, trained across sessions (results/detector_vocabulary_v2; the
+    # file is replaced whenever training beats it, and a policy's checkpoint records the one it saw); the encoding
+    # and the input size: the ground-truth probes of results/encoding_probe_v2
     "v2": TaskVersion(layouts="train", eval_layouts="eval", min_start_steps=4, look="v2", render_size=256,
-                      pickup_rule="lenient", detector="yolov5nu_minithor_v2.pt", segmenter="sam_mini_minithor_v2.pt"),
+                      pickup_rule="lenient", detector="yolov5nu_minithor_v2_vocabulary.pt",
+                      segmenter="sam_mini_minithor_v2.pt", encoding="semantic", policy_input_size=64),
 }  # fmt: skip
 DEFAULT_TASK = "v2"

@@ -7,7 +7,7 @@ from perception import encoding as pe
 from perception import vocabulary as vocab
 from perception import yolo_sam as ys
 from perception.boxes import boxes_from_masks
-from perception.weights import DEFAULT_YOLO_WEIGHTS, file_sha256
+from perception.weights import DEFAULT_YOLO_WEIGHTS, WEIGHTS_DIR, file_sha256
 
 
 def hand_detections():
@@ -116,7 +116,7 @@ def test_ground_truth_keeps_the_encodings_types():
 
 def test_an_encoding_of_the_room_needs_a_detector_that_names_it():
     with pytest.raises(ValueError, match="--encoding semantic draws the room's types, but the detector .* names only"):
-        ys.Perception(masks="box", encoding="semantic")  # the committed 19-class MiniThor detector
+        ys.Perception(masks="box", encoding="semantic", yolo_weights=str(WEIGHTS_DIR / "yolov5nu_minithor_v2.pt"))  # 19
 
 
 def test_a_checkpoints_weights_record_names_what_changed():

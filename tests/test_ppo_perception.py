@@ -59,15 +59,16 @@ def test_smoke_run_writes_tags_overlay_and_eval_json(tmp_path):
     check_per_episode(metrics)
     from results.tools.aggregate import read_text  # the weights label the run carries into results/
 
-    assert read_text(str(run_dir), "perception/weights").startswith("yolo yolov5nu_minithor_v2.pt sha256:")
+    assert read_text(str(run_dir), "perception/weights").startswith("yolo yolov5nu_minithor_v2_vocabulary.pt sha256:")
     # periodic evaluations at 128 and 256, then the final one (always run: its eval.json marks the run finished)
     assert [e.step for e in acc.Scalars("eval/success_rate")] == [128, 256, 256]
     import torch
 
     checkpoint = torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=True)
-    # the frozen perception is not in the checkpoint, only its settings; the CNN reads its 3 channels
+    # the frozen perception is not in the checkpoint, only its settings; the CNN reads v2's default encoding's 4
+    # channels (semantic: target, pickupables, structure, confidence)
     assert not any(k.startswith(("yolo", "sam", "perception")) for k in checkpoint["model"])
-    assert checkpoint["model"]["network.0.weight"].shape[1] == 3
+    assert checkpoint["args"]["encoding"] == "semantic" and checkpoint["model"]["network.0.weight"].shape[1] == 4
     assert (checkpoint["args"]["masks"], checkpoint["args"]["detections"]) == ("sam", "yolo")
     # a tool rebuilds the run's perception from its checkpoint (default weights: --yolo-weights "") and replays the
     # final evaluation as the run played it

@@ -151,6 +151,8 @@ def script_sps(sizes, steps, old_tree=None, scripts=("ppo_baseline", "ppo_percep
     return dict(steps=steps, rounds=rounds, sps=out, old_tree=old_tree, **machine())
 
 
+# the study's detector and SAM: v2's first ones (19 target types, trained at 128 px), v2's defaults when it ran
+STUDY_WEIGHTS = ("yolov5nu_minithor_v2.pt", "sam_mini_minithor_v2.pt")
 IGNORED_PIXELS_AT_128 = 16  # ground truth smaller than this at 128 px (the same share of larger frames) is ignored
 
 
@@ -167,17 +169,17 @@ def fresh_frames(size, frames, scenes):
 
 
 def detector_quality(sizes, frames):
-    """The committed v2 detector and SAM (TASK_WEIGHTS["v2"], trained on 128 px frames seen at 256) on fresh frames
+    """The committed v2 detector and SAM (STUDY_WEIGHTS, trained on 128 px frames seen at 256) on fresh frames
     of FloorPlan1-4's held-out layouts rendered at each size, as perception.evaluate scores them (ground truth of
     fewer than 16 px at 128, the same share of larger frames, ignored): what a size gives before any fine-tune."""
     import torch
 
     from perception import evaluate
-    from perception.weights import TASK_WEIGHTS
+    from perception.weights import WEIGHTS_DIR
     from perception.yolo_sam import Perception
 
     torch.set_num_threads(1)
-    yolo, sam = TASK_WEIGHTS["v2"]
+    yolo, sam = (str(WEIGHTS_DIR / name) for name in STUDY_WEIGHTS)
     p = Perception(yolo_weights=yolo, sam_checkpoint=sam, sam_type="mini", conf=0.001, runtime="torch")
     out = {}
     for size in sizes:
@@ -202,11 +204,11 @@ def finetune(size, hours, frames, test_frames, runs="runs/perception"):
     import torch
 
     from perception import dataset, evaluate
-    from perception.weights import TASK_WEIGHTS
+    from perception.weights import WEIGHTS_DIR
     from perception.yolo_sam import Perception
 
     torch.set_num_threads(1)
-    yolo, sam = TASK_WEIGHTS["v2"]
+    yolo, sam = (str(WEIGHTS_DIR / name) for name in STUDY_WEIGHTS)
     data, name = Path(runs) / f"size_{size}", f"size_{size}"
     weights, last = Path(runs) / f"{name}.pt", Path(runs) / name / "weights" / "last.pt"
     if not (data / "data.yaml").exists():

@@ -32,7 +32,7 @@ class Args:
     boxes_per_frame: int = 6
     """at most this many objects (box prompts) per frame and step"""
     learning_rate: float = 1e-3
-    """AdamW learning rate (cosine-decayed over the time budget)"""
+    """AdamW learning rate (cosine-decayed over the time budget, or over --max-steps where those end first)"""
     box_jitter: float = 0.1
     """box corners move by up to this share of the box size (detector boxes are not exact)"""
     threads: int = 1
@@ -85,7 +85,7 @@ if __name__ == "__main__":
     start, step = time.time(), 0
     budget = args.minutes * 60
     while step < args.max_steps and time.time() - start < budget:
-        frac = (time.time() - start) / budget
+        frac = max((time.time() - start) / budget, step / args.max_steps)  # whichever budget ends first
         for g in optimizer.param_groups:
             g["lr"] = args.learning_rate * (0.02 + 0.98 * 0.5 * (1 + np.cos(np.pi * min(frac, 1.0))))
         idx = rng.choice(with_objects, args.frames_per_batch, replace=False)

@@ -4,13 +4,14 @@ grid, so it sees a 256 px frame halved) and against the filled box itself, on th
 
     python -m results.detector_vocabulary_v2.measure data                     # the frames, shared with the detector
     python -m results.segmenter_v2.measure train --img-size 256 --minutes 60  # the 16 x 16 SAM (runs/perception/)
-    python -m results.segmenter_v2.measure train --img-size 128 --minutes 60  # the control: same data and budget
+    python -m results.segmenter_v2.measure train --img-size 128 --steps N     # the control: same data and steps
     python -m results.segmenter_v2.measure evaluate                           # evaluate.json: IoU by size, ms
 
 The data is the vocabulary detector's (results/detector_vocabulary_v2: FloorPlan1-20's training layouts at 256 px,
 never FloorPlan21-25 or an evaluation layout); SAM trains on its train split and is compared on its validation split
 (episodes of their own), prompted with the ground-truth boxes. The control continues the committed SAM at its own
-128 px on the same data for the same time, so that a gain of the 256 px SAM is the grid's, not the extra training's.
+128 px on the same data for the same optimizer steps (the same frames and boxes, in the same order: one seed), so
+that a gain of the 256 px SAM is the grid's, not the extra training's.
 """
 
 from __future__ import annotations
@@ -35,10 +36,12 @@ def trained(img_size):
     return RUNS / f"sam_mini_v2_vocab_{img_size}.pt"
 
 
-def train(img_size, minutes):
-    """perception.train_sam at img_size from INIT on the data's train split; its log beside this file."""
+def train(img_size, minutes, steps):
+    """perception.train_sam at img_size from INIT on the data's train split, for `minutes` or `steps` optimizer
+    steps, whichever ends first; its log beside this file."""
     cmd = [sys.executable, "-m", "perception.train_sam", "--data", str(DATA), "--init", INIT, "--img-size",
-           str(img_size), "--minutes", str(minutes), "--threads", "1", "--out", str(trained(img_size))]  # fmt: skip
+           str(img_size), "--minutes", str(minutes), "--max-steps", str(steps), "--threads", "1",
+           "--out", str(trained(img_size))]  # fmt: skip
     print(" ".join(cmd[1:]), flush=True)
     log = HERE / f"train_{img_size}_log.txt"
     with open(log, "w") as f:
@@ -105,6 +108,7 @@ if __name__ == "__main__":
     parser.add_argument("what", choices=("train", "evaluate"))
     parser.add_argument("--img-size", type=int, default=256, help="train: SAM's input side (128 or 256)")
     parser.add_argument("--minutes", type=float, default=60.0, help="train: wall-clock budget")
+    parser.add_argument("--steps", type=int, default=20000, help="train: optimizer steps at most")
     parser.add_argument("--frames", type=int, default=1050, help="evaluate: validation frames used (all: 1050)")
     a = parser.parse_args()
-    sys.exit(train(a.img_size, a.minutes) if a.what == "train" else evaluate(a.frames))
+    sys.exit(train(a.img_size, a.minutes, a.steps) if a.what == "train" else evaluate(a.frames))

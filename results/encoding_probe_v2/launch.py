@@ -11,8 +11,9 @@ rule and episodes: its ppo_baseline__pickup-rule_lenient runs).
 
 The encodings go first, seed by seed, and within a seed the most telling pair first (today's encoding against the
 semantic one), so that a study cut short still compares encodings on the same seeds. Then the policy's input size (96
-and 128 against 64) with the semantic encoding beside the baseline at those sizes, then the RGB-beside-perception
-ablation.
+and 128 against 64) with the semantic encoding beside the baseline at those sizes, then both agents at 64 px again
+with the flag spelled out (the encodings' 64 px runs ran on the AVX-512 EPYC, the sizes on the one without, and runs
+of two CPUs are not compared), then the RGB-beside-perception ablation.
 """
 
 import sys
@@ -28,19 +29,25 @@ GT = "--detections gt --masks gt"
 ENCODINGS = ("targets", "semantic", "vocabulary", "semantic+outlines")  # the order a seed's runs go in
 SIZES = (96, 128)  # the policy's input side beside the default 64, with SIZE_ENCODING
 SIZE_ENCODING = "semantic"
+# the 64 px pair again, flag spelled out, on the CPU the sizes ran on: the encodings' 64 px runs ran on another
+CONTROL_SIZE = 64
 # steps per second per worker, two workers on the 2-core AMD EPYC, evaluations included (LOG.md's wall_s): the first
 # two runs here (1437 and 1668 s) and results/pickup_rule_v2's baseline runs (1499-1826 s), for the estimate
 SPS = {"ppo_perception": (125, "encoding_probe_v2 seed 1, eec749c"), "ppo_baseline": (115, "pickup_rule_v2, 2097847")}
 
 
 def phases():
-    """The run sets, (agent, flags) each, in three phases: the encodings, the input sizes, the RGB ablation."""
+    """The run sets, (agent, flags) each, in four phases: the encodings, the input sizes, their 64 px control, the
+    RGB ablation."""
     encodings = [("ppo_perception", f"{GT} --encoding {e}") for e in ENCODINGS]
     sizes = []
     for size in SIZES:
         sizes.append(("ppo_perception", f"{GT} --encoding {SIZE_ENCODING} --policy-input-size {size}"))
         sizes.append(("ppo_baseline", f"--policy-input-size {size}"))
-    return encodings, sizes, [("ppo_perception", f"{GT} --encoding {SIZE_ENCODING} --obs rgb+percept")]
+    control = [("ppo_perception", f"{GT} --encoding {SIZE_ENCODING} --policy-input-size {CONTROL_SIZE}"),
+               ("ppo_baseline", f"--policy-input-size {CONTROL_SIZE}")]  # fmt: skip
+    rgb = [("ppo_perception", f"{GT} --encoding {SIZE_ENCODING} --obs rgb+percept")]
+    return encodings, sizes, control, rgb
 
 
 def commands(python="python"):

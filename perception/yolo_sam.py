@@ -289,6 +289,9 @@ class Perception:
             # logit at 0 can flip), so each runtime (and version) keeps its own cache file
             runtime=self.runtime if self.runtime == "torch" else dict(rt.versions(), name=self.runtime),
             device=device,
+            # a convolution's sums may be ordered by the thread count: the vocabulary detector's scores at 1 and 2
+            # threads differ in the last bits (3e-7), so each count keeps its own file (the sweeps run 1 thread)
+            threads=torch.get_num_threads() if self.device.type == "cpu" else None,
             python=platform.python_version(),
             numpy=np.__version__,
             torch=torch.__version__,

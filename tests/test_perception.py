@@ -27,7 +27,7 @@ from perception.segmenter import (  # noqa: E402
     build_sam_mini,
     sam_predict_batched,
 )
-from perception.vocabulary import THOR_TO_COCO, THOR_WITHOUT_COCO  # noqa: E402
+from perception.vocabulary import THOR_TO_COCO, THOR_WITHOUT_COCO, VOCABULARY  # noqa: E402
 from perception.weights import (  # noqa: E402
     DEFAULT_SAM_CHECKPOINT,
     DEFAULT_YOLO_WEIGHTS,
@@ -337,7 +337,7 @@ def assert_committed_weights():
 def test_default_weights_load_and_detect():
     assert_committed_weights()
     p = ys.Perception()
-    assert tuple(p.names.values()) == ys.CLASSES
+    assert tuple(p.names.values()) == VOCABULARY  # v2's detector names the kitchen's 35 types
     enc = p.encode(np.zeros((2, 128, 128, 3), np.uint8), np.array([0, 1]))
     assert enc.shape == (2, 3, 128, 128)
 
@@ -513,23 +513,25 @@ def test_detection_cache_is_off_where_the_frame_alone_does_not_decide():
 
 @pytest.mark.parametrize("precision", ["fp32", "bf16"])
 def test_detections_do_not_depend_on_the_batch_a_frame_comes_in(default_perception, precision):
-    """What makes a shared cache exact: a frame perceived alone, in a batch of 3 or of 8, with 1 or 2 threads gives the
-    same encoding."""
+    """What makes a shared cache exact: on one thread (the sweeps'), a frame perceived alone, in a batch of 3 or of 8
+    gives the same encoding. With two threads a convolution's sums are split by the batch and the threads, so a score
+    may differ in its last bits (1e-7, far below the policy's uint8 step of 1/255); the disk cache keeps one file per
+    thread count."""
     perception = default_perception if precision == "fp32" else ys.Perception(precision=precision)
     frames, targets = minithor_frames(n=8, seed=3)
     threads = torch.get_num_threads()
     try:
-        torch.set_num_threads(1)
-        one_thread = perception.encode(frames, targets).numpy()
-        torch.set_num_threads(2)
-        whole = perception.encode(frames, targets).numpy()
+        for n, tolerance in ((1, 0.0), (2, 1e-6)):
+            torch.set_num_threads(n)
+            whole = perception.encode(frames, targets).numpy()
+            alone = [perception.encode(frames[i : i + 1], targets[i : i + 1]).numpy() for i in range(8)]
+            threes = [perception.encode(frames[i : i + 3], targets[i : i + 3]).numpy() for i in (0, 3, 6)]
+            np.testing.assert_allclose(np.concatenate(alone), whole, rtol=0, atol=tolerance)
+            np.testing.assert_allclose(np.concatenate(threes), whole, rtol=0, atol=tolerance)
+            keys = perception._cache_namespace(DEFAULT_YOLO_WEIGHTS, "mini", DEFAULT_SAM_CHECKPOINT, None, False)
+            assert keys["threads"] == n  # the disk cache's file name is the digest of these
     finally:
         torch.set_num_threads(threads)
-    np.testing.assert_array_equal(one_thread, whole)
-    alone = np.concatenate([perception.encode(frames[i : i + 1], targets[i : i + 1]).numpy() for i in range(8)])
-    threes = np.concatenate([perception.encode(frames[i : i + 3], targets[i : i + 3]).numpy() for i in (0, 3, 6)])
-    np.testing.assert_array_equal(alone, whole)
-    np.testing.assert_array_equal(threes, whole)
 
 
 def test_disk_cache_is_shared_exact_and_per_setting(default_perception, tmp_path):

@@ -36,6 +36,16 @@ def trained(img_size):
     return RUNS / f"sam_mini_v2_vocab_{img_size}.pt"
 
 
+COMMITTED_256 = Path("perception/weights/sam_mini_minithor_v2_256.pt")  # the 256 px arm, committed as a candidate
+
+
+def weights_of(img_size):
+    """This machine's training of the arm, else its committed copy (the 256 px arm's)."""
+    if trained(img_size).exists() or img_size != 256:
+        return trained(img_size)
+    return COMMITTED_256
+
+
 def train(img_size, minutes, steps):
     """perception.train_sam at img_size from INIT on the data's train split, for `minutes` or `steps` optimizer
     steps, whichever ends first; its log beside this file."""
@@ -83,7 +93,7 @@ def evaluate(frames_used):
     groups = dict(all=np.ones(len(pixels), bool), round=is_round)
     groups.update({f"{lo}-{hi if hi < 10**9 else 'up'} px": (pixels >= lo) & (pixels < hi) for lo, hi in SIZE_BINS})
     candidates = {"committed (128 px, 8x8)": INIT}
-    candidates.update({f"fine-tuned {s} px ({s // 16}x{s // 16})": str(trained(s)) for s in (128, 256)})
+    candidates.update({f"fine-tuned {s} px ({s // 16}x{s // 16})": str(weights_of(s)) for s in (128, 256)})
     boxes = [boxes_from_masks(m) for m in masks]
     out = dict(frames=len(frames), objects=int(len(pixels)), groups={k: int(v.sum()) for k, v in groups.items()})
     rows = {}

@@ -70,6 +70,29 @@ def recall_min_pixels(height, width):
     return same_share(RECALL_MIN_PIXELS, height, width)
 
 
+IGNORED_PIXELS_AT_128 = 16  # the studies' --min-pixels: ground truth smaller than this at 128 x 128 is ignored ...
+
+
+def ignored_min_pixels(height, width):
+    """... and the same share of any other frame, rounded (64 px at 256 x 256)."""
+    return round(same_share(IGNORED_PIXELS_AT_128, height, width))
+
+
+def fresh_split(size, frames, scenes, classes="vocabulary"):
+    """`frames` freshly rendered frames at `size` px of `scenes`' held-out (evaluation) layouts, no pickups, labelled
+    with `classes` (perception.dataset): (images, masks, class ids, class names), as load_split and data_classes give
+    them. The frames are drawn from seed 1, so every caller scores on the same ones."""
+    import tempfile
+
+    from perception import dataset
+
+    with tempfile.TemporaryDirectory() as tmp:
+        dataset.collect(dataset.Args(out=tmp, frames=frames, val_fraction=1.0, scenes=scenes, layouts="eval",
+                                     size=size, seed=1, classes=classes, pickups=False))  # fmt: skip
+        images, masks, ids = load_split(tmp, "val")
+        return images, masks, ids, data_classes(tmp)
+
+
 def data_classes(root):
     """The class names of a dataset (its data.yaml, written by perception.dataset), by id."""
     import yaml

@@ -106,3 +106,17 @@ def test_dataset_train_sam_and_evaluate_commands(tmp_path):
     assert float(start[0].rsplit("= ", 1)[1]) == box_iou  # zeroed mask outputs: the masks start as the boxes
     out = run("perception.evaluate", "--data", "data", "--sam-checkpoint", "sam.pt")
     assert "map50=" in out and f"box_iou={box_iou:.3f}" in out
+
+
+def test_the_studies_fresh_frames_and_pixel_shares():
+    """perception.evaluate's shared helpers for the studies: the ignored ground-truth size and the recall's size are
+    the same share of any frame (16 and 25 px at 128, 64 and 100 at 256), and fresh_split renders held-out frames at
+    the size asked, labelled with the class list asked."""
+    from perception import evaluate
+    from perception.vocabulary import TARGETS
+
+    assert (evaluate.ignored_min_pixels(128, 128), evaluate.ignored_min_pixels(256, 256)) == (16, 64)
+    assert (evaluate.recall_min_pixels(128, 128), evaluate.recall_min_pixels(256, 256)) == (25, 100)
+    images, masks, ids, names = evaluate.fresh_split(64, 3, "FloorPlan5", classes="targets")
+    assert images.shape == (3, 64, 64, 3) and len(masks) == len(ids) == 3
+    assert tuple(names) == tuple(TARGETS) and all(m.shape[1:] == (64, 64) for m in masks)

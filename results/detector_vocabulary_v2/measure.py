@@ -184,7 +184,7 @@ def save():
 
 
 TEST_SETS = dict(paper="FloorPlan1-4's held-out layouts", test="FloorPlan21-25 (never trained on)")
-TARGETS = dict(paper=0.70, test=0.55)  # mAP50 targets (issue 36, item 6); target recall >= 0.90 on both
+MAP50_TARGETS = dict(paper=0.70, test=0.55)  # issue 36, item 6; target recall >= 0.90 on both
 
 
 def evaluate_fresh(model, frames):
@@ -192,12 +192,9 @@ def evaluate_fresh(model, frames):
     256 px (held-out layouts only, the whole vocabulary labelled, no pickups), as perception.evaluate scores them:
     ground truth under 64 px (16 px at 128, the same share) ignored, target recall at ppo_perception's --conf 0.05
     for targets of >= 100 px. Returns what evaluate.json holds."""
-    import tempfile
-
     import torch
 
-    from envs.episodes import same_share
-    from perception import dataset, evaluate
+    from perception import evaluate
     from perception.vocabulary import VOCABULARY
     from perception.weights import TASK_WEIGHTS
     from perception.yolo_sam import Perception
@@ -209,16 +206,12 @@ def evaluate_fresh(model, frames):
     sam = TASK_WEIGHTS["v2"][1]
     p = Perception(targets=VOCABULARY, yolo_weights=candidate["path"], sam_checkpoint=sam, sam_type="mini",
                    conf=0.001, runtime="torch")  # fmt: skip
-    min_pixels = round(same_share(16, IMGSZ, IMGSZ))
+    min_pixels = evaluate.ignored_min_pixels(IMGSZ, IMGSZ)
     out = dict(model=model, weights=candidate, sam=sam, frames_per_set=frames, min_pixels=min_pixels, sets={})
     for split, label in TEST_SETS.items():
-        with tempfile.TemporaryDirectory() as tmp:
-            dataset.collect(dataset.Args(out=tmp, frames=frames, val_fraction=1.0, scenes=split, layouts="eval",
-                                         size=IMGSZ, seed=1, pickups=False))  # fmt: skip
-            images, masks, classes = evaluate.load_split(tmp, "val")
-            names = evaluate.data_classes(tmp)
+        images, masks, classes, names = evaluate.fresh_split(IMGSZ, frames, split)
         r = evaluate.evaluate(p, images, masks, classes, min_pixels=min_pixels, recall_conf=0.05, class_names=names)
-        out["sets"][split] = dict(r, scenes=label, map50_target=TARGETS[split], recall_target=0.90)
+        out["sets"][split] = dict(r, scenes=label, map50_target=MAP50_TARGETS[split], recall_target=0.90)
         print(split, json.dumps(out["sets"][split]), flush=True)
     return dict(out, **machine())
 

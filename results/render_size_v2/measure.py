@@ -153,19 +153,15 @@ def script_sps(sizes, steps, old_tree=None, scripts=("ppo_baseline", "ppo_percep
 
 # the study's detector and SAM: v2's first ones (19 target types, trained at 128 px), v2's defaults when it ran
 STUDY_WEIGHTS = ("yolov5nu_minithor_v2.pt", "sam_mini_minithor_v2.pt")
-IGNORED_PIXELS_AT_128 = 16  # ground truth smaller than this at 128 px (the same share of larger frames) is ignored
 
 
 def fresh_frames(size, frames, scenes):
-    """(images, masks, classes, min_pixels) of `frames` fresh frames at `size` of `scenes`' held-out layouts, and the
-    ground-truth size perception.evaluate ignores below at that size."""
-    from perception import dataset, evaluate
+    """(images, masks, classes, min_pixels) of `frames` fresh frames at `size` of `scenes`' held-out layouts, the 19
+    targets labelled, and the ground-truth size perception.evaluate ignores below at that size."""
+    from perception import evaluate
 
-    with tempfile.TemporaryDirectory() as tmp:
-        dataset.collect(dataset.Args(out=tmp, frames=frames, val_fraction=1.0, scenes=scenes, layouts="eval",
-                                     size=size, seed=1, classes="targets", pickups=False))  # fmt: skip
-        images, masks, classes = evaluate.load_split(tmp, "val")
-    return images, masks, classes, round(episodes.same_share(IGNORED_PIXELS_AT_128, size, size))
+    images, masks, classes, _ = evaluate.fresh_split(size, frames, scenes, classes="targets")
+    return images, masks, classes, evaluate.ignored_min_pixels(size, size)
 
 
 def detector_quality(sizes, frames):

@@ -40,10 +40,8 @@ COMMITTED_256 = Path("perception/weights/sam_mini_minithor_v2_256.pt")  # the 25
 
 
 def weights_of(img_size):
-    """This machine's training of the arm, else its committed copy (the 256 px arm's)."""
-    if trained(img_size).exists() or img_size != 256:
-        return trained(img_size)
-    return COMMITTED_256
+    """This machine's training of the arm, else its committed copy (the 256 px arm has one)."""
+    return COMMITTED_256 if img_size == 256 and not trained(256).exists() else trained(img_size)
 
 
 def train(img_size, minutes, steps):
@@ -106,8 +104,9 @@ def evaluate(frames_used):
             ious, box_ious = mask_iou(sam, frames, masks, per_object=True)
             rows[name] = dict(weights=path, img_size=sam.config["img_size"], ms_per_frame=speed(sam, frames, boxes),
                               **{g: round(float(ious[m].mean()), 4) for g, m in groups.items()})  # fmt: skip
-            rows["filled box"] = {g: round(float(box_ious[m].mean()), 4) for g, m in groups.items()}
             print(name, rows[name], flush=True)
+            if "filled box" not in rows:  # the same frames and boxes for every segmenter
+                rows["filled box"] = {g: round(float(box_ious[m].mean()), 4) for g, m in groups.items()}
     out.update(segmenters=rows, **machine())
     (HERE / "evaluate.json").write_text(json.dumps(out, indent=1) + "\n")
     print("filled box", rows.get("filled box"))

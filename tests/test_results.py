@@ -768,3 +768,22 @@ def test_the_v2_studies_share_one_preset():
     assert preset("v2", 5).endswith("--total-timesteps 5")
     with pytest.raises(ValueError, match="no preset for task 'v3'"):
         preset("v3", 5)
+
+
+def test_the_pilot_waits_for_the_detector_and_pins_the_input_size():
+    """The budget pilot launches the baseline's seeds alone unless asked for perception, which it pins to v2's weights
+    by file; both agents' commands spell out v2's policy input size, so a later default cannot change a resumed run."""
+    import shlex
+
+    from envs.tasks import TASKS
+    from results.pilot_v2 import launch as pilot
+
+    baseline_only = pilot.commands()
+    assert [shlex.split(c)[1] for c in baseline_only] == ["ppo_baseline.py"] * 3
+    both = pilot.commands(perception=True)
+    perception = [c for c in both if "ppo_perception.py" in c]
+    assert len(both) == 6 and len(perception) == 3
+    assert all("--yolo-weights perception/weights/" in c and "--sam-checkpoint perception/weights/" in c for c in perception)
+    for cmd in both:
+        argv = shlex.split(cmd)
+        assert argv[argv.index("--policy-input-size") + 1] == str(TASKS["v2"].policy_input_size), cmd

@@ -783,7 +783,9 @@ def test_the_pilot_waits_for_the_detector_and_pins_the_input_size():
     both = pilot.commands(perception=True)
     perception = [c for c in both if "ppo_perception.py" in c]
     assert len(both) == 6 and len(perception) == 3
-    assert all("--yolo-weights perception/weights/" in c and "--sam-checkpoint perception/weights/" in c for c in perception)
+    assert all(
+        "--yolo-weights perception/weights/" in c and "--sam-checkpoint perception/weights/" in c for c in perception
+    )
     for cmd in both:
         argv = shlex.split(cmd)
         assert argv[argv.index("--policy-input-size") + 1] == str(TASKS["v2"].policy_input_size), cmd

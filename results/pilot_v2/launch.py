@@ -49,8 +49,12 @@ def commands(python="python", perception=False):
     if missing:
         raise SystemExit(f"--perception needs v2's weights, missing here: {', '.join(missing)} (perception/README.md)")
     pinned = f" --yolo-weights {V2_WEIGHTS[0]} --sam-checkpoint {V2_WEIGHTS[1]}"
-    return runs + [cmd + pinned for cmd in sweep_commands(["ppo_perception"], ["FloorPlan1"], list(SEEDS), (), EXTRA, python)]
+    return runs + [
+        cmd + pinned for cmd in sweep_commands(["ppo_perception"], ["FloorPlan1"], list(SEEDS), (), EXTRA, python)
+    ]
 
 
 if __name__ == "__main__":
-    sys.exit(launch(commands(perception="--perception" in sys.argv), "results/pilot_v2/LOG.md", sys.argv, SPS.get(SIZE)))
+    sys.exit(
+        launch(commands(perception="--perception" in sys.argv), "results/pilot_v2/LOG.md", sys.argv, SPS.get(SIZE))
+    )

@@ -564,6 +564,18 @@ def test_a_variant_with_several_seeds_on_one_scene_is_also_compared_there():
     assert len(aggregate.comparisons_text(groups, reps=200).splitlines()) == 1
 
 
+def test_benchmark_peers_takes_each_ratio_within_its_round():
+    """Ratios are taken round by round and their median reported (the VM drifts between rounds): rounds of 300/250,
+    330/300 and 360/400 SPS give 1.20, 1.10 and 0.90, median 1.10, not the ratio of the means (330/316.7 = 1.04)."""
+    import numpy as np
+
+    from results.speed.benchmark_peers import ratio_line
+
+    ratios = np.array([300.0, 330.0, 360.0]) / np.array([250.0, 300.0, 400.0])
+    assert ratio_line("a / b", ratios) == "a / b = 1.10 (median of 3 rounds: 1.20, 1.10, 0.90)"
+    assert ratio_line("a / b", np.array([1.06])) == "a / b = 1.06"
+
+
 def test_benchmark_env_workers_steps_every_mode(capsys):
     """A tiny run: the three modes step the same envs (two, in two worker processes for the groups mode) and print
     one figure each; a bad --groups is refused with a message."""

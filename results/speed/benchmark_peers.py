@@ -3,7 +3,8 @@ with its frozen models on PyTorch and on the runtime "auto" picks, ppo_baseline,
 library most users would pick instead of the baseline, on the same env, settings and machine.
 
     pip install stable-baselines3      # benchmark-only: not a requirement of the project or its tests
-    python -m results.speed.benchmark_peers --steps 8192 --rounds 1
+    python -m results.speed.benchmark_peers --steps 8192 --rounds 3    # each ratio taken within its round, the median
+    python -m results.speed.benchmark_peers --rounds 3 --perception-runtime auto   # perception on one runtime only
 
 Both train on MiniThor FloorPlan1 (ThorPickupEnv, the same task version) with 8 envs x 128 steps, minibatch 64, 4
 epochs, lr 3e-4, gamma 0.99, GAE 0.95, clip 0.2, the project's reward r = delta_d + 10 success - 0.01 c, and
@@ -101,6 +102,12 @@ def sb3_steady_sps(steps, env_kwargs, net="default"):
     return (s1 - s0) / (t1 - t0)
 
 
+def ratio_line(name, ratios):
+    """`name = median` of per-round ratios, with every round's figure when there are several."""
+    rounds = f" (median of {len(ratios)} rounds: {', '.join(f'{r:.2f}' for r in ratios)})" if len(ratios) > 1 else ""
+    return f"{name} = {np.median(ratios):.2f}{rounds}"
+
+
 def script_steady_sps(script, steps, extra, runtime=None):
     """Train script.py for `steps` in a subprocess (runtime: $PERCEPTION_RUNTIME, perception's frozen models); its
     steady-state SPS from the event file's wall times. Each run gets an empty detection cache of its own."""
@@ -132,6 +139,8 @@ if __name__ == "__main__":
     p.add_argument("--steps", type=int, default=8192, help="environment steps per run (8 iterations)")
     p.add_argument("--rounds", type=int, default=1, help="rounds, each: SB3, ppo_baseline, perception on each runtime")
     p.add_argument("--task", default="v2", choices=["v1", "v2"], help="the MiniThor task both train on")
+    p.add_argument("--perception-runtime", choices=["both", "auto"], default="both",
+                   help="perception on PyTorch and on the runtime 'auto' picks, or on the latter alone")  # fmt: skip
     p.add_argument("--sb3-worker", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--sb3-net", choices=sorted(SB3_NETS), default="default", help=argparse.SUPPRESS)
     args = p.parse_args()
@@ -150,6 +159,8 @@ if __name__ == "__main__":
     }
     if chosen != "torch":
         runs[f"ppo_perception ({chosen})"] = ("ppo_perception", chosen)
+        if args.perception_runtime == "auto":
+            del runs["ppo_perception (torch)"]
     if importlib.util.find_spec("stable_baselines3") is None:
         print("stable-baselines3 is not installed (pip install stable-baselines3): its row is left out")
         del runs["sb3"], runs["sb3, baseline's net"]
@@ -164,11 +175,12 @@ if __name__ == "__main__":
             else:
                 sps[name].append(script_steady_sps(what[0], args.steps, ["--task", args.task], runtime=what[1]))
             print(f"round {round_ + 1}: {name} sps={sps[name][-1]:.1f}", flush=True)
-    mean = {name: float(np.mean(values)) for name, values in sps.items()}
-    for name, value in mean.items():
-        print(f"{name}: sps={value:.1f}")
-    baseline = mean["ppo_baseline"]
-    for name in (n for n in mean if n.startswith("sb3")):
-        print(f"ppo_baseline / {name} = {baseline / mean[name]:.2f}")
-    for name in (n for n in mean if n.startswith("ppo_perception")):
-        print(f"{name} / ppo_baseline = {mean[name] / baseline:.2f}")
+    for name, values in sps.items():
+        print(f"{name}: sps={np.mean(values):.1f} (mean of {len(values)}; median {np.median(values):.1f})")
+    # each ratio within its round (the runs minutes apart), then their median over the rounds: the VM's speed drifts
+    # by up to ~16 % between rounds, more than between neighbours
+    baseline = np.array(sps["ppo_baseline"])
+    for name in (n for n in sps if n.startswith("sb3")):
+        print(ratio_line(f"ppo_baseline / {name}", baseline / np.array(sps[name])))
+    for name in (n for n in sps if n.startswith("ppo_perception")):
+        print(ratio_line(f"{name} / ppo_baseline", np.array(sps[name]) / baseline))

@@ -1,6 +1,7 @@
 """Where an iteration's time goes (issue 30, item 1): both agents at their defaults (8 envs x 128 steps) on MiniThor v2
 FloorPlan1, one torch thread, read back from each run's own perf/ tags.
 
+    python -m envs.minithor_tools --fill-pose-store FloorPlan1 --size 256 --task v2   # first: the env's pose answers
     python -m results.speed.profile --iterations 8 --out results/speed/profile_<commit>_<cpu>.md
 
 Per iteration, after the first SKIP iterations (start-up, first allocations): the env's steps, the policy's forward
@@ -23,7 +24,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
-from envs import machine  # noqa: E402
+from envs import machine, pose_store  # noqa: E402
 
 NUM_ENVS, NUM_STEPS = 8, 128  # the scripts' defaults
 SKIP = 2  # iterations left out at the start
@@ -36,7 +37,10 @@ def run(script, iterations, workdir, extra=()):
     cmd = [sys.executable, str(ROOT / script), "--backend", "minithor", "--task", "v2", "--scene", "FloorPlan1",
            "--threads", "1", "--total-timesteps", str(iterations * NUM_ENVS * NUM_STEPS), "--eval-interval", "0",
            "--final-eval-episodes", "1", *extra]  # fmt: skip
-    env = dict(os.environ, OMP_NUM_THREADS="1", THOR_PICKUP_CACHE=str(Path(workdir) / "cache"), PYTHONPATH=str(ROOT))
+    # an empty detection cache of its own, but MiniThor's filled pose answers (without MINITHOR_POSE_CACHE they
+    # would fall back to that empty folder and the env's time would include computing them: issue 38)
+    env = dict(os.environ, OMP_NUM_THREADS="1", THOR_PICKUP_CACHE=str(Path(workdir) / "cache"), PYTHONPATH=str(ROOT),
+               MINITHOR_POSE_CACHE=str(pose_store.store_dir() or "off"))  # fmt: skip
     result = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True)
     if result.returncode:
         raise SystemExit(f"{script} failed:\n{result.stderr[-3000:]}")

@@ -457,12 +457,20 @@ def write_video(path, frames, fps):
         container.mux(stream.encode())  # flush the encoder
 
 
-def git_state(cwd=ROOT):
-    """(commit, dirty) of the checkout at cwd (default: the code this process runs); (None, None) outside one."""
+# what a training run does not execute: the studies' folders (their notes, data and the sweep's own LOG.md, written
+# while the runs go on) and the docs; an edit there leaves a run's code as committed
+NOT_RUN_CODE = (":(exclude)results", ":(exclude)*.md")
+
+
+def git_state(cwd=ROOT, code_only=False):
+    """(commit, dirty) of the checkout at cwd (default: the code this process runs); (None, None) outside one.
+    code_only: dirty only where a tracked file outside NOT_RUN_CODE differs from the commit."""
     try:
         run = dict(cwd=cwd, capture_output=True, text=True, timeout=10, check=True)
         commit = subprocess.run(["git", "rev-parse", "HEAD"], **run).stdout.strip()
-        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], **run).stdout.strip())
+        paths = ["--", ".", *NOT_RUN_CODE] if code_only else []
+        status = ["git", "status", "--porcelain", "--untracked-files=no", *paths]
+        dirty = bool(subprocess.run(status, **run).stdout.strip())
         return commit, dirty
     except (OSError, subprocess.SubprocessError):
         return None, None
@@ -523,7 +531,7 @@ def machine_settings(args, device):
     for perf/settings and eval.json: they change SPS, not the algorithm, and runs that differ in them are not pooled."""
     if args.threads:
         torch.set_num_threads(args.threads)
-    commit, dirty = git_state()
+    commit, dirty = git_state(code_only=True)  # a study's notes or LOG.md edited beside the run: still clean
     return dict(
         precision=resolve_precision(args.precision, device),
         threads=torch.get_num_threads(),

@@ -248,3 +248,25 @@ def test_git_state_names_the_checked_out_commit():
         assert (commit, dirty) == (None, None)
     else:
         assert commit == head.stdout.strip() and len(commit) == 40 and isinstance(dirty, bool)
+
+
+def test_git_state_code_only_leaves_out_the_studies_and_the_docs(tmp_path):
+    """A run's provenance is dirty when code it executes differs from the commit, not when a study's LOG.md or a
+    README changed beside it; without code_only every tracked change counts."""
+
+    def git(*argv):
+        subprocess.run(["git", *argv], cwd=tmp_path, check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "results").mkdir()
+    for name in ("run.py", "README.md", "results/LOG.md"):
+        (tmp_path / name).write_text("a\n")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "c")
+    assert run_utils.git_state(tmp_path, code_only=True)[1] is False
+    (tmp_path / "results" / "LOG.md").write_text("b\n")
+    (tmp_path / "README.md").write_text("b\n")
+    assert run_utils.git_state(tmp_path, code_only=True)[1] is False
+    assert run_utils.git_state(tmp_path)[1] is True
+    (tmp_path / "run.py").write_text("b\n")
+    assert run_utils.git_state(tmp_path, code_only=True)[1] is True

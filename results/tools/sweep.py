@@ -158,8 +158,9 @@ def log_line(log_path: str, text: str) -> None:
 
 
 def git_state(cwd: str = ".") -> str:
-    """The commit of the checkout in cwd and whether its tracked files have uncommitted changes, for LOG.md."""
-    commit, dirty = run_utils.git_state(cwd)
+    """The commit of the checkout in cwd and whether the code a run executes has uncommitted changes (not the
+    studies' folders or the docs: run_utils.NOT_RUN_CODE), for LOG.md."""
+    commit, dirty = run_utils.git_state(cwd, code_only=True)
     if commit is None:
         return "commit not recorded (not a git checkout)"
     return f"commit {commit} ({'dirty' if dirty else 'clean'})"

@@ -576,6 +576,19 @@ def test_benchmark_peers_takes_each_ratio_within_its_round():
     assert ratio_line("a / b", np.array([1.06])) == "a / b = 1.06"
 
 
+def test_profile_peers_finds_every_phase_marker_in_the_baseline(tmp_path):
+    """profile_peers puts the baseline's samples in phases by the lines of its __main__ block: every marker is found,
+    in order, in today's ppo_baseline.py; a script without one stops with a message naming it."""
+    from results.speed.profile_peers import BASELINE_MARKERS, baseline_line_phases
+
+    phases = baseline_line_phases(ROOT / "ppo_baseline.py")
+    assert {phase for _, phase in BASELINE_MARKERS} <= set(phases.values())
+    broken = tmp_path / "ppo_baseline.py"
+    broken.write_text((ROOT / "ppo_baseline.py").read_text().replace("evaluation.due(global_step)", "due()"))
+    with pytest.raises(SystemExit, match="no line with 'if evaluation.due"):
+        baseline_line_phases(broken)
+
+
 def test_benchmark_env_workers_steps_every_mode(capsys):
     """A tiny run: the three modes step the same envs (two, in two worker processes for the groups mode) and print
     one figure each; a bad --groups is refused with a message."""

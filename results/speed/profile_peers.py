@@ -46,9 +46,9 @@ BASELINE_MARKERS = (
     ("# task metrics of the episodes", "logging"),
     ("# bootstrap value if not done", "other"),
     ("# Optimizing the policy and value network", "update forward"),
-    ("y_pred, y_true = ", "other"),
+    ("explained_var = run_utils.explained_variance", "other"),
     ("# TRY NOT TO MODIFY: record rewards", "logging"),
-    ("if global_step >= next_eval_step", "other"),
+    ("if evaluation.due(global_step)", "other"),
 )
 LIBRARY_PHASES = (  # (frame pattern, phase), the first match from the innermost frame outwards wins
     (r"\bbackward \(|torch/autograd/", "backward"),
@@ -66,7 +66,11 @@ def baseline_line_phases(script: Path) -> dict[int, str]:
     lines = script.read_text().splitlines()
     starts = []
     for text, phase in BASELINE_MARKERS:
-        number = next(i for i, line in enumerate(lines, 1) if text in line and (not starts or i > starts[-1][0]))
+        after = starts[-1][0] if starts else 0
+        number = next((i for i, line in enumerate(lines, 1) if text in line and i > after), None)
+        if number is None:
+            raise SystemExit(f"{script.name} has no line with {text!r} after line {after}: the script changed; "
+                             "update BASELINE_MARKERS in results/speed/profile_peers.py to its phases")  # fmt: skip
         starts.append((number, phase))
     phases = {}
     for (first, phase), (nxt, _) in zip(starts, starts[1:] + [(len(lines) + 1, None)]):

@@ -780,11 +780,12 @@ def test_the_v2_studies_share_one_preset():
     from results.encoding_probe_v2 import launch as probe
     from results.pickup_rule_v2 import launch as pickup
     from results.pilot_v2 import launch as pilot
+    from results.table1_v2 import launch as table1
     from results.tools.presets import PRESETS, preset
 
     shared = shlex.split(PRESETS["v2"])
     pairs = list(zip(shared[::2], shared[1::2]))
-    for commands in (probe.commands(), pickup.commands(), pilot.commands()):
+    for commands in (probe.commands(), pickup.commands(), pilot.commands(), table1.commands(400_000, perception=True)):
         assert commands
         for cmd in commands:
             argv = shlex.split(cmd)
@@ -814,3 +815,28 @@ def test_the_pilot_waits_for_the_detector_and_pins_the_input_size():
     for cmd in both:
         argv = shlex.split(cmd)
         assert argv[argv.index("--policy-input-size") + 1] == str(TASKS["v2"].policy_input_size), cmd
+
+
+def test_table1_v2_runs_what_needs_no_detector_first_and_waits_for_its_budget(tmp_path, monkeypatch):
+    """Table I v2: the baseline's 5 seeds x 4 kitchens and the ground-truth ablation's 3 x 4 first, the perception
+    agent's 20 runs only with perception=True (v2's weights pinned by file); B from the pilot's budget.json, and
+    without it one line that says where B comes from."""
+    import shlex
+
+    from results.table1_v2 import launch as table1
+
+    first = table1.commands(400_000)
+    assert len(first) == 32
+    assert sum("ppo_baseline.py" in c for c in first) == 20
+    assert sum("--exp-name ppo_perception__detections_gt_masks_gt" in c for c in first) == 12
+    both = table1.commands(400_000, perception=True)
+    assert both[:32] == first and len(both) == 52
+    assert all("--yolo-weights perception/weights/" in c for c in both[32:])
+    assert {shlex.split(c)[shlex.split(c).index("--total-timesteps") + 1] for c in both} == {"400000"}
+    seeds = [int(shlex.split(c)[shlex.split(c).index("--seed") + 1]) for c in first[:20]]
+    assert seeds == sorted(seeds)  # seed-major: an interruption leaves whole seeds
+    monkeypatch.setattr(table1, "BUDGET_FILE", tmp_path / "budget.json")
+    with pytest.raises(SystemExit, match="budget B comes from the pilot"):
+        table1.budget()
+    (tmp_path / "budget.json").write_text('{"steps": 600000, "why": "test"}')
+    assert table1.budget() == 600_000

@@ -840,3 +840,20 @@ def test_table1_v2_runs_what_needs_no_detector_first_and_waits_for_its_budget(tm
         table1.budget()
     (tmp_path / "budget.json").write_text('{"steps": 600000, "why": "test"}')
     assert table1.budget() == 600_000
+
+
+def test_sweep_estimate_prices_a_variant_by_its_exp_name(tmp_path):
+    """The wall-time estimate: 100k steps at 50 SPS (the agent's rate) plus 100k at 25 SPS (a variant's own, named by
+    its --exp-name) is 6,000 s, 0.8 h on 2 workers (rounded to 0.8); a finished run is left out."""
+    from results.tools.sweep import estimate
+
+    cmds = ["python ppo_perception.py --seed 1 --scene FloorPlan5 --total-timesteps 100000",
+            "python ppo_perception.py --seed 1 --scene FloorPlan5 --exp-name ppo_perception__yolo --total-timesteps 100000",
+            "python ppo_baseline.py --seed 1 --scene FloorPlan5 --total-timesteps 100000"]  # fmt: skip
+    done = tmp_path / "FloorPlan5__ppo_baseline__minithor__1__100"
+    done.mkdir()
+    (done / "eval.json").write_text('{"final": true}')
+    sps = {"ppo_perception": (50, "a"), "ppo_perception__yolo": (25, "b"), "ppo_baseline": (100, "c")}
+    line = estimate(cmds, sps, workers=2, runs_dir=str(tmp_path))
+    assert line.startswith("estimate: 2 runs left, at most 200,000 steps, ~0.8 h on 2 workers")
+    assert "ppo_perception 50 SPS (a)" in line and "ppo_perception__yolo 25 SPS (b)" in line and "(c)" not in line

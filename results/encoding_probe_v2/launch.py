@@ -13,7 +13,9 @@ The encodings go first, seed by seed, and within a seed the most telling pair fi
 semantic one), so that a study cut short still compares encodings on the same seeds. Then the policy's input size (96
 and 128 against 64) with the semantic encoding beside the baseline at those sizes, then both agents at 64 px again
 with the flag spelled out (the encodings' 64 px runs ran on the AVX-512 EPYC, the sizes on the one without, and runs
-of two CPUs are not compared), then the RGB-beside-perception ablation.
+of two CPUs are not compared), then the RGB-beside-perception ablation. Last, what the detector's errors cost (item
+7): the same agent with v2's own YOLO and SAM (its defaults, the committed candidates; each run records their
+SHA-256), against the same encoding with ground truth.
 """
 
 import sys
@@ -33,12 +35,17 @@ SIZE_ENCODING = "semantic"
 CONTROL_SIZE = 64
 # steps per second per worker, two workers on the 2-core AMD EPYC, evaluations included (LOG.md's wall_s): the first
 # two runs here (1437 and 1668 s) and results/pickup_rule_v2's baseline runs (1499-1826 s), for the estimate
-SPS = {"ppo_perception": (125, "encoding_probe_v2 seed 1, eec749c"), "ppo_baseline": (115, "pickup_rule_v2, 2097847")}
+SPS = {
+    "ppo_perception": (125, "encoding_probe_v2 seed 1, eec749c"),
+    "ppo_baseline": (115, "pickup_rule_v2, 2097847"),
+    # YOLO + SAM: 59.7-61.9 alone on quiet cores (results/speed/peers_1b4e4d7), less for two side by side
+    "ppo_perception__encoding_semantic": (55, "results/speed peers_1b4e4d7, alone"),
+}
 
 
 def phases():
-    """The run sets, (agent, flags) each, in four phases: the encodings, the input sizes, their 64 px control, the
-    RGB ablation."""
+    """The run sets, (agent, flags) each, in five phases: the encodings, the input sizes, their 64 px control, the
+    RGB ablation, the detector's errors."""
     encodings = [("ppo_perception", f"{GT} --encoding {e}") for e in ENCODINGS]
     sizes = []
     for size in SIZES:
@@ -47,7 +54,8 @@ def phases():
     control = [("ppo_perception", f"{GT} --encoding {SIZE_ENCODING} --policy-input-size {CONTROL_SIZE}"),
                ("ppo_baseline", f"--policy-input-size {CONTROL_SIZE}")]  # fmt: skip
     rgb = [("ppo_perception", f"{GT} --encoding {SIZE_ENCODING} --obs rgb+percept")]
-    return encodings, sizes, control, rgb
+    detector = [("ppo_perception", f"--encoding {SIZE_ENCODING}")]  # YOLO + SAM: the task's default weights
+    return encodings, sizes, control, rgb, detector
 
 
 def commands(python="python"):

@@ -275,18 +275,21 @@ def run_sweep(commands: list[str], executor, workers: int, log_path: str, runs_d
 
 def estimate(commands: list[str], sps: dict, workers: int, runs_dir: str = "runs") -> str:
     """One line: the runs not yet finished, their steps (at most: a resumed run has done part of them) and the wall
-    time at the given SPS per worker ({agent: (SPS, where it was measured)}), `workers` running side by side."""
+    time at the given SPS per worker ({agent or exp_name: (SPS, where it was measured)}; a run's --exp-name, a
+    variant that costs more than its agent, wins over its agent's entry), `workers` running side by side."""
     todo = [cmd for cmd in commands if plan(cmd, runs_dir)[1] != "done"]
     steps, seconds, sources = 0, 0.0, set()
     for cmd in todo:
         argv = shlex.split(cmd)
         agent = Path(argv[1]).stem
         n = int(flag(argv, "--total-timesteps", 1_000_000))
-        rate, source = sps.get(agent, sps.get("default", (None, None)))
+        name = flag(argv, "--exp-name", agent)
+        key = name if name in sps else agent if agent in sps else "default"
+        rate, source = sps.get(key, (None, None))
         steps += n
         if rate:
             seconds += n / rate
-            sources.add(f"{agent} {rate:g} SPS ({source})")
+            sources.add(f"{key} {rate:g} SPS ({source})")
     if not todo:
         return "estimate: every run has finished"
     hours = f"~{seconds / workers / 3600:.1f} h on {workers} workers" if seconds else "no SPS given"

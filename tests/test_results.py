@@ -857,3 +857,33 @@ def test_sweep_estimate_prices_a_variant_by_its_exp_name(tmp_path):
     line = estimate(cmds, sps, workers=2, runs_dir=str(tmp_path))
     assert line.startswith("estimate: 2 runs left, at most 200,000 steps, ~0.8 h on 2 workers")
     assert "ppo_perception 50 SPS (a)" in line and "ppo_perception__yolo 25 SPS (b)" in line and "(c)" not in line
+
+
+def test_table2_v2_evaluates_each_finished_policy_zero_shot_and_the_sweep_skips_done_evaluations(tmp_path):
+    """Table II: the evaluations are built from the training runs that have finished, one --eval-only command per
+    kitchen of FloorPlan21-25 and FloorPlan1-4; the sweep counts an evaluation done when its runs/eval folder has a
+    final eval.json, and prices none of them in hours."""
+    from results.table2_v2 import launch as table2
+    from results.tools.sweep import estimate, plan
+
+    train = table2.training(500_000)
+    assert len(train) == 3 and all("--scene train" in c for c in train)
+    assert len(table2.training(500_000, perception=True)) == 6
+    finished = tmp_path / "train__ppo_baseline__minithor__1__100"
+    finished.mkdir()
+    (finished / "eval.json").write_text('{"final": true}')
+    unfinished = tmp_path / "train__ppo_baseline__minithor__2__100"
+    unfinished.mkdir()
+    (unfinished / "checkpoint.pt").write_bytes(b"")
+    evals = table2.evaluations(train, runs_dir=str(tmp_path))
+    assert len(evals) == 9
+    assert all(f"--resume {finished}/checkpoint.pt" in c and "--eval-only" in c for c in evals)
+    assert [c.split("--scene ")[1].split()[0] for c in evals][:5] == [f"FloorPlan{n}" for n in range(21, 26)]
+    assert plan(evals[0], str(tmp_path)) == (evals[0], "new")
+    done = tmp_path / "eval" / f"{finished.name}__on__FloorPlan21__v2__200"
+    done.mkdir(parents=True)
+    (done / "eval.json").write_text('{"final": true}')
+    assert plan(evals[0], str(tmp_path)) == (None, "done")
+    assert plan(evals[1], str(tmp_path))[1] == "new"  # FloorPlan22: not yet
+    line = estimate(evals, {"ppo_baseline": (100, "x")}, workers=2, runs_dir=str(tmp_path))
+    assert line == "estimate: every training run has finished; and 8 --eval-only evaluations"

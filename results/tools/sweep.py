@@ -109,8 +109,28 @@ def existing_run(cmd: str, runs_dir: str = "runs"):
     return max(found, key=lambda d: int(d.rsplit("__", 1)[1])) if found else None
 
 
+def existing_evaluation(cmd: str, runs_dir: str = "runs"):
+    """An --eval-only command's newest runs/eval/<trained run>__on__<scene>__<task>__<time> directory, or None."""
+    argv = shlex.split(cmd)
+    trained = os.path.basename(os.path.dirname(flag(argv, "--resume", "")))
+    scene, task = flag(argv, "--scene", "FloorPlan1"), flag(argv, "--task", "v2")
+    pattern = re.compile(rf"^{re.escape(trained)}__on__{re.escape(scene)}__{re.escape(task)}__\d+$")
+    found = [d for d in glob.glob(os.path.join(runs_dir, "eval", "*")) if pattern.match(os.path.basename(d))]
+    return max(found, key=lambda d: int(d.rsplit("__", 1)[1])) if found else None
+
+
 def plan(cmd: str, runs_dir: str = "runs"):
-    """(command to run or None, status): 'done' (final eval.json there), 'resume' (from its checkpoint) or 'new'."""
+    """(command to run or None, status): 'done' (final eval.json there), 'resume' (from its checkpoint) or 'new'.
+    An --eval-only command is done when its evaluation folder has a final eval.json, else new (it trains nothing, so
+    there is nothing to resume: it plays its episodes again)."""
+    if "--eval-only" in shlex.split(cmd):
+        eval_dir = existing_evaluation(cmd, runs_dir)
+        eval_path = os.path.join(eval_dir, "eval.json") if eval_dir else None
+        if eval_path and os.path.isfile(eval_path):
+            with open(eval_path) as f:
+                if json.load(f).get("final"):
+                    return None, "done"
+        return cmd, "new"
     run_dir = existing_run(cmd, runs_dir)
     if run_dir is None:
         return cmd, "new"
@@ -279,6 +299,8 @@ def estimate(commands: list[str], sps: dict, workers: int, runs_dir: str = "runs
     variant that costs more than its agent, wins over its agent's entry), `workers` running side by side."""
     todo = [cmd for cmd in commands if plan(cmd, runs_dir)[1] != "done"]
     steps, seconds, sources = 0, 0.0, set()
+    evaluations = [cmd for cmd in todo if "--eval-only" in shlex.split(cmd)]  # episodes only: minutes, not hours
+    todo = [cmd for cmd in todo if cmd not in evaluations]
     for cmd in todo:
         argv = shlex.split(cmd)
         agent = Path(argv[1]).stem
@@ -290,11 +312,13 @@ def estimate(commands: list[str], sps: dict, workers: int, runs_dir: str = "runs
         if rate:
             seconds += n / rate
             sources.add(f"{key} {rate:g} SPS ({source})")
+    also = f"; and {len(evaluations)} --eval-only evaluations" if evaluations else ""
     if not todo:
-        return "estimate: every run has finished"
+        return f"estimate: every training run has finished{also}"
     hours = f"~{seconds / workers / 3600:.1f} h on {workers} workers" if seconds else "no SPS given"
     return (
         f"estimate: {len(todo)} runs left, at most {steps:,} steps, {hours}; per worker: {'; '.join(sorted(sources))}"
+        + also
     )
 
 

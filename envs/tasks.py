@@ -35,10 +35,11 @@ TASKS = {
                       pickup_rule="lenient", detector="yolov5nu_minithor.pt", segmenter="sam_mini_minithor.pt",
                       encoding="targets", policy_input_size=64),
     # the detector: the kitchen's 35 types at 256 px, trained across sessions (results/detector_vocabulary_v2; the
-    # file is replaced whenever training beats it, and a policy's checkpoint records the one it saw); the encoding
-    # and the input size: the ground-truth probes of results/encoding_probe_v2
+    # file is replaced whenever training beats it, and a policy's checkpoint records the one it saw); the segmenter:
+    # the mini SAM fine-tuned on the same frames (results/segmenter_v2); the encoding and the input size: the
+    # ground-truth probes of results/encoding_probe_v2
     "v2": TaskVersion(layouts="train", eval_layouts="eval", min_start_steps=4, look="v2", render_size=256,
                       pickup_rule="lenient", detector="yolov5nu_minithor_v2_vocabulary.pt",
-                      segmenter="sam_mini_minithor_v2.pt", encoding="semantic", policy_input_size=64),
+                      segmenter="sam_mini_minithor_v2_vocabulary.pt", encoding="semantic", policy_input_size=64),
 }  # fmt: skip
 DEFAULT_TASK = "v2"

@@ -49,7 +49,7 @@ class Args:
     render_size: Optional[int] = None
     """the frame's side in pixels, as the simulator renders it (default: the task's, v2 256, v1 128; README)"""
     policy_input_size: Optional[int] = None
-    """the side of the CNN's square input, area-resized from the frame (default: the task's, 64; both agents alike)"""
+    """the side of the CNN's square input, area-resized from the frame (default: the task's: v1 64, v2 96)"""
     backend: Literal["auto", "thor", "minithor"] = "auto"
     """the simulator: thor (AI2-THOR, needs Vulkan/X and its build), minithor (bundled), auto (thor if it can start)"""
     max_episode_steps: int = 200

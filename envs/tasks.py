@@ -40,6 +40,6 @@ TASKS = {
     # ground-truth probes of results/encoding_probe_v2
     "v2": TaskVersion(layouts="train", eval_layouts="eval", min_start_steps=4, look="v2", render_size=256,
                       pickup_rule="lenient", detector="yolov5nu_minithor_v2_vocabulary.pt",
-                      segmenter="sam_mini_minithor_v2_vocabulary.pt", encoding="semantic", policy_input_size=64),
+                      segmenter="sam_mini_minithor_v2_vocabulary.pt", encoding="semantic", policy_input_size=96),
 }  # fmt: skip
 DEFAULT_TASK = "v2"

@@ -8,7 +8,8 @@ library most users would pick instead of the baseline, on the same env, settings
 
 Both train on MiniThor FloorPlan1 (ThorPickupEnv, the same task version) with 8 envs x 128 steps, minibatch 64, 4
 epochs, lr 3e-4, gamma 0.99, GAE 0.95, clip 0.2, the project's reward r = delta_d + 10 success - 0.01 c, and
-the frame area-resized to 64x64 (SB3 through a wrapper, ppo_baseline in policy_view()). SB3 keeps its own default
+the frame area-resized to the task's policy input (--policy-input-size; SB3 through a wrapper, the scripts in
+policy_view()). SB3 keeps its own default
 network for a dict observation (NatureCNN + one-hot target, 64x64 MLP heads). Steady-state SPS: environment steps
 per second from the end of the 2nd iteration to the end of the run (start-up, the first rollout and the first
 update's allocations left out), from the TensorBoard wall times (ppo_baseline) or a rollout callback (SB3). Every run
@@ -72,8 +73,8 @@ class AreaResizedView(gym.Wrapper):
 SB3_NETS = {"default": {}, "baseline": dict(net_arch=[], features_extractor_kwargs=dict(cnn_output_dim=512))}
 
 
-def sb3_steady_sps(steps, env_kwargs, net="default"):
-    """Train SB3's PPO for `steps` in this process (net: SB3_NETS); steady-state SPS."""
+def sb3_steady_sps(steps, env_kwargs, net="default", size=64):
+    """Train SB3's PPO for `steps` in this process (net: SB3_NETS) on frames area-resized to size; steady-state SPS."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -92,7 +93,7 @@ def sb3_steady_sps(steps, env_kwargs, net="default"):
         def _on_step(self):
             return True
 
-    envs = DummyVecEnv([lambda: Monitor(AreaResizedView(ThorPickupEnv(**env_kwargs)))] * 8)
+    envs = DummyVecEnv([lambda: Monitor(AreaResizedView(ThorPickupEnv(**env_kwargs), size))] * 8)
     model = PPO("MultiInputPolicy", envs, n_steps=128, batch_size=64, n_epochs=4, learning_rate=3e-4, gamma=0.99,
                 gae_lambda=0.95, clip_range=0.2, ent_coef=0.01, vf_coef=0.5, max_grad_norm=0.5, seed=1, device="cpu",
                 policy_kwargs=SB3_NETS[net], verbose=0)  # fmt: skip
@@ -141,15 +142,22 @@ if __name__ == "__main__":
     p.add_argument("--task", default="v2", choices=["v1", "v2"], help="the MiniThor task both train on")
     p.add_argument("--perception-runtime", choices=["both", "auto"], default="both",
                    help="perception on PyTorch and on the runtime 'auto' picks, or on the latter alone")  # fmt: skip
+    p.add_argument(
+        "--policy-input-size", type=int, help="the policy's input side for every trainer (default: the task's)"
+    )
     p.add_argument("--sb3-worker", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--sb3-net", choices=sorted(SB3_NETS), default="default", help=argparse.SUPPRESS)
     args = p.parse_args()
     env_kwargs = dict(backend="minithor", scene="FloorPlan1", task=args.task)
+    from envs.tasks import TASKS
+
+    size = args.policy_input_size or TASKS[args.task].policy_input_size  # the same input for SB3 and the scripts
     if args.sb3_worker:
-        print(sb3_steady_sps(args.steps, env_kwargs, args.sb3_net))
+        print(sb3_steady_sps(args.steps, env_kwargs, args.sb3_net, size))
         sys.exit(0)
     load = os.getloadavg()[0]
-    print(f"CPU: {machine.describe_machine()}; load average before: {load:.2f}; {args.steps} steps a run; {args.task}")
+    print(f"CPU: {machine.describe_machine()}; load average before: {load:.2f}; {args.steps} steps a run; {args.task}; "
+          f"policy input {size} px")  # fmt: skip
     chosen = resolve_runtime("auto", "cpu", run_utils.resolve_precision("auto", "cpu"))
     runs = {
         "sb3": "default",
@@ -169,11 +177,12 @@ if __name__ == "__main__":
         for name, what in runs.items():
             if isinstance(what, str):  # an SB3 network (SB3_NETS)
                 worker = [sys.executable, "-m", "results.speed.benchmark_peers", "--sb3-worker", "--steps", str(args.steps),
-                          "--task", args.task, "--sb3-net", what]  # fmt: skip
+                          "--task", args.task, "--sb3-net", what, "--policy-input-size", str(size)]  # fmt: skip
                 out = subprocess.run(worker, cwd=ROOT, check=True, capture_output=True, text=True).stdout
                 sps[name].append(float(out.strip().splitlines()[-1]))
             else:
-                sps[name].append(script_steady_sps(what[0], args.steps, ["--task", args.task], runtime=what[1]))
+                flags = ["--task", args.task, "--policy-input-size", str(size)]
+                sps[name].append(script_steady_sps(what[0], args.steps, flags, runtime=what[1]))
             print(f"round {round_ + 1}: {name} sps={sps[name][-1]:.1f}", flush=True)
     for name, values in sps.items():
         print(f"{name}: sps={np.mean(values):.1f} (mean of {len(values)}; median {np.median(values):.1f})")

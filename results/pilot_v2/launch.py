@@ -29,8 +29,16 @@ from results.tools.sweep import launch, sweep_commands
 BUDGET = 1_000_000
 SEEDS = (1, 2, 3)
 SIZE = TASKS["v2"].policy_input_size
-EXTRA = f"{preset('v2', BUDGET)} --policy-input-size {SIZE}"  # results/tools/presets.py
 V2_WEIGHTS = tuple(os.path.relpath(path) for path in TASK_WEIGHTS["v2"])  # pinned by file, as the repository names it
+PINNED = f" --yolo-weights {V2_WEIGHTS[0]} --sam-checkpoint {V2_WEIGHTS[1]}"  # the perception runs of the v2 tables
+
+
+def v2_flags(steps):
+    """The flags of the v2 tables' runs: the v2 preset (results/tools/presets.py), the length and the input size."""
+    return f"{preset('v2', steps)} --policy-input-size {SIZE}"
+
+
+EXTRA = v2_flags(BUDGET)
 # steps per second per worker, two workers on the 2-core AMD EPYC without AVX-512, evaluations included (each study's
 # LOG.md wall_s for 204,800 steps), at each policy input size; perception: its ground-truth probe runs, a lower bound
 # of the cost with a detector (no YOLO or SAM)
@@ -48,9 +56,8 @@ def commands(python="python", perception=False):
     missing = [path for path in V2_WEIGHTS if not os.path.isfile(path)]
     if missing:
         raise SystemExit(f"--perception needs v2's weights, missing here: {', '.join(missing)} (perception/README.md)")
-    pinned = f" --yolo-weights {V2_WEIGHTS[0]} --sam-checkpoint {V2_WEIGHTS[1]}"
     return runs + [
-        cmd + pinned for cmd in sweep_commands(["ppo_perception"], ["FloorPlan1"], list(SEEDS), (), EXTRA, python)
+        cmd + PINNED for cmd in sweep_commands(["ppo_perception"], ["FloorPlan1"], list(SEEDS), (), EXTRA, python)
     ]
 
 

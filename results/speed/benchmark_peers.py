@@ -35,6 +35,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 import run_utils  # noqa: E402
 from envs import machine, pose_store  # noqa: E402
+from envs.tasks import TASKS  # noqa: E402
 from perception.runtime import resolve_runtime  # noqa: E402
 
 SETTINGS = dict(num_envs=8, num_steps=128, minibatch_size=64, update_epochs=4, learning_rate=3e-4)
@@ -149,8 +150,6 @@ if __name__ == "__main__":
     p.add_argument("--sb3-net", choices=sorted(SB3_NETS), default="default", help=argparse.SUPPRESS)
     args = p.parse_args()
     env_kwargs = dict(backend="minithor", scene="FloorPlan1", task=args.task)
-    from envs.tasks import TASKS
-
     size = args.policy_input_size or TASKS[args.task].policy_input_size  # the same input for SB3 and the scripts
     if args.sb3_worker:
         print(sb3_steady_sps(args.steps, env_kwargs, args.sb3_net, size))

@@ -19,8 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from results.pilot_v2.launch import SIZE, SPS, V2_WEIGHTS
-from results.tools.presets import preset
+from results.pilot_v2.launch import PINNED, SIZE, SPS, v2_flags
 from results.tools.sweep import launch, sweep_commands
 
 SCENES = ("FloorPlan1", "FloorPlan2", "FloorPlan3", "FloorPlan4")  # the paper's kitchens (SCENE_SPLITS["paper"])
@@ -38,13 +37,12 @@ def budget():
 
 
 def commands(steps, python="python", perception=False):
-    extra = f"{preset('v2', steps)} --policy-input-size {SIZE}"
-    pinned = f" --yolo-weights {V2_WEIGHTS[0]} --sam-checkpoint {V2_WEIGHTS[1]}"
+    extra = v2_flags(steps)
     first, then = [], []
     for seed in SEEDS:
         for scene in SCENES:
             first += sweep_commands(["ppo_baseline"], [scene], [seed], (), extra, python)
-            then += [c + pinned for c in sweep_commands(["ppo_perception"], [scene], [seed], (), extra, python)]
+            then += [c + PINNED for c in sweep_commands(["ppo_perception"], [scene], [seed], (), extra, python)]
     for seed in ABLATION_SEEDS:
         for scene in SCENES:
             first += sweep_commands(["ppo_perception"], [scene], [seed], [GT], extra, python, only_ablations=True)

@@ -21,15 +21,13 @@ import os
 import sys
 
 from envs.thor import SCENE_SPLITS
-from results.pilot_v2.launch import SIZE, SPS, V2_WEIGHTS
+from results.pilot_v2.launch import PINNED, SIZE, SPS, v2_flags
 from results.table1_v2.launch import BUDGET_FILE
-from results.tools.presets import preset
-from results.tools.sweep import existing_run, launch, plan, sweep_commands
+from results.tools.sweep import existing_run, is_finished, launch, sweep_commands
 
 SEEDS = (1, 2, 3)
-EVAL_SCENES = (
-    SCENE_SPLITS["test"] + SCENE_SPLITS["paper"]
-)  # zero-shot kitchens first, then the trained ones' held-out layouts
+# the zero-shot kitchens first, then the held-out layouts of the kitchens Table I trains on
+EVAL_SCENES = SCENE_SPLITS["test"] + SCENE_SPLITS["paper"]
 EVAL_EPISODES = 100
 
 
@@ -42,11 +40,10 @@ def budget():
 
 
 def training(steps, python="python", perception=False):
-    extra = f"{preset('v2', steps)} --policy-input-size {SIZE}"
+    extra = v2_flags(steps)
     runs = sweep_commands(["ppo_baseline"], ["train"], list(SEEDS), (), extra, python)
     if perception:
-        pinned = f" --yolo-weights {V2_WEIGHTS[0]} --sam-checkpoint {V2_WEIGHTS[1]}"
-        runs += [c + pinned for c in sweep_commands(["ppo_perception"], ["train"], list(SEEDS), (), extra, python)]
+        runs += [c + PINNED for c in sweep_commands(["ppo_perception"], ["train"], list(SEEDS), (), extra, python)]
     return runs
 
 
@@ -55,7 +52,7 @@ def evaluations(train_commands, runs_dir="runs", python="python"):
     out = []
     for cmd in train_commands:
         run_dir = existing_run(cmd, runs_dir)
-        if run_dir is None or plan(cmd, runs_dir)[1] != "done":
+        if not is_finished(run_dir):
             continue
         script = cmd.split()[1]
         checkpoint = os.path.join(run_dir, "checkpoint.pt")

@@ -96,6 +96,21 @@ def flag(argv: list[str], name: str, default=None):
     return values[-1] if values else default
 
 
+def newest_match(folder: str, pattern: str):
+    """The directory in folder whose name matches pattern (its last "__<time>" the run's start) started last, or None."""
+    found = [d for d in glob.glob(os.path.join(folder, "*")) if re.match(pattern, os.path.basename(d))]
+    return max(found, key=lambda d: int(d.rsplit("__", 1)[1])) if found else None
+
+
+def is_finished(run_dir) -> bool:
+    """Whether run_dir holds a final eval.json (the end of training, or an --eval-only run's episodes)."""
+    eval_path = os.path.join(run_dir, "eval.json") if run_dir else None
+    if not eval_path or not os.path.isfile(eval_path):
+        return False
+    with open(eval_path) as f:
+        return bool(json.load(f).get("final"))
+
+
 def existing_run(cmd: str, runs_dir: str = "runs"):
     """The newest runs/<scene>__<exp_name>__<backend>__<seed>__<time> directory of this command, or None."""
     argv = shlex.split(cmd)
@@ -104,9 +119,9 @@ def existing_run(cmd: str, runs_dir: str = "runs"):
         return None  # not a training script's command: nothing to find
     exp_name = flag(argv, "--exp-name", os.path.basename(script)[: -len(".py")])
     scene, seed = flag(argv, "--scene", "FloorPlan1"), flag(argv, "--seed", "1")
-    pattern = re.compile(rf"^{re.escape(scene)}__{re.escape(exp_name)}__(thor|minithor)__{re.escape(seed)}__\d+$")
-    found = [d for d in glob.glob(os.path.join(runs_dir, "*")) if pattern.match(os.path.basename(d))]
-    return max(found, key=lambda d: int(d.rsplit("__", 1)[1])) if found else None
+    return newest_match(
+        runs_dir, rf"^{re.escape(scene)}__{re.escape(exp_name)}__(thor|minithor)__{re.escape(seed)}__\d+$"
+    )
 
 
 def existing_evaluation(cmd: str, runs_dir: str = "runs"):
@@ -114,9 +129,9 @@ def existing_evaluation(cmd: str, runs_dir: str = "runs"):
     argv = shlex.split(cmd)
     trained = os.path.basename(os.path.dirname(flag(argv, "--resume", "")))
     scene, task = flag(argv, "--scene", "FloorPlan1"), flag(argv, "--task", "v2")
-    pattern = re.compile(rf"^{re.escape(trained)}__on__{re.escape(scene)}__{re.escape(task)}__\d+$")
-    found = [d for d in glob.glob(os.path.join(runs_dir, "eval", "*")) if pattern.match(os.path.basename(d))]
-    return max(found, key=lambda d: int(d.rsplit("__", 1)[1])) if found else None
+    return newest_match(
+        os.path.join(runs_dir, "eval"), rf"^{re.escape(trained)}__on__{re.escape(scene)}__{re.escape(task)}__\d+$"
+    )
 
 
 def plan(cmd: str, runs_dir: str = "runs"):
@@ -124,21 +139,12 @@ def plan(cmd: str, runs_dir: str = "runs"):
     An --eval-only command is done when its evaluation folder has a final eval.json, else new (it trains nothing, so
     there is nothing to resume: it plays its episodes again)."""
     if "--eval-only" in shlex.split(cmd):
-        eval_dir = existing_evaluation(cmd, runs_dir)
-        eval_path = os.path.join(eval_dir, "eval.json") if eval_dir else None
-        if eval_path and os.path.isfile(eval_path):
-            with open(eval_path) as f:
-                if json.load(f).get("final"):
-                    return None, "done"
-        return cmd, "new"
+        return (None, "done") if is_finished(existing_evaluation(cmd, runs_dir)) else (cmd, "new")
     run_dir = existing_run(cmd, runs_dir)
     if run_dir is None:
         return cmd, "new"
-    eval_path = os.path.join(run_dir, "eval.json")
-    if os.path.isfile(eval_path):
-        with open(eval_path) as f:
-            if json.load(f).get("final"):
-                return None, "done"
+    if is_finished(run_dir):
+        return None, "done"
     checkpoint = os.path.join(run_dir, "checkpoint.pt")
     if os.path.isfile(checkpoint):
         return f"{cmd} --resume {shlex.quote(checkpoint)}", "resume"
@@ -151,9 +157,8 @@ def restore_finished(data_dir: str, runs_dir: str = "runs") -> int:
     fresh clone skips the runs whose results are committed instead of training them again. Returns how many."""
     restored = 0
     for eval_path in sorted(glob.glob(os.path.join(data_dir, "*", "eval.json"))):
-        with open(eval_path) as f:
-            if not json.load(f).get("final"):
-                continue
+        if not is_finished(os.path.dirname(eval_path)):
+            continue
         run_dir = os.path.join(runs_dir, os.path.basename(os.path.dirname(eval_path)))
         if not os.path.exists(run_dir):
             os.makedirs(run_dir)
@@ -297,10 +302,10 @@ def estimate(commands: list[str], sps: dict, workers: int, runs_dir: str = "runs
     """One line: the runs not yet finished, their steps (at most: a resumed run has done part of them) and the wall
     time at the given SPS per worker ({agent or exp_name: (SPS, where it was measured)}; a run's --exp-name, a
     variant that costs more than its agent, wins over its agent's entry), `workers` running side by side."""
-    todo = [cmd for cmd in commands if plan(cmd, runs_dir)[1] != "done"]
+    left = [cmd for cmd in commands if plan(cmd, runs_dir)[1] != "done"]
+    evaluations = [cmd for cmd in left if "--eval-only" in shlex.split(cmd)]  # episodes only: minutes, not hours
+    todo = [cmd for cmd in left if cmd not in evaluations]
     steps, seconds, sources = 0, 0.0, set()
-    evaluations = [cmd for cmd in todo if "--eval-only" in shlex.split(cmd)]  # episodes only: minutes, not hours
-    todo = [cmd for cmd in todo if cmd not in evaluations]
     for cmd in todo:
         argv = shlex.split(cmd)
         agent = Path(argv[1]).stem

@@ -46,6 +46,13 @@ def store_dir():
     return cache_dir("minithor")
 
 
+def same_store_env() -> dict:
+    """The environment variable that keeps a child process on this process's pose answers, even where the child gets a
+    detection cache folder of its own (THOR_PICKUP_CACHE, which the answers otherwise fall back to): the speed
+    harnesses' trainers all read one filled store."""
+    return {VARIABLE: str(store_dir() or "off")}
+
+
 def describe() -> str:
     """For the scripts' speed settings: where the answers are kept, or why they are not. Before any env has opened
     its file, the directory; afterwards, each file this process opened with its hits, or why it is not used."""

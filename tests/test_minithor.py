@@ -378,6 +378,23 @@ def test_pose_answers_on_disk_are_exact_and_per_view(tmp_path, monkeypatch):
         assert pickupable_answers()[0] == computed
 
 
+def test_a_child_with_its_own_detection_cache_keeps_the_parents_pose_answers(tmp_path, monkeypatch):
+    """same_store_env names this process's pose store for a child (the speed harnesses give each trainer an empty
+    THOR_PICKUP_CACHE, which the pose answers would otherwise fall back to), and passes "off" on as off."""
+    from envs import pose_store
+
+    monkeypatch.setenv(pose_store.VARIABLE, str(tmp_path / "poses"))
+    assert pose_store.same_store_env() == {"MINITHOR_POSE_CACHE": str(tmp_path / "poses")}
+    monkeypatch.setenv(pose_store.VARIABLE, "off")
+    assert pose_store.same_store_env() == {"MINITHOR_POSE_CACHE": "off"}
+    monkeypatch.delenv(pose_store.VARIABLE)
+    monkeypatch.setenv("THOR_PICKUP_CACHE", str(tmp_path / "parent"))  # the parent's answers: its cache folder's
+    passed = pose_store.same_store_env()
+    monkeypatch.setenv("THOR_PICKUP_CACHE", str(tmp_path / "child"))  # the child's own, empty cache folder
+    monkeypatch.setenv(pose_store.VARIABLE, passed[pose_store.VARIABLE])
+    assert pose_store.store_dir() == tmp_path / "parent"
+
+
 def test_fill_pose_store_leaves_nothing_for_a_reset_to_compute(tmp_path, monkeypatch):
     """After --fill-pose-store, another process (the caches emptied) answers every reset of those pose sets from the
     file: the task's own calls (ThorPickupEnv._interactable_poses) hit it, and the fill computes nothing again."""

@@ -124,7 +124,7 @@ def script_steady_sps(script, steps, extra, runtime=None):
             THOR_PICKUP_CACHE=os.path.join(cwd, "cache"),
             # the MiniThor pose answers from the store SB3's worker reads too (without this the empty cache above would
             # also empty them, and the script alone would compute every GetInteractablePoses answer: issue 38)
-            MINITHOR_POSE_CACHE=str(pose_store.store_dir() or "off"),
+            **pose_store.same_store_env(),
             **({"PERCEPTION_RUNTIME": runtime} if runtime else {}),
         )
         subprocess.run(cmd, cwd=cwd, env=env, check=True, capture_output=True)

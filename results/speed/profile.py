@@ -37,10 +37,10 @@ def run(script, iterations, workdir, extra=()):
     cmd = [sys.executable, str(ROOT / script), "--backend", "minithor", "--task", "v2", "--scene", "FloorPlan1",
            "--threads", "1", "--total-timesteps", str(iterations * NUM_ENVS * NUM_STEPS), "--eval-interval", "0",
            "--final-eval-episodes", "1", *extra]  # fmt: skip
-    # an empty detection cache of its own, but MiniThor's filled pose answers (without MINITHOR_POSE_CACHE they
-    # would fall back to that empty folder and the env's time would include computing them: issue 38)
+    # an empty detection cache of its own, but MiniThor's filled pose answers (else the env's time would include
+    # computing them: issue 38)
     env = dict(os.environ, OMP_NUM_THREADS="1", THOR_PICKUP_CACHE=str(Path(workdir) / "cache"), PYTHONPATH=str(ROOT),
-               MINITHOR_POSE_CACHE=str(pose_store.store_dir() or "off"))  # fmt: skip
+               **pose_store.same_store_env())  # fmt: skip
     result = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True)
     if result.returncode:
         raise SystemExit(f"{script} failed:\n{result.stderr[-3000:]}")

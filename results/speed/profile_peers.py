@@ -133,7 +133,7 @@ def profile(cmd: list[str], cwd: str, out: Path, rate: int) -> None:
         OMP_NUM_THREADS="1",
         PYTHONPATH=str(ROOT),
         THOR_PICKUP_CACHE=os.path.join(cwd, "cache"),
-        MINITHOR_POSE_CACHE=str(pose_store.store_dir() or "off"),
+        **pose_store.same_store_env(),
     )  # every trainer reads the same pose answers
     py_spy = shutil.which("py-spy") or sys.exit("py-spy is not installed: pip install py-spy")
     subprocess.run([py_spy, "record", "--nonblocking", "-r", str(rate), "-f", "raw", "-o", str(out), "--", *cmd], cwd=cwd, env=env,

@@ -121,6 +121,9 @@ def parse_args(args_class, script):
         args.encoding = TASKS[args.task].encoding
     if args.eval_only and checkpoint is None:
         fail("--eval-only plays a trained policy: give it with --resume <run>/checkpoint.pt")
+    if checkpoint is not None and checkpoint.get("exported") and not args.eval_only:
+        fail(f"--resume {args.resume}: an exported policy (results/tools/export_policy.py) has no optimizer state; it "
+             "evaluates with --eval-only; training goes on from its run's own checkpoint.pt")  # fmt: skip
     if args.track and importlib.util.find_spec("wandb") is None:
         fail("--track needs Weights and Biases: pip install wandb")
     try:

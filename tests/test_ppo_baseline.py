@@ -410,6 +410,33 @@ def test_eval_only_writes_a_folder_of_its_own(smoke_run, tmp_path, script=SCRIPT
 
 
 @pytest.mark.slow
+def test_an_exported_policy_evaluates_as_its_checkpoint_and_cannot_resume_training(smoke_run, tmp_path):
+    """results/tools/export_policy: the file Table II commits plays the same episodes to the same results as the run's
+    own checkpoint, is smaller (no Adam moments), keeps the run's name in its path, and training refuses it."""
+    from results.tools.export_policy import export_policy
+
+    cwd = tmp_path / "smoke"
+    shutil.copytree(smoke_run[0], cwd)
+    run_dir = cwd / "runs" / smoke_run[1].name
+    policy = Path(export_policy(str(run_dir / "checkpoint.pt"), str(tmp_path / "policies")))
+    assert policy == tmp_path / "policies" / run_dir.name / "policy.pt"
+    assert policy.stat().st_size < 0.7 * (run_dir / "checkpoint.pt").stat().st_size
+    results = []
+    for resume in (run_dir / "checkpoint.pt", policy):
+        result = run_script(["--eval-only", "--resume", str(resume), "--scene", "FloorPlan22",
+                             "--final-eval-episodes", "3"], cwd)  # fmt: skip
+        assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+        (eval_dir,) = [d for d in (cwd / "runs" / "eval").iterdir() if d.name not in {r[0] for r in results}]
+        results.append((eval_dir.name, json.loads((eval_dir / "eval.json").read_text())))
+        time.sleep(1.1)  # the second folder's name gets a later time
+    (_, from_checkpoint), (_, from_policy) = results
+    assert from_policy["per_episode"] == from_checkpoint["per_episode"]
+    assert from_policy["trained_run"] == run_dir.name and from_policy["policy"] == str(policy)
+    result = run_script(["--resume", str(policy), "--total-timesteps", "512"], cwd, timeout=120)
+    assert result.returncode == 2 and "an exported policy" in result.stderr and "--eval-only" in result.stderr
+
+
+@pytest.mark.slow
 def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path):
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, str(SCRIPT), *SMOKE, "--total-timesteps", "100000",

@@ -875,9 +875,13 @@ def test_table2_v2_evaluates_each_finished_policy_zero_shot_and_the_sweep_skips_
     unfinished = tmp_path / "train__ppo_baseline__minithor__2__100"
     unfinished.mkdir()
     (unfinished / "checkpoint.pt").write_bytes(b"")
-    evals = table2.evaluations(train, runs_dir=str(tmp_path))
+    policies = tmp_path / "policies"
+    assert table2.evaluations(train, runs_dir=str(tmp_path), policies_dir=str(policies)) == []  # neither file here
+    (policies / finished.name).mkdir(parents=True)
+    (policies / finished.name / "policy.pt").write_bytes(b"")  # committed: what a new machine evaluates
+    evals = table2.evaluations(train, runs_dir=str(tmp_path), policies_dir=str(policies))
     assert len(evals) == 9
-    assert all(f"--resume {finished}/checkpoint.pt" in c and "--eval-only" in c for c in evals)
+    assert all(f"--resume {policies}/{finished.name}/policy.pt" in c and "--eval-only" in c for c in evals)
     assert [c.split("--scene ")[1].split()[0] for c in evals][:5] == [f"FloorPlan{n}" for n in range(21, 26)]
     assert plan(evals[0], str(tmp_path)) == (evals[0], "new")
     done = tmp_path / "eval" / f"{finished.name}__on__FloorPlan21__v2__200"

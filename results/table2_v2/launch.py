@@ -11,7 +11,10 @@ FloorPlan21-25 (never trained on) and on FloorPlan1-4's held-out layouts, 100 ep
 
 The training budget is the pilot's choice for this setting ("generalization_steps" in budget.json, at least Table I's
 B). The evaluations are commands of their own, built from the training runs that have finished; the sweep counts one
-done when its runs/eval/<run>__on__<kitchen>__v2__<time>/eval.json is final. The perception runs wait for v2's
+done when its runs/eval/<run>__on__<kitchen>__v2__<time>/eval.json is final. Each plays the run's policy as committed
+in policies/<run>/policy.pt (the checkpoint less Adam's moments, exported the first time), so that anyone can
+re-evaluate a policy on any kitchen: `python ppo_baseline.py --eval-only --resume
+results/table2_v2/policies/<run>/policy.pt --scene FloorPlan23`. The perception runs wait for v2's
 detector and its speed and launch only with --perception, v2's weights pinned by file. v2's policy input size is
 spelled out in the training commands; an evaluation takes its policy's own from the checkpoint.
 """
@@ -23,12 +26,14 @@ import sys
 from envs.thor import SCENE_SPLITS
 from results.pilot_v2.launch import PINNED, SIZE, SPS, v2_flags
 from results.table1_v2.launch import BUDGET_FILE
+from results.tools.export_policy import export_policy
 from results.tools.sweep import existing_run, is_finished, launch, sweep_commands
 
 SEEDS = (1, 2, 3)
 # the zero-shot kitchens first, then the held-out layouts of the kitchens Table I trains on
 EVAL_SCENES = SCENE_SPLITS["test"] + SCENE_SPLITS["paper"]
 EVAL_EPISODES = 100
+POLICIES = "results/table2_v2/policies"  # the final policies, committed: <run>/policy.pt (results/tools/export_policy)
 
 
 def budget():
@@ -47,17 +52,33 @@ def training(steps, python="python", perception=False):
     return runs
 
 
-def evaluations(train_commands, runs_dir="runs", python="python"):
-    """--eval-only commands for every finished training run among train_commands, on each of EVAL_SCENES."""
+def policy_of(cmd, runs_dir="runs", policies_dir=POLICIES):
+    """The committed policy of a finished training command (exported from its run's checkpoint the first time it is
+    asked for), or None while the run trains or where neither file is here."""
+    run_dir = existing_run(cmd, runs_dir)
+    if not is_finished(run_dir):
+        return None
+    path = os.path.join(policies_dir, os.path.basename(run_dir), "policy.pt")
+    if not os.path.isfile(path):
+        checkpoint = os.path.join(run_dir, "checkpoint.pt")
+        if not os.path.isfile(checkpoint):
+            print(f"{run_dir}: finished, but neither its checkpoint nor {path} is here: not evaluated", file=sys.stderr)
+            return None
+        export_policy(checkpoint, policies_dir)
+    return path
+
+
+def evaluations(train_commands, runs_dir="runs", python="python", policies_dir=POLICIES):
+    """--eval-only commands for every finished training run among train_commands, on each of EVAL_SCENES, each
+    playing the run's committed policy (policy_of), so that the same command re-evaluates it on any machine."""
     out = []
     for cmd in train_commands:
-        run_dir = existing_run(cmd, runs_dir)
-        if not is_finished(run_dir):
+        policy = policy_of(cmd, runs_dir, policies_dir)
+        if policy is None:
             continue
         script = cmd.split()[1]
-        checkpoint = os.path.join(run_dir, "checkpoint.pt")
         for scene in EVAL_SCENES:
-            out.append(f"{python} {script} --eval-only --resume {checkpoint} --scene {scene} --backend minithor "
+            out.append(f"{python} {script} --eval-only --resume {policy} --scene {scene} --backend minithor "
                        f"--task v2 --threads 1 --final-eval-episodes {EVAL_EPISODES}")  # fmt: skip
     return out
 

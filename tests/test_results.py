@@ -18,6 +18,7 @@ import torch
 from torch.utils.tensorboard import SummaryWriter
 
 from results.tools import aggregate, plots, statistics, sweep, tables
+from results.tools import study as study_tools
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -502,6 +503,36 @@ def test_wall_clock_of_a_resumed_run_leaves_out_the_time_it_lay_stopped(tmp_path
     cost = json.loads((tmp_path / "data" / "r" / "cost.json").read_text())
     assert cost["wall_clock_s"] == pytest.approx(400.0)
     assert math.isnan(aggregate.running_wall_clock_s(str(tmp_path)))  # no event file
+
+
+def test_a_study_collects_only_the_runs_its_sweep_started(tmp_path):
+    """runs/ holding two studies' runs: the study's LOG.md names its commands, so its collect takes their runs, their
+    --eval-only evaluations and random/oracle on their kitchens, and leaves the other study's runs (and a seed it did
+    not start) alone; --every-run takes all; a study without LOG.md takes all, as before."""
+    study = tmp_path / "results" / "mine"
+    study.mkdir(parents=True)
+    trained = "FloorPlan1__ppo_baseline__minithor__1__100"
+    (study / "LOG.md").write_text(
+        "# Sweep log\n\n"
+        "- 2026-12-22T10:00:00+00:00 START (new) · commit abc (clean) · AMD EPYC · "
+        "`python ppo_baseline.py --seed 1 --scene FloorPlan1 --backend minithor --task v2`\n"
+        "- 2026-12-22T11:00:00+00:00 START (resume) · commit abc (clean) · AMD EPYC · "
+        f"`python ppo_baseline.py --eval-only --resume runs/{trained}/checkpoint.pt --scene FloorPlan22 --task v2`\n"
+    )  # fmt: skip
+    runs = tmp_path / "runs"
+    mine = [trained, "FloorPlan1__random__minithor__0__300", "FloorPlan1__oracle__minithor__0__301",
+            f"{trained}__on__FloorPlan22__v2__400"]  # fmt: skip
+    others = ["FloorPlan5__ppo_baseline__minithor__1__500", "FloorPlan1__ppo_baseline__minithor__2__600",
+              "FloorPlan5__random__minithor__0__700", f"{trained}__on__FloorPlan23__v2__800"]  # fmt: skip
+    for name in mine + others:
+        make_run(runs, name, "ppo_baseline", "FloorPlan1", 1, 20.0, 100)
+    belongs = study_tools.run_filter(str(study))
+    assert [n for n in mine + others if belongs(n)] == mine
+    assert aggregate.collect(str(runs), str(study / "data"), belongs=belongs) == 4
+    assert sorted(p.name for p in (study / "data").iterdir()) == sorted(mine)
+    aggregate.main([str(study), "--runs", str(runs), "--every-run"])
+    assert len(list((study / "data").iterdir())) == 8
+    assert study_tools.run_filter(str(tmp_path)) is None  # no LOG.md
 
 
 def test_collect_skips_a_run_unchanged_since_it_was_collected(tmp_path):

@@ -7,6 +7,10 @@ study's README.md and plots, and the index results/README.md.
     python -m results.tools.aggregate --no-collect results/budget_v1  # one study (and the index)
     python -m results.tools.aggregate results/table1_v2 --recollect   # collect every run again (after changing collect)
 
+Only the study's runs are collected from --runs (runs/ may hold several studies'): those of the commands its sweep
+started (LOG.md), their --eval-only evaluations, and random and the oracle on the kitchens they name; --every-run takes
+every finished run, as a study without LOG.md does.
+
 A study's README is titled by the question on the first line of its note.md, and the note follows. Tables: the paper's
 Table I (metric x agent, mean +- std over seeds, each seed first averaged over its scenes), a per-scene table, the
 perception ablations and other agents (any exp_name is an agent: a fork's file name gets its own row), rliable's
@@ -42,7 +46,7 @@ from results.tools.statistics import (
     fmt_interval,
     mean_std,
 )
-from results.tools.study import is_perception, launcher_command, logs_of, read_note, studies_in
+from results.tools.study import is_perception, launcher_command, logs_of, read_note, run_filter, studies_in
 from results.tools.tables import (
     COST_TAGS,
     ablation_table,
@@ -116,16 +120,20 @@ def collected_unchanged(run_dir: str, out: str, eval_text: str) -> bool:
     return all(os.path.getmtime(p) <= collected_at for p in glob.glob(os.path.join(run_dir, "events.out.tfevents.*")))
 
 
-def collect(runs_dir: str, data_dir: str, recollect: bool = False) -> int:
+def collect(runs_dir: str, data_dir: str, recollect: bool = False, belongs=None) -> int:
     """Copy each finished run's eval.json, its curves, its cost figures and (perception runs) the weights it used
-    into data_dir/<run_name>/; a run collected before and unchanged since is left as it is, unless recollect.
-    Returns the number of runs (re)collected."""
-    n = unchanged = 0
+    into data_dir/<run_name>/; a run collected before and unchanged since is left as it is, unless recollect; with
+    belongs (a run folder's name -> bool, study.run_filter), only the runs it accepts. Returns the number of runs
+    (re)collected."""
+    n = unchanged = others = 0
     for eval_path in sorted(glob.glob(os.path.join(runs_dir, "*", "eval.json"))):
         eval_text = Path(eval_path).read_text()
         if json.loads(eval_text).get("final") is False:
             continue  # a run still training: its eval.json is a periodic evaluation
         run_dir = os.path.dirname(eval_path)
+        if belongs is not None and not belongs(os.path.basename(run_dir)):
+            others += 1
+            continue
         out = os.path.join(data_dir, os.path.basename(run_dir))
         if not glob.glob(os.path.join(run_dir, "events.out.tfevents.*")) and os.path.isfile(
             os.path.join(out, "curves.csv")
@@ -164,6 +172,8 @@ def collect(runs_dir: str, data_dir: str, recollect: bool = False) -> int:
         n += 1
     if unchanged:
         print(f"{unchanged} runs unchanged since they were collected into {data_dir}/ (--recollect redoes them)")
+    if others:
+        print(f"{others} finished runs in {runs_dir}/ left out: not started by the study's LOG.md (--every-run)")
     return n
 
 
@@ -474,6 +484,8 @@ def main(argv=None) -> None:
     )
     p.add_argument("--runs", default="runs", help="where the training scripts wrote their runs")
     p.add_argument("--no-collect", action="store_true", help="only rebuild from each study's data/")
+    p.add_argument("--every-run", action="store_true",
+                   help="collect every finished run of --runs, not only those the study's LOG.md started")  # fmt: skip
     p.add_argument("--recollect", action="store_true",
                    help="collect runs again that are unchanged since their last collect (after a change to collect)")  # fmt: skip
     p.add_argument("--headline", help="also put Table I's two-line headline between <!-- headline --> markers here")
@@ -484,7 +496,8 @@ def main(argv=None) -> None:
     for study_dir in studies:
         data_dir = os.path.join(study_dir, "data")
         if not args.no_collect:
-            print(f"collected {collect(args.runs, data_dir, args.recollect)} runs from {args.runs}/ into {data_dir}/")
+            n = collect(args.runs, data_dir, args.recollect, None if args.every_run else run_filter(study_dir))
+            print(f"collected {n} runs from {args.runs}/ into {data_dir}/")
         is_table_one = os.path.basename(study_dir) in (TABLE_ONE_STUDY, ARCHIVED_TABLE_ONE)
         print(f"wrote {write_readme(load(data_dir), study_dir, with_headline=is_table_one)}")
     results_dir = os.path.dirname(studies[0]) if studies else "results"

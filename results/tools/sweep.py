@@ -111,27 +111,34 @@ def is_finished(run_dir) -> bool:
         return bool(json.load(f).get("final"))
 
 
-def existing_run(cmd: str, runs_dir: str = "runs"):
-    """The newest runs/<scene>__<exp_name>__<backend>__<seed>__<time> directory of this command, or None."""
+def run_pattern(cmd: str):
+    """(subfolder of runs/, regex of its run folders' names) for a command: a training run's
+    <scene>__<exp_name>__<backend>__<seed>__<time> in runs/, an --eval-only run's <trained run>__on__<scene>__<task>__<time>
+    in runs/eval/; None for a command of no training script."""
     argv = shlex.split(cmd)
     script = next((a for a in argv if a.endswith(".py")), None)
     if script is None:
         return None  # not a training script's command: nothing to find
+    scene = flag(argv, "--scene", "FloorPlan1")
+    if "--eval-only" in argv:
+        trained = os.path.basename(os.path.dirname(flag(argv, "--resume", "")))
+        task = flag(argv, "--task", "v2")
+        return "eval", rf"^{re.escape(trained)}__on__{re.escape(scene)}__{re.escape(task)}__\d+$"
     exp_name = flag(argv, "--exp-name", os.path.basename(script)[: -len(".py")])
-    scene, seed = flag(argv, "--scene", "FloorPlan1"), flag(argv, "--seed", "1")
-    return newest_match(
-        runs_dir, rf"^{re.escape(scene)}__{re.escape(exp_name)}__(thor|minithor)__{re.escape(seed)}__\d+$"
-    )
+    seed = flag(argv, "--seed", "1")
+    return "", rf"^{re.escape(scene)}__{re.escape(exp_name)}__(thor|minithor)__{re.escape(seed)}__\d+$"
+
+
+def existing_run(cmd: str, runs_dir: str = "runs"):
+    """The newest runs/<scene>__<exp_name>__<backend>__<seed>__<time> directory of this command, or None."""
+    found = run_pattern(cmd)
+    return newest_match(runs_dir, found[1]) if found and not found[0] else None
 
 
 def existing_evaluation(cmd: str, runs_dir: str = "runs"):
     """An --eval-only command's newest runs/eval/<trained run>__on__<scene>__<task>__<time> directory, or None."""
-    argv = shlex.split(cmd)
-    trained = os.path.basename(os.path.dirname(flag(argv, "--resume", "")))
-    scene, task = flag(argv, "--scene", "FloorPlan1"), flag(argv, "--task", "v2")
-    return newest_match(
-        os.path.join(runs_dir, "eval"), rf"^{re.escape(trained)}__on__{re.escape(scene)}__{re.escape(task)}__\d+$"
-    )
+    found = run_pattern(cmd)
+    return newest_match(os.path.join(runs_dir, found[0]), found[1]) if found and found[0] else None
 
 
 def plan(cmd: str, runs_dir: str = "runs"):

@@ -39,7 +39,7 @@ SPS = {
     "ppo_perception": (125, "encoding_probe_v2 seed 1, eec749c"),
     "ppo_baseline": (115, "pickup_rule_v2, 2097847"),
     # YOLO + SAM: 59.7-61.9 alone on quiet cores (results/speed/peers_1b4e4d7), less for two side by side
-    "ppo_perception__encoding_semantic": (55, "results/speed peers_1b4e4d7, alone"),
+    "ppo_perception__encoding_semantic": (30, "its own runs, LOG.md: 29-34 SPS beside a detector training"),
 }
 
 

@@ -450,10 +450,15 @@ def test_bf16_on_cpu_casts_backbones_and_agrees_with_fp32(default_perception):
 
 
 def test_benchmark_reports_all_modes():
+    """The fp32 modes find the same boxes as the reference pipeline, the two bf16 modes the same as each other; bf16
+    against fp32 may differ by the one detection a rounding moves across --conf (v2's detector has one at 0.25 on
+    these frames on a CPU without AVX-512)."""
     res = benchmark.benchmark(num_envs=2, repeats=1, precision="bf16")
     assert set(res) == {"batched", "per_image", "per_image_fp32", "reference"}
     assert all(r["ms"] > 0 for r in res.values())
-    assert res["batched"]["boxes"] == res["reference"]["boxes"] == res["per_image_fp32"]["boxes"]
+    assert res["per_image_fp32"]["boxes"] == res["reference"]["boxes"]
+    assert res["batched"]["boxes"] == res["per_image"]["boxes"]
+    assert abs(res["batched"]["boxes"] - res["reference"]["boxes"]) <= 1
 
 
 def test_sam_download_checks_sha256_and_md5_prefix(tmp_path, monkeypatch):

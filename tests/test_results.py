@@ -18,7 +18,6 @@ import torch
 from torch.utils.tensorboard import SummaryWriter
 
 from results.tools import aggregate, plots, statistics, sweep, tables
-from results.tools import study as study_tools
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -526,13 +525,13 @@ def test_a_study_collects_only_the_runs_its_sweep_started(tmp_path):
               "FloorPlan5__random__minithor__0__700", f"{trained}__on__FloorPlan23__v2__800"]  # fmt: skip
     for name in mine + others:
         make_run(runs, name, "ppo_baseline", "FloorPlan1", 1, 20.0, 100)
-    belongs = study_tools.run_filter(str(study))
+    belongs = sweep.run_filter(str(study))
     assert [n for n in mine + others if belongs(n)] == mine
     assert aggregate.collect(str(runs), str(study / "data"), belongs=belongs) == 4
     assert sorted(p.name for p in (study / "data").iterdir()) == sorted(mine)
     aggregate.main([str(study), "--runs", str(runs), "--every-run"])
     assert len(list((study / "data").iterdir())) == 8
-    assert study_tools.run_filter(str(tmp_path)) is None  # no LOG.md
+    assert sweep.run_filter(str(tmp_path)) is None  # no LOG.md
 
 
 def test_collect_skips_a_run_unchanged_since_it_was_collected(tmp_path):

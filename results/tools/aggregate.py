@@ -46,7 +46,8 @@ from results.tools.statistics import (
     fmt_interval,
     mean_std,
 )
-from results.tools.study import is_perception, launcher_command, logs_of, read_note, run_filter, studies_in
+from results.tools.study import is_perception, launcher_command, logs_of, read_note, studies_in
+from results.tools.sweep import run_filter
 from results.tools.tables import (
     COST_TAGS,
     ablation_table,

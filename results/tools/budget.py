@@ -112,8 +112,8 @@ def decide(runs: list[dict], budget: int, seeds: int) -> dict:
     decision = dict(agents={a: asdict(lv) for a, lv in levels.items()}, budget=budget, rule="results/tools/budget.py")
     if missing:
         return dict(decision, steps=None, why="not decided: " + "; ".join(missing))
-    if any(lv.level_from is None for lv in levels.values()):
-        late = [a for a, lv in levels.items() if lv.level_from is None]
+    late = [a for a, lv in levels.items() if lv.level_from is None]
+    if late:
         return dict(decision, steps=budget, generalization_steps=budget,
                     why=f"{', '.join(late)} not level before the last {PLATEAU_STEPS:,} steps: B is the whole budget")  # fmt: skip
     steps = max(lv.level_from for lv in levels.values())

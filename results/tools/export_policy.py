@@ -9,25 +9,23 @@ The policy lands in <out_dir>/<run name>/policy.pt: the folder keeps the run's n
 folder (runs/eval/<run>__on__<scene>__...) and the sweep's bookkeeping read from the path.
 """
 
-import hashlib
 import os
 import sys
 
 import torch
 
+from perception.weights import file_sha256
 from run_utils import load_checkpoint
 
 
 def export_policy(checkpoint_path: str, out_dir: str) -> str:
     """Write <out_dir>/<run name>/policy.pt from a run's checkpoint (atomically) and return its path."""
     checkpoint = load_checkpoint(checkpoint_path)
-    with open(checkpoint_path, "rb") as f:
-        source_sha = hashlib.sha256(f.read()).hexdigest()
     optimizer = checkpoint["optimizer"]
     policy = dict(
         checkpoint,
         optimizer=dict(optimizer, state={}),  # the learning rate and the rest of the settings stay; no moments
-        exported=dict(source=checkpoint_path, source_sha256=source_sha),
+        exported=dict(source=checkpoint_path, source_sha256=file_sha256(checkpoint_path)),
     )
     path = os.path.join(out_dir, checkpoint["run_name"], "policy.pt")
     os.makedirs(os.path.dirname(path), exist_ok=True)

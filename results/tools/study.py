@@ -9,12 +9,8 @@ by the sweep) and, for the sweeps before LOG.md, `sweep_commands.log`.
 from __future__ import annotations
 
 import os
-import re
-import shlex
 from pathlib import Path
 
-START_LINE = re.compile(r" START \((?:new|resume)\) .*`(.+)`\s*$")  # the sweep's LOG.md: a job's command
-REFERENCES = ("random", "oracle")  # results.tools.reference_policies' runs, on the kitchens a study names
 LOGS = ("LOG.md", "sweep_commands.log")  # the sweep's log, and the one it kept before LOG.md
 ANSWER = "**Answer:**"
 NOT_STUDIES = ("tools", "speed")  # results/'s code and benchmarks, beside the studies
@@ -63,34 +59,3 @@ def studies_in(results_dir: str) -> list[str]:
         if os.path.isfile(os.path.join(path, "note.md")) or os.path.isdir(os.path.join(path, "data")):
             found.append(path)
     return found
-
-
-def logged_commands(study_dir: str) -> list[str] | None:
-    """The commands the study's sweep started (its LOG.md's START lines), or None where it has no LOG.md."""
-    path = Path(study_dir, "LOG.md")
-    if not path.is_file():
-        return None
-    return [m.group(1) for line in path.read_text().splitlines() if (m := START_LINE.search(line))]
-
-
-def run_filter(study_dir: str):
-    """Which run folders (by name) are the study's: the runs of the commands its sweep started, their --eval-only
-    evaluations, and random and the oracle on the kitchens those commands name; so that runs/ may hold several studies'
-    runs at once. None where the study has no LOG.md: every run is then its own, as before the sweep kept one."""
-    from results.tools.sweep import run_pattern  # the names the sweep itself looks runs up by
-
-    commands = logged_commands(study_dir)
-    if commands is None:
-        return None
-    patterns, scenes = set(), set()
-    for cmd in commands:
-        found = run_pattern(cmd)
-        if found:
-            patterns.add(found[1])
-            argv = shlex.split(cmd)
-            scenes.update(argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--scene")
-    if scenes:
-        names = "|".join(re.escape(s) for s in sorted(scenes))
-        patterns.add(rf"^({names})__({'|'.join(REFERENCES)})__(thor|minithor)__\d+__\d+$")
-    compiled = [re.compile(p) for p in patterns]
-    return lambda name: any(p.match(name) for p in compiled)

@@ -44,6 +44,9 @@ from envs.machine import describe_machine as describe  # the CPU line of LOG.md 
 from envs.thor import SCENE_SPLITS
 from results.tools.study import is_perception
 
+START_LINE = re.compile(r" START \((?:new|resume)\) .*`(.+)`\s*$")  # LOG.md: a job's command, as launch() logs it
+REFERENCES = ("random", "oracle")  # results.tools.reference_policies' runs, on the kitchens a study names
+
 ROOT = Path(__file__).resolve().parents[2]  # the repository root, where the ppo_*.py scripts are
 LOG_HEADER = """# Sweep log
 
@@ -139,6 +142,34 @@ def existing_evaluation(cmd: str, runs_dir: str = "runs"):
     """An --eval-only command's newest runs/eval/<trained run>__on__<scene>__<task>__<time> directory, or None."""
     found = run_pattern(cmd)
     return newest_match(os.path.join(runs_dir, found[0]), found[1]) if found and found[0] else None
+
+
+def logged_commands(study_dir: str) -> list[str] | None:
+    """The commands the study's sweep started (its LOG.md's START lines, as launch() writes them), or None where it has no LOG.md."""
+    path = Path(study_dir, "LOG.md")
+    if not path.is_file():
+        return None
+    return [m.group(1) for line in path.read_text().splitlines() if (m := START_LINE.search(line))]
+
+
+def run_filter(study_dir: str):
+    """Which run folders (by name) are the study's: the runs of the commands its sweep started, their --eval-only
+    evaluations, and random and the oracle on the kitchens those commands name; so that runs/ may hold several studies'
+    runs at once. None where the study has no LOG.md: every run is then its own, as before the sweep kept one."""
+    commands = logged_commands(study_dir)
+    if commands is None:
+        return None
+    patterns, scenes = set(), set()
+    for cmd in commands:
+        found = run_pattern(cmd)
+        if found:
+            patterns.add(found[1])
+            scenes.add(flag(shlex.split(cmd), "--scene", "FloorPlan1"))  # the kitchen run_pattern names it by
+    if scenes:
+        names = "|".join(re.escape(s) for s in sorted(scenes))
+        patterns.add(rf"^({names})__({'|'.join(REFERENCES)})__(thor|minithor)__\d+__\d+$")
+    compiled = [re.compile(p) for p in patterns]
+    return lambda name: any(p.match(name) for p in compiled)
 
 
 def plan(cmd: str, runs_dir: str = "runs"):

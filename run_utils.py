@@ -167,11 +167,12 @@ def open_run(args, checkpoint, machine, perception=None):
 
     env_cache = pose_store.describe() if args.backend == "minithor" else "none (AI2-THOR answers itself)"
     more = perception.speed_settings() if perception is not None else {}
-    settings = dict(machine, env_pose_cache=env_cache, **more, **policy_origin(args, checkpoint))
+    start_step = checkpoint["global_step"] if checkpoint else 0
+    settings = dict(machine, env_pose_cache=env_cache, **more, **policy_origin(args, checkpoint),
+                    trained_on=trained_on(args, checkpoint, machine, start_step))  # fmt: skip
     run_name, run_dir = run_names(args, checkpoint)
     if args.track:
         init_wandb(args, run_name)
-    start_step = checkpoint["global_step"] if checkpoint else 0
     writer = SummaryWriter(run_dir, purge_step=start_step + 1 if checkpoint else None)
     writer.add_text(
         "hyperparameters",
@@ -255,6 +256,21 @@ def policy_origin(args, checkpoint):
     trained = checkpoint["args"]
     return dict(policy=args.resume, trained_run=checkpoint["run_name"], trained_scene=trained["scene"],
                 trained_task=trained["task"], trained_steps=checkpoint["global_step"])  # fmt: skip
+
+
+def trained_on(args, checkpoint, machine, start_step):
+    """Where the policy trained: one entry per start or resume (the step it began at, CPU, precision, threads, commit),
+    carried in the checkpoint, so that eval.json of a run resumed on another machine says so and comparisons can keep
+    to one CPU and precision. --eval-only: the evaluated policy's own list (this machine is eval.json's `cpu`)."""
+    earlier = (
+        checkpoint.get("trained_on", [dict(from_step=0, cpu="not recorded (a checkpoint from before trained_on)")])
+        if checkpoint
+        else []
+    )
+    if args.eval_only:
+        return earlier
+    here = {key: machine[key] for key in ("cpu", "precision", "threads", "git_commit", "git_dirty")}
+    return [*earlier, dict(from_step=start_step, **here)]
 
 
 def init_wandb(args, run_name):

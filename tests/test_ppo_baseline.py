@@ -380,7 +380,11 @@ def test_resume_continues_the_same_run(smoke_run, tmp_path):
     assert checkpoint["args"]["seed"] == 3  # the saved arguments are kept
     # Adam came back: its step counts go on from the first run's 16 (a fresh optimizer would be at 16 again)
     assert all(float(state["step"]) == 32 for state in checkpoint["optimizer"]["state"].values())
-    assert json.loads((run_dir / "eval.json").read_text())["global_step"] == 512
+    metrics = json.loads((run_dir / "eval.json").read_text())
+    assert metrics["global_step"] == 512
+    # where it trained: the first run and the resume, each from its own step, on the machine eval.json names
+    assert [(m["from_step"], m["cpu"]) for m in metrics["trained_on"]] == [(0, metrics["cpu"]), (256, metrics["cpu"])]
+    assert checkpoint["trained_on"] == metrics["trained_on"]
 
 
 @pytest.mark.slow
@@ -403,6 +407,7 @@ def test_eval_only_writes_a_folder_of_its_own(smoke_run, tmp_path, script=SCRIPT
     assert (metrics["scene"], metrics["final"], metrics["episodes"]) == ("FloorPlan22", True, 3)
     assert metrics["policy"] == str(run_dir / "checkpoint.pt") and metrics["trained_scene"] == "FloorPlan1"
     assert metrics["trained_steps"] == metrics["global_step"] == 256
+    assert [m["from_step"] for m in metrics["trained_on"]] == [0]  # the policy's training, not this evaluation
     assert {e["scene"] for e in metrics["per_episode"]} == {"FloorPlan22"}
     check_per_episode(metrics)
     result = run_script(["--eval-only", "--backend", "minithor"], tmp_path, timeout=120, script=script)

@@ -193,7 +193,7 @@ def test_bad_perception_arguments_stop_with_one_line(args, words, tmp_path):
 
 
 def test_diff_against_the_baseline_is_short():
-    """ppo_perception.py is ppo_baseline.py plus perception: at most 150 changed lines (129 today); the scripts keep
+    """ppo_perception.py is ppo_baseline.py plus perception: at most 150 changed lines (132 today); the scripts keep
     CleanRL's proportions (<= 520 and <= 600 lines, __main__ <= 200). A jump means drift that is not perception."""
     baseline = (ROOT / "ppo_baseline.py").read_text().splitlines()
     fork = SCRIPT.read_text().splitlines()

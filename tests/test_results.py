@@ -6,6 +6,7 @@ import json
 import math
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -323,6 +324,54 @@ def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(tmp_path):
     assert sweep.restore_finished(str(data), str(fresh)) == 1
     assert sweep.plan(other_seed, str(fresh)) == (None, "done")
     assert sweep.restore_finished(str(data), str(fresh)) == 0  # never overwrites what runs/ has
+
+
+def test_unfinished_runs_are_carried_to_a_new_machine_and_resume_there(tmp_path):
+    """aggregate --carry at a stop copies the study's unfinished runs (checkpoint and events) into its inflight/; on a
+    new machine --restore-from puts them back in runs/, where plan() resumes them, and never over a run it has. A
+    finished run, another study's run and a run started again leave no copy; a copy goes when its run finishes."""
+    study, runs, fresh = tmp_path / "results" / "pilot", tmp_path / "runs", tmp_path / "fresh_runs"
+    cmds = [f"python ppo_baseline.py --seed {seed} --scene FloorPlan1 --total-timesteps 1000" for seed in (1, 2, 3)]
+    study.mkdir(parents=True)
+    resumed = f"{cmds[0]} --resume runs/FloorPlan1__ppo_baseline__minithor__1__100/checkpoint.pt"  # logged again
+    (study / "LOG.md").write_text("".join(f"- t START (new) · c · cpu · `{cmd}`\n" for cmd in [*cmds, resumed]))
+
+    def run(name, step=None, final=None):
+        (runs / name).mkdir(parents=True)
+        if step is not None:
+            (runs / name / "checkpoint.pt").write_text(f"step {step}")
+            (runs / name / "events.out.tfevents.1.vm").write_text(f"events to {step}")
+        if final is not None:
+            (runs / name / "eval.json").write_text(json.dumps(dict(final=final)))
+
+    run("FloorPlan1__ppo_baseline__minithor__1__100", step=400, final=False)  # training
+    run("FloorPlan1__ppo_baseline__minithor__2__100", step=1000, final=True)  # finished
+    run("FloorPlan1__ppo_baseline__minithor__3__100", step=200)  # superseded by the run below, started again
+    run("FloorPlan1__ppo_baseline__minithor__3__200", step=100)
+    run("FloorPlan5__ppo_baseline__minithor__1__100", step=300)  # another study's
+    carried, removed = sweep.carry_unfinished(str(study), str(runs))
+    assert carried == ["FloorPlan1__ppo_baseline__minithor__1__100", "FloorPlan1__ppo_baseline__minithor__3__200"]
+    assert removed == [] and sorted(p.name for p in (study / "inflight").iterdir()) == carried
+    copy = study / "inflight" / carried[0]
+    assert sorted(p.name for p in copy.iterdir()) == ["checkpoint.pt", "eval.json", "events.out.tfevents.1.vm"]
+    (study / "data" / "FloorPlan1__ppo_baseline__minithor__2__100").mkdir(parents=True)
+    shutil.copy(
+        runs / "FloorPlan1__ppo_baseline__minithor__2__100" / "eval.json",
+        study / "data" / "FloorPlan1__ppo_baseline__minithor__2__100",
+    )
+    # a new machine: the finished run is done, the carried ones resume from their checkpoints
+    (fresh / carried[1]).mkdir(parents=True)  # this machine has that run already: it stays as it is
+    assert sweep.restore(str(study / "data"), str(fresh)).startswith("restored 1 finished runs from")
+    assert (fresh / carried[1] / "checkpoint.pt").exists() is False
+    assert sweep.plan(cmds[0], str(fresh)) == (f"{cmds[0]} --resume {fresh / carried[0] / 'checkpoint.pt'}", "resume")
+    assert (fresh / carried[0] / "events.out.tfevents.1.vm").read_text() == "events to 400"
+    assert sweep.plan(cmds[1], str(fresh)) == (None, "done")
+    # the next stop: seed 1 has finished (its copy goes), seed 3 goes on (its copy is replaced)
+    (runs / carried[0] / "eval.json").write_text(json.dumps(dict(final=True)))
+    (runs / carried[1] / "checkpoint.pt").write_text("step 500")
+    assert sweep.carry_unfinished(str(study), str(runs)) == ([carried[1]], [carried[0]])
+    assert (study / "inflight" / carried[1] / "checkpoint.pt").read_text() == "step 500"
+    assert sweep.restore_unfinished(str(tmp_path / "nothing"), str(fresh)) == 0
 
 
 def test_aggregate_puts_chance_and_the_ceiling_beside_the_agents(tmp_path):
@@ -691,13 +740,15 @@ def test_study_launchers_print_and_run_their_commands(tmp_path, monkeypatch, cap
     calls = {}
     monkeypatch.setattr(sweep, "make_executor", lambda cluster, jobs_dir, timeout_min, workers: ("local", workers))
     monkeypatch.setattr(sweep, "run_sweep", lambda cmds, ex, workers, log: calls.update(cmds=cmds, ex=ex, log=log) or 0)
-    monkeypatch.setattr(sweep, "restore_finished", lambda data_dir: calls.update(restored=data_dir) or 3)
+    monkeypatch.setattr(
+        sweep, "restore", lambda data_dir: calls.update(restored=data_dir) or f"restored 3 from {data_dir}"
+    )
     assert sweep.launch(["a", "b"], "log.txt", ["launch"]) == 0 and not calls
     assert capsys.readouterr().out == "a\nb\n"
     argv = ["launch", "--run", "--workers", "1", "--restore-from", "results/table1_v1/data"]
     assert sweep.launch(["a"], "log.txt", argv) == 0
     assert calls == dict(restored="results/table1_v1/data", cmds=["a"], ex=("local", 1), log="log.txt")
-    assert "restored 3 finished runs from results/table1_v1/data" in capsys.readouterr().err
+    assert "restored 3 from results/table1_v1/data" in capsys.readouterr().err
 
 
 def test_a_forked_script_goes_through_the_sweep_and_the_aggregation(tmp_path, monkeypatch, capsys):

@@ -4,9 +4,11 @@ curves are level within noise (at least 400k): results/pilot_v2/README.md.
 
     python -m results.pilot_v2.launch                # print the commands (the baseline's)
     python -m results.pilot_v2.launch --run          # run them, 2 at a time; rerun to resume (--workers 1: one)
-    python -m results.pilot_v2.launch --run --restore-from results/pilot_v2/data   # a new machine: skip committed runs
+    python -m results.pilot_v2.launch --run --restore-from results/pilot_v2/data   # a new machine: skip committed runs,
+                                                     # resume the carried ones (inflight/)
     python -m results.pilot_v2.launch --run --perception   # the perception runs too (see below)
-    python -m results.tools.aggregate results/pilot_v2 --runs runs
+    python -m results.tools.aggregate results/pilot_v2 --runs runs --carry   # at a stop: finished runs into data/,
+                                                     # unfinished ones (checkpoint, curves) into inflight/
 
 The baseline runs first: it needs no detector. The perception runs wait for v2's detector and its speed (issues 36
 and 38): only with --perception are they launched, with v2's detector and SAM pinned by file, so that a later

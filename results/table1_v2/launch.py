@@ -4,10 +4,11 @@ oracle on the same final episodes.
 
     python -m results.table1_v2.launch                 # print the commands (B from results/pilot_v2/budget.json)
     python -m results.table1_v2.launch --run           # run them, 2 at a time; rerun to resume
-    python -m results.table1_v2.launch --run --restore-from results/table1_v2/data   # a new machine: skip committed runs
+    python -m results.table1_v2.launch --run --restore-from results/table1_v2/data   # a new machine: skip committed runs,
+                                                     # resume the carried ones (inflight/)
     python -m results.table1_v2.launch --run --perception   # the perception agent's 20 runs too (see below)
     python -m results.tools.reference_policies --scenes FloorPlan1 FloorPlan2 FloorPlan3 FloorPlan4 --episodes 100 --task v2
-    python -m results.tools.aggregate results/table1_v2 --headline README.md
+    python -m results.tools.aggregate results/table1_v2 --headline README.md --carry   # at a stop: and inflight/
 
 Seed-major (each seed's kitchens before the next seed), so an interruption leaves whole seeds. The runs that need no
 detector (the baseline, the ground-truth ablation) run first; the perception agent's runs wait for v2's detector and

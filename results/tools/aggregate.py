@@ -6,10 +6,13 @@ study's README.md and plots, and the index results/README.md.
     python -m results.tools.aggregate --no-collect                 # every study rebuilt from its committed data/
     python -m results.tools.aggregate --no-collect results/budget_v1  # one study (and the index)
     python -m results.tools.aggregate results/table1_v2 --recollect   # collect every run again (after changing collect)
+    python -m results.tools.aggregate results/pilot_v2 --carry     # at a stop: and the unfinished runs into inflight/
 
 Only the study's runs are collected from --runs (runs/ may hold several studies'): those of the commands its sweep
 started (LOG.md), their --eval-only evaluations, and random and the oracle on the kitchens they name; --every-run takes
-every finished run, as a study without LOG.md does.
+every finished run, as a study without LOG.md does. --carry also copies the study's unfinished runs (checkpoint and
+curves, ~26 MB a run at v2's 96 px) into results/<study>/inflight/, where `--restore-from results/<study>/data`
+resumes them on a new machine; a run's copy goes when the run has finished.
 
 A study's README is titled by the question on the first line of its note.md, and the note follows. Tables: the paper's
 Table I (metric x agent, mean +- std over seeds, each seed first averaged over its scenes), a per-scene table, the
@@ -47,7 +50,7 @@ from results.tools.statistics import (
     mean_std,
 )
 from results.tools.study import is_perception, launcher_command, logs_of, read_note, studies_in
-from results.tools.sweep import run_filter
+from results.tools.sweep import carry_unfinished, run_filter
 from results.tools.tables import (
     COST_TAGS,
     ablation_table,
@@ -489,6 +492,8 @@ def main(argv=None) -> None:
                    help="collect every finished run of --runs, not only those the study's LOG.md started")  # fmt: skip
     p.add_argument("--recollect", action="store_true",
                    help="collect runs again that are unchanged since their last collect (after a change to collect)")  # fmt: skip
+    p.add_argument("--carry", action="store_true",
+                   help="also copy the study's unfinished runs into its inflight/, for a new machine to resume")  # fmt: skip
     p.add_argument("--headline", help="also put Table I's two-line headline between <!-- headline --> markers here")
     args = p.parse_args(argv)
     if not args.studies and not args.no_collect:
@@ -499,6 +504,13 @@ def main(argv=None) -> None:
         if not args.no_collect:
             n = collect(args.runs, data_dir, args.recollect, None if args.every_run else run_filter(study_dir))
             print(f"collected {n} runs from {args.runs}/ into {data_dir}/")
+        if args.carry:
+            carried, removed = carry_unfinished(study_dir, args.runs)
+            for name in carried:
+                size = os.path.getsize(os.path.join(study_dir, "inflight", name, "checkpoint.pt")) / 1e6
+                print(f"carried {name} ({size:.0f} MB checkpoint) into {study_dir}/inflight/")
+            for name in removed:
+                print(f"removed {study_dir}/inflight/{name}: finished or started again")
         is_table_one = os.path.basename(study_dir) in (TABLE_ONE_STUDY, ARCHIVED_TABLE_ONE)
         print(f"wrote {write_readme(load(data_dir), study_dir, with_headline=is_table_one)}")
     results_dir = os.path.dirname(studies[0]) if studies else "results"

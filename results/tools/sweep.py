@@ -205,6 +205,73 @@ def restore_finished(data_dir: str, runs_dir: str = "runs") -> int:
     return restored
 
 
+INFLIGHT = "inflight"  # a study's folder of unfinished runs (beside data/), committed at a stop: see carry_unfinished
+
+
+def carry_unfinished(study_dir: str, runs_dir: str = "runs") -> tuple[list[str], list[str]]:
+    """At a stop: copy each unfinished run of the study's commands (its LOG.md) that has a checkpoint, its whole folder
+    (checkpoint.pt, TensorBoard events, the last periodic eval.json), into study_dir/inflight/<run_name>/, replacing an
+    older copy, so that a sweep on a new machine resumes it (restore) instead of starting it again: a run of 1M steps
+    outlasts a session. Copies of runs finished or started again since are removed. Returns (carried, removed) names."""
+    commands = logged_commands(study_dir) or []
+    inflight = Path(study_dir, INFLIGHT)
+    carried, newest = [], set()
+    for cmd in commands:  # in the order the sweep started them (a resume's START line names its run again)
+        run_dir = existing_run(cmd, runs_dir)
+        if run_dir is None or os.path.basename(run_dir) in newest:
+            continue
+        name = os.path.basename(run_dir)
+        newest.add(name)
+        if is_finished(run_dir) or not os.path.isfile(os.path.join(run_dir, "checkpoint.pt")):
+            continue
+        tmp = inflight / f".{name}.tmp"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        # the checkpoint first (it is replaced atomically while the run goes on), then the events: they reach at least
+        # its step, and a resume purges whatever they hold after it
+        shutil.copy2(os.path.join(run_dir, "checkpoint.pt"), tmp / "checkpoint.pt")
+        for path in sorted(Path(run_dir).iterdir()):
+            if path.is_file() and path.name != "checkpoint.pt" and not path.name.endswith(".tmp"):
+                shutil.copy2(path, tmp / path.name)
+        shutil.rmtree(inflight / name, ignore_errors=True)
+        tmp.rename(inflight / name)
+        carried.append(name)
+    removed = []
+    for copy in sorted(inflight.glob("[!.]*")) if inflight.is_dir() else []:
+        finished = is_finished(os.path.join(runs_dir, copy.name)) or is_finished(Path(study_dir, "data", copy.name))
+        if copy.name not in carried and (finished or started_again(copy.name, newest)):
+            shutil.rmtree(copy)
+            removed.append(copy.name)
+    return carried, removed
+
+
+def started_again(name: str, names) -> bool:
+    """Whether names hold a run folder of the same command (its name but the start time) that started after name."""
+    stem, start = name.rsplit("__", 1)
+    return any(n.rsplit("__", 1)[0] == stem and int(n.rsplit("__", 1)[1]) > int(start) for n in names)
+
+
+def restore_unfinished(inflight_dir: str, runs_dir: str = "runs") -> int:
+    """Copy each run carried in inflight_dir (carry_unfinished) to runs_dir/<run_name>/ where runs_dir has no such run,
+    so that plan() resumes it from its checkpoint; a run this machine has already is never overwritten. Returns how
+    many."""
+    restored = 0
+    for carried in sorted(Path(inflight_dir).glob("*/checkpoint.pt")) if os.path.isdir(inflight_dir) else []:
+        run_dir = Path(runs_dir, carried.parent.name)
+        if not run_dir.exists():
+            shutil.copytree(carried.parent, run_dir)
+            restored += 1
+    return restored
+
+
+def restore(data_dir: str, runs_dir: str = "runs") -> str:
+    """--restore-from DATA_DIR on a new machine: the study's committed finished runs (restore_finished) and its carried
+    unfinished ones (restore_unfinished, from the inflight/ beside DATA_DIR); one line saying how many of each."""
+    inflight = os.path.join(os.path.dirname(os.path.normpath(data_dir)), INFLIGHT)
+    finished, unfinished = restore_finished(data_dir, runs_dir), restore_unfinished(inflight, runs_dir)
+    return f"restored {finished} finished runs from {data_dir} and {unfinished} unfinished ones from {inflight}"
+
+
 def now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
@@ -375,8 +442,7 @@ def launch(commands: list[str], log_path: str, argv: list[str], sps: dict | None
         return 0
     workers = int(argv[argv.index("--workers") + 1]) if "--workers" in argv else 2
     if "--restore-from" in argv:
-        data_dir = argv[argv.index("--restore-from") + 1]
-        print(f"restored {restore_finished(data_dir)} finished runs from {data_dir}", file=sys.stderr)
+        print(restore(argv[argv.index("--restore-from") + 1]), file=sys.stderr)
     if sps:
         line = estimate(commands, sps, workers)
         print(line, file=sys.stderr)
@@ -443,7 +509,7 @@ def main(argv=None) -> int:
     except ValueError as e:
         p.error(str(e))
     if args.restore_from:
-        print(f"restored {restore_finished(args.restore_from)} finished runs from {args.restore_from}", file=sys.stderr)
+        print(restore(args.restore_from), file=sys.stderr)
     print(f"{len(commands)} runs, {args.workers} at a time ({args.cluster}); status in {args.log}", file=sys.stderr)
     try:
         failed = run_sweep(commands, executor, args.workers, os.path.abspath(args.log))

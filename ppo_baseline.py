@@ -305,8 +305,7 @@ if __name__ == "__main__":
 
     def save_checkpoint(iteration):
         run_utils.save_checkpoint(f"{run_dir}/checkpoint.pt", script, agent, optimizer, args, run_name, global_step,
-                                  iteration, evaluation.next_step, stop.received,
-                                  trained_on=settings["trained_on"])  # fmt: skip
+                                  iteration, evaluation, stop.received)  # fmt: skip
 
     # TRY NOT TO MODIFY: start the game
     start_time, start_step = time.time(), global_step

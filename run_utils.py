@@ -311,10 +311,11 @@ def set_rng_states(rng, device):
 
 
 def save_checkpoint(
-    path, script, agent, optimizer, args, run_name, global_step, iteration, next_eval_step, stopping=None, **extra
+    path, script, agent, optimizer, args, run_name, global_step, iteration, evaluation, stopping=None, **extra
 ):
-    """Everything needed to continue the run (nanoGPT-style), and `extra` (perception: what the policy sees
-    through), written atomically: never half a checkpoint. An --eval-only run trains nothing and writes none. When
+    """Everything needed to continue the run (nanoGPT-style): with the run's Evaluation, its next step and the
+    machines the run has trained on (its settings' trained_on); and `extra` (perception: what the policy sees
+    through); written atomically: never half a checkpoint. An --eval-only run trains nothing and writes none. When
     `stopping` (a signal), it says how to resume."""
     if args.eval_only:
         return
@@ -327,7 +328,8 @@ def save_checkpoint(
         run_name=run_name,
         global_step=global_step,
         iteration=iteration,
-        next_eval_step=next_eval_step,
+        next_eval_step=evaluation.next_step,
+        trained_on=evaluation.settings["trained_on"],
         rng=rng_states(),
         **extra,
     )
@@ -546,13 +548,16 @@ def keep_freed_memory(mmap_threshold=32 << 20, trim_threshold=256 << 20):
 
 
 def machine_settings(args, device):
-    """Set the machine up for a run (torch threads, the allocator, precision resolved here) and return what was set,
+    """Set the machine up for a run (torch threads, the allocator, args.precision resolved here) and return what was set,
     for perf/settings and eval.json: they change SPS, not the algorithm, and runs that differ in them are not pooled."""
     if args.threads:
         torch.set_num_threads(args.threads)
     commit, dirty = git_state(code_only=True)  # a study's notes or LOG.md edited beside the run: still clean
+    # resolved into the arguments, so the checkpoint keeps it: a run resumed on another CPU (AMX or not) keeps the
+    # precision it started with, and its numbers stay of one precision (--precision given again overrides it)
+    args.precision = resolve_precision(args.precision, device)
     return dict(
-        precision=resolve_precision(args.precision, device),
+        precision=args.precision,
         threads=torch.get_num_threads(),
         device=str(device),
         cpu=describe_machine(),

@@ -25,7 +25,7 @@ EVAL_KEYS = {"success_rate", "avg_cumulative_reward", "navigation_efficiency", "
              "per_episode", "script", "exp_name", "scene", "backend", "seed", "global_step", "final", "eval_seconds",
              # what the run ran at, and the machine settings (they change SPS, not the algorithm)
              "git_commit", "git_dirty", "torch", "precision", "task", "threads", "device", "cpu", "allocator",
-             "env_pose_cache", "pickup_rule", "render_size", "policy_input_size",
+             "env_pose_cache", "pickup_rule", "render_size", "policy_input_size", "trained_on",
              # means over the evaluation episodes
              "interaction_attempts", "wrong_pickups", "invalid_cost"}  # fmt: skip
 EPISODE_KEYS = {"reset_seed", "episode_return", "scene", "target_type", "success", "length", "optimal_path_length",
@@ -360,6 +360,7 @@ def test_smoke_run_writes_tags_eval_json_video_and_model(smoke_run):
     assert float(checkpoint["optimizer"]["state"][0]["step"]) == 16  # 2 iterations x 4 epochs x 2 minibatches
     assert checkpoint["args"]["backend"] == "minithor" and checkpoint["run_name"] == run_dir.name
     assert checkpoint["args"]["pickup_rule"] == "lenient"  # resolved: a resumed run keeps its rule
+    assert checkpoint["args"]["precision"] == metrics["precision"] in ("fp32", "bf16")  # "auto" resolved: kept too
     assert checkpoint["script"] == "ppo_baseline.py" and "network.0.weight" in checkpoint["model"]  # the final model
 
 

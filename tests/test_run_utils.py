@@ -7,6 +7,7 @@ import math
 import random
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
@@ -99,7 +100,8 @@ def save_small_checkpoint(path, script="ppo_baseline.py"):
     agent(torch.ones(1, 2)).sum().backward()
     optimizer.step()
     random.gauss(0, 1), np.random.randn()  # each caches a second gaussian, part of the state
-    run_utils.save_checkpoint(str(path), script, agent, optimizer, ppo_baseline.Args(), "run", 256, 2, math.inf)
+    evaluation = SimpleNamespace(next_step=math.inf, settings=dict(trained_on=[dict(from_step=0, cpu="here")]))
+    run_utils.save_checkpoint(str(path), script, agent, optimizer, ppo_baseline.Args(), "run", 256, 2, evaluation)
 
 
 def draws():
@@ -113,6 +115,7 @@ def test_checkpoint_reads_with_weights_only_and_restores_the_rng_states(tmp_path
     torch.load(path, map_location="cpu", weights_only=True)  # tensors and plain values only
     checkpoint = run_utils.load_checkpoint(str(path), "ppo_baseline.py")
     assert float(checkpoint["optimizer"]["state"][0]["step"]) == 1 and checkpoint["next_eval_step"] == math.inf
+    assert checkpoint["trained_on"] == [dict(from_step=0, cpu="here")]
     assert (checkpoint["global_step"], checkpoint["iteration"], checkpoint["format"]) == (256, 2, 2)
     run_utils.set_rng_states(checkpoint["rng"], torch.device("cpu"))
     assert draws() == expected

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from results.tools import tables
 from results.tools.aggregate import group_runs
 from results.tools.normalized import normalize, normalized_comparison, normalized_text, verdict
 from results.tools.statistics import score_matrix
@@ -66,3 +67,16 @@ def test_the_study_section_normalizes_with_each_kitchens_references():
 def test_runs_of_two_cpus_are_not_pooled():
     text = normalized_text(study(cpu_of_y="Intel Xeon"), reps=200)
     assert "not pooled" in text and "AMD EPYC, fp32; Intel Xeon, fp32" in text and "difference" not in text
+
+
+def test_a_run_resumed_on_another_cpu_is_not_pooled():
+    """eval.json names the CPU it ended on; trained_on, every machine it trained on: one resume elsewhere is a mix."""
+    groups = study()
+    moved = groups["ppo_baseline"][0]
+    moved["trained_on"] = [dict(from_step=0, cpu="Intel Xeon", precision="bf16"), dict(from_step=500, cpu="AMD EPYC",
+                                                                                       precision="fp32")]  # fmt: skip
+    text = normalized_text(groups, reps=200)
+    assert "not pooled" in text and "AMD EPYC, fp32; Intel Xeon, bf16" in text and "difference" not in text
+    assert tables.cpu_cell(moved) == "AMD EPYC; trained on Intel Xeon then AMD EPYC"
+    assert tables.cpu_cell(dict(moved, trained_on=moved["trained_on"][1:])) == "AMD EPYC"
+    assert "difference" in normalized_text(study(), reps=200)  # one machine throughout: compared

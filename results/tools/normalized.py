@@ -7,8 +7,8 @@ each kitchen's scores span the same 0-100 between chance and the ceiling. The ve
 difference with its 95 % stratified-bootstrap interval (rliable; seeds resampled within each kitchen), beside the IQM,
 P(improvement) and each kitchen's own difference with its interval.
 
-Runs of one comparison must come from one CPU model and one precision (eval.json's `cpu` and `precision`); a mix is
-stated and not pooled.
+Runs of one comparison must come from one CPU model and one precision (eval.json's `cpu` and `precision`, and those of
+each machine a run trained on, `trained_on`); a mix is stated and not pooled.
 """
 
 from __future__ import annotations
@@ -48,8 +48,13 @@ def normalize(x: np.ndarray, random: np.ndarray, oracle: np.ndarray) -> np.ndarr
 
 
 def machines(runs: list[dict]) -> set[tuple[str, str]]:
-    """The (CPU, precision) pairs of these runs ("not recorded" where an older eval.json lacks them)."""
-    return {(r.get("cpu") or "not recorded", r.get("precision") or "not recorded") for r in runs}
+    """The (CPU, precision) pairs of these runs: where each evaluated and every machine it trained on (eval.json's
+    trained_on: a run resumed on another machine has two); "not recorded" where an older eval.json lacks them."""
+    return {
+        (m.get("cpu") or "not recorded", m.get("precision") or "not recorded")
+        for r in runs
+        for m in [r, *r.get("trained_on", [])]
+    }
 
 
 def normalized_comparison(x: np.ndarray, y: np.ndarray, reps: int = 2000, seed: int = 0) -> dict:

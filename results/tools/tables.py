@@ -278,6 +278,13 @@ def cost_table(groups: dict) -> str:
     return "\n".join(lines)
 
 
+def cpu_cell(r: dict) -> str:
+    """eval.json's CPU, and the others the run trained on where it moved (trained_on: a resume on another machine)."""
+    cpu = r.get("cpu") or NOT_RECORDED
+    others = list(dict.fromkeys(m.get("cpu") or NOT_RECORDED for m in r.get("trained_on", [])))
+    return cpu if others in ([], [cpu]) else f"{cpu}; trained on {' then '.join(others)}"
+
+
 def provenance_table(groups: dict) -> str:
     """Per agent, the script, commit, tree state and CPU its runs' eval.json name, with the run count: the
     provenance that no one keeps by hand. A run from before eval.json carried them says "not recorded"."""
@@ -287,7 +294,7 @@ def provenance_table(groups: dict) -> str:
             commit, dirty = r.get("git_commit"), r.get("git_dirty")
             tree = NOT_RECORDED if dirty is None else "dirty" if dirty else "clean"
             rows[(a, r.get("script") or NOT_RECORDED, commit[:12] if commit else NOT_RECORDED, tree,
-                  r.get("cpu") or NOT_RECORDED)] += 1  # fmt: skip
+                  cpu_cell(r))] += 1  # fmt: skip
     lines = ["| Agent | script | commit | tree | CPU | runs |", "|---|---|---|---|---|---|"]
     lines += ["| " + " | ".join(key) + f" | {n} |" for key, n in rows.items()]
     return "\n".join(lines)

@@ -374,6 +374,27 @@ def test_unfinished_runs_are_carried_to_a_new_machine_and_resume_there(tmp_path)
     assert sweep.restore_unfinished(str(tmp_path / "nothing"), str(fresh)) == 0
 
 
+def test_the_estimate_takes_the_sps_of_the_studys_own_runs_on_this_cpu(tmp_path):
+    """measured_sps: steps over wall clock of the study's finished runs that trained on this CPU alone, median per
+    exp_name; a run of another CPU, one resumed across two, an unfinished one and random are left out."""
+    data = tmp_path / "pilot" / "data"
+    runs = [("a1", "ppo_baseline", "A", None, True, 10.0), ("a2", "ppo_baseline", "A", None, True, 20.0),
+            ("a3", "ppo_baseline", "A", None, True, 40.0), ("b", "ppo_baseline", "B", None, True, 1.0),
+            ("ab", "ppo_baseline", "A", ["B", "A"], True, 1.0), ("p", "ppo_perception", "A", ["A", "A"], True, 8.0),
+            ("u", "ppo_perception", "A", None, False, 1.0), ("r", "random", "A", None, True, 1.0)]  # fmt: skip
+    for name, exp_name, cpu, trained, final, wall in runs:
+        (data / name).mkdir(parents=True)
+        record = dict(exp_name=exp_name, cpu=cpu, final=final, global_step=1000)
+        if trained:
+            record["trained_on"] = [dict(from_step=0, cpu=c) for c in trained]
+        (data / name / "eval.json").write_text(json.dumps(record))
+        (data / name / "cost.json").write_text(json.dumps(dict(wall_clock_s=wall)))
+    where = f"{tmp_path / 'pilot'}, "
+    assert sweep.measured_sps(str(data), "A") == {"ppo_baseline": (50.0, where + "3 runs on this CPU"),
+                                                  "ppo_perception": (125.0, where + "1 run on this CPU")}  # fmt: skip
+    assert sweep.measured_sps(str(data), "C") == {}
+
+
 def test_aggregate_puts_chance_and_the_ceiling_beside_the_agents(tmp_path):
     """random / oracle eval.json (results/tools/reference_policies.py: no TensorBoard events) become Table I columns and
     per-scene columns, and stay out of the cost table."""

@@ -32,6 +32,7 @@ import re
 import shlex
 import shutil
 import signal
+import statistics
 import subprocess
 import sys
 import time
@@ -432,17 +433,38 @@ def estimate(commands: list[str], sps: dict, workers: int, runs_dir: str = "runs
     )
 
 
+def measured_sps(data_dir: str, cpu: str) -> dict:
+    """{exp_name: (SPS, where it was measured)} from the study's committed finished runs that trained on this CPU
+    alone (eval.json's trained_on; its `cpu` before trained_on existed): steps over the run's wall clock
+    (data/<run>/cost.json, evaluations included), the median over its runs. A study's own runs on this CPU are the
+    best estimate of its next ones there."""
+    rates = {}
+    for cost_path in sorted(glob.glob(os.path.join(data_dir, "*", "cost.json"))):
+        run = json.loads(Path(cost_path).with_name("eval.json").read_text())
+        cpus = {m.get("cpu") for m in run.get("trained_on", [])} or {run.get("cpu")}
+        wall = json.loads(Path(cost_path).read_text()).get("wall_clock_s")
+        if run.get("final") and cpus == {cpu} and wall and run.get("exp_name") not in REFERENCES:
+            rates.setdefault(run["exp_name"], []).append(run["global_step"] / wall)
+    study = os.path.dirname(os.path.normpath(data_dir))
+    return {
+        name: (round(statistics.median(r), 1), f"{study}, {len(r)} run{'s' * (len(r) > 1)} on this CPU")
+        for name, r in rates.items()
+    }
+
+
 def launch(commands: list[str], log_path: str, argv: list[str], sps: dict | None = None) -> int:
     """The study launchers' command line (results/<study>/launch.py): print the commands; with --run, run them on the
     local executor (--workers N, 2 by default), logging to log_path (the study's LOG.md), first counting the runs
     committed in --restore-from DIR (a study's data/) as finished. With sps ({agent: (SPS per worker, where it was
-    measured)}), the wall time left is printed and logged first. Returns the exit status."""
+    measured)}), or the SPS of the study's own finished runs on this CPU (measured_sps, which win), the wall time left
+    is printed and logged first. Returns the exit status."""
     print("\n".join(commands))
     if "--run" not in argv:
         return 0
     workers = int(argv[argv.index("--workers") + 1]) if "--workers" in argv else 2
     if "--restore-from" in argv:
         print(restore(argv[argv.index("--restore-from") + 1]), file=sys.stderr)
+    sps = {**(sps or {}), **measured_sps(os.path.join(os.path.dirname(log_path), "data"), describe())}
     if sps:
         line = estimate(commands, sps, workers)
         print(line, file=sys.stderr)

@@ -10,7 +10,7 @@
   targets, and a prediction that matches one of them (same class, IoU >= 0.5) is dropped instead of counted false;
 - target recall: the share of ground-truth objects of >= recall_min_pixels pixels (25 px at 128 x 128, the same
   share of a larger frame) that a detection of their type above the agent's threshold (`--recall-conf`,
-  ppo_perception's --conf) finds at IoU >= 0.5; every class is some episode's target;
+  ppo_perception's --conf) finds at IoU >= 0.5; every class is some episode's target; also by the targets' size;
 - mask IoU: SAM prompted with the ground-truth boxes, mean IoU with the ground-truth masks over all objects, beside
   the IoU of the filled boxes themselves, also for the round shapes alone (envs.appearance.SHAPES; the v2 look).
 Both go through the same code as RL (detect, sam_predict_batched), so `--precision bf16` measures what bf16 costs
@@ -68,6 +68,22 @@ RECALL_MIN_PIXELS = 25  # the smallest in-view target the recall counts, at 128 
 def recall_min_pixels(height, width):
     """... and the same share of any other frame (100 px at 256 x 256)."""
     return same_share(RECALL_MIN_PIXELS, height, width)
+
+
+RECALL_SIZE_BINS = (1, 4, 16)  # the recall by size: targets of [1, 4), [4, 16) and >= 16 times recall_min_pixels
+
+
+def recall_by_size(hits, pixels, min_pixels):
+    """{"<lo>-<hi> px": (recall, objects)} of the counted targets by visible pixels, in RECALL_SIZE_BINS multiples of
+    min_pixels (the last bin open-ended): where the misses are, small objects or all."""
+    hits, pixels = np.asarray(hits, bool), np.asarray(pixels)
+    edges = [b * min_pixels for b in RECALL_SIZE_BINS] + [np.inf]
+    out = {}
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        inside = (pixels >= lo) & (pixels < hi)
+        name = f"{lo}-{hi} px" if np.isfinite(hi) else f">={lo} px"
+        out[name] = (float(hits[inside].mean()) if inside.any() else float("nan"), int(inside.sum()))
+    return out
 
 
 IGNORED_PIXELS_AT_128 = 16  # the studies' --min-pixels: ground truth smaller than this at 128 x 128 is ignored ...
@@ -195,7 +211,7 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05,
     docstring."""
     from envs.appearance import SHAPES
 
-    tp, conf, pred_cls, target_cls, hits = [], [], [], [], []
+    tp, conf, pred_cls, target_cls, hits, hit_pixels = [], [], [], [], [], []
     names = {v: k for k, v in p.names.items()}  # detector class name -> its id
     target_ids = [k for k, v in p.names.items() if set(label_types(v)) & set(TARGETS)]  # a COCO "cup": Mug and Cup
     gt_is_target = []
@@ -221,6 +237,7 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05,
             big = (pixels >= recall_min_pixels(*frames.shape[1:3])) & is_target  # the recall counts targets only
             above = d["scores"] >= recall_conf
             hits.append(found(d["boxes"][above], pc[above], gb[big], gc_det[big]))
+            hit_pixels.append(pixels[big])
     with p._autocast():
         ious, box_ious = mask_iou(p.sam, frames, masks, batch, p.onnx_sam, per_object=True)
     cat = np.concatenate
@@ -233,6 +250,7 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05,
         map50_targets=map50(tp[is_t], conf[is_t], pred_cls[is_t], target_cls[gt_is_t]),
         recall=float(hits.mean()) if len(hits) else float("nan"),
         recall_objects=len(hits),
+        recall_by_size=recall_by_size(hits, cat(hit_pixels), recall_min_pixels(*frames.shape[1:3])),
         mask_iou=float(ious.mean()),
         box_iou=float(box_ious.mean()),
         round_mask_iou=float(ious[is_round].mean()) if is_round.any() else float("nan"),

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from perception.evaluate import found, ignored_predictions, map50, match_at_iou
+from perception.evaluate import found, ignored_predictions, map50, match_at_iou, recall_by_size
 
 
 def test_match_is_one_to_one_class_aware_highest_iou_first():
@@ -120,3 +120,12 @@ def test_the_studies_fresh_frames_and_pixel_shares():
     images, masks, ids, names = evaluate.fresh_split(64, 3, "FloorPlan5", classes="targets")
     assert images.shape == (3, 64, 64, 3) and len(masks) == len(ids) == 3
     assert tuple(names) == tuple(TARGETS) and all(m.shape[1:] == (64, 64) for m in masks)
+
+
+def test_recall_by_size_bins_the_counted_targets_by_pixels():
+    # min 100 px: bins [100, 400), [400, 1600), >= 1600; two small targets (one found), one medium (found), none large
+    by_size = recall_by_size([True, False, True], [100, 399, 400], 100)
+    assert list(by_size) == ["100-400 px", "400-1600 px", ">=1600 px"]
+    assert by_size["100-400 px"] == (0.5, 2) and by_size["400-1600 px"] == (1.0, 1)
+    recall, objects = by_size[">=1600 px"]
+    assert objects == 0 and np.isnan(recall)

@@ -548,7 +548,7 @@ def keep_freed_memory(mmap_threshold=32 << 20, trim_threshold=256 << 20):
 
 
 def machine_settings(args, device):
-    """Set the machine up for a run (torch threads, the allocator, args.precision resolved here) and return what was set,
+    """Set the machine up for a run (torch threads, the allocator, args.precision resolved) and return what was set,
     for perf/settings and eval.json: they change SPS, not the algorithm, and runs that differ in them are not pooled."""
     if args.threads:
         torch.set_num_threads(args.threads)

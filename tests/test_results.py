@@ -376,17 +376,21 @@ def test_unfinished_runs_are_carried_to_a_new_machine_and_resume_there(tmp_path)
 
 def test_the_estimate_takes_the_sps_of_the_studys_own_runs_on_this_cpu(tmp_path):
     """measured_sps: steps over wall clock of the study's finished runs that trained on this CPU alone, median per
-    exp_name; a run of another CPU, one resumed across two, an unfinished one and random are left out."""
+    exp_name; a run of another CPU, one resumed across two, an unfinished one, random and an --eval-only evaluation
+    are left out."""
     data = tmp_path / "pilot" / "data"
     runs = [("a1", "ppo_baseline", "A", None, True, 10.0), ("a2", "ppo_baseline", "A", None, True, 20.0),
             ("a3", "ppo_baseline", "A", None, True, 40.0), ("b", "ppo_baseline", "B", None, True, 1.0),
             ("ab", "ppo_baseline", "A", ["B", "A"], True, 1.0), ("p", "ppo_perception", "A", ["A", "A"], True, 8.0),
-            ("u", "ppo_perception", "A", None, False, 1.0), ("r", "random", "A", None, True, 1.0)]  # fmt: skip
+            ("u", "ppo_perception", "A", None, False, 1.0), ("r", "random", "A", None, True, 1.0),
+            ("e", "ppo_perception", "A", ["A"], True, 0.5)]  # fmt: skip
     for name, exp_name, cpu, trained, final, wall in runs:
         (data / name).mkdir(parents=True)
         record = dict(exp_name=exp_name, cpu=cpu, final=final, global_step=1000)
         if trained:
             record["trained_on"] = [dict(from_step=0, cpu=c) for c in trained]
+        if name == "e":  # an --eval-only evaluation of a trained policy: its steps are the policy's, not its own
+            record["trained_run"] = "p"
         (data / name / "eval.json").write_text(json.dumps(record))
         (data / name / "cost.json").write_text(json.dumps(dict(wall_clock_s=wall)))
     where = f"{tmp_path / 'pilot'}, "

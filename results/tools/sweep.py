@@ -443,7 +443,8 @@ def measured_sps(data_dir: str, cpu: str) -> dict:
         run = json.loads(Path(cost_path).with_name("eval.json").read_text())
         cpus = {m.get("cpu") for m in run.get("trained_on", [])} or {run.get("cpu")}
         wall = json.loads(Path(cost_path).read_text()).get("wall_clock_s")
-        if run.get("final") and cpus == {cpu} and wall and run.get("exp_name") not in REFERENCES:
+        trained = "trained_run" not in run and run.get("exp_name") not in REFERENCES  # no evaluation, no random/oracle
+        if run.get("final") and cpus == {cpu} and wall and trained:
             rates.setdefault(run["exp_name"], []).append(run["global_step"] / wall)
     study = os.path.dirname(os.path.normpath(data_dir))
     return {

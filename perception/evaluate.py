@@ -81,7 +81,7 @@ def recall_by_size(hits, pixels, min_pixels):
     out = {}
     for lo, hi in zip(edges[:-1], edges[1:]):
         inside = (pixels >= lo) & (pixels < hi)
-        name = f"{lo}-{hi} px" if np.isfinite(hi) else f">={lo} px"
+        name = f"{lo:g}-{hi:g} px" if np.isfinite(hi) else f">={lo:g} px"  # 100-400 px, not 100.0-400.0
         out[name] = (float(hits[inside].mean()) if inside.any() else float("nan"), int(inside.sum()))
     return out
 

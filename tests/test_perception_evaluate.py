@@ -124,7 +124,7 @@ def test_the_studies_fresh_frames_and_pixel_shares():
 
 def test_recall_by_size_bins_the_counted_targets_by_pixels():
     # min 100 px: bins [100, 400), [400, 1600), >= 1600; two small targets (one found), one medium (found), none large
-    by_size = recall_by_size([True, False, True], [100, 399, 400], 100)
+    by_size = recall_by_size([True, False, True], [100, 399, 400], 100.0)  # same_share's minimum is a float
     assert list(by_size) == ["100-400 px", "400-1600 px", ">=1600 px"]
     assert by_size["100-400 px"] == (0.5, 2) and by_size["400-1600 px"] == (1.0, 1)
     recall, objects = by_size[">=1600 px"]

@@ -215,6 +215,7 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05,
     names = {v: k for k, v in p.names.items()}  # detector class name -> its id
     target_ids = [k for k, v in p.names.items() if set(label_types(v)) & set(TARGETS)]  # a COCO "cup": Mug and Cup
     gt_is_target = []
+    counted_pixels = recall_min_pixels(*frames.shape[1:3])  # the smallest target the recall counts
     for s in range(0, len(frames), batch):
         chunk = slice(s, min(s + batch, len(frames)))
         dets = p.detect(frames[chunk])  # as Perception.encode: no autocast around the detector
@@ -234,7 +235,7 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05,
             target_cls.append(gc_det[kept])
             is_target = np.isin(np.asarray(gt_names, dtype=object), TARGETS)
             gt_is_target.append(is_target[kept])
-            big = (pixels >= recall_min_pixels(*frames.shape[1:3])) & is_target  # the recall counts targets only
+            big = (pixels >= counted_pixels) & is_target  # the recall counts targets only
             above = d["scores"] >= recall_conf
             hits.append(found(d["boxes"][above], pc[above], gb[big], gc_det[big]))
             hit_pixels.append(pixels[big])
@@ -250,7 +251,7 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05,
         map50_targets=map50(tp[is_t], conf[is_t], pred_cls[is_t], target_cls[gt_is_t]),
         recall=float(hits.mean()) if len(hits) else float("nan"),
         recall_objects=len(hits),
-        recall_by_size=recall_by_size(hits, cat(hit_pixels), recall_min_pixels(*frames.shape[1:3])),
+        recall_by_size=recall_by_size(hits, cat(hit_pixels), counted_pixels),
         mask_iou=float(ious.mean()),
         box_iou=float(box_ious.mean()),
         round_mask_iou=float(ious[is_round].mean()) if is_round.any() else float("nan"),

@@ -50,7 +50,7 @@ from results.tools.statistics import (
     mean_std,
 )
 from results.tools.study import is_perception, launcher_command, logs_of, read_note, studies_in
-from results.tools.sweep import carry_unfinished, run_filter
+from results.tools.sweep import INFLIGHT, carry_unfinished, run_filter
 from results.tools.tables import (
     COST_TAGS,
     ablation_table,
@@ -507,10 +507,10 @@ def main(argv=None) -> None:
         if args.carry:
             carried, removed = carry_unfinished(study_dir, args.runs)
             for name in carried:
-                size = os.path.getsize(os.path.join(study_dir, "inflight", name, "checkpoint.pt")) / 1e6
-                print(f"carried {name} ({size:.0f} MB checkpoint) into {study_dir}/inflight/")
+                size = os.path.getsize(os.path.join(study_dir, INFLIGHT, name, "checkpoint.pt")) / 1e6
+                print(f"carried {name} ({size:.0f} MB checkpoint) into {study_dir}/{INFLIGHT}/")
             for name in removed:
-                print(f"removed {study_dir}/inflight/{name}: finished or started again")
+                print(f"removed {study_dir}/{INFLIGHT}/{name}: finished or started again")
         is_table_one = os.path.basename(study_dir) in (TABLE_ONE_STUDY, ARCHIVED_TABLE_ONE)
         print(f"wrote {write_readme(load(data_dir), study_dir, with_headline=is_table_one)}")
     results_dir = os.path.dirname(studies[0]) if studies else "results"

@@ -378,11 +378,11 @@ def test_encode_records_stage_times():
     assert set(p.times) >= {"detect_ms", "segment_ms", "sam_encoder_ms", "sam_decoder_ms", "encode_ms"}
 
 
-def minithor_frames(n=8, seed=0):
-    """n MiniThor FloorPlan1 frames (128x128, random moves) and their targets, as the benchmark takes them."""
+def minithor_frames(n=8, seed=0, size=128):
+    """n MiniThor FloorPlan1 frames (size x size, random moves) and their targets, as the benchmark takes them."""
     from envs.thor import ThorPickupEnv
 
-    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", width=128, height=128)
+    env = ThorPickupEnv(scene="FloorPlan1", backend="minithor", width=size, height=size)
     obs, _ = env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     frames, targets = [], []
@@ -432,21 +432,29 @@ def test_predict_keeps_torch_threads(default_perception):
 
 
 def test_bf16_on_cpu_casts_backbones_and_agrees_with_fp32(default_perception):
-    frames, targets = minithor_frames()
+    frames, targets = minithor_frames(size=256)  # v2's render size, the detector's training size
     p16 = ys.Perception(precision="bf16")
     enc16, dets16 = p16.encode(frames, targets, return_detections=True)
-    assert enc16.dtype == torch.float32 and enc16.shape == (8, 3, 128, 128)
+    assert enc16.dtype == torch.float32 and enc16.shape == (8, 3, 256, 256)
     assert p16._yolo_net.model[0].conv.weight.dtype == torch.bfloat16
     assert p16.sam.image_encoder.patch_embed.proj.weight.dtype == torch.bfloat16
     assert p16.sam.mask_decoder.iou_token.weight.dtype == torch.float32  # the decoder stays fp32 on CPU
     _, ref = default_perception.encode(frames, targets, return_detections=True)
-    matched = total = 0
-    for a, b in zip(dets16, ref):  # bf16 boxes land on the fp32 ones (same class, IoU > 0.8)
+    paired = total = 0
+    shifts = []
+    for a, b in zip(dets16, ref):  # each fp32 box has a bf16 box of its class (IoU > 0.5) within a pixel or so
         total += len(b["boxes"])
         if len(a["boxes"]) and len(b["boxes"]):
             iou = box_iou(b["boxes"], a["boxes"]) * (np.array(b["labels"])[:, None] == np.array(a["labels"]))
-            matched += int((iou.max(1) > 0.8).sum())
-    assert total >= 5 and matched >= 0.8 * total
+            for i, j in enumerate(iou.argmax(1)):
+                if iou[i, j] > 0.5:
+                    paired += 1
+                    shifts.append(np.abs(b["boxes"][i] - a["boxes"][j]).max())
+    # Measured on 300 frames at 256 px (results/detector_vocabulary_v2/bf16_*.json): at conf >= 0.25 every fp32 box
+    # is paired, none changes class, edges move 0.5 px (median) and <= 1 px (95th percentile). IoU > 0.8 fails on
+    # the small boxes a 1 px move takes below it; at 128 px (upsampled) near-tied Egg/Potato scores can swap.
+    assert total >= 5 and paired >= total - 1
+    assert np.median(shifts) <= 1.0 and max(shifts) <= 3.0
 
 
 def test_benchmark_reports_all_modes():

@@ -5,6 +5,7 @@
     python -m results.detector_vocabulary_v2.measure train --model n --hours 10   # rerun: resumes (--resume)
     python -m results.detector_vocabulary_v2.measure save                 # at every stop: curves/, training.json, weights
     python -m results.detector_vocabulary_v2.measure evaluate --model n   # fresh held-out frames, the targets
+    python -m results.detector_vocabulary_v2.measure bf16 --model n       # bf16 against fp32, box by box
 
 The data: DATA_FRAMES frames of FloorPlan1-20's training layouts at v2's 256 px (never FloorPlan21-25, never the
 evaluation layouts), labelled with the 35 types of perception/vocabulary.py, drawn by perception.dataset's random walk
@@ -216,12 +217,71 @@ def evaluate_fresh(model, frames):
     return dict(out, **machine())
 
 
+DESIGN_SCENES = ",".join(f"FloorPlan{i}" for i in range(5, 21))  # choices are made here, not on the tables' kitchens
+CONF_BINS = (0.05, 0.1, 0.25, 0.5, 1.01)  # 0.05: ppo_perception's --conf; 0.25: Perception's default
+
+
+def bf16_agreement(model, frames, weights=None):
+    """What bf16 on CPU changes in one detector's boxes: on `frames` fresh 256 px frames of FloorPlan5-20's held-out
+    layouts, both precisions at ppo_perception's --conf 0.05. Each fp32 box is paired with the bf16 box of the same
+    class that overlaps it most; per fp32 confidence bin, the share paired at IoU > 0.8 (test_perception's old rule)
+    and > 0.5 (mAP50's), the pair's largest edge shift in pixels, and the fp32 boxes whose bf16 partner at IoU > 0.5
+    carries another class (a flip). bf16 boxes without a same-class fp32 partner at IoU > 0.5 are counted too."""
+    import torch
+
+    from perception import evaluate
+    from perception.boxes import box_iou
+    from perception.weights import TASK_WEIGHTS, file_sha256
+    from perception.yolo_sam import Perception
+
+    torch.set_num_threads(1)
+    weights = weights or record()["candidate"][model]["path"]
+    images, *_ = evaluate.fresh_split(IMGSZ, frames, DESIGN_SCENES)
+    dets = {}
+    for precision in ("fp32", "bf16"):
+        p = Perception(yolo_weights=weights, sam_checkpoint=TASK_WEIGHTS["v2"][1], conf=CONF_BINS[0],
+                       precision=precision, runtime="torch")  # fmt: skip
+        dets[precision] = [d for i in range(0, len(images), 8) for d in p.detect(images[i : i + 8])]
+    pairs, unpaired_bf16 = [], 0  # per fp32 box: score, same-class IoU, edge shift (px), flipped
+    for a, b in zip(dets["bf16"], dets["fp32"]):
+        if not len(b["boxes"]):
+            unpaired_bf16 += len(a["boxes"])
+            continue
+        iou = box_iou(b["boxes"], a["boxes"]) if len(a["boxes"]) else np.zeros((len(b["boxes"]), 0))
+        same = np.array(b["labels"])[:, None] == np.array(a["labels"], dtype=object)[None, :]
+        same_iou = iou * same
+        unpaired_bf16 += int((same_iou.max(0) <= 0.5).sum()) if iou.shape[1] else 0
+        for i, score in enumerate(b["scores"]):
+            j = int(same_iou[i].argmax()) if iou.shape[1] else None
+            shift = float(np.abs(b["boxes"][i] - a["boxes"][j]).max()) if j is not None and same_iou[i, j] > 0 else None
+            flipped = bool(iou.shape[1] and (iou[i] * ~same[i]).max() > 0.5 and same_iou[i].max() <= 0.5)
+            pairs.append((float(score), float(same_iou[i].max()) if j is not None else 0.0, shift, flipped))
+    bins = []
+    for lo, hi in zip(CONF_BINS, CONF_BINS[1:]):
+        rows = [r for r in pairs if lo <= r[0] < hi]
+        shifts = np.array([r[2] for r in rows if r[1] > 0.5])
+        bins.append(dict(conf=[lo, min(hi, 1.0)], fp32_boxes=len(rows),
+                         share_iou_0_8=round(np.mean([r[1] > 0.8 for r in rows]), 4) if rows else None,
+                         share_iou_0_5=round(np.mean([r[1] > 0.5 for r in rows]), 4) if rows else None,
+                         class_flips=sum(r[3] for r in rows),
+                         edge_shift_px_median=round(float(np.median(shifts)), 2) if len(shifts) else None,
+                         edge_shift_px_p95=round(float(np.percentile(shifts, 95)), 2) if len(shifts) else None))  # fmt: skip
+    out = dict(weights=weights, weights_sha256=file_sha256(weights), frames=len(images), size=IMGSZ,
+               scenes="FloorPlan5-20, held-out layouts", conf=CONF_BINS[0], bins=bins, fp32_boxes=len(pairs),
+               share_iou_0_8=round(np.mean([r[1] > 0.8 for r in pairs]), 4),
+               share_iou_0_5=round(np.mean([r[1] > 0.5 for r in pairs]), 4), class_flips=sum(r[3] for r in pairs),
+               bf16_boxes_unpaired=unpaired_bf16, **machine())  # fmt: skip
+    print(json.dumps(out, indent=1), flush=True)
+    return out
+
+
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", choices=("data", "speed", "train", "save", "evaluate"))
+    parser.add_argument("what", choices=("data", "speed", "train", "save", "evaluate", "bf16"))
     parser.add_argument("--model", choices=tuple(MODELS), default="n")
     parser.add_argument("--hours", type=float, default=10.0)
-    parser.add_argument("--frames", type=int, default=300, help="evaluate: fresh frames per test set")
+    parser.add_argument("--frames", type=int, default=300, help="evaluate, bf16: fresh frames (per test set)")
+    parser.add_argument("--weights", default=None, help="bf16: a detector other than the committed candidate")
     a = parser.parse_args()
     if a.what == "data":
         make_data()
@@ -232,5 +292,8 @@ if __name__ == "__main__":
         sys.exit(train(a.model, a.hours))
     elif a.what == "evaluate":
         (HERE / f"evaluate_{a.model}.json").write_text(json.dumps(evaluate_fresh(a.model, a.frames), indent=1) + "\n")
+    elif a.what == "bf16":
+        out = bf16_agreement(a.model, a.frames, a.weights)
+        (HERE / f"bf16_{out['weights_sha256'][:8]}.json").write_text(json.dumps(out, indent=1) + "\n")
     else:
         save()

@@ -91,7 +91,9 @@ if __name__ == "__main__":
     if args.resume and not last.exists():
         raise SystemExit(f"--resume: no {last}; start the run without --resume")
     model = YOLO(str(last) if args.resume else args.model)
-    if args.resume:  # ultralytics restores the run's own arguments, optimizer, epoch and time budget
+    if args.resume:
+        # The run's own arguments, optimizer, epoch and schedule. ultralytics counts --time again from here, but the
+        # epochs it allows (--time / mean epoch time) from epoch 1: a resumed run ends near its planned length.
         model.train(resume=True)
     else:
         model.train(

@@ -997,3 +997,13 @@ def test_table2_v2_evaluates_each_finished_policy_zero_shot_and_the_sweep_skips_
     assert plan(evals[1], str(tmp_path))[1] == "new"  # FloorPlan22: not yet
     line = estimate(evals, {"ppo_baseline": (100, "x")}, workers=2, runs_dir=str(tmp_path))
     assert line == "estimate: every training run has finished; and 8 --eval-only evaluations"
+
+
+def test_detector_segment_hours_survive_a_resume():
+    """ultralytics' results.csv time restarts at a --resume: epochs of 100, 150 and 50 s, a resume, then 120 and 130 s
+    (the epoch cut off by the interruption is lost and not counted) make 550 s, not the last row's 250."""
+    from results.detector_vocabulary_v2.measure import segment_hours
+
+    rows = [dict(time=t) for t in (100.0, 250.0, 300.0, 120.0, 250.0)]
+    assert segment_hours(rows) == pytest.approx(550 / 3600)
+    assert segment_hours(rows[:3]) == pytest.approx(300 / 3600)

@@ -150,6 +150,17 @@ def epochs_of(csv):
     return [dict(zip(keys, map(float, row.split(",")))) for row in rows]
 
 
+def segment_hours(rows):
+    """Hours of training behind a segment's last epoch. ultralytics' time column counts from the trainer's start, and
+    a --resume starts it again, so an epoch's duration is its time less the row before it, or its time alone where
+    the column restarted (the epoch an interruption cut off, lost with it, is not counted)."""
+    total = previous = 0.0
+    for row in rows:
+        total += row["time"] - previous if row["time"] > previous else row["time"]
+        previous = row["time"]
+    return total / 3600
+
+
 def save():
     """At every stop: each segment's per-epoch log into curves/, its hours and best epoch into training.json, and its
     best weights, stripped of the optimizer, as the committed candidate whenever they beat the candidate's val mAP50
@@ -167,7 +178,7 @@ def save():
         shutil.copy(csv, HERE / "curves" / f"{seg['run']}.csv")
         rows = epochs_of(csv)
         best = max(rows, key=lambda r: r["metrics/mAP50(B)"])
-        seg.update(epochs=len(rows), hours=round(rows[-1]["time"] / 3600, 3), best_epoch=int(best["epoch"]),
+        seg.update(epochs=len(rows), hours=round(segment_hours(rows), 3), best_epoch=int(best["epoch"]),
                    best_val_map50=best["metrics/mAP50(B)"])  # fmt: skip
         best_pt = RUNS / seg["run"] / "weights" / "best.pt"
         committed = rec["candidate"].get(seg["model"], {})

@@ -6,6 +6,7 @@
     python -m results.detector_vocabulary_v2.measure save                 # at every stop: curves/, training.json, weights
     python -m results.detector_vocabulary_v2.measure evaluate --model n   # fresh held-out frames, the targets
     python -m results.detector_vocabulary_v2.measure bf16 --model n       # bf16 against fp32, box by box
+    python -m results.detector_vocabulary_v2.measure curve --model n      # the lineage's curve, its fit: curves/
 
 The data: DATA_FRAMES frames of FloorPlan1-20's training layouts at v2's 256 px (never FloorPlan21-25, never the
 evaluation layouts), labelled with the 35 types of perception/vocabulary.py, drawn by perception.dataset's random walk
@@ -195,6 +196,66 @@ def save():
     (HERE / "training.json").write_text(json.dumps(rec, indent=1) + "\n")
 
 
+def lineage_curve(model):
+    """The candidate's lineage (its segment and those it started from) as one curve: validation mAP50 against the
+    epochs behind it (passes over the same frames: hours differ between CPUs, epochs do not), with two fits that
+    bracket what more epochs give, a + b epochs (the curve so far) and a + b ln(epochs) (a curve that flattens), and
+    the epochs each puts on each test set's mAP50 target, read as validation mAP50 through that set's fresh-frame to
+    validation ratio in evaluate_<model>.json; in hours at the latest segment's median epoch. Writes
+    curves/lineage_<model>.png and returns what lineage_<model>.json holds."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rec = record()
+    by_name = {s["run"]: s for s in rec["segments"]}
+    chain, run = [], rec["candidate"][model]["run"]
+    while run in by_name:
+        chain.insert(0, by_name[run])
+        run = by_name[run].get("started_from_run")
+    points = []  # (segment, epoch in the lineage, val mAP50)
+    for seg in chain:
+        for row in epochs_of(HERE / "curves" / f"{seg['run']}.csv"):
+            points.append((seg["run"], len(points) + 1, row["metrics/mAP50(B)"]))
+    last = epochs_of(HERE / "curves" / f"{chain[-1]['run']}.csv")
+    epoch_h = float(np.median([segment_hours(last[: k + 1]) - segment_hours(last[:k]) for k in range(len(last))]))
+    epochs, val = np.array([p[1] for p in points], float), np.array([p[2] for p in points])
+    fits = dict(linear=np.polyfit(epochs, val, 1), log=np.polyfit(np.log(epochs), val, 1))
+    fresh = json.loads((HERE / f"evaluate_{model}.json").read_text())
+    ratio = {split: fresh["sets"][split]["map50"] / fresh["weights"]["val_map50"] for split in MAP50_TARGETS}
+    val_target = {split: t / ratio[split] for split, t in MAP50_TARGETS.items()}
+    needed = {
+        form: {
+            split: float((v - a) / b if form == "linear" else np.exp((v - a) / b)) for split, v in val_target.items()
+        }
+        for form, (b, a) in fits.items()
+    }
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    for seg in chain:
+        ax.plot(*zip(*[(e, v) for r, e, v in points if r == seg["run"]]), "o-", ms=3, label=seg["run"])
+    grid = np.linspace(1, needed["linear"]["paper"] * 1.1, 200)
+    (b, a), (bl, al) = fits["linear"], fits["log"]
+    ax.plot(grid, a + b * grid, "k--", lw=0.8, label=f"{a:.3f} + {b:.4f} epochs")
+    ax.plot(grid, al + bl * np.log(grid), "k:", lw=0.8, label=f"{al:.3f} + {bl:.3f} ln(epochs)")
+    for split, t in MAP50_TARGETS.items():
+        ax.axhline(val_target[split], color="grey", lw=0.6)
+        label = f"{TEST_SETS[split]}: {t} on fresh frames (val {val_target[split]:.2f})"
+        ax.annotate(label, (1, val_target[split] + 0.005), fontsize=7)
+    ax.set(
+        xlabel=f"epochs in the lineage (one now takes {epoch_h * 60:.0f} min of one core)", ylabel="validation mAP50"
+    )
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(HERE / "curves" / f"lineage_{model}.png", dpi=120)
+    return dict(model=model, points=[dict(run=r, epoch=e, val_map50=v) for r, e, v in points],
+                fits={form: dict(a=round(float(a), 4), b=round(float(b), 5)) for form, (b, a) in fits.items()},
+                fresh_over_val={k: round(float(r), 3) for k, r in ratio.items()},
+                val_map50_targets={k: round(float(v), 3) for k, v in val_target.items()},
+                epochs_to_target={f: {k: round(v, 1) for k, v in d.items()} for f, d in needed.items()},
+                epoch_hours_now=round(epoch_h, 3), epoch_cpu=chain[-1].get("machine"))  # fmt: skip
+
+
 TEST_SETS = dict(paper="FloorPlan1-4's held-out layouts", test="FloorPlan21-25 (never trained on)")
 MAP50_TARGETS = dict(paper=0.70, test=0.55)  # issue 36, item 6; target recall >= 0.90 on both
 
@@ -288,7 +349,7 @@ def bf16_agreement(model, frames, weights=None):
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", choices=("data", "speed", "train", "save", "evaluate", "bf16"))
+    parser.add_argument("what", choices=("data", "speed", "train", "save", "evaluate", "bf16", "curve"))
     parser.add_argument("--model", choices=tuple(MODELS), default="n")
     parser.add_argument("--hours", type=float, default=10.0)
     parser.add_argument("--frames", type=int, default=300, help="evaluate, bf16: fresh frames (per test set)")
@@ -306,5 +367,9 @@ if __name__ == "__main__":
     elif a.what == "bf16":
         out = bf16_agreement(a.model, a.frames, a.weights)
         (HERE / f"bf16_{out['weights_sha256'][:8]}.json").write_text(json.dumps(out, indent=1) + "\n")
+    elif a.what == "curve":
+        out = lineage_curve(a.model)
+        print(json.dumps({k: out[k] for k in ("fits", "fresh_over_val", "epochs_to_target", "epoch_hours_now")}))
+        (HERE / f"lineage_{a.model}.json").write_text(json.dumps(out, indent=1) + "\n")
     else:
         save()

@@ -172,6 +172,27 @@ def map50(tp, conf, pred_cls, target_cls):
     return float(ap[:, 0].sum() / len(np.unique(target_cls)))  # classes never predicted count as AP 0
 
 
+def ap50_by_class(tp, conf, pred_cls, target_cls, names):
+    """{class name: [AP at IoU 0.5, its ground-truth objects]} over the classes present in the ground truth (0 where
+    never predicted): where map50's mean is lost. names: detector class id -> name."""
+    target_cls = np.asarray(target_cls)
+    present = [int(c) for c in np.unique(target_cls)]
+    if not len(tp):
+        return {names.get(c, str(c)): [0.0, int((target_cls == c).sum())] for c in present}
+    from ultralytics.utils.metrics import ap_per_class
+
+    out = ap_per_class(np.asarray(tp, bool)[:, None], np.asarray(conf), np.asarray(pred_cls), target_cls)
+    ap = dict(zip(out[6].tolist(), out[5][:, 0].tolist()))
+    return {names.get(c, str(c)): [round(ap.get(c, 0.0), 4), int((target_cls == c).sum())] for c in present}
+
+
+def recall_by_type(hits, types):
+    """{target type: [share found, objects]} of the counted targets, most objects first."""
+    hits, types = np.asarray(hits, bool), np.asarray(types, dtype=object)
+    order = sorted(set(types.tolist()), key=lambda t: (-(types == t).sum(), t))
+    return {t: [round(float(hits[types == t].mean()), 4), int((types == t).sum())] for t in order}
+
+
 @torch.no_grad()
 def mask_iou(sam, frames, masks, batch=32, onnx=None, per_object=False):
     """Mean IoU with the ground-truth masks of SAM prompted with the ground-truth boxes, and of those filled boxes,
@@ -211,7 +232,7 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05,
     docstring."""
     from envs.appearance import SHAPES
 
-    tp, conf, pred_cls, target_cls, hits, hit_pixels = [], [], [], [], [], []
+    tp, conf, pred_cls, target_cls, hits, hit_pixels, hit_types = [], [], [], [], [], [], []
     names = {v: k for k, v in p.names.items()}  # detector class name -> its id
     target_ids = [k for k, v in p.names.items() if set(label_types(v)) & set(TARGETS)]  # a COCO "cup": Mug and Cup
     gt_is_target = []
@@ -239,6 +260,7 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05,
             above = d["scores"] >= recall_conf
             hits.append(found(d["boxes"][above], pc[above], gb[big], gc_det[big]))
             hit_pixels.append(pixels[big])
+            hit_types.append(np.asarray(gt_names, dtype=object)[big])
     with p._autocast():
         ious, box_ious = mask_iou(p.sam, frames, masks, batch, p.onnx_sam, per_object=True)
     cat = np.concatenate
@@ -252,6 +274,8 @@ def evaluate(p, frames, masks, classes, batch=8, min_pixels=0, recall_conf=0.05,
         recall=float(hits.mean()) if len(hits) else float("nan"),
         recall_objects=len(hits),
         recall_by_size=recall_by_size(hits, cat(hit_pixels), counted_pixels),
+        recall_by_type=recall_by_type(hits, cat(hit_types)) if len(hits) else {},
+        ap50_by_class=ap50_by_class(tp, conf, pred_cls, target_cls, p.names),
         mask_iou=float(ious.mean()),
         box_iou=float(box_ious.mean()),
         round_mask_iou=float(ious[is_round].mean()) if is_round.any() else float("nan"),

@@ -2,7 +2,15 @@
 import numpy as np
 import pytest
 
-from perception.evaluate import found, ignored_predictions, map50, match_at_iou, recall_by_size
+from perception.evaluate import (
+    ap50_by_class,
+    found,
+    ignored_predictions,
+    map50,
+    match_at_iou,
+    recall_by_size,
+    recall_by_type,
+)
 
 
 def test_match_is_one_to_one_class_aware_highest_iou_first():
@@ -129,3 +137,18 @@ def test_recall_by_size_bins_the_counted_targets_by_pixels():
     assert by_size["100-400 px"] == (0.5, 2) and by_size["400-1600 px"] == (1.0, 1)
     recall, objects = by_size[">=1600 px"]
     assert objects == 0 and np.isnan(recall)
+
+
+def test_ap50_by_class_and_recall_by_type_by_hand():
+    # the cases of test_map50_hand_cases, per class: class 0 has two objects and one found (0.495), class 1 one object
+    # never predicted (0); their mean is map50's 0.2475
+    names = {0: "Egg", 1: "Apple", 2: "Mug"}
+    by_class = ap50_by_class([True], [0.9], [0], [0, 0, 1], names)
+    assert by_class == {"Egg": [0.495, 2], "Apple": [0.0, 1]}
+    assert np.mean([ap for ap, _ in by_class.values()]) == pytest.approx(map50([True], [0.9], [0], [0, 0, 1]))
+    assert ap50_by_class([], [], [], [2], names) == {"Mug": [0.0, 1]}
+    # three Eggs (two found), one Apple (missed): most objects first
+    assert recall_by_type([True, False, True, False], ["Egg", "Apple", "Egg", "Egg"]) == {
+        "Egg": [round(2 / 3, 4), 3],
+        "Apple": [0.0, 1],
+    }

@@ -1001,9 +1001,14 @@ def test_table2_v2_evaluates_each_finished_policy_zero_shot_and_the_sweep_skips_
 
 def test_detector_segment_hours_survive_a_resume():
     """ultralytics' results.csv time restarts at a --resume: epochs of 100, 150 and 50 s, a resume, then 120 and 130 s
-    (the epoch cut off by the interruption is lost and not counted) make 550 s, not the last row's 250."""
+    (the epoch cut off by the interruption is lost and not counted) make 550 s, not the last row's 250; a resume
+    train() recorded counts where the column does not show it."""
     from results.detector_vocabulary_v2.measure import segment_hours
 
     rows = [dict(time=t) for t in (100.0, 250.0, 300.0, 120.0, 250.0)]
     assert segment_hours(rows) == pytest.approx(550 / 3600)
     assert segment_hours(rows[:3]) == pytest.approx(300 / 3600)
+    # a resumed epoch longer than all before it does not show in the column: train() records the resume (after 1)
+    rows = [dict(time=t) for t in (100.0, 400.0, 500.0)]
+    assert segment_hours(rows, resumed_after=[1]) == pytest.approx(600 / 3600)
+    assert segment_hours(rows) == pytest.approx(500 / 3600)

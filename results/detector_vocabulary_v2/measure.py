@@ -122,6 +122,9 @@ def train(model, hours):
         mine, latest = mine[:-1], (mine[-2] if len(mine) > 1 else None)
     if latest and (RUNS / latest["run"] / "weights" / "last.pt").exists():
         name, start, extra = latest["run"], START[model], ["--resume"]
+        csv = RUNS / name / "results.csv"
+        latest.setdefault("resumed_after", []).append(len(epochs_of(csv)) if csv.exists() else 0)  # segment_hours
+        (HERE / "training.json").write_text(json.dumps(rec, indent=1) + "\n")
     else:
         candidate = rec["candidate"].get(model)
         name = f"vocab_v2_yolov5{model}u_s{len(mine) + 1}"
@@ -151,13 +154,15 @@ def epochs_of(csv):
     return [dict(zip(keys, map(float, row.split(",")))) for row in rows]
 
 
-def segment_hours(rows):
+def segment_hours(rows, resumed_after=()):
     """Hours of training behind a segment's last epoch. ultralytics' time column counts from the trainer's start, and
-    a --resume starts it again, so an epoch's duration is its time less the row before it, or its time alone where
-    the column restarted (the epoch an interruption cut off, lost with it, is not counted)."""
+    a --resume starts it again: an epoch's duration is its time less the row before it, or its time alone after a
+    resume (resumed_after: the epochs done at each, which train() records; a time below the row before it marks one
+    too). The epoch an interruption cut off is lost with it and not counted."""
     total = previous = 0.0
-    for row in rows:
-        total += row["time"] - previous if row["time"] > previous else row["time"]
+    for k, row in enumerate(rows):
+        restarted = k in resumed_after or row["time"] <= previous
+        total += row["time"] if restarted else row["time"] - previous
         previous = row["time"]
     return total / 3600
 
@@ -179,7 +184,8 @@ def save():
         shutil.copy(csv, HERE / "curves" / f"{seg['run']}.csv")
         rows = epochs_of(csv)
         best = max(rows, key=lambda r: r["metrics/mAP50(B)"])
-        seg.update(epochs=len(rows), hours=round(segment_hours(rows), 3), best_epoch=int(best["epoch"]),
+        hours = segment_hours(rows, seg.get("resumed_after", ()))
+        seg.update(epochs=len(rows), hours=round(hours, 3), best_epoch=int(best["epoch"]),
                    best_val_map50=best["metrics/mAP50(B)"])  # fmt: skip
         best_pt = RUNS / seg["run"] / "weights" / "best.pt"
         committed = rec["candidate"].get(seg["model"], {})
@@ -214,12 +220,14 @@ def lineage_curve(model):
     while run in by_name:
         chain.insert(0, by_name[run])
         run = by_name[run].get("started_from_run")
-    points = []  # (segment, epoch in the lineage, val mAP50)
-    for seg in chain:
-        for row in epochs_of(HERE / "curves" / f"{seg['run']}.csv"):
+    points = []  # (segment, epoch in the lineage, val mAP50): a segment goes on from its parent's best epoch
+    for seg, child in zip(chain, chain[1:] + [None]):
+        rows = epochs_of(HERE / "curves" / f"{seg['run']}.csv")
+        for row in rows[: seg["best_epoch"]] if child else rows:
             points.append((seg["run"], len(points) + 1, row["metrics/mAP50(B)"]))
-    last = epochs_of(HERE / "curves" / f"{chain[-1]['run']}.csv")
-    epoch_h = float(np.median([segment_hours(last[: k + 1]) - segment_hours(last[:k]) for k in range(len(last))]))
+    last, resumes = epochs_of(HERE / "curves" / f"{chain[-1]['run']}.csv"), chain[-1].get("resumed_after", ())
+    durations = [segment_hours(last[: k + 1], resumes) - segment_hours(last[:k], resumes) for k in range(len(last))]
+    epoch_h = float(np.median(durations))
     epochs, val = np.array([p[1] for p in points], float), np.array([p[2] for p in points])
     fits = dict(linear=np.polyfit(epochs, val, 1), log=np.polyfit(np.log(epochs), val, 1))
     fresh = json.loads((HERE / f"evaluate_{model}.json").read_text())
@@ -294,15 +302,18 @@ CONF_BINS = (0.05, 0.1, 0.25, 0.5, 1.01)  # 0.05: ppo_perception's --conf; 0.25:
 
 
 def bf16_agreement(model, frames, weights=None):
-    """What bf16 on CPU changes in one detector's boxes: on `frames` fresh 256 px frames of FloorPlan5-20's held-out
-    layouts, both precisions at ppo_perception's --conf 0.05. Each fp32 box is paired with the bf16 box of the same
-    class that overlaps it most; per fp32 confidence bin, the share paired at IoU > 0.8 (test_perception's old rule)
-    and > 0.5 (mAP50's), the pair's largest edge shift in pixels, and the fp32 boxes whose bf16 partner at IoU > 0.5
-    carries another class (a flip). bf16 boxes without a same-class fp32 partner at IoU > 0.5 are counted too."""
+    """What bf16 on CPU changes in one detector's boxes, over the whole vocabulary (as v2's semantic encoding keeps
+    them): on `frames` fresh 256 px frames of FloorPlan5-20's held-out layouts, both precisions at ppo_perception's
+    --conf 0.05. Each fp32 box is paired with the bf16 box of its class that overlaps it most. Per fp32 confidence
+    bin: the share paired at IoU > 0.8 (the bf16 test's old rule) and > 0.5 (mAP50's), the pairs' largest edge shift
+    in pixels, the pairs whose two scores lie on either side of 0.25 (Perception's default --conf), and the class
+    changes: fp32 boxes without a partner at IoU > 0.5 that an unpaired bf16 box of another class covers (IoU > 0.5).
+    The bf16 boxes without an fp32 partner are binned by their own score."""
     import torch
 
     from perception import evaluate
     from perception.boxes import box_iou
+    from perception.vocabulary import VOCABULARY
     from perception.weights import TASK_WEIGHTS, file_sha256
     from perception.yolo_sam import Perception
 
@@ -311,38 +322,45 @@ def bf16_agreement(model, frames, weights=None):
     images, *_ = evaluate.fresh_split(IMGSZ, frames, DESIGN_SCENES)
     dets = {}
     for precision in ("fp32", "bf16"):
-        p = Perception(yolo_weights=weights, sam_checkpoint=TASK_WEIGHTS["v2"][1], conf=CONF_BINS[0],
-                       precision=precision, runtime="torch")  # fmt: skip
+        p = Perception(targets=VOCABULARY, yolo_weights=weights, sam_checkpoint=TASK_WEIGHTS["v2"][1],
+                       conf=CONF_BINS[0], precision=precision, runtime="torch")  # fmt: skip
         dets[precision] = [d for i in range(0, len(images), 8) for d in p.detect(images[i : i + 8])]
-    pairs, unpaired_bf16 = [], 0  # per fp32 box: score, same-class IoU, edge shift (px), flipped
+    pairs, unpaired = [], []  # per fp32 box: (score, partner IoU, partner score, edge shift, class changed)
     for a, b in zip(dets["bf16"], dets["fp32"]):
-        if not len(b["boxes"]):
-            unpaired_bf16 += len(a["boxes"])
-            continue
-        iou = box_iou(b["boxes"], a["boxes"]) if len(a["boxes"]) else np.zeros((len(b["boxes"]), 0))
-        same = np.array(b["labels"])[:, None] == np.array(a["labels"], dtype=object)[None, :]
+        na, nb = len(a["boxes"]), len(b["boxes"])
+        iou = box_iou(b["boxes"], a["boxes"]) if na and nb else np.zeros((nb, na))
+        same = np.array(b["labels"], dtype=object)[:, None] == np.array(a["labels"], dtype=object)[None, :]
         same_iou = iou * same
-        unpaired_bf16 += int((same_iou.max(0) <= 0.5).sum()) if iou.shape[1] else 0
+        a_paired = same_iou.max(0) > 0.5 if nb else np.zeros(na, bool)
+        unpaired += [float(score) for score, ok in zip(a["scores"], a_paired) if not ok]
         for i, score in enumerate(b["scores"]):
-            j = int(same_iou[i].argmax()) if iou.shape[1] else None
-            shift = float(np.abs(b["boxes"][i] - a["boxes"][j]).max()) if j is not None and same_iou[i, j] > 0 else None
-            flipped = bool(iou.shape[1] and (iou[i] * ~same[i]).max() > 0.5 and same_iou[i].max() <= 0.5)
-            pairs.append((float(score), float(same_iou[i].max()) if j is not None else 0.0, shift, flipped))
+            j = int(same_iou[i].argmax()) if na else 0
+            best = float(same_iou[i, j]) if na else 0.0
+            partner = (
+                (float(a["scores"][j]), float(np.abs(b["boxes"][i] - a["boxes"][j]).max())) if best else (None,) * 2
+            )
+            changed = bool(best <= 0.5 and na and (iou[i] * ~same[i] * ~a_paired).max() > 0.5)
+            pairs.append((float(score), best, *partner, changed))
+
+    def share(rows):
+        return round(float(np.mean(rows)), 4) if len(rows) else None
+
     bins = []
     for lo, hi in zip(CONF_BINS, CONF_BINS[1:]):
         rows = [r for r in pairs if lo <= r[0] < hi]
-        shifts = np.array([r[2] for r in rows if r[1] > 0.5])
-        bins.append(dict(conf=[lo, min(hi, 1.0)], fp32_boxes=len(rows),
-                         share_iou_0_8=round(np.mean([r[1] > 0.8 for r in rows]), 4) if rows else None,
-                         share_iou_0_5=round(np.mean([r[1] > 0.5 for r in rows]), 4) if rows else None,
-                         class_flips=sum(r[3] for r in rows),
+        kept = [r for r in rows if r[1] > 0.5]
+        shifts = np.array([r[3] for r in kept])
+        bins.append(dict(conf=[lo, min(hi, 1.0)], fp32_boxes=len(rows), share_iou_0_8=share([r[1] > 0.8 for r in rows]),
+                         share_iou_0_5=share([r[1] > 0.5 for r in rows]), class_changes=sum(r[4] for r in rows),
+                         across_0_25=sum((r[0] >= 0.25) != (r[2] >= 0.25) for r in kept),
                          edge_shift_px_median=round(float(np.median(shifts)), 2) if len(shifts) else None,
-                         edge_shift_px_p95=round(float(np.percentile(shifts, 95)), 2) if len(shifts) else None))  # fmt: skip
+                         edge_shift_px_p95=round(float(np.percentile(shifts, 95)), 2) if len(shifts) else None,
+                         bf16_unpaired=sum(lo <= score < hi for score in unpaired)))  # fmt: skip
     out = dict(weights=weights, weights_sha256=file_sha256(weights), frames=len(images), size=IMGSZ,
-               scenes="FloorPlan5-20, held-out layouts", conf=CONF_BINS[0], bins=bins, fp32_boxes=len(pairs),
-               share_iou_0_8=round(np.mean([r[1] > 0.8 for r in pairs]), 4),
-               share_iou_0_5=round(np.mean([r[1] > 0.5 for r in pairs]), 4), class_flips=sum(r[3] for r in pairs),
-               bf16_boxes_unpaired=unpaired_bf16, **machine())  # fmt: skip
+               classes=len(VOCABULARY), scenes="FloorPlan5-20, held-out layouts", conf=CONF_BINS[0], bins=bins,
+               fp32_boxes=len(pairs), share_iou_0_8=share([r[1] > 0.8 for r in pairs]),
+               share_iou_0_5=share([r[1] > 0.5 for r in pairs]), class_changes=sum(r[4] for r in pairs),
+               bf16_unpaired=len(unpaired), **machine())  # fmt: skip
     print(json.dumps(out, indent=1), flush=True)
     return out
 

@@ -43,8 +43,8 @@ def v2_flags(steps):
 EXTRA = v2_flags(BUDGET)
 # steps per second per worker, two workers on the 2-core AMD EPYC without AVX-512, evaluations included (each study's
 # LOG.md wall_s for 204,800 steps), at each policy input size; perception: its ground-truth probe runs, a lower bound
-# of the cost with a detector (no YOLO or SAM), but at 96 px its two runs on v2's YOLO + SAM (204,800 steps in
-# 6,853 and 7,025 s)
+# of the cost with a detector (no YOLO or SAM), but at 96 px its two runs on v2's YOLO + SAM at ebdd476 (204,800 steps
+# in 6,853 and 7,025 s of wall clock, data/<run>/cost.json)
 SPS = {
     64: {"ppo_baseline": (115, "pickup_rule_v2, 2097847"), "ppo_perception": (125, "encoding_probe_v2, gt, eec749c")},
     96: {"ppo_baseline": (59, "encoding_probe_v2, eec749c"), "ppo_perception": (29.5, "encoding_probe_v2, YOLO+SAM")},

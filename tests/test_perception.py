@@ -450,9 +450,9 @@ def test_bf16_on_cpu_casts_backbones_and_agrees_with_fp32(default_perception):
                 if iou[i, j] > 0.5:
                     paired += 1
                     shifts.append(np.abs(b["boxes"][i] - a["boxes"][j]).max())
-    # Measured on 300 frames at 256 px (results/detector_vocabulary_v2/bf16_*.json): at conf >= 0.25 every fp32 box
-    # is paired, none changes class, edges move 0.5 px (median) and <= 1 px (95th percentile). IoU > 0.8 fails on
-    # the small boxes a 1 px move takes below it; at 128 px (upsampled) near-tied Egg/Potato scores can swap.
+    # Measured on 300 frames at 256 px (results/detector_vocabulary_v2/bf16_*.json): at conf >= 0.25, 99.9-100 % of
+    # the fp32 boxes are paired, none changes class, edges move 0.5 px (median) and ~1 px (95th percentile). IoU > 0.8
+    # fails on the small boxes a 1 px move takes below it; at 128 px (upsampled) near-tied Egg/Potato scores swap.
     assert total >= 5 and paired >= total - 1
     assert np.median(shifts) <= 1.0 and max(shifts) <= 3.0
 

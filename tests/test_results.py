@@ -1012,3 +1012,17 @@ def test_detector_segment_hours_survive_a_resume():
     rows = [dict(time=t) for t in (100.0, 400.0, 500.0)]
     assert segment_hours(rows, resumed_after=[1]) == pytest.approx(600 / 3600)
     assert segment_hours(rows) == pytest.approx(500 / 3600)
+
+
+def test_segmenter_grid_ceiling_by_hand():
+    """A square on whole low-res cells is drawn exactly; a 1-pixel object, 1/64 of a 32 x 32 grid's 8 x 8 cell, lies
+    below every threshold and is not drawn at all."""
+    from perception.boxes import box_masks
+    from results.segmenter_v2.measure import grid_ceiling
+
+    square = np.zeros((256, 256), bool)
+    square[64:96, 32:48] = True  # 4 x 2 cells of 8 px
+    assert grid_ceiling(square, box_masks([[32, 64, 48, 96]], 256, 256)[0], 32) == 1.0
+    dot = np.zeros((256, 256), bool)
+    dot[100, 100] = True
+    assert grid_ceiling(dot, box_masks([[100, 100, 101, 101]], 256, 256)[0], 32) == 0.0

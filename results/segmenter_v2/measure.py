@@ -6,6 +6,7 @@ grid, so it sees a 256 px frame halved) and against the filled box itself, on th
     python -m results.segmenter_v2.measure train --img-size 256 --minutes 60  # the 16 x 16 SAM (runs/perception/)
     python -m results.segmenter_v2.measure train --img-size 128 --steps N     # the control: same data and steps
     python -m results.segmenter_v2.measure evaluate                           # evaluate.json: IoU by size, ms
+    python -m results.segmenter_v2.measure ceiling                            # ceiling.json: what a mask grid allows
 
 The data is the vocabulary detector's (results/detector_vocabulary_v2: FloorPlan1-20's training layouts at 256 px,
 never FloorPlan21-25 or an evaluation layout); SAM trains on its train split and is compared on its validation split
@@ -112,12 +113,73 @@ def evaluate(frames_used):
     print("filled box", rows.get("filled box"))
 
 
+THRESHOLDS = (0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
+
+
+def grid_ceiling(mask, filled_box, grid):
+    """What a SAM whose low-res mask is grid x grid over the frame can draw of one object, at least: the ground truth
+    averaged over each low-res cell (its ideal probability), upsampled bilinearly as SAM's postprocessing does, kept
+    inside the box prompt (the mini SAM's box prior holds it there) and cut at the best of THRESHOLDS for this object
+    (a decoder that knew the object's fill). A lower bound of that resolution's ceiling: other logit maps may do
+    better; a low threshold gives about the filled box itself."""
+    import cv2
+
+    h, w = mask.shape
+    cells = cv2.resize(mask.astype(np.float32), (grid, grid), interpolation=cv2.INTER_AREA)
+    up = cv2.resize(cells, (w, h), interpolation=cv2.INTER_LINEAR)
+    best = 0.0
+    for t in THRESHOLDS:
+        drawn = (up > t) & filled_box
+        best = max(best, float((drawn & mask).sum() / max((drawn | mask).sum(), 1)))
+    return best
+
+
+def ceiling(frames_used):
+    """ceiling.json: per low-res mask grid (32 x 32 over the frame: the 8 x 8-token SAM at 128 px that v2 runs, which
+    sees the 256 px frame halved; 64 x 64: the 16 x 16-token SAM at 256 px), the mean of grid_ceiling over the
+    validation objects, by the groups of evaluate(), beside the filled box: how far a perfect decoder at that
+    resolution could beat the box."""
+    from envs.appearance import SHAPES
+    from perception.boxes import box_masks, boxes_from_masks
+    from perception.evaluate import data_classes, load_split
+    from results.detector_vocabulary_v2.measure import machine
+
+    _, masks, classes = load_split(DATA, "val")
+    masks, classes = masks[:frames_used], classes[:frames_used]
+    names = data_classes(DATA)
+    pixels = np.concatenate([m.sum((1, 2)) for m in masks])
+    is_round = np.array([names[c] in SHAPES for c in np.concatenate(classes)], bool)
+    groups = dict(all=np.ones(len(pixels), bool), round=is_round)
+    groups.update({f"{lo}-{hi if hi < 10**9 else 'up'} px": (pixels >= lo) & (pixels < hi) for lo, hi in SIZE_BINS})
+    rows = {}
+    box_ious, per_grid = [], {32: [], 64: []}
+    for frame_masks in masks:
+        boxes = boxes_from_masks(frame_masks)
+        filled = box_masks(boxes, *frame_masks.shape[1:])
+        for m, f in zip(frame_masks, filled):
+            box_ious.append((m & f).sum() / max((m | f).sum(), 1))
+            for grid in per_grid:
+                per_grid[grid].append(grid_ceiling(m, f, grid))
+    rows["filled box"] = {g: round(float(np.mean(np.asarray(box_ious)[k])), 4) for g, k in groups.items()}
+    for grid, ious in per_grid.items():
+        rows[f"ceiling, {grid}x{grid} low-res mask"] = {
+            g: round(float(np.mean(np.asarray(ious)[k])), 4) for g, k in groups.items()
+        }
+    out = dict(frames=len(masks), objects=int(len(pixels)), groups={k: int(v.sum()) for k, v in groups.items()},
+               rows=rows, **machine())  # fmt: skip
+    (HERE / "ceiling.json").write_text(json.dumps(out, indent=1) + "\n")
+    for name, row in rows.items():
+        print(name, row)
+
+
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", choices=("train", "evaluate"))
+    parser.add_argument("what", choices=("train", "evaluate", "ceiling"))
     parser.add_argument("--img-size", type=int, default=256, help="train: SAM's input side (128 or 256)")
     parser.add_argument("--minutes", type=float, default=60.0, help="train: wall-clock budget")
     parser.add_argument("--steps", type=int, default=20000, help="train: optimizer steps at most")
     parser.add_argument("--frames", type=int, default=1050, help="evaluate: validation frames used (all: 1050)")
     a = parser.parse_args()
+    if a.what == "ceiling":
+        sys.exit(ceiling(a.frames))
     sys.exit(train(a.img_size, a.minutes, a.steps) if a.what == "train" else evaluate(a.frames))

@@ -168,9 +168,10 @@ def segment_hours(rows, resumed_after=()):
 
 
 def save():
-    """At every stop: each segment's per-epoch log into curves/, its hours and best epoch into training.json, and its
-    best weights, stripped of the optimizer, as the committed candidate whenever they beat the candidate's val mAP50
-    (always the same validation frames: the data is drawn from a fixed seed)."""
+    """At every stop: each segment's per-epoch log into curves/, its hours and best epoch into training.json, and the
+    nano's best weights, stripped of the optimizer, as the committed candidate (v2's default) whenever they beat the
+    candidate's val mAP50 (always the same validation frames: the data is drawn from a fixed seed). The small model
+    is a comparison (mAP50 per hour): its log is kept, its weights stay in runs/."""
     import shutil
 
     from ultralytics.utils.torch_utils import strip_optimizer
@@ -189,7 +190,8 @@ def save():
                    best_val_map50=best["metrics/mAP50(B)"])  # fmt: skip
         best_pt = RUNS / seg["run"] / "weights" / "best.pt"
         committed = rec["candidate"].get(seg["model"], {})
-        if best_pt.exists() and best["metrics/mAP50(B)"] > committed.get("val_map50", -1.0):
+        shipped = seg["model"] == "n"  # the chosen detector; the small one is a comparison, its weights stay in runs/
+        if shipped and best_pt.exists() and best["metrics/mAP50(B)"] > committed.get("val_map50", -1.0):
             path = f"perception/weights/yolov5{seg['model']}u_minithor_v2_vocabulary.pt"
             strip_optimizer(str(best_pt), s=path)
             digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()

@@ -1014,6 +1014,50 @@ def test_detector_segment_hours_survive_a_resume():
     assert segment_hours(rows) == pytest.approx(500 / 3600)
 
 
+def test_detector_comparisons_train_from_scratch_and_never_ship(tmp_path, monkeypatch):
+    """The per-hour comparison (issue 36, item 4): the nano from scratch gets its own runs, starts from the yaml (not
+    the committed detector, as the shipped nano does) and, however well it does, its weights never become v2's
+    default, nor does a later `train --model n` resume it."""
+    import json
+    import subprocess
+
+    from results.detector_vocabulary_v2 import measure
+
+    here, runs = tmp_path / "study", tmp_path / "runs"
+    here.mkdir()
+    candidate = dict(
+        path="perception/weights/yolov5nu_minithor_v2_vocabulary.pt", run="vocab_v2_yolov5nu_s4", val_map50=0.38
+    )
+    segments = [dict(model="n", run="vocab_v2_yolov5nu_s4", hours=8.0, epochs=16, started_from_run=None)]
+    (here / "training.json").write_text(json.dumps(dict(segments=segments, candidate=dict(n=candidate))))
+    monkeypatch.setattr(measure, "HERE", here)
+    monkeypatch.setattr(measure, "RUNS", runs)
+    monkeypatch.setattr(measure, "machine", lambda: dict(machine="test"))
+    calls = []
+    monkeypatch.setattr(
+        subprocess, "run", lambda argv, **kw: calls.append(argv) or subprocess.CompletedProcess(argv, 0)
+    )
+    assert measure.train("n_scratch", 0.64) == 0
+    argv = calls[-1]
+    assert argv[argv.index("--model") + 1] == "yolov5nu.yaml" and "--resume" not in argv
+    assert argv[argv.index("--name") + 1] == "vocab_v2_yolov5nu_scratch_s1"
+    assert argv[argv.index("--time") + 1] == "0.64"
+    # its epoch beats the candidate on validation: still not shipped
+    (runs / "vocab_v2_yolov5nu_scratch_s1" / "weights").mkdir(parents=True)
+    (runs / "vocab_v2_yolov5nu_scratch_s1" / "results.csv").write_text("epoch,time,metrics/mAP50(B)\n1,900,0.9\n")
+    (runs / "vocab_v2_yolov5nu_scratch_s1" / "weights" / "last.pt").write_bytes(b"")
+    (runs / "vocab_v2_yolov5nu_scratch_s1" / "weights" / "best.pt").write_bytes(b"")
+    measure.save()
+    rec = json.loads((here / "training.json").read_text())
+    assert rec["candidate"]["n"]["run"] == "vocab_v2_yolov5nu_s4"
+    assert rec["segments"][-1]["best_val_map50"] == 0.9 and rec["segments"][-1]["hours"] == 0.25
+    # the shipped nano's next segment starts from its candidate, not from the comparison's run
+    measure.train("n", 10.0)
+    argv = calls[-1]
+    assert argv[argv.index("--model") + 1] == candidate["path"] and "--resume" not in argv
+    assert argv[argv.index("--name") + 1] == "vocab_v2_yolov5nu_s2"
+
+
 def test_segmenter_grid_ceiling_by_hand():
     """A square on whole low-res cells is drawn exactly; a 1-pixel object, 1/64 of a 32 x 32 grid's 8 x 8 cell, lies
     below every threshold and is not drawn at all."""

@@ -3,6 +3,8 @@
     python -m results.detector_vocabulary_v2.measure data                 # the frames (runs/perception/vocab_v2_data)
     python -m results.detector_vocabulary_v2.measure speed                # ms per frame, nano and small, this CPU
     python -m results.detector_vocabulary_v2.measure train --model n --hours 10   # rerun: resumes (--resume)
+    python -m results.detector_vocabulary_v2.measure train --model s --hours 1.6          # the small, from scratch
+    python -m results.detector_vocabulary_v2.measure train --model n_scratch --hours 0.64 # the nano, from scratch
     python -m results.detector_vocabulary_v2.measure save                 # at every stop: curves/, training.json, weights
     python -m results.detector_vocabulary_v2.measure evaluate --model n   # fresh held-out frames, the targets
     python -m results.detector_vocabulary_v2.measure bf16 --model n       # bf16 against fp32, box by box
@@ -13,7 +15,9 @@ evaluation layouts), labelled with the 35 types of perception/vocabulary.py, dra
 (moves, turns, looks, pickups and drops; v2's lighting and material draws at each reset), 5 % of them (their own
 episodes) the validation split. The models: YOLOv5u nano, fine-tuned from the committed 19-class v2 detector (its
 backbone and neck; the head is new for 35 classes), and YOLOv5u small from scratch (no COCO weights offline), both at
-imgsz 256 on one torch thread, each a resumable ultralytics run under runs/perception/.
+imgsz 256 on one torch thread, each a resumable ultralytics run under runs/perception/. The per-hour comparison of the
+two needs the nano from scratch too (n_scratch): a fine-tuned nano against a small from random weights would compare
+their starts, not the models.
 """
 
 from __future__ import annotations
@@ -34,8 +38,12 @@ RUNS = Path("runs/perception")
 DATA = RUNS / "vocab_v2_data"
 DATA_FRAMES, DATA_SEED, VAL_FRACTION = 21000, 11, 0.05
 IMGSZ = 256  # v2's render size: the detector sees the frame as rendered
-MODELS = dict(n="yolov5nu.yaml", s="yolov5su.yaml")
-START = dict(n="perception/weights/yolov5nu_minithor_v2.pt", s="yolov5su.yaml")  # nano: the committed v2 detector
+MODELS = dict(n="yolov5nu.yaml", s="yolov5su.yaml", n_scratch="yolov5nu.yaml")
+# nano: from the committed v2 detector; the small model and n_scratch (the nano's twin for the per-hour comparison with
+# the small one, item 4) from random weights, as no COCO weights are at hand offline
+START = dict(n="perception/weights/yolov5nu_minithor_v2.pt", s="yolov5su.yaml", n_scratch="yolov5nu.yaml")
+RUN_STEM = dict(n="vocab_v2_yolov5nu", s="vocab_v2_yolov5su", n_scratch="vocab_v2_yolov5nu_scratch")
+SHIPPED = "n"  # the chosen detector: only its weights become v2's default; the others are comparisons
 
 
 def machine():
@@ -69,7 +77,7 @@ def speed(repeats=30, batch=8):
     torch.set_num_threads(1)
     x = torch.rand(batch, 3, IMGSZ, IMGSZ)
     nets = {}
-    for key, cfg in MODELS.items():
+    for key, cfg in dict(n=MODELS["n"], s=MODELS["s"]).items():  # n_scratch is the nano's network too
         model = DetectionModel(cfg, nc=len(VOCABULARY), verbose=False).fuse(verbose=False).eval()
         for q in model.parameters():
             q.requires_grad_(False)
@@ -127,7 +135,7 @@ def train(model, hours):
         (HERE / "training.json").write_text(json.dumps(rec, indent=1) + "\n")
     else:
         candidate = rec["candidate"].get(model)
-        name = f"vocab_v2_yolov5{model}u_s{len(mine) + 1}"
+        name = f"{RUN_STEM[model]}_s{len(mine) + 1}"
         start = candidate["path"] if candidate else START[model]
         left = hours - lineage_hours(rec, model)
         if left <= 0.05:
@@ -190,9 +198,9 @@ def save():
                    best_val_map50=best["metrics/mAP50(B)"])  # fmt: skip
         best_pt = RUNS / seg["run"] / "weights" / "best.pt"
         committed = rec["candidate"].get(seg["model"], {})
-        shipped = seg["model"] == "n"  # the chosen detector; the small one is a comparison, its weights stay in runs/
+        shipped = seg["model"] == SHIPPED  # the comparisons' weights stay in runs/
         if shipped and best_pt.exists() and best["metrics/mAP50(B)"] > committed.get("val_map50", -1.0):
-            path = f"perception/weights/yolov5{seg['model']}u_minithor_v2_vocabulary.pt"
+            path = "perception/weights/yolov5nu_minithor_v2_vocabulary.pt"
             strip_optimizer(str(best_pt), s=path)
             digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
             rec["candidate"][seg["model"]] = dict(path=path, sha256=digest, run=seg["run"], epoch=int(best["epoch"]),

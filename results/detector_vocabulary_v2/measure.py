@@ -214,8 +214,9 @@ def save():
 
 def lineage_curve(model):
     """The candidate's lineage (its segment and those it started from) as one curve: validation mAP50 against the
-    epochs behind it (passes over the same frames: hours differ between CPUs, epochs do not), with two fits that
-    bracket what more epochs give, a + b epochs (the curve so far) and a + b ln(epochs) (a curve that flattens), and
+    epochs behind it (passes over the same frames: hours differ between CPUs, epochs do not), with fits that bracket
+    what more epochs give: a + b epochs over the whole curve, the same over its last RECENT_EPOCHS (the pace now; the
+    early epochs rose faster) and a + b ln(epochs) (a curve that flattens); and
     the epochs each puts on each test set's mAP50 target, read as validation mAP50 through that set's fresh-frame to
     validation ratio in evaluate_<model>.json; in hours at the latest segment's median epoch. Writes
     curves/lineage_<model>.png and returns what lineage_<model>.json holds."""
@@ -239,22 +240,23 @@ def lineage_curve(model):
     durations = [segment_hours(last[: k + 1], resumes) - segment_hours(last[:k], resumes) for k in range(len(last))]
     epoch_h = float(np.median(durations))
     epochs, val = np.array([p[1] for p in points], float), np.array([p[2] for p in points])
-    fits = dict(linear=np.polyfit(epochs, val, 1), log=np.polyfit(np.log(epochs), val, 1))
+    fits = dict(linear=np.polyfit(epochs, val, 1), recent=np.polyfit(epochs[-RECENT_EPOCHS:], val[-RECENT_EPOCHS:], 1),
+                log=np.polyfit(np.log(epochs), val, 1))  # fmt: skip
     fresh = json.loads((HERE / f"evaluate_{model}.json").read_text())
     ratio = {split: fresh["sets"][split]["map50"] / fresh["weights"]["val_map50"] for split in MAP50_TARGETS}
     val_target = {split: t / ratio[split] for split, t in MAP50_TARGETS.items()}
     needed = {
-        form: {
-            split: float((v - a) / b if form == "linear" else np.exp((v - a) / b)) for split, v in val_target.items()
-        }
+        form: {split: float(np.exp((v - a) / b) if form == "log" else (v - a) / b) for split, v in val_target.items()}
         for form, (b, a) in fits.items()
     }
     fig, ax = plt.subplots(figsize=(6.5, 3.8))
     for seg in chain:
         ax.plot(*zip(*[(e, v) for r, e, v in points if r == seg["run"]]), "o-", ms=3, label=seg["run"])
-    grid = np.linspace(1, needed["linear"]["paper"] * 1.1, 200)
-    (b, a), (bl, al) = fits["linear"], fits["log"]
+    grid = np.linspace(1, max(needed["linear"]["paper"], min(needed["recent"]["paper"], 150)) * 1.1, 200)
+    (b, a), (br, ar), (bl, al) = fits["linear"], fits["recent"], fits["log"]
     ax.plot(grid, a + b * grid, "k--", lw=0.8, label=f"{a:.3f} + {b:.4f} epochs")
+    tail = grid[grid >= epochs[-RECENT_EPOCHS]]
+    ax.plot(tail, ar + br * tail, "r--", lw=0.8, label=f"last {RECENT_EPOCHS} epochs: {ar:.3f} + {br:.4f} epochs")
     ax.plot(grid, al + bl * np.log(grid), "k:", lw=0.8, label=f"{al:.3f} + {bl:.3f} ln(epochs)")
     for split, t in MAP50_TARGETS.items():
         ax.axhline(val_target[split], color="grey", lw=0.6)
@@ -274,6 +276,7 @@ def lineage_curve(model):
                 epoch_hours_now=round(epoch_h, 3), epoch_cpu=chain[-1].get("machine"))  # fmt: skip
 
 
+RECENT_EPOCHS = 8  # the pace now: a fit over the lineage's last epochs
 TEST_SETS = dict(paper="FloorPlan1-4's held-out layouts", test="FloorPlan21-25 (never trained on)")
 MAP50_TARGETS = dict(paper=0.70, test=0.55)  # issue 36, item 6; target recall >= 0.90 on both
 

@@ -32,6 +32,8 @@ class Args:
     """ultralytics optimizer ("auto" picks a tiny AdamW learning rate for short runs, too low from scratch)"""
     lr0: float = 0.003
     """initial learning rate"""
+    warmup_epochs: float = 1.0
+    """epochs of ultralytics' warm-up (0: none, for a run that continues trained weights at the rate they left off)"""
     scale: float = 0.25
     """random rescale range (the objects are only a few pixels at 128 px: do not shrink them much)"""
     close_mosaic: int = 5
@@ -106,7 +108,7 @@ if __name__ == "__main__":
             seed=args.seed,
             optimizer=args.optimizer,
             lr0=args.lr0,
-            warmup_epochs=1,
+            warmup_epochs=args.warmup_epochs,
             scale=args.scale,
             close_mosaic=args.close_mosaic,
             project=str(Path(args.project).resolve()),

@@ -1026,7 +1026,10 @@ def test_detector_comparisons_train_from_scratch_and_never_ship(tmp_path, monkey
     here, runs = tmp_path / "study", tmp_path / "runs"
     here.mkdir()
     candidate = dict(
-        path="perception/weights/yolov5nu_minithor_v2_vocabulary.pt", run="vocab_v2_yolov5nu_s4", val_map50=0.38
+        path="perception/weights/yolov5nu_minithor_v2_vocabulary.pt",
+        run="vocab_v2_yolov5nu_s4",
+        epoch=2,
+        val_map50=0.38,
     )
     segments = [dict(model="n", run="vocab_v2_yolov5nu_s4", hours=8.0, epochs=16, started_from_run=None)]
     (here / "training.json").write_text(json.dumps(dict(segments=segments, candidate=dict(n=candidate))))
@@ -1051,11 +1054,17 @@ def test_detector_comparisons_train_from_scratch_and_never_ship(tmp_path, monkey
     rec = json.loads((here / "training.json").read_text())
     assert rec["candidate"]["n"]["run"] == "vocab_v2_yolov5nu_s4"
     assert rec["segments"][-1]["best_val_map50"] == 0.9 and rec["segments"][-1]["hours"] == 0.25
-    # the shipped nano's next segment starts from its candidate, not from the comparison's run
+    # the shipped nano's next segment starts from its candidate, not from the comparison's run, at the learning rate
+    # the candidate's epoch (2) trained at, without warm-up
+    (here / "curves" / "vocab_v2_yolov5nu_s4.csv").write_text("epoch,lr/pg0\n1,0.003\n2,0.00088\n3,0.0007\n")
     measure.train("n", 10.0)
     argv = calls[-1]
     assert argv[argv.index("--model") + 1] == candidate["path"] and "--resume" not in argv
     assert argv[argv.index("--name") + 1] == "vocab_v2_yolov5nu_s2"
+    assert "--lr0=0.00088" in argv and "--warmup-epochs=0.0" in argv
+    assert json.loads((here / "training.json").read_text())["segments"][-1]["lr0"] == 0.00088
+    # the comparisons start the default schedule (no candidate to go on from)
+    assert not any(a.startswith("--lr0") for a in calls[0])
 
 
 def test_segmenter_grid_ceiling_by_hand():

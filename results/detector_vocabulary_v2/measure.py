@@ -141,8 +141,10 @@ def train(model, hours):
         if left <= 0.05:
             print(f"yolov5{model}u: {hours} h trained already (training.json); nothing to do")
             return 0
-        hours, extra = left, []
-        origin = dict(started_from=start, started_from_run=candidate["run"] if candidate else None)
+        hours = left
+        schedule = continuation(candidate) if candidate else {}
+        extra = [f"--{key.replace('_', '-')}={value}" for key, value in schedule.items()]
+        origin = dict(started_from=start, started_from_run=candidate["run"] if candidate else None, **schedule)
         trainer = {**machine(), "torch_threads": 1}  # the trainer's thread (--threads 1), not this process's
         rec["segments"].append(dict(model=model, run=name, hours=0.0, epochs=0, **origin, **trainer))
         (HERE / "training.json").write_text(json.dumps(rec, indent=1) + "\n")
@@ -153,6 +155,18 @@ def train(model, hours):
     return subprocess.run(
         [sys.executable, "-m", "perception.train_yolo", *argv], env=dict(os.environ, OMP_NUM_THREADS="1")
     ).returncode
+
+
+def continuation(candidate):
+    """A new segment goes on from the candidate's epoch at the learning rate that epoch trained at, without warm-up:
+    a fresh schedule (warm-up, then lr0 0.003) undoes what the parent's decay had reached (s5, from s4's epoch 16 at
+    0.00088: val mAP50 0.380 -> 0.330 after its first epoch). The rate is in the parent's committed curve; a parent
+    without one (a lost run) starts the default schedule."""
+    curve = HERE / "curves" / f"{candidate['run']}.csv"
+    if not curve.exists():
+        return {}
+    row = next(r for r in epochs_of(curve) if int(r["epoch"]) == candidate["epoch"])
+    return dict(lr0=round(row["lr/pg0"], 8), warmup_epochs=0.0)
 
 
 def epochs_of(csv):

@@ -279,7 +279,7 @@ def lineage_curve(model):
     ax.set(
         xlabel=f"epochs in the lineage (one now takes {epoch_h * 60:.0f} min of one core)", ylabel="validation mAP50"
     )
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper left")  # the targets are labelled on the right
     fig.tight_layout()
     fig.savefig(HERE / "curves" / f"lineage_{model}.png", dpi=120)
     return dict(model=model, points=[dict(run=r, epoch=e, val_map50=v) for r, e, v in points],

@@ -4,7 +4,7 @@
     python -m results.detector_vocabulary_v2.measure speed                # ms per frame, nano and small, this CPU
     python -m results.detector_vocabulary_v2.measure train --model n --hours 10   # rerun: resumes (--resume)
     python -m results.detector_vocabulary_v2.measure train --model s --hours 1.6          # the small, from scratch
-    python -m results.detector_vocabulary_v2.measure train --model n_scratch --hours 0.64 # the nano, from scratch
+    python -m results.detector_vocabulary_v2.measure train --model n_scratch --hours 0.35 # the nano, from scratch
     python -m results.detector_vocabulary_v2.measure save                 # at every stop: curves/, training.json, weights
     python -m results.detector_vocabulary_v2.measure evaluate --model n   # fresh held-out frames, the targets
     python -m results.detector_vocabulary_v2.measure bf16 --model n       # bf16 against fp32, box by box
@@ -38,12 +38,13 @@ RUNS = Path("runs/perception")
 DATA = RUNS / "vocab_v2_data"
 DATA_FRAMES, DATA_SEED, VAL_FRACTION = 21000, 11, 0.05
 IMGSZ = 256  # v2's render size: the detector sees the frame as rendered
-MODELS = dict(n="yolov5nu.yaml", s="yolov5su.yaml", n_scratch="yolov5nu.yaml")
+MODELS = dict(n="yolov5nu.yaml", s="yolov5su.yaml")  # the two networks compared
 # nano: from the committed v2 detector; the small model and n_scratch (the nano's twin for the per-hour comparison with
 # the small one, item 4) from random weights, as no COCO weights are at hand offline
 START = dict(n="perception/weights/yolov5nu_minithor_v2.pt", s="yolov5su.yaml", n_scratch="yolov5nu.yaml")
 RUN_STEM = dict(n="vocab_v2_yolov5nu", s="vocab_v2_yolov5su", n_scratch="vocab_v2_yolov5nu_scratch")
-SHIPPED = "n"  # the chosen detector: only its weights become v2's default; the others are comparisons
+SHIPPED = "n"  # the chosen detector: only its weights become v2's default (SHIPPED_PATH); the others are comparisons
+SHIPPED_PATH = "perception/weights/yolov5nu_minithor_v2_vocabulary.pt"
 
 
 def machine():
@@ -77,7 +78,7 @@ def speed(repeats=30, batch=8):
     torch.set_num_threads(1)
     x = torch.rand(batch, 3, IMGSZ, IMGSZ)
     nets = {}
-    for key, cfg in dict(n=MODELS["n"], s=MODELS["s"]).items():  # n_scratch is the nano's network too
+    for key, cfg in MODELS.items():
         model = DetectionModel(cfg, nc=len(VOCABULARY), verbose=False).fuse(verbose=False).eval()
         for q in model.parameters():
             q.requires_grad_(False)
@@ -139,7 +140,7 @@ def train(model, hours):
         start = candidate["path"] if candidate else START[model]
         left = hours - lineage_hours(rec, model)
         if left <= 0.05:
-            print(f"yolov5{model}u: {hours} h trained already (training.json); nothing to do")
+            print(f"{RUN_STEM[model]}: {hours} h trained already (training.json); nothing to do")
             return 0
         hours = left
         schedule = continuation(candidate) if candidate else {}
@@ -214,7 +215,7 @@ def save():
         committed = rec["candidate"].get(seg["model"], {})
         shipped = seg["model"] == SHIPPED  # the comparisons' weights stay in runs/
         if shipped and best_pt.exists() and best["metrics/mAP50(B)"] > committed.get("val_map50", -1.0):
-            path = "perception/weights/yolov5nu_minithor_v2_vocabulary.pt"
+            path = SHIPPED_PATH
             strip_optimizer(str(best_pt), s=path)
             digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
             rec["candidate"][seg["model"]] = dict(path=path, sha256=digest, run=seg["run"], epoch=int(best["epoch"]),
@@ -395,7 +396,7 @@ def bf16_agreement(model, frames, weights=None):
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("what", choices=("data", "speed", "train", "save", "evaluate", "bf16", "curve"))
-    parser.add_argument("--model", choices=tuple(MODELS), default="n")
+    parser.add_argument("--model", choices=tuple(START), default="n")
     parser.add_argument("--hours", type=float, default=10.0)
     parser.add_argument("--frames", type=int, default=300, help="evaluate, bf16: fresh frames (per test set)")
     parser.add_argument("--weights", default=None, help="bf16: a detector other than the committed candidate")

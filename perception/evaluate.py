@@ -193,6 +193,11 @@ def recall_by_type(hits, types):
     return {t: [round(float(hits[types == t].mean()), 4), int((types == t).sum())] for t in order}
 
 
+def binary_iou(a, b):
+    """IoU of two boolean masks of one shape (0 when both are empty)."""
+    return (a & b).sum() / max((a | b).sum(), 1)
+
+
 @torch.no_grad()
 def mask_iou(sam, frames, masks, batch=32, onnx=None, per_object=False):
     """Mean IoU with the ground-truth masks of SAM prompted with the ground-truth boxes, and of those filled boxes,
@@ -208,8 +213,8 @@ def mask_iou(sam, frames, masks, batch=32, onnx=None, per_object=False):
         for (logits, _, _), gb, gm in zip(out, gt_boxes, masks[chunk]):
             pred = (logits[:, 0] > sam.mask_threshold).cpu().numpy()
             for pm, g, bm in zip(pred, gm, box_masks(gb, H, W)):
-                ious.append((pm & g).sum() / max((pm | g).sum(), 1))
-                box_ious.append((bm & g).sum() / max((bm | g).sum(), 1))
+                ious.append(binary_iou(pm, g))
+                box_ious.append(binary_iou(bm, g))
     if per_object:
         return np.array(ious, float), np.array(box_ious, float)
     return float(np.mean(ious)), float(np.mean(box_ious)), len(ious)

@@ -72,25 +72,34 @@ def speed(sam, frames, boxes, repeats=10):
     return float(np.median(times))
 
 
+def object_groups(masks, classes):
+    """The validation objects' pixel counts and the groups evaluate() and ceiling() report: all, the round shapes and
+    SIZE_BINS, each a boolean (N,) over the objects in the frames' order."""
+    from envs.appearance import SHAPES
+    from perception.evaluate import data_classes
+
+    names = data_classes(DATA)
+    pixels = np.concatenate([m.sum((1, 2)) for m in masks])
+    is_round = np.array([names[c] in SHAPES for c in np.concatenate(classes)], bool)
+    groups = dict(all=np.ones(len(pixels), bool), round=is_round)
+    groups.update({f"{lo}-{hi if hi < 10**9 else 'up'} px": (pixels >= lo) & (pixels < hi) for lo, hi in SIZE_BINS})
+    return pixels, groups
+
+
 def evaluate(frames_used):
     """evaluate.json: per segmenter, mean mask IoU with the ground truth over all validation objects, the round
     shapes and three size bins, beside the filled box's, and its ms per frame."""
     import torch
 
-    from envs.appearance import SHAPES
     from perception.boxes import boxes_from_masks
-    from perception.evaluate import data_classes, load_split, mask_iou
+    from perception.evaluate import load_split, mask_iou
     from perception.segmenter import build_sam_mini
     from results.detector_vocabulary_v2.measure import machine
 
     torch.set_num_threads(1)
     frames, masks, classes = load_split(DATA, "val")
     frames, masks, classes = frames[:frames_used], masks[:frames_used], classes[:frames_used]
-    names = data_classes(DATA)
-    pixels = np.concatenate([m.sum((1, 2)) for m in masks])
-    is_round = np.array([names[c] in SHAPES for c in np.concatenate(classes)], bool)
-    groups = dict(all=np.ones(len(pixels), bool), round=is_round)
-    groups.update({f"{lo}-{hi if hi < 10**9 else 'up'} px": (pixels >= lo) & (pixels < hi) for lo, hi in SIZE_BINS})
+    pixels, groups = object_groups(masks, classes)
     candidates = {"committed (128 px, 8x8)": INIT}
     candidates.update({f"fine-tuned {s} px ({s // 16}x{s // 16})": str(weights_of(s)) for s in (128, 256)})
     boxes = [boxes_from_masks(m) for m in masks]
@@ -124,13 +133,15 @@ def grid_ceiling(mask, filled_box, grid):
     better; a low threshold gives about the filled box itself."""
     import cv2
 
+    from perception.evaluate import binary_iou
+
     h, w = mask.shape
     cells = cv2.resize(mask.astype(np.float32), (grid, grid), interpolation=cv2.INTER_AREA)
     up = cv2.resize(cells, (w, h), interpolation=cv2.INTER_LINEAR)
     best = 0.0
     for t in THRESHOLDS:
         drawn = (up > t) & filled_box
-        best = max(best, float((drawn & mask).sum() / max((drawn | mask).sum(), 1)))
+        best = max(best, float(binary_iou(drawn, mask)))
     return best
 
 
@@ -139,25 +150,20 @@ def ceiling(frames_used):
     sees the 256 px frame halved; 64 x 64: the 16 x 16-token SAM at 256 px), the mean of grid_ceiling over the
     validation objects, by the groups of evaluate(), beside the filled box: how far a perfect decoder at that
     resolution could beat the box."""
-    from envs.appearance import SHAPES
     from perception.boxes import box_masks, boxes_from_masks
-    from perception.evaluate import data_classes, load_split
+    from perception.evaluate import binary_iou, load_split
     from results.detector_vocabulary_v2.measure import machine
 
     _, masks, classes = load_split(DATA, "val")
     masks, classes = masks[:frames_used], classes[:frames_used]
-    names = data_classes(DATA)
-    pixels = np.concatenate([m.sum((1, 2)) for m in masks])
-    is_round = np.array([names[c] in SHAPES for c in np.concatenate(classes)], bool)
-    groups = dict(all=np.ones(len(pixels), bool), round=is_round)
-    groups.update({f"{lo}-{hi if hi < 10**9 else 'up'} px": (pixels >= lo) & (pixels < hi) for lo, hi in SIZE_BINS})
+    pixels, groups = object_groups(masks, classes)
     rows = {}
     box_ious, per_grid = [], {32: [], 64: []}
     for frame_masks in masks:
         boxes = boxes_from_masks(frame_masks)
         filled = box_masks(boxes, *frame_masks.shape[1:])
         for m, f in zip(frame_masks, filled):
-            box_ious.append((m & f).sum() / max((m | f).sum(), 1))
+            box_ious.append(binary_iou(m, f))
             for grid in per_grid:
                 per_grid[grid].append(grid_ceiling(m, f, grid))
     rows["filled box"] = {g: round(float(np.mean(np.asarray(box_ious)[k])), 4) for g, k in groups.items()}
